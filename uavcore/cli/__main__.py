@@ -1,0 +1,5 @@
+import sys
+
+from uavcore.cli import main
+
+sys.exit(main())

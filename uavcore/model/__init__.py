@@ -1,0 +1,7 @@
+"""The UAV path-planning model: instances, options, the batch cost."""
+
+from uavcore.model.instance import Instance
+from uavcore.model.options import FAITHFUL, ModelOptions
+from uavcore.model.problem import TERM_NAMES, Problem
+
+__all__ = ["Instance", "ModelOptions", "FAITHFUL", "Problem", "TERM_NAMES"]

@@ -1,0 +1,154 @@
+"""The optimisation problem: bounds of the spherical encoding and the batch cost."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from uavcore.errors import InvalidOptionError, NonFiniteCostWarning
+from uavcore.model import _kernels as K
+from uavcore.model.instance import Instance
+from uavcore.model.options import FAITHFUL, P_JPEN, ModelOptions
+
+__all__ = ["Problem", "TERM_NAMES"]
+
+TERM_NAMES = ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")
+"""Names of the four (unweighted) cost terms returned by :meth:`Problem.breakdown`."""
+
+# Below this batch size the serial kernel is used: thread start-up costs more than it saves.
+_PARALLEL_MIN_BATCH = 64
+
+
+class Problem:
+    """UAV path planning on one instance with ``n_waypoints`` free waypoints.
+
+    The decision vector has dimension ``3 n`` and is interleaved
+    ``[r1, psi1, phi1, r2, psi2, phi2, ...]`` (SPEC §2) with bounds
+    ``r in [0, 2 |goal - start| / n]``, ``psi in [-pi/4, pi/4]``,
+    ``phi in [phi0 - pi/4, phi0 + pi/4]``, ``phi0 = atan2(dy, dx)``.
+
+    Args:
+        instance: the terrain, threats and endpoints.
+        n_waypoints: number of free waypoints n (the study's DV: 5, 10, 15, 20).
+        options: model options (default: the faithful benchmark cost).
+        parallel: evaluate large batches on all Numba threads.
+
+    Example:
+        >>> import numpy as np, uavcore
+        >>> prob = uavcore.Problem(uavcore.load_instance(0), 5)
+        >>> X = np.random.default_rng(1).uniform(prob.lower, prob.upper, (4, prob.dim))
+        >>> prob.evaluate(X).shape
+        (4,)
+    """
+
+    def __init__(self, instance: Instance, n_waypoints: int, options: ModelOptions | None = None,
+                 *, parallel: bool = True) -> None:
+        if not isinstance(instance, Instance):
+            msg = f"instance must be a uavcore Instance, got {type(instance).__name__}"
+            raise TypeError(msg)
+        if isinstance(n_waypoints, bool) or not isinstance(n_waypoints, (int, np.integer)) or n_waypoints < 1:
+            msg = f"n_waypoints must be a positive integer, got {n_waypoints!r}"
+            raise InvalidOptionError(msg)
+        self.instance = instance
+        self.n_waypoints = int(n_waypoints)
+        self.options = options if options is not None else FAITHFUL
+        self.parallel = parallel
+        self.dim = 3 * self.n_waypoints
+        s, g = instance.start, instance.goal
+        r_max = 2.0 * float(np.linalg.norm(g - s)) / self.n_waypoints
+        phi0 = math.atan2(g[1] - s[1], g[0] - s[0])
+        lo = np.tile([0.0, -math.pi / 4, phi0 - math.pi / 4], self.n_waypoints)
+        hi = np.tile([r_max, math.pi / 4, phi0 + math.pi / 4], self.n_waypoints)
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        self.lower: np.ndarray = lo
+        self.upper: np.ndarray = hi
+        xmin, xmax, ymin, ymax = instance.limits
+        self.params = self.options.pack(
+            xmin=xmin, xmax=xmax, ymin=ymin, ymax=ymax, zmin=instance.zmin, zmax=instance.zmax,
+            drone_size=instance.drone_size, danger_dist=instance.danger_dist, j_pen=instance.j_pen,
+        )
+        self.j_pen = float(self.params[P_JPEN])
+        self._H = np.ascontiguousarray(instance.H, dtype=np.float64)
+        self._threats = np.ascontiguousarray(instance.threats, dtype=np.float64)
+        self._heights = np.ascontiguousarray(instance.threat_heights, dtype=np.float64)
+        self._start = np.ascontiguousarray(instance.start, dtype=np.float64)
+        self._goal = np.ascontiguousarray(instance.goal, dtype=np.float64)
+        self._no_terms = np.empty((0, 4))
+
+    # ---------------------------------------------------------------- helpers
+    @property
+    def name(self) -> str:
+        """``"<instance id>@DV<n>"``."""
+        return f"{self.instance.id}@DV{self.n_waypoints}"
+
+    @property
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """``(H, start, goal, threats, heights, params)`` for :func:`_kernels.cost_one` in Numba code."""
+        return self._H, self._start, self._goal, self._threats, self._heights, self.params
+
+    def _as_batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim == 1:
+            X = X[None, :]
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            msg = f"X must have shape (pop, {self.dim}) for {self.n_waypoints} waypoints, got {X.shape}"
+            raise ValueError(msg)
+        return np.ascontiguousarray(X)
+
+    def _run(self, X: np.ndarray, terms: np.ndarray) -> np.ndarray:
+        out = np.empty(X.shape[0])
+        fn = K.cost_batch_parallel if (self.parallel and X.shape[0] >= _PARALLEL_MIN_BATCH) else K.cost_batch_serial
+        fn(X, self._H, self._start, self._goal, self._threats, self._heights, self.params, out, terms)
+        return out
+
+    # ---------------------------------------------------------------- public API
+    def evaluate(self, X: np.ndarray) -> np.ndarray:
+        """Total cost of each row of ``X[pop, dim]`` (a 1-D ``x`` is one row) -> ``f[pop]``.
+
+        NaN costs (from NaN inputs) become ``+inf`` with a :class:`NonFiniteCostWarning`.
+        """
+        X = self._as_batch(X)
+        f = self._run(X, self._no_terms)
+        nan = np.isnan(f)
+        if nan.any():
+            warnings.warn(f"{int(nan.sum())} cost value(s) were NaN (non-finite input?); set to +inf",
+                          NonFiniteCostWarning, stacklevel=2)
+            f[nan] = np.inf
+        return f
+
+    __call__ = evaluate
+
+    def cost(self, x: np.ndarray) -> float:
+        """Total cost of one decision vector."""
+        return float(self.evaluate(x)[0])
+
+    def breakdown(self, X: np.ndarray) -> np.ndarray:
+        """The four **unweighted** terms ``[F1, F2, F3, F4]`` of each row -> ``[pop, 4]``.
+
+        The total is ``breakdown(X) @ options.weights``.
+        """
+        X = self._as_batch(X)
+        terms = np.empty((X.shape[0], 4))
+        self._run(X, terms)
+        return terms
+
+    def decode(self, x: np.ndarray) -> np.ndarray:
+        """The full path ``[start, w1..wn, goal]`` as ``(n + 2, 3)`` with **absolute** altitudes."""
+        X = self._as_batch(x)
+        out = np.empty((X.shape[0], self.n_waypoints + 2, 3))
+        K.decode_batch(X, self._H, self._start, self._goal, self.params, out)
+        return out[0] if np.asarray(x).ndim == 1 else out
+
+    def is_feasible(self, f: float | np.ndarray) -> bool | np.ndarray:
+        """A cost below J_pen means the path crosses no threat (SPEC §2)."""
+        return np.asarray(f) < self.j_pen
+
+    def random(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` uniform samples of the box."""
+        return rng.uniform(self.lower, self.upper, (n, self.dim))
+
+    def __repr__(self) -> str:
+        return f"Problem({self.instance.id!r}, n_waypoints={self.n_waypoints}, dim={self.dim})"

@@ -1,0 +1,1 @@
+"""One module per optimizer; each registers itself (see :mod:`uavcore.optim.registry`)."""

@@ -1,0 +1,146 @@
+"""The one registry of optimizers, with metadata, and the ``minimize`` entry point.
+
+Algorithms live one per module in :mod:`uavcore.optim.algorithms`; each registers its
+class with :func:`register`. The registry imports that package on first use, so adding
+an algorithm means adding a module, nothing else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import pkgutil
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from uavcore.errors import InvalidOptionError, UnknownOptimizerError
+from uavcore.optim.base import BoxProblem, OptimizeResult, Optimizer, ProgressCallback
+from uavcore.rng import SeedLike
+
+__all__ = ["OptimizerInfo", "Registry", "OPTIMIZERS", "register", "make_optimizer", "minimize"]
+
+T = TypeVar("T", bound=type[Optimizer])
+
+
+@dataclass(frozen=True)
+class OptimizerInfo:
+    """Metadata of a registered optimizer.
+
+    Attributes:
+        name: registry name (e.g. ``"LSHADE"``).
+        family: ``"DE"``, ``"PSO"``, ``"GSK"``, ``"CMA-hybrid"``, ``"DIRECT"``, ``"simplex"``, ...
+        batchable: evaluates whole populations per call (False: point by point).
+        deterministic: uses no randomness (the seed does not change the result).
+        reference: the paper / code the implementation follows.
+        summary: one line for listings.
+    """
+
+    name: str
+    family: str
+    batchable: bool
+    deterministic: bool
+    reference: str
+    summary: str
+    cls: type[Optimizer]
+
+
+class Registry(Mapping[str, OptimizerInfo]):
+    """Name -> :class:`OptimizerInfo`; raises on collisions and on unknown names."""
+
+    def __init__(self, package: str | None = None) -> None:
+        self._items: dict[str, OptimizerInfo] = {}
+        self._package = package
+        self._loaded = package is None
+
+    def _load(self) -> None:
+        if self._loaded:
+            return
+        self._loaded = True
+        pkg = importlib.import_module(self._package)  # type: ignore[arg-type]
+        for mod in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
+            if not mod.name.startswith("_"):
+                importlib.import_module(f"{self._package}.{mod.name}")
+
+    def add(self, info: OptimizerInfo) -> None:
+        """Register ``info``; a second optimizer under the same name is an error."""
+        if info.name in self._items and self._items[info.name].cls is not info.cls:
+            msg = f"optimizer name {info.name!r} is already registered"
+            raise RuntimeError(msg)
+        self._items[info.name] = info
+
+    def __getitem__(self, name: str) -> OptimizerInfo:
+        self._load()
+        try:
+            return self._items[name]
+        except KeyError:
+            folded = {k.upper().replace("-", "_"): k for k in self._items}
+            key = str(name).upper().replace("-", "_")
+            if key in folded:
+                return self._items[folded[key]]
+            msg = f"unknown optimizer {name!r}; valid names: {', '.join(sorted(self._items))}"
+            raise UnknownOptimizerError(msg) from None
+
+    def __iter__(self) -> Iterator[str]:
+        self._load()
+        return iter(sorted(self._items))
+
+    def __len__(self) -> int:
+        self._load()
+        return len(self._items)
+
+    def select(self, **flags: Any) -> list[str]:
+        """Names whose info matches all ``flags`` (e.g. ``batchable=True``)."""
+        return [n for n in self if all(getattr(self[n], k) == v for k, v in flags.items())]
+
+
+OPTIMIZERS = Registry("uavcore.optim.algorithms")
+"""All registered optimizers."""
+
+
+def register(name: str, *, family: str, batchable: bool, deterministic: bool = False,
+             reference: str = "", summary: str = "") -> Callable[[T], T]:
+    """Class decorator registering an :class:`Optimizer` subclass under ``name``."""
+
+    def deco(cls: T) -> T:
+        cls.name = name
+        OPTIMIZERS.add(OptimizerInfo(name=name, family=family, batchable=batchable,
+                                     deterministic=deterministic, reference=reference,
+                                     summary=summary or (cls.__doc__ or "").strip().splitlines()[0], cls=cls))
+        return cls
+
+    return deco
+
+
+def make_optimizer(name: str | Optimizer, **options: Any) -> Optimizer:
+    """An optimizer instance from a registry name and options (validated)."""
+    if isinstance(name, Optimizer):
+        if options:
+            return dataclasses.replace(name, **options)
+        return name
+    info = OPTIMIZERS[name]
+    valid = info.cls.option_names()
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        msg = (f"unknown option(s) {', '.join(unknown)} for {info.name}; "
+               f"valid options: {', '.join(valid) if valid else '(none)'}")
+        raise InvalidOptionError(msg)
+    return info.cls(**options)
+
+
+def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, seed: SeedLike = None,
+             time_limit: float | None = None, target: float | None = None,
+             should_stop: Callable[[], bool] | None = None, callback: ProgressCallback | None = None,
+             callback_interval: float = 0.2, **options: Any) -> OptimizeResult:
+    """Run a registered optimizer on ``problem``.
+
+    Example:
+        >>> import uavcore
+        >>> prob = uavcore.Problem(uavcore.load_instance(0), 5)
+        >>> res = uavcore.minimize(prob, "DE", budget=3000, seed=1)
+        >>> res.nfev <= 3000
+        True
+    """
+    opt = make_optimizer(optimizer, **options)
+    return opt.minimize(problem, budget, seed, time_limit=time_limit, target=target,
+                        should_stop=should_stop, callback=callback, callback_interval=callback_interval)

@@ -1,0 +1,267 @@
+"""The 56-instance suite (SPEC §3): 28 McClure terrains x {15, 30} threats.
+
+Instances follow the study's protocol (Shehadeh & Kůdela; MetaBox's ``createmodel`` port
+with its off-by-one and start-only check fixed) but are **not** byte-identical to the
+study's ``Model56.mat``, which cannot be regenerated without MATLAB's random streams.
+
+Ordering is terrain-major: instance ``i`` uses terrain ``i // 2``; even ``i`` has 15
+threats, odd ``i`` has 30. Ids are ``"uav56-v1/07"``.
+
+Seeding: one master seed; ``SeedSequence(MASTER_SEED).spawn(28)[t]`` is terrain ``t``'s
+seed and its three children seed (terrain parameters + terrain), the 15-threat layout
+and the 30-threat layout, so any instance can be generated alone and in any order.
+
+Cache: ``$UAVCORE_CACHE_DIR`` or ``$XDG_CACHE_HOME/uavcore`` (default ``~/.cache/uavcore``),
+subfolder ``uav56-v1``: ``terrain_TT.npy`` (float64) and ``instance_II.json``. Files are
+written atomically, so concurrent first uses are safe.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavcore.errors import InvalidInstanceError
+from uavcore.model.instance import Instance
+from uavcore.rng import as_generator
+from uavcore.terrain.mcclure import generate_terrain
+
+__all__ = [
+    "SUITE_VERSION",
+    "N_INSTANCES",
+    "N_TERRAINS",
+    "MASTER_SEED",
+    "DEFAULT_INSTANCE",
+    "cache_dir",
+    "instance_id",
+    "parse_instance_ref",
+    "load_instance",
+    "generate_suite",
+    "load_suite",
+    "suite_table",
+]
+
+SUITE_VERSION = "uav56-v1"
+N_TERRAINS = 28
+N_INSTANCES = 56
+MASTER_SEED = 2501_14503  # the study's arXiv number
+MAP_SIZE = 900
+TERRAIN_ITERATIONS = 8
+H0 = 130.0
+R0_RANGE = (-200.0, 400.0)
+RR_RANGE = (100.0, 900.0)
+THREATS = (15, 30)
+START_Z = 150.0
+DEFAULT_INSTANCE = f"{SUITE_VERSION}/00"
+_MAX_ENDPOINT_TRIES = 1000
+
+
+def cache_dir() -> Path:
+    """The suite's cache folder (created on demand)."""
+    root = os.environ.get("UAVCORE_CACHE_DIR")
+    if root:
+        base = Path(root)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg) if xdg else Path.home() / ".cache") / "uavcore"
+    return base / SUITE_VERSION
+
+
+def instance_id(i: int) -> str:
+    """Stable id of instance ``i``: ``"uav56-v1/07"``."""
+    return f"{SUITE_VERSION}/{i:02d}"
+
+
+def parse_instance_ref(ref: int | str) -> int:
+    """Index 0..55 from an int, ``"7"``, ``"07"`` or ``"uav56-v1/07"``."""
+    if isinstance(ref, (int, np.integer)) and not isinstance(ref, bool):
+        i = int(ref)
+    elif isinstance(ref, str):
+        m = re.fullmatch(r"(?:(?P<suite>[\w.-]+)/)?(?P<idx>\d{1,2})", ref.strip())
+        if not m:
+            msg = f"instance reference {ref!r} is not an index 0..55 or an id like '{SUITE_VERSION}/07'"
+            raise InvalidInstanceError(msg)
+        if m.group("suite") and m.group("suite") != SUITE_VERSION:
+            msg = f"unknown suite {m.group('suite')!r} in {ref!r}; this library provides {SUITE_VERSION!r}"
+            raise InvalidInstanceError(msg)
+        i = int(m.group("idx"))
+    else:
+        msg = f"instance reference must be an int or str, got {type(ref).__name__}"
+        raise InvalidInstanceError(msg)
+    if not 0 <= i < N_INSTANCES:
+        msg = f"instance index {i} out of range 0..{N_INSTANCES - 1}"
+        raise InvalidInstanceError(msg)
+    return i
+
+
+def _terrain_seeds(t: int) -> list[np.random.SeedSequence]:
+    return np.random.SeedSequence(MASTER_SEED).spawn(N_TERRAINS)[t].spawn(3)
+
+
+def _terrain_params(t: int) -> tuple[np.random.Generator, float, float]:
+    g = as_generator(_terrain_seeds(t)[0])
+    r0 = float(g.uniform(*R0_RANGE))
+    rr = float(g.uniform(*RR_RANGE))
+    return g, r0, rr
+
+
+def _mround(v: np.ndarray | float) -> np.ndarray:
+    return np.floor(np.asarray(v) + 0.5)
+
+
+def _make_threats(H: np.ndarray, k: int, g: np.random.Generator, drone: float = 1.0,
+                  danger: float = 10.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Threats and endpoints per the study's ``CreateModel`` (MetaBox port, fixed).
+
+    Returns ``(threats[K, 4], start[3], goal[3], redraws)``; start **and** goal must be at
+    least ``R + D + S`` from every threat centre (the reference checks only the start).
+    """
+    M = H.shape[0]
+    for redraw in range(100):
+        U = g.random((k, 4))
+        R = _mround(M / 15 + U[:, 3] * M / 30)
+        x = _mround(np.minimum(R, 0.1 * M) + U[:, 0] * 0.7 * M)
+        y = _mround(np.minimum(R, 0.1 * M) + U[:, 1] * 0.9 * M)
+        z = _mround(H[y.astype(int) - 1, x.astype(int) - 1] - 10 + U[:, 2] * 40)
+        threats = np.column_stack([x, y, z, R])
+        for _ in range(_MAX_ENDPOINT_TRIES):
+            xs = _mround((0.02 + 0.17 * g.random()) * M)
+            xe = _mround((0.98 - 0.17 * g.random()) * M)
+            ys = _mround((0.02 + 0.17 * g.random()) * M)
+            ye = _mround((0.98 - 0.17 * g.random()) * M)
+            ok = True
+            for px, py in ((xs, ys), (xe, ye)):
+                d = np.hypot(threats[:, 0] - px, threats[:, 1] - py)
+                if np.any(d < threats[:, 3] + drone + danger):
+                    ok = False
+                    break
+            if ok:
+                return threats, np.array([xs, ys, START_Z]), np.array([xe, ye, START_Z]), redraw
+    msg = "could not place start and goal outside every danger zone"
+    raise RuntimeError(msg)
+
+
+def _terrain_path(t: int) -> Path:
+    return cache_dir() / f"terrain_{t:02d}.npy"
+
+
+def _meta_path(i: int) -> Path:
+    return cache_dir() / f"instance_{i:02d}.json"
+
+
+def _atomic_write_bytes(path: Path, write: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        write(fh)
+    os.replace(tmp, path)
+
+
+def _terrain(t: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """Terrain ``t`` from the cache, generating (and caching) it if missing."""
+    g, r0, rr = _terrain_params(t)
+    prov = {"suite_version": SUITE_VERSION, "terrain": t, "generator": "mcclure", "n": TERRAIN_ITERATIONS,
+            "mesh_size": MAP_SIZE, "h0": H0, "r0": r0, "rr": rr, "master_seed": MASTER_SEED}
+    path = _terrain_path(t)
+    if path.exists():
+        try:
+            H = np.load(path, allow_pickle=False)
+            if H.shape == (MAP_SIZE, MAP_SIZE) and H.dtype == np.float64:
+                return H, prov
+        except (OSError, ValueError):
+            pass  # corrupted cache entry: regenerate
+    H = generate_terrain(TERRAIN_ITERATIONS, MAP_SIZE, H0, r0, rr, rng=g)
+    _atomic_write_bytes(path, lambda fh: np.save(fh, H))
+    return H, prov
+
+
+def _build_instance(i: int, H: np.ndarray, terrain_prov: dict[str, Any]) -> Instance:
+    t, which = divmod(i, 2)
+    k = THREATS[which]
+    g = as_generator(_terrain_seeds(t)[1 + which])
+    threats, start, goal, redraws = _make_threats(H, k, g)
+    prov = dict(terrain_prov, index=i, n_threats=k, threat_redraws=redraws)
+    return Instance(H=H, threats=threats, start=start, goal=goal, id=instance_id(i), provenance=prov)
+
+
+def load_instance(ref: int | str) -> Instance:
+    """Instance ``ref`` (0..55 or ``"uav56-v1/07"``), generated on first use and cached.
+
+    Example:
+        >>> inst = load_instance("uav56-v1/07")
+        >>> inst.n_threats
+        30
+    """
+    i = parse_instance_ref(ref)
+    H, prov = _terrain(i // 2)
+    mp = _meta_path(i)
+    if mp.exists():
+        try:
+            meta = json.loads(mp.read_text())
+            return Instance.from_metadata(H, meta)
+        except (OSError, ValueError, KeyError, InvalidInstanceError):
+            pass  # stale or corrupted: rebuild below
+    inst = _build_instance(i, H, prov)
+    data = json.dumps(inst.metadata()).encode()
+    _atomic_write_bytes(mp, lambda fh: fh.write(data))
+    return inst
+
+
+def _warm_terrain(t: int) -> int:
+    load_instance(2 * t)
+    load_instance(2 * t + 1)
+    return t
+
+
+def generate_suite(workers: int | None = None, progress: bool = False) -> None:
+    """Generate (or verify the cache of) all 56 instances, in parallel over terrains."""
+    todo = [t for t in range(N_TERRAINS)
+            if not (_terrain_path(t).exists() and _meta_path(2 * t).exists() and _meta_path(2 * t + 1).exists())]
+    if not todo:
+        return
+    workers = workers or min(len(todo), os.cpu_count() or 1)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="terrains", unit="terrain")
+    if workers <= 1:
+        for t in todo:
+            _warm_terrain(t)
+            if bar:
+                bar.update()
+    else:
+        with ProcessPoolExecutor(workers) as ex:
+            for _ in ex.map(_warm_terrain, todo):
+                if bar:
+                    bar.update()
+    if bar:
+        bar.close()
+
+
+def load_suite(workers: int | None = None, progress: bool = False) -> list[Instance]:
+    """All 56 instances (generating missing ones first)."""
+    generate_suite(workers=workers, progress=progress)
+    return [load_instance(i) for i in range(N_INSTANCES)]
+
+
+def suite_table() -> list[dict[str, Any]]:
+    """One row per instance for listings (uses the cache; generates what is missing)."""
+    rows = []
+    for i in range(N_INSTANCES):
+        inst = load_instance(i)
+        p = inst.provenance
+        rows.append({
+            "id": inst.id, "terrain": i // 2, "threats": inst.n_threats,
+            "r0": round(p.get("r0", math.nan), 2), "rr": round(p.get("rr", math.nan), 2),
+            "H_min": round(float(inst.H.min()), 1), "H_max": round(float(inst.H.max()), 1),
+            "start": inst.start[:2].tolist(), "goal": inst.goal[:2].tolist(),
+        })
+    return rows
