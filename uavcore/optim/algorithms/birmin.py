@@ -1,0 +1,241 @@
+"""BIRMIN: globally-biased BIRECT with local searches.
+
+Follows DIRECTGO ``dBIRMIN.m`` (Paulavičius, Sergeyev, Kvasov & Žilinskas 2020, MIT) for
+behaviour:
+
+* the box is mapped to the unit cube; each rectangle has two sampling points on a
+  diagonal, at 1/3 and 2/3 (first: ``1/3`` and ``2/3`` of the cube);
+* a selected rectangle is bisected along its first longest side; each child inherits
+  one parent point and gets one new point (2 evaluations per division), so in the unit
+  cube the division side and the rectangle size depend only on the number ``t`` of
+  bisections the rectangle went through (its size group);
+* size ``Diam = round((2/3)·||side lengths||, 1e-12)``;
+* selection (``Find_po``): per size group the first min-cost rectangle; ``i_min`` is
+  the group minimising ``(f - f_gen + max(ep·|f_gen|, 1e-8)) / Diam``; with ``jj`` the
+  largest non-empty group, ``i_m = i_min - jj``; in the global phase
+  (``fMinNotImpr > 5·D`` and ``fMinNotImpr mod 5 != 0``) ``i_m -= floor(6·i_m/8)``;
+  if ``i_m > 1`` the candidates of groups ``jj..jj+i_m`` below the line through
+  ``(Diam(i_min), f)`` and ``(Diam(jj), f_min(jj))`` (+1e-8) are reduced to their convex
+  hull (collinear points kept), otherwise the group minima of those groups are taken;
+* after every iteration: "not improved" when the partition's best changed by less than
+  1 %; a local search (scipy ``trust-constr`` with bounds, capped at ``ls_max_evals``
+  evaluations, finite differences counted; a stand-in for ``fmincon``'s interior point)
+  runs from the partition's best point when it was not improved and the best value
+  differs by more than 1 % from the last local result; its result is not inserted into
+  the partition;
+* all new points of one iteration are evaluated as one batch through the evaluator.
+
+Deviation: the reference stops only after the iteration that exceeds ``maxevals``; here
+the evaluator truncates the last batch (or local search) at the budget exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.algorithms._direct import group_argmin, grow
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.local import LOCAL_METHODS, capped_local_search
+from uavcore.optim.registry import register
+
+__all__ = ["BIRMIN", "hull_points"]
+
+
+def hull_points(x: np.ndarray, y: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Indices of all points on the convex hull of ``(x, y)``, collinear ones included.
+
+    Points are rounded to ``tol`` first (as DIRECTGO's ``conhull``); duplicates of a hull
+    point are all returned.
+    """
+    xr = np.round(x / tol) * tol
+    yr = np.round(y / tol) * tol
+    pts = sorted(set(zip(xr.tolist(), yr.tolist())))
+    if len(pts) <= 2:
+        keep = set(pts)
+    else:
+        def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+            return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+        lower: list[tuple[float, float]] = []
+        for p in pts:
+            while len(lower) >= 2 and cross(lower[-2], lower[-1], p) < 0:
+                lower.pop()
+            lower.append(p)
+        upper: list[tuple[float, float]] = []
+        for p in reversed(pts):
+            while len(upper) >= 2 and cross(upper[-2], upper[-1], p) < 0:
+                upper.pop()
+            upper.append(p)
+        keep = set(lower) | set(upper)
+    return np.array([i for i, p in enumerate(zip(xr.tolist(), yr.tolist())) if p in keep], dtype=np.int64)
+
+
+@register("BIRMIN", family="DIRECT", batchable=True, deterministic=True,
+          reference="Paulavičius et al. 2020; DIRECTGO dBIRMIN.m (MIT); local search scipy trust-constr",
+          summary="globally-biased BIRECT (bisection, 2 diagonal points) with capped local searches")
+@dataclass(frozen=True, kw_only=True)
+class BIRMIN(Optimizer):
+    """BIRMIN (DIRECTGO): globally-biased bisection DIRECT plus local searches.
+
+    Attributes:
+        ep: global/local weight ``ep`` of the selection (1e-4).
+        ls_method: ``"trust-constr"`` (default, stands for ``fmincon`` interior point) or
+            ``"SLSQP"`` (Kůdela's SQP variant).
+        ls_max_evals: evaluation cap per local search (``MaxFunctionEvaluations`` = 3000).
+        ls_max_iter: iteration cap per local search (1000).
+        local_search: run the local phase at all (False gives globally-biased BIRECT).
+        max_level: deepest bisection count of one rectangle (guard; rectangles that deep are
+            not divided again).
+    """
+
+    ep: float = 1e-4
+    ls_method: str = "trust-constr"
+    ls_max_evals: int = 3000
+    ls_max_iter: int = 1000
+    local_search: bool = True
+    max_level: int = 2000
+
+    def _validate(self) -> None:
+        check_option(self.ep >= 0 and math.isfinite(self.ep), f"ep must be a finite value >= 0, got {self.ep}")
+        check_option(self.ls_method in LOCAL_METHODS,
+                     f"ls_method must be one of {LOCAL_METHODS}, got {self.ls_method!r}")
+        check_option(self.ls_max_evals >= 1, f"ls_max_evals must be >= 1, got {self.ls_max_evals}")
+        check_option(self.ls_max_iter >= 1, f"ls_max_iter must be >= 1, got {self.ls_max_iter}")
+        check_option(self.max_level >= 1, f"max_level must be >= 1, got {self.max_level}")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        return self.partition(problem, ev)[0]
+
+    def partition(self, problem: BoxProblem, ev: Evaluator) -> tuple[int, dict[str, np.ndarray]]:
+        """Run the method through ``ev``; return ``(iterations, partition)``.
+
+        The partition holds the unit-cube sampling points ``P1``, ``P2``, their costs
+        ``F1``, ``F2`` and the size groups ``G`` of the final rectangles, plus
+        ``n_local`` (local searches run) and ``local_evals``.
+        """
+        lo = np.asarray(problem.lower, dtype=np.float64)
+        hi = np.asarray(problem.upper, dtype=np.float64)
+        span = hi - lo
+        d = problem.dim
+        cap_max = ev.budget // 2 + 2
+        cap = min(cap_max, 4096)
+        P1 = np.empty((cap, d))
+        P2 = np.empty((cap, d))
+        F1 = np.empty(cap)
+        F2 = np.empty(cap)
+        G = np.empty(cap, dtype=np.int64)
+        P1[0] = 1.0 / 3.0
+        P2[0] = 2.0 / 3.0
+        f = ev(lo + np.vstack([P1[0], P2[0]]) * span)
+        F1[0], F2[0] = f
+        G[0] = 0
+        n = 1
+        FM = np.empty(cap)
+        FM[0] = min(F1[0], F2[0])
+        f_before = f_loc = f_gen = float(FM[0])
+        not_impr = 0
+        n_local = 0
+        local_evals = 0
+        diam: list[float] = []
+        it = 0
+
+        def diameter(t: int) -> float:
+            k, m = divmod(t, d)
+            s = (d - m) * 4.0 ** -k + m * 4.0 ** -(k + 1)
+            return round((2.0 / 3.0) * math.sqrt(s), 12)
+
+        while not ev.done:
+            it += 1
+            n_groups = int(G[:n].max()) + 1
+            while len(diam) < n_groups:
+                diam.append(diameter(len(diam)))
+            idx, val = group_argmin(FM, G, n, n_groups, False)
+            sel = self._select(idx, val, np.asarray(diam[:n_groups]), f_gen, not_impr, d)
+            sel = [r for r in sel if G[r] < self.max_level]
+            if not sel:
+                ev.converged()
+                break
+            m = len(sel)
+            need = n + m
+            if need > P1.shape[0]:
+                P1, P2, F1, F2, G, FM = (grow(a, need, cap_max) for a in (P1, P2, F1, F2, G, FM))
+            new_pts = np.empty((2 * m, d))
+            for q, r in enumerate(sel):
+                t = int(G[r])
+                ls = t % d
+                dl = 2.0 ** -(t // d + 1)
+                s = n + q  # right child (IR): keeps p2, gets a new p1
+                P1[s] = P1[r]
+                P2[s] = P2[r]
+                F2[s] = F2[r]
+                if P1[r, ls] < P2[r, ls]:
+                    P1[s, ls] = P1[r, ls] + dl
+                    P2[r, ls] = P2[r, ls] - dl
+                else:
+                    P1[s, ls] = P1[r, ls] - dl
+                    P2[r, ls] = P2[r, ls] + dl
+                G[r] = G[s] = t + 1
+                new_pts[2 * q] = P1[s]  # left child (IL = slot r) keeps p1, gets a new p2
+                new_pts[2 * q + 1] = P2[r]
+            fn = ev(lo + new_pts * span)
+            rows = np.asarray(sel, dtype=np.int64)
+            right = np.arange(n, n + m)
+            F1[right] = fn[0::2]
+            F2[rows] = fn[1::2]
+            n += m
+            FM[rows] = np.minimum(F1[rows], F2[rows])
+            FM[right] = np.minimum(F1[right], F2[right])
+            # Arewedone: improvement bookkeeping and local search
+            ib = int(np.argmin(FM[:n]))
+            minval = float(FM[ib])
+            if abs(minval - f_before) < 0.01 * abs(minval):
+                not_impr += 1
+            else:
+                not_impr = 0
+                f_before = minval
+            f_gen = min(minval, f_gen)
+            if (self.local_search and not ev.done and not_impr > 0
+                    and abs(f_gen - f_loc) > 0.01 * abs(f_gen)):
+                pmin = P1[ib] if F1[ib] < F2[ib] else P2[ib]
+                res = capped_local_search(ev, lo + pmin * span, lo, hi, method=self.ls_method,
+                                          max_evals=self.ls_max_evals, max_iter=self.ls_max_iter,
+                                          tol=1e-6, step_tol=1e-10)
+                n_local += 1
+                local_evals += res.nfev
+                f_loc = res.f
+                f_gen = min(f_gen, f_loc)
+        part = {"P1": P1[:n], "P2": P2[:n], "F1": F1[:n], "F2": F2[:n], "G": G[:n],
+                "n_local": np.array(n_local), "local_evals": np.array(local_evals)}
+        return it, part
+
+    def _select(self, idx: np.ndarray, val: np.ndarray, diam: np.ndarray, f_gen: float,
+                not_impr: int, d: int) -> list[int]:
+        """``Find_po``: the potentially optimal rectangles (indices into the partition)."""
+        nonempty = np.flatnonzero(idx >= 0)
+        jj = int(nonempty[0])
+        with np.errstate(invalid="ignore"):
+            ratio = (val - f_gen + max(self.ep * abs(f_gen), 1e-8)) / diam
+        ratio = np.where(idx >= 0, ratio, np.inf)
+        if not np.isfinite(ratio).any():  # every value infinite: divide the largest group
+            return [int(idx[jj])]
+        i_min = int(np.argmin(ratio))
+        i_m = i_min - jj
+        if not_impr > 5 * d and not_impr % 5 != 0:
+            i_m -= (6 * i_m) // 8
+        jl = i_m + jj
+        groups = [g for g in nonempty if g <= jl]
+        if i_m <= 1:
+            return [int(idx[g]) for g in groups]
+        a1, b1 = diam[i_min], val[i_min]
+        a2, b2 = diam[jj], val[jj]
+        slope = (b2 - b1) / (a2 - a1)
+        const = b1 - slope * a1
+        cand = [g for g in groups if val[g] <= slope * diam[g] + const + 1e-8 and math.isfinite(val[g])]
+        if not cand:
+            cand = [g for g in nonempty if math.isfinite(val[g])]
+        ca = np.asarray(cand, dtype=np.int64)
+        h = hull_points(diam[ca], val[ca])
+        return [int(idx[g]) for g in ca[h]]

@@ -1,0 +1,123 @@
+"""Evaluation-capped scipy local searches (the stand-ins for MATLAB's ``fmincon``).
+
+BIRMIN's local phase and EBOwithCMAR's LS2 call ``fmincon`` in the reference code and add
+its ``output.funcCount`` (finite-difference calls included) to the evaluation count.
+scipy's ``trust-constr`` and ``SLSQP`` have no evaluation cap and report ``nfev`` without
+the finite-difference calls when a numerical gradient is used, so :func:`capped_local_search`
+wraps the objective itself:
+
+* every call goes through :meth:`uavcore.optim.base.Evaluator.scalar`, i.e. it is counted
+  in the run's ``nfev`` and raises :class:`~uavcore.optim.base.BudgetExhausted` once the
+  run's budget (or another stop criterion) is spent;
+* a per-search cap ``max_evals`` (``fmincon``'s ``MaxFunctionEvaluations``) is enforced by
+  the wrapper, which stops scipy by raising a private exception;
+* the best point seen by the wrapper is returned, whichever way the search ended (scipy
+  gives no result when it is interrupted).
+
+Points are clipped into the box before evaluation (both methods may step a hair outside
+while estimating derivatives); non-finite costs are handed to scipy as ``1e300`` (a
+finite stand-in, since both methods fail on ``inf``), while the evaluator records the
+true value.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import Bounds, minimize
+
+from uavcore.errors import InvalidOptionError
+from uavcore.optim.base import BudgetExhausted, Evaluator
+
+__all__ = ["LocalResult", "capped_local_search", "LOCAL_METHODS"]
+
+LOCAL_METHODS = ("trust-constr", "SLSQP")
+"""The bounded scipy methods supported by :func:`capped_local_search`."""
+
+_BIG = 1e300
+
+
+class _CapReached(Exception):  # noqa: N818 - control flow
+    """Raised inside the wrapped objective when the per-search cap is reached."""
+
+
+@dataclass(frozen=True)
+class LocalResult:
+    """Outcome of one capped local search.
+
+    Attributes:
+        x: best point evaluated by the search (``x0`` if nothing was evaluated).
+        f: its cost (``inf`` if nothing was evaluated).
+        nfev: evaluations used by this search, finite-difference calls included.
+        stopped: ``"converged"`` (scipy finished), ``"cap"`` (``max_evals`` reached) or
+            ``"budget"`` (the run's budget / stop criteria ended it).
+    """
+
+    x: np.ndarray
+    f: float
+    nfev: int
+    stopped: str
+
+
+def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
+                        method: str = "trust-constr", max_evals: int = 3000, max_iter: int = 1000,
+                        tol: float = 1e-6, step_tol: float = 1e-10) -> LocalResult:
+    """Run a bounded scipy local search from ``x0`` with every evaluation counted by ``ev``.
+
+    Args:
+        ev: the run's evaluator (all calls go through :meth:`Evaluator.scalar`).
+        x0: start point (clipped into the box).
+        lower, upper: box bounds.
+        method: ``"trust-constr"`` (interior-point-like; BIRMIN's ``fmincon`` default) or
+            ``"SLSQP"`` (EBOwithCMAR's ``fmincon`` SQP).
+        max_evals: per-search cap on evaluations (finite differences included).
+        max_iter: scipy iteration limit (``MaxIterations``).
+        tol: optimality / function tolerance (``OptimalityTolerance``; SLSQP ``ftol``).
+        step_tol: step tolerance (``StepTolerance``; trust-constr ``xtol``).
+
+    Returns:
+        A :class:`LocalResult`; the run's best point is tracked by ``ev`` as usual.
+
+    Raises:
+        InvalidOptionError: unknown ``method`` or non-positive ``max_evals``.
+    """
+    if method not in LOCAL_METHODS:
+        msg = f"local search method must be one of {LOCAL_METHODS}, got {method!r}"
+        raise InvalidOptionError(msg)
+    if max_evals < 1:
+        msg = f"max_evals must be >= 1, got {max_evals}"
+        raise InvalidOptionError(msg)
+    lo = np.asarray(lower, dtype=np.float64)
+    hi = np.asarray(upper, dtype=np.float64)
+    x_start = np.clip(np.asarray(x0, dtype=np.float64), lo, hi)
+    state = {"n": 0, "f": math.inf, "x": x_start.copy()}
+
+    def fun(x: np.ndarray) -> float:
+        if state["n"] >= max_evals:
+            raise _CapReached
+        xc = np.clip(np.asarray(x, dtype=np.float64), lo, hi)
+        f = ev.scalar(xc)  # raises BudgetExhausted when the run must stop
+        state["n"] += 1
+        if f < state["f"]:
+            state["f"] = f
+            state["x"] = xc.copy()
+        return f if math.isfinite(f) else _BIG
+
+    stopped = "converged"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if method == "trust-constr":
+                minimize(fun, x_start, method="trust-constr", bounds=Bounds(lo, hi),
+                         options={"maxiter": max_iter, "gtol": tol, "xtol": step_tol, "verbose": 0})
+            else:
+                minimize(fun, x_start, method="SLSQP", bounds=list(zip(lo, hi)),
+                         options={"maxiter": max_iter, "ftol": tol})
+    except _CapReached:
+        stopped = "cap"
+    except BudgetExhausted:
+        stopped = "budget"
+    return LocalResult(x=state["x"], f=float(state["f"]), nfev=int(state["n"]), stopped=stopped)
