@@ -1,0 +1,35 @@
+"""Run records in MCAP, in rosbag2's conventions (SPEC §5, §6.4).
+
+One record format for sweeps and the planner node: each run (configuration, result, cost
+breakdown, convergence history, best path) is one chunk of a ``ros2``-profile MCAP file
+holding a ``std_msgs/String`` JSON record, a ``nav_msgs/Path`` (frame ``map``) and a
+``diagnostic_msgs/DiagnosticArray`` summary; a ``metadata.yaml`` beside the files makes the
+folder a rosbag2 bag. Written and read without ROS running (CDR by ``rosbags``, container by
+``mcap``); :func:`read_runs` recovers every complete run of a file whose writer was killed.
+
+Example:
+    >>> from uavcore.records import RecordWriter, RunRecord, read_runs  # doctest: +SKIP
+    >>> with RecordWriter("out/bag") as w:                                # doctest: +SKIP
+    ...     w.write_run(RunRecord.from_result(problem, result, source="node"))
+    >>> runs = read_runs("out/bag")                                      # doctest: +SKIP
+"""
+
+from uavcore.records.bag import BagWriter, iter_messages, write_metadata_yaml
+from uavcore.records.io import RecordWriter, decode_path, iter_runs, path_message, read_runs, record_files
+from uavcore.records.record import (
+    FORMAT,
+    TOPIC_COST,
+    TOPIC_PATH,
+    TOPIC_RUN,
+    TYPE_COST,
+    TYPE_PATH,
+    TYPE_RUN,
+    RunRecord,
+    package_versions,
+)
+
+__all__ = [
+    "FORMAT", "TOPIC_COST", "TOPIC_PATH", "TOPIC_RUN", "TYPE_COST", "TYPE_PATH", "TYPE_RUN",
+    "BagWriter", "RecordWriter", "RunRecord", "decode_path", "iter_messages", "iter_runs", "package_versions",
+    "path_message", "read_runs", "record_files", "write_metadata_yaml",
+]

@@ -1,0 +1,204 @@
+"""Write and read run records: :class:`RecordWriter` and :func:`read_runs`."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from uavcore.records import rosmsg
+from uavcore.records.bag import BagWriter, iter_messages
+from uavcore.records.record import (
+    TOPIC_COST,
+    TOPIC_PATH,
+    TOPIC_RUN,
+    TYPE_COST,
+    TYPE_PATH,
+    TYPE_RUN,
+    RunRecord,
+)
+
+__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path"]
+
+
+def _next_file(folder: Path) -> Path:
+    """``folder/<folder name>_<k>.mcap`` with the next free k (rosbag2's naming)."""
+    used = [int(m.group(1)) for p in folder.glob("*.mcap") if (m := re.search(r"_(\d+)\.mcap$", p.name))]
+    k = max(used, default=-1) + 1
+    while True:
+        p = folder / f"{folder.name}_{k}.mcap"
+        if not p.exists():
+            return p
+        k += 1
+
+
+def _stamp(ns: int) -> Any:
+    T = rosmsg.typestore().types
+    return T["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def path_message(run: RunRecord, stamp_ns: int) -> Any:
+    """The ``nav_msgs/Path`` of ``run``'s best path (frame ``map``, poses heading along the path)."""
+    import math
+
+    T = rosmsg.typestore().types
+    header = T["std_msgs/msg/Header"](stamp=_stamp(stamp_ns), frame_id="map")
+    P = run.map_path()
+    poses = []
+    for i, (x, y, z) in enumerate(P):
+        j = i + 1 if i + 1 < len(P) else i
+        k = i if i + 1 < len(P) else max(i - 1, 0)
+        yaw = math.atan2(P[j, 1] - P[k, 1], P[j, 0] - P[k, 0]) if len(P) > 1 else 0.0
+        q = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+        pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z)),
+                                           orientation=q)
+        poses.append(T["geometry_msgs/msg/PoseStamped"](header=header, pose=pose))
+    return T["nav_msgs/msg/Path"](header=header, poses=poses)
+
+
+def decode_path(msg: Any) -> list[tuple[float, float, float]]:
+    """``(x, y, z)`` of the poses of a decoded ``nav_msgs/Path`` (any decoder's objects)."""
+    return [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+
+
+def _cost_message(run: RunRecord, stamp_ns: int) -> Any:
+    T = rosmsg.typestore().types
+    header = T["std_msgs/msg/Header"](stamp=_stamp(stamp_ns), frame_id="map")
+    level = 0 if run.ok and run.feasible else (1 if run.ok else 2)
+    message = ("feasible path" if run.feasible else "best path crosses a threat") if run.ok else (run.error or "failed")
+    status = T["diagnostic_msgs/msg/DiagnosticStatus"](
+        level=level, name=f"uavcore/{run.source}", message=message,
+        hardware_id=run.run_id,
+        values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=v) for k, v in run.summary_keyvalues()])
+    return T["diagnostic_msgs/msg/DiagnosticArray"](header=header, status=[status])
+
+
+class RecordWriter:
+    """Append run records to a new rosbag2-style MCAP file, one chunk per run.
+
+    Args:
+        path: a folder (a bag directory: the file is ``<folder>/<folder name>_<k>.mcap`` with
+            the next free ``k``, so re-opening a folder never touches earlier files) or a file
+            name ending in ``.mcap`` (which must not exist). ``metadata.yaml`` is kept up to date
+            beside the file.
+        metadata: string key/values stored in the file (an MCAP metadata record named
+            ``uavcore`` at the start, and the rosbag2 metadata's ``custom_data``).
+        compression: chunk compression, ``"zstd"`` (default), ``"lz4"`` or ``"none"``.
+
+    Thread-safe: :meth:`write_run` may be called from several threads (e.g. a node's
+    planning thread and its executor).
+
+    Example:
+        >>> import tempfile, uavcore
+        >>> from uavcore.records import RecordWriter, RunRecord, read_runs
+        >>> prob = uavcore.Problem(uavcore.load_instance(0), 5)
+        >>> res = uavcore.minimize(prob, "RS", budget=200, seed=1)
+        >>> d = tempfile.mkdtemp()
+        >>> with RecordWriter(d) as w:
+        ...     w.write_run(RunRecord.from_result(prob, res, source="node"))
+        >>> read_runs(d)[0].nfev
+        200
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, metadata: dict[str, Any] | None = None,
+                 compression: str = "zstd") -> None:
+        p = Path(path)
+        if p.suffix == ".mcap":
+            file = p
+        else:
+            if p.exists() and not p.is_dir():
+                msg = f"record path {p} exists and is not a folder"
+                raise NotADirectoryError(msg)
+            p.mkdir(parents=True, exist_ok=True)
+            file = _next_file(p)
+        meta = {str(k): v if isinstance(v, str) else json.dumps(v) for k, v in (metadata or {}).items()}
+        self._bag = BagWriter(file, compression=compression, custom_data=meta)
+        self.path = self._bag.path
+        self._lock = threading.Lock()
+        self._last_ns = 0
+        self.count = 0
+        self._bag.add_topic(TOPIC_PATH, TYPE_PATH)
+        self._bag.add_topic(TOPIC_COST, TYPE_COST)
+        self._bag.add_topic(TOPIC_RUN, TYPE_RUN)
+        self._bag._writer.add_metadata("uavcore", {"format": "uavcore.run/1", **meta})
+        self._bag.flush()
+
+    def write_run(self, run: RunRecord) -> None:
+        """Write one run (path, cost, JSON record) and flush it as its own chunk."""
+        if not isinstance(run, RunRecord):
+            msg = f"write_run expects a RunRecord, got {type(run).__name__}"
+            raise TypeError(msg)
+        text = run.to_json()
+        with self._lock:
+            t = max(time.time_ns(), self._last_ns + 1)
+            self._last_ns = t
+            self._bag.write(TOPIC_PATH, path_message(run, t), t)
+            self._bag.write(TOPIC_COST, _cost_message(run, t), t)
+            self._bag.write(TOPIC_RUN, rosmsg.typestore().types[TYPE_RUN](data=text), t)
+            self._bag.flush()
+            self.count += 1
+
+    def close(self) -> None:
+        """Finish the file (summary, rosbag2 metadata record, ``metadata.yaml``)."""
+        with self._lock:
+            self._bag.close()
+
+    def __enter__(self) -> RecordWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def record_files(path_or_dir: str | os.PathLike[str]) -> list[Path]:
+    """The ``.mcap`` files of a file or folder (recursively, sorted)."""
+    p = Path(path_or_dir)
+    if p.is_file():
+        return [p]
+    if p.is_dir():
+        return sorted(q for q in p.rglob("*.mcap") if q.is_file())
+    msg = f"record path {p} does not exist"
+    raise FileNotFoundError(msg)
+
+
+def iter_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = None) -> Iterator[RunRecord]:
+    """Run records of a file or folder, file by file, in write order.
+
+    Messages are decoded with ``mcap_ros2``'s dynamic CDR decoder from the schemas stored in
+    the file (so nothing but the file is needed). Truncated files yield their complete runs;
+    the reason they end early is appended to ``errors``. Other topics (e.g. a node's own
+    recordings in the same bag) are ignored.
+    """
+    from mcap.records import Schema
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    for f in record_files(path_or_dir):
+        decoders: dict[str, Any] = {}
+        for m in iter_messages(f, errors):
+            if m.topic != TOPIC_RUN or m.type != TYPE_RUN:
+                continue
+            dec = decoders.get(m.schema)
+            if dec is None:
+                dec = factory.decoder_for("cdr", Schema(id=1, name=m.type, encoding="ros2msg", data=m.schema.encode()))
+                decoders[m.schema] = dec
+            try:
+                yield RunRecord.from_json(dec(m.data).data)
+            except (ValueError, TypeError, KeyError) as exc:
+                if errors is not None:
+                    errors.append(f"{f}: skipped an unreadable run record at {m.log_time}: {exc}")
+
+
+def read_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = None) -> list[RunRecord]:
+    """All run records of an ``.mcap`` file or of every ``.mcap`` file under a folder.
+
+    Args:
+        path_or_dir: a record file or a folder (searched recursively).
+        errors: optional list that receives a line per truncated file or unreadable record.
+    """
+    return list(iter_runs(path_or_dir, errors))

@@ -1,0 +1,297 @@
+"""The run record: one optimizer run (sweep or planner-node request) and its MCAP encoding.
+
+Each run is three messages with the **same** ``log_time`` (unique and increasing per file),
+written together and flushed as one chunk:
+
+==========================  ============================  ===========================================
+topic                       type                          content
+==========================  ============================  ===========================================
+``/uavcore/run/path``       ``nav_msgs/msg/Path``         best path, frame ``map`` (metres, ENU)
+``/uavcore/run/cost``       ``diagnostic_msgs/msg/        total, F1-F4, feasible, nfev, ... as
+                            DiagnosticArray``             KeyValues (what Foxglove/RViz users read)
+``/uavcore/run``            ``std_msgs/msg/String``       the full record as JSON (authoritative)
+==========================  ============================  ===========================================
+
+The JSON message is written last: a run is complete when it is present. Non-finite floats are
+written as the strings ``"inf"``, ``"-inf"``, ``"nan"`` so the JSON stays standard.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import platform
+import time
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from uavcore.model.problem import TERM_NAMES
+from uavcore.optim.base import OptimizeResult
+
+__all__ = [
+    "FORMAT",
+    "TOPIC_RUN",
+    "TOPIC_PATH",
+    "TOPIC_COST",
+    "TYPE_RUN",
+    "TYPE_PATH",
+    "TYPE_COST",
+    "RunRecord",
+    "package_versions",
+]
+
+FORMAT = "uavcore.run/1"
+"""Identifier (and version) of the JSON record layout."""
+
+TOPIC_RUN, TYPE_RUN = "/uavcore/run", "std_msgs/msg/String"
+TOPIC_PATH, TYPE_PATH = "/uavcore/run/path", "nav_msgs/msg/Path"
+TOPIC_COST, TYPE_COST = "/uavcore/run/cost", "diagnostic_msgs/msg/DiagnosticArray"
+
+
+@functools.lru_cache(maxsize=1)
+def package_versions() -> dict[str, str]:
+    """Versions of the packages that determine a run's result."""
+    from importlib import metadata
+
+    import uavcore
+
+    out = {"uavcore": uavcore.__version__, "python": platform.python_version()}
+    for pkg in ("numpy", "numba", "scipy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:  # pragma: no cover - all are dependencies
+            out[pkg] = "?"
+    return out
+
+
+def _clean(v: Any) -> Any:
+    """JSON-safe copy: numpy -> Python, non-finite floats -> "inf"/"-inf"/"nan"."""
+    if isinstance(v, dict):
+        return {str(k): _clean(u) for k, u in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(u) for u in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        if math.isfinite(f):
+            return f
+        return "nan" if math.isnan(f) else ("inf" if f > 0 else "-inf")
+    return v
+
+
+def _arr(v: Any, cols: int) -> np.ndarray:
+    a = np.asarray(v if v is not None else [], dtype=np.float64)
+    return a.reshape(-1, cols) if cols else a.ravel()
+
+
+@dataclass
+class RunRecord:
+    """One optimizer run as recorded (configuration, result, history, best path).
+
+    Configuration:
+        run_id: unique key of the run (sweeps: ``"OPT|instance|DVn|Bb|rK"``; the node: a
+            request id). Resumed sweeps skip run ids that are already recorded.
+        source: ``"sweep"``, ``"node"`` (or another producer's name).
+        instance_id, instance_digest: the instance's stable id and content SHA-256.
+        n_waypoints: DV; ``dim = 3 * n_waypoints``.
+        budget: evaluation budget; base_budget: the study's B (``budget = 3 * DV * B``) if any.
+        optimizer, options, seed: what ran (``seed`` as passed to ``uavcore.minimize``).
+        time_limit: per-run wall-time cap in seconds, if any.
+        model: the cost model options (``ModelOptions.to_dict()``).
+        config: free-form extras (sweep: repeat, master seed; node: the request).
+        versions: package versions (:func:`package_versions`).
+    Result:
+        status: ``"ok"`` or ``"failed"`` (then ``error`` says why and the result fields are empty).
+        f, breakdown (``[F1, F2, F3, F4]`` unweighted), feasible, nfev, evals_at_best, nit,
+        stop_reason, wall_time, kernel_time: as in :class:`uavcore.OptimizeResult`.
+        x: best decision vector; history: ``(k, 2)`` of ``(nfev, best f)``.
+        path: ``(n + 2, 3)`` best path in model coordinates (cells, absolute altitude).
+        resolution, origin: metres per cell and the map-frame position of cell coordinate
+            ``(0, 0)``; the ``nav_msgs/Path`` is ``origin + resolution * (x, y)``, ``z``.
+        created_ns: wall-clock time the record was made (ns since the epoch).
+    """
+
+    run_id: str
+    source: str
+    instance_id: str
+    instance_digest: str
+    n_waypoints: int
+    budget: int
+    optimizer: str
+    options: dict[str, Any] = field(default_factory=dict)
+    seed: int | str | None = None
+    base_budget: int | None = None
+    time_limit: float | None = None
+    model: dict[str, Any] = field(default_factory=dict)
+    config: dict[str, Any] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
+    status: str = "ok"
+    error: str | None = None
+    f: float = math.inf
+    breakdown: list[float] | None = None
+    feasible: bool = False
+    nfev: int = 0
+    evals_at_best: int = 0
+    nit: int = 0
+    stop_reason: str = ""
+    wall_time: float = 0.0
+    kernel_time: float = 0.0
+    x: np.ndarray = field(default_factory=lambda: np.empty(0))
+    history: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+    path: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    resolution: float = 1.0
+    origin: tuple[float, float] = (0.0, 0.0)
+    created_ns: int = field(default_factory=time.time_ns)
+
+    def __post_init__(self) -> None:
+        if self.status not in ("ok", "failed"):
+            msg = f"RunRecord.status must be 'ok' or 'failed', got {self.status!r}"
+            raise ValueError(msg)
+        self.x = _arr(self.x, 0)
+        self.history = _arr(self.history, 2)
+        self.path = _arr(self.path, 3)
+        self.f = float(self.f)
+        if self.breakdown is not None:
+            self.breakdown = [float(b) for b in self.breakdown]
+        self.origin = (float(self.origin[0]), float(self.origin[1]))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_result(cls, problem: Any, result: OptimizeResult, *, config: dict[str, Any] | None = None,
+                    source: str = "sweep", run_id: str | None = None, base_budget: int | None = None,
+                    time_limit: float | None = None, origin: tuple[float, float] = (0.0, 0.0)) -> RunRecord:
+        """The record of ``result``, a run of ``uavcore.minimize`` on ``problem`` (a :class:`uavcore.Problem`).
+
+        Args:
+            problem: the problem that was optimised (its instance, DV and model options are recorded).
+            result: the optimizer's result.
+            config: free-form JSON-able extras (e.g. the node's request).
+            source: who produced the run (``"sweep"`` or ``"node"``).
+            run_id: unique key; default ``"<source>-<created_ns>"``.
+            base_budget: the study's B, when ``budget = 3 * DV * B``.
+            time_limit: the wall-time cap the run had, if any.
+            origin: map-frame position (metres) of cell coordinate ``(0, 0)``.
+        """
+        inst = problem.instance
+        created = time.time_ns()
+        x = np.asarray(result.x, dtype=np.float64)
+        path = problem.decode(x) if x.size == problem.dim and np.all(np.isfinite(x)) else np.empty((0, 3))
+        return cls(
+            run_id=run_id or f"{source}-{created}", source=source, instance_id=inst.id,
+            instance_digest=_digest(inst), n_waypoints=problem.n_waypoints, budget=int(result.budget),
+            optimizer=result.optimizer, options=dict(result.options), seed=result.seed, base_budget=base_budget,
+            time_limit=time_limit, model=problem.options.to_dict(), config=dict(config or {}),
+            versions=package_versions(), status="ok", error=None, f=result.f,
+            breakdown=None if result.breakdown is None else [float(b) for b in result.breakdown],
+            feasible=result.feasible, nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
+            nit=int(result.nit), stop_reason=result.stop_reason.value, wall_time=float(result.wall_time),
+            kernel_time=float(result.kernel_time), x=x, history=result.history, path=path,
+            resolution=float(inst.resolution), origin=origin, created_ns=created,
+        )
+
+    @classmethod
+    def failed(cls, *, run_id: str, source: str, error: str, instance_id: str, n_waypoints: int, budget: int,
+               optimizer: str, **kw: Any) -> RunRecord:
+        """The record of a run that raised ``error`` (the sweep records it and goes on)."""
+        kw.setdefault("versions", package_versions())
+        return cls(run_id=run_id, source=source, status="failed", error=error, instance_id=instance_id,
+                   instance_digest=kw.pop("instance_digest", ""), n_waypoints=n_waypoints, budget=budget,
+                   optimizer=optimizer, **kw)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def ok(self) -> bool:
+        """True for a run that finished (``status == "ok"``)."""
+        return self.status == "ok"
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the decision vector (3 DV)."""
+        return 3 * self.n_waypoints
+
+    def map_path(self) -> np.ndarray:
+        """The best path in the ``map`` frame (metres): ``origin + resolution * (x, y)``, absolute ``z``."""
+        P = self.path.copy()
+        if len(P):
+            P[:, 0] = self.origin[0] + self.resolution * P[:, 0]
+            P[:, 1] = self.origin[1] + self.resolution * P[:, 1]
+        return P
+
+    # ------------------------------------------------------------------ JSON
+    def to_json_dict(self) -> dict[str, Any]:
+        """The JSON object stored in the ``/uavcore/run`` message."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d = {"format": FORMAT, **d}
+        return _clean(d)
+
+    def to_json(self) -> str:
+        """Compact standard JSON (no NaN/Infinity literals)."""
+        return json.dumps(self.to_json_dict(), separators=(",", ":"), allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str | dict[str, Any]) -> RunRecord:
+        """Inverse of :meth:`to_json` (unknown keys of newer minor versions are ignored)."""
+        d = json.loads(text) if isinstance(text, str) else dict(text)
+        fmt = d.pop("format", None)
+        if fmt is None or not str(fmt).startswith("uavcore.run/"):
+            msg = f"not a uavcore run record (format {fmt!r})"
+            raise ValueError(msg)
+        names = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in d.items() if k in names}
+        for k in ("f", "wall_time", "kernel_time", "resolution"):
+            if k in kw and kw[k] is not None:
+                kw[k] = float(kw[k])
+        if kw.get("time_limit") is not None:
+            kw["time_limit"] = float(kw["time_limit"])
+        if kw.get("origin") is not None:
+            kw["origin"] = tuple(kw["origin"])
+        return cls(**kw)
+
+    def summary_keyvalues(self) -> list[tuple[str, str]]:
+        """The ``(key, value)`` pairs of the ``/uavcore/run/cost`` DiagnosticStatus."""
+        kv = [("run_id", self.run_id), ("status", self.status), ("total", repr(self.f)),
+              ("feasible", str(self.feasible).lower())]
+        if self.breakdown is not None:
+            kv += [(name, repr(v)) for name, v in zip(TERM_NAMES, self.breakdown)]
+        kv += [("nfev", str(self.nfev)), ("budget", str(self.budget)), ("evals_at_best", str(self.evals_at_best)),
+               ("planning_time", f"{self.wall_time:.6f}"), ("stop_reason", self.stop_reason),
+               ("optimizer", self.optimizer), ("seed", str(self.seed)), ("instance", self.instance_id),
+               ("waypoints", str(self.n_waypoints)), ("source", self.source)]
+        if self.error:
+            kv.append(("error", self.error))
+        return kv
+
+    def same_result(self, other: RunRecord, *, rtol: float = 0.0, atol: float = 0.0) -> bool:
+        """True when both records hold the same best cost, breakdown, nfev and path (within tolerances)."""
+        if self.status != other.status or self.nfev != other.nfev or self.path.shape != other.path.shape:
+            return False
+        if not np.allclose(self.path, other.path, rtol=rtol, atol=atol, equal_nan=True):
+            return False
+        return bool(np.isclose(self.f, other.f, rtol=rtol, atol=atol) or self.f == other.f)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dict of the fields (arrays kept as numpy)."""
+        return asdict(self)
+
+
+_DIGESTS: dict[int, tuple[Any, str]] = {}
+
+
+def _digest(inst: Any) -> str:
+    """``inst.digest()``, memoised per live instance object (hashing a 900x900 map costs ~10 ms)."""
+    hit = _DIGESTS.get(id(inst))
+    if hit is not None and hit[0] is inst:
+        return hit[1]
+    d = inst.digest()
+    if len(_DIGESTS) >= 4:  # instances hold their heightmap: keep few alive
+        _DIGESTS.clear()
+    _DIGESTS[id(inst)] = (inst, d)
+    return d
