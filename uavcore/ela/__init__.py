@@ -1,0 +1,1 @@
+"""Exploratory landscape analysis (ELA) of the UAV suite versus BBOB and CEC (SPEC §5)."""
