@@ -280,14 +280,18 @@ class Evaluator:
         return float(self(np.asarray(x, dtype=np.float64)[None, :])[0])
 
     def _account(self, X: np.ndarray, f: np.ndarray) -> None:
-        i = int(np.argmin(f)) if len(f) else 0
         n0 = self.nfev
         self.nfev += len(f)
-        if len(f) and f[i] < self.best_f:
+        if len(f) and float(np.min(f)) < self.best_f:
+            # every new record inside the batch goes into the history, at its own row
+            prev = np.concatenate(([self.best_f], np.minimum.accumulate(f)[:-1]))
+            rec = np.flatnonzero(f < np.minimum(prev, self.best_f))
+            for i in rec:
+                self._history.append((n0 + int(i) + 1, float(f[i])))
+            i = int(rec[-1])
             self.best_f = float(f[i])
             self.best_x = X[i].copy()
             self.evals_at_best = n0 + i + 1
-            self._history.append((self.evals_at_best, self.best_f))
         if self.callback is not None:
             now = time.perf_counter()
             if now - self._last_cb >= self.callback_interval and self.best_x is not None:

@@ -1,0 +1,122 @@
+"""L-SHADE (Tanabe & Fukunaga 2014) as run in the study (the MATLAB code in Kůdela's ``alg_LSHADE.m``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import (
+    Archive,
+    SuccessMemory,
+    binomial_crossover,
+    draw_r1r2,
+    lpsr_linear,
+    midpoint_repair,
+    pbest_indices,
+    sample_cauchy_f,
+    sample_normal_cr,
+    uniform_population,
+)
+from uavcore.optim.registry import register
+
+_PRESETS = {
+    # (memory_size, archive_rate, ties_replace)
+    "matlab": (5, 1.4, False),
+    "paper": (6, 2.6, True),
+}
+
+
+@register("LSHADE", family="DE", batchable=True,
+          reference="Tanabe & Fukunaga 2014 (CEC2014); MATLAB L-SHADE in Kůdela alg_LSHADE.m (H 5, arc 1.4)",
+          summary="success-history adaptive DE with linear population-size reduction")
+@dataclass(frozen=True, kw_only=True)
+class LSHADE(Optimizer):
+    """L-SHADE: current-to-pbest/1 with archive, success-history memories and linear LPSR.
+
+    ``NP0 = pop_factor * D`` shrinks linearly to ``min_pop_size`` (the worst are removed and
+    the archive capacity becomes ``round(archive_rate * NP)``). ``CR ~ N(M_CR, 0.1)``
+    (terminal ``M_CR = -1`` gives 0), ``F ~ Cauchy(M_F, 0.1)`` resampled while ``<= 0`` and
+    truncated at 1; midpoint repair; binomial crossover; weighted-Lehmer memory updates
+    for F and CR.
+
+    ``preset="matlab"`` (default) is the MATLAB code the study ran: ``H = 5``, archive rate
+    1.4, ties keep the parent. ``preset="paper"`` is the paper / C++ reference: ``H = 6``,
+    archive rate 2.6, a tie replaces the parent (without counting as a success). The
+    individual fields override the preset when given.
+
+    Attributes:
+        preset: ``"matlab"`` or ``"paper"``.
+        pop_factor: ``NP0 = pop_factor * D`` (18).
+        min_pop_size: final population size (4).
+        p_best_rate: p of current-to-pbest (0.11; at least 2 candidates).
+        memory_size: H (``None``: from the preset).
+        archive_rate: archive capacity / NP (``None``: from the preset).
+        ties_replace: a child equal to its parent replaces it (``None``: from the preset).
+    """
+
+    preset: str = "matlab"
+    pop_factor: int = 18
+    min_pop_size: int = 4
+    p_best_rate: float = 0.11
+    memory_size: int | None = None
+    archive_rate: float | None = None
+    ties_replace: bool | None = None
+
+    def _validate(self) -> None:
+        check_option(self.preset in _PRESETS,
+                     f"LSHADE: preset must be one of {', '.join(sorted(_PRESETS))}, got {self.preset!r}")
+        check_option(self.pop_factor >= 1, f"LSHADE: pop_factor must be >= 1, got {self.pop_factor}")
+        check_option(self.min_pop_size >= 4, f"LSHADE: min_pop_size must be >= 4, got {self.min_pop_size}")
+        check_option(0.0 <= self.p_best_rate <= 1.0, f"LSHADE: p_best_rate must be in [0, 1], got {self.p_best_rate}")
+        check_option(self.memory_size is None or self.memory_size >= 1,
+                     f"LSHADE: memory_size must be >= 1, got {self.memory_size}")
+        check_option(self.archive_rate is None or self.archive_rate >= 0,
+                     f"LSHADE: archive_rate must be >= 0, got {self.archive_rate}")
+
+    def _settings(self) -> tuple[int, float, bool]:
+        H, arc, ties = _PRESETS[self.preset]
+        return (H if self.memory_size is None else int(self.memory_size),
+                arc if self.archive_rate is None else float(self.archive_rate),
+                ties if self.ties_replace is None else bool(self.ties_replace))
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        lo, hi, D = problem.lower, problem.upper, problem.dim
+        H, arc_rate, ties_replace = self._settings()
+        NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
+        min_np = int(self.min_pop_size)
+        max_nfes = ev.budget
+        X = uniform_population(rng, NP, lo, hi)
+        f = ev(X)
+        mem = SuccessMemory(H)
+        arch = Archive(D, round(arc_rate * NP))
+        nit = 1
+        while not ev.done:
+            order = np.argsort(f, kind="stable")
+            slots = mem.sample_slots(rng, NP)
+            CR = sample_normal_cr(rng, mem.M_CR[slots])
+            F = sample_cauchy_f(rng, mem.M_F[slots])
+            popAll = np.vstack([X, arch.X]) if len(arch) else X
+            r1, r2 = draw_r1r2(rng, NP, len(arch))
+            pb = pbest_indices(rng, order, self.p_best_rate)
+            V = X + F[:, None] * (X[pb] - X + X[r1] - popAll[r2])
+            V = midpoint_repair(V, X, lo, hi)
+            U = binomial_crossover(rng, X, V, CR)
+            fu = ev(U)
+            success = fu < f
+            replace = (fu <= f) & np.isfinite(fu) if ties_replace else success
+            if arch.capacity > 0:
+                arch.add(X[success], f[success], rng)
+            mem.update(F[success], CR[success], np.abs(f[success] - fu[success]))
+            X[replace] = U[replace]
+            f[replace] = fu[replace]
+            nit += 1
+            # linear population-size reduction
+            plan = lpsr_linear(ev.nfev, max_nfes, max_np, min_np)
+            if NP > plan:
+                NP = max(plan, min_np)
+                keep = np.sort(np.argsort(f, kind="stable")[:NP])
+                X, f = X[keep], f[keep]
+                arch.resize(round(arc_rate * NP), rng)
+        return nit

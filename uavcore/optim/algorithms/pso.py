@@ -1,0 +1,83 @@
+"""Inertia-weight PSO as run in the study (Kůdela's ``alg_PSO.m``; Shi & Eberhart 1998)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import uniform_population
+from uavcore.optim.registry import register
+
+
+@register("PSO", family="PSO", batchable=True,
+          reference="Shi & Eberhart 1998; Kůdela alg_PSO.m (NP 100, w 0.9->0.4, c1 = c2 = 2)",
+          summary="global-best PSO with linearly decreasing inertia")
+@dataclass(frozen=True, kw_only=True)
+class PSO(Optimizer):
+    """Global-best particle swarm with a linearly decreasing inertia weight.
+
+    ``MaxGen = ceil(budget / NP)``; generation ``g = 2..MaxGen`` uses ``w = w_start -
+    g (w_start - w_end) / MaxGen``. Velocities start ``U(-Vmax, Vmax)`` with ``Vmax =
+    vmax_fraction * range`` and are clamped to ``±Vmax``; random numbers are drawn per
+    dimension. A coordinate that leaves the box is reset to ``lb + reset_fraction * range
+    * U`` (below) or ``ub - reset_fraction * range * U`` (above). pbest is kept only when
+    strictly better than the new position (ties move pbest); gbest is updated after the
+    whole swarm has been evaluated (synchronous).
+
+    Attributes:
+        pop_size: swarm size (the study: 100).
+        w_start, w_end: inertia at the start / end of the budget.
+        c1, c2: cognitive and social acceleration.
+        vmax_fraction: velocity limit as a fraction of the range.
+        reset_fraction: depth of the random reset band inside a violated bound.
+    """
+
+    pop_size: int = 100
+    w_start: float = 0.9
+    w_end: float = 0.4
+    c1: float = 2.0
+    c2: float = 2.0
+    vmax_fraction: float = 0.5
+    reset_fraction: float = 0.25
+
+    def _validate(self) -> None:
+        check_option(isinstance(self.pop_size, (int, np.integer)) and self.pop_size >= 1,
+                     f"PSO: pop_size must be an integer >= 1, got {self.pop_size!r}")
+        check_option(self.c1 >= 0 and self.c2 >= 0, f"PSO: c1 and c2 must be >= 0, got {self.c1}, {self.c2}")
+        check_option(0 < self.vmax_fraction <= 1, f"PSO: vmax_fraction must be in (0, 1], got {self.vmax_fraction}")
+        check_option(0 < self.reset_fraction <= 1,
+                     f"PSO: reset_fraction must be in (0, 1], got {self.reset_fraction}")
+        check_option(math.isfinite(self.w_start) and math.isfinite(self.w_end),
+                     f"PSO: w_start and w_end must be finite, got {self.w_start}, {self.w_end}")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        lo, hi, NP, D = problem.lower, problem.upper, int(self.pop_size), problem.dim
+        rng_w = hi - lo
+        vmax = self.vmax_fraction * rng_w
+        max_gen = math.ceil(ev.budget / NP)
+        pos = uniform_population(rng, NP, lo, hi)
+        e = ev(pos)
+        vel = -vmax + 2.0 * vmax * rng.random((NP, D))
+        pbest, pbestval = pos.copy(), e.copy()
+        gbest = pbest[int(np.argmin(pbestval))].copy()
+        g = 1
+        while not ev.done:
+            g += 1
+            w = self.w_start - g * (self.w_start - self.w_end) / max_gen
+            vel = (w * vel + self.c1 * rng.random((NP, D)) * (pbest - pos)
+                   + self.c2 * rng.random((NP, D)) * (gbest - pos))
+            vel = np.clip(vel, -vmax, vmax)
+            pos = pos + vel
+            below, above = pos < lo, pos > hi
+            reset_lo = lo + self.reset_fraction * rng_w * rng.random((NP, D))
+            reset_hi = hi - self.reset_fraction * rng_w * rng.random((NP, D))
+            pos = np.where(below, reset_lo, np.where(above, reset_hi, pos))
+            e = ev(pos)
+            keep = pbestval < e
+            pbest = np.where(keep[:, None], pbest, pos)
+            pbestval = np.where(keep, pbestval, e)
+            gbest = pbest[int(np.argmin(pbestval))].copy()
+        return g
