@@ -1,7 +1,9 @@
 """Numba kernels of the cost model (array in, array out; no Python objects).
 
 The maths is SPEC §2 / ``reference/model-sources.md``; ``_reference.py`` holds the same
-formulas in plain Python and the property tests check that the two agree.
+formulas in plain Python and the property tests check that the two agree to 1e-9
+(in practice bit for bit: every quantity that decides a branch is computed with the
+same floating-point operations in the same order as the reference, no ``fastmath``).
 
 Kernel arguments (all float64, C-contiguous):
 
@@ -11,8 +13,22 @@ Kernel arguments (all float64, C-contiguous):
 * ``threats[K, 4]``: ``[x, y, z_base, R]``; ``heights[K]``: cylinder heights (inf = unbounded);
 * ``p``: the packed parameters of :meth:`uavcore.model.options.ModelOptions.pack`.
 
-The per-row function is written once and compiled twice (serial and ``parallel=True``
-over the batch), following umap's pattern.
+Speed (SPEC §7) comes from exact shortcuts, never from approximations:
+
+* the threat table is precomputed once per batch in structure-of-arrays form
+  (:func:`prepare_threats`: centre, ``R + D``, ``R + D + S``, a squared reject radius,
+  the top of finite cylinders);
+* a threat x segment pair is rejected with squared distances (no ``sqrt``, no division)
+  when it is farther than ``(R + D + S)(1 + 1e-9)``, where the cost is 0 exactly; every
+  pair that is not rejected is evaluated with the reference's ``DistP2S`` operations;
+* the turning and climb angles of F4 are first compared with their thresholds through
+  cosines (dot products against the segment lengths already computed for F1), with the
+  same 1e-9 safety margin; only angles near or above the threshold call ``atan2``, and a
+  climb angle is computed once per segment and reused by the next interior point;
+* no allocation per row: each thread works in one scratch buffer for its chunk of rows.
+
+The per-chunk function is written once and compiled twice (serial, and ``parallel=True``
+over chunks of the batch).
 """
 
 from __future__ import annotations
@@ -45,7 +61,33 @@ from uavcore.model.options import (
     P_ZMIN,
 )
 
+__all__ = [
+    "cost_batch_serial",
+    "cost_batch_parallel",
+    "cost_one",
+    "decode_batch",
+    "decode_into",
+    "prepare_threats",
+]
+
 RAD2DEG = 180.0 / math.pi
+DEG2RAD = math.pi / 180.0
+
+# Relative safety margin of the exact shortcuts (squared-distance and cosine rejects).
+# Rounding errors of the compared quantities are ~1e-15 relative; 1e-9 leaves a wide
+# gap, and a pair inside the margin is simply evaluated the exact way.
+_MARGIN = 1e-9
+
+# Rows per parallel work item (each item allocates its scratch buffer once).
+_CHUNK = 16
+
+# Rows of the threat table of prepare_threats().
+T_X, T_Y, T_IN, T_OUT, T_LIM2, T_TOP = 0, 1, 2, 3, 4, 5
+T_ROWS = 6
+
+# Rows of the per-thread scratch buffer (length N = n + 2 each).
+S_PX, S_PY, S_PZ, S_ZA, S_DX, S_DY, S_DN, S_L3 = 0, 1, 2, 3, 4, 5, 6, 7
+S_ROWS = 8
 
 
 @nb.njit(cache=True, inline="always")
@@ -61,10 +103,10 @@ def _clip(v: float, lo: float, hi: float) -> float:
 @nb.njit(cache=True, inline="always")
 def _mround_index(v: float, n: int) -> int:
     """0-based index of MATLAB ``round(v)`` (halves away from zero) clamped to [0, n-1]."""
+    if not (v >= 1.0):  # also catches NaN (never reached from the cost: rows are checked first)
+        return 0
     i = int(math.floor(v + 0.5)) - 1
-    if i < 0:
-        i = 0
-    elif i > n - 1:
+    if i > n - 1:
         i = n - 1
     return i
 
@@ -73,83 +115,159 @@ def _mround_index(v: float, n: int) -> int:
 def decode_into(x, start, goal, p, px, py, pz):
     """Decode one decision vector into the full path (start, waypoints, goal), relative z.
 
-    ``px, py, pz`` have length n + 2. Each coordinate is clipped right after it is
-    computed and the clipped value is the base of the next step (reference behaviour).
+    ``px, py, pz`` have length at least n + 2. Each coordinate is clipped right after it
+    is computed and the clipped value is the base of the next step (reference behaviour).
+    Returns False when ``x`` holds a NaN or an infinity (the path is then meaningless).
     """
     n = x.shape[0] // 3
     xmin, xmax, ymin, ymax = p[P_XMIN], p[P_XMAX], p[P_YMIN], p[P_YMAX]
     zmin, zmax = p[P_ZMIN], p[P_ZMAX]
     cx, cy, cz = start[0], start[1], start[2]
     px[0], py[0], pz[0] = cx, cy, cz
+    finite = True
     for i in range(n):
         r = x[3 * i]
         psi = x[3 * i + 1]
         phi = x[3 * i + 2]
+        if not (abs(r) < math.inf and abs(psi) < math.inf and abs(phi) < math.inf):
+            finite = False
         rc = r * math.cos(psi)
         cx = _clip(cx + rc * math.sin(phi), xmin, xmax)
         cy = _clip(cy + rc * math.cos(phi), ymin, ymax)
         cz = _clip(cz + r * math.sin(psi), zmin, zmax)
         px[i + 1], py[i + 1], pz[i + 1] = cx, cy, cz
     px[n + 1], py[n + 1], pz[n + 1] = goal[0], goal[1], goal[2]
+    return finite
 
 
 @nb.njit(cache=True)
-def _row_terms(x, H, start, goal, threats, heights, p, px, py, pz, za, out4):
-    """The four unweighted terms F1..F4 of one decision vector into ``out4``."""
+def prepare_threats(threats, heights, p):
+    """The threat table ``T[6, K]`` (structure of arrays) used by the cost kernels.
+
+    Rows: centre x, centre y, ``R + D``, ``R + D + S``, the squared reject radius
+    ``(R + D + S)^2 (1 + 1e-9)`` and the top of the cylinder (``z_base + height`` in
+    finite-height mode, else ``+inf``). ``R + D`` and ``R + D + S`` are summed in the
+    reference's order so that the boundary tests compare identical numbers.
+    """
+    K = threats.shape[0]
+    T = np.empty((T_ROWS, K))
+    D = p[P_DRONE]
+    S = p[P_DANGER]
+    finite = p[P_FINITE_THREATS] != 0.0
+    for k in range(K):
+        R = threats[k, 3]
+        outer = R + D + S
+        T[T_X, k] = threats[k, 0]
+        T[T_Y, k] = threats[k, 1]
+        T[T_IN, k] = R + D
+        T[T_OUT, k] = outer
+        T[T_LIM2, k] = outer * outer * (1.0 + _MARGIN)
+        T[T_TOP, k] = threats[k, 2] + heights[k] if finite else math.inf
+    return T
+
+
+@nb.njit(cache=True, inline="always")
+def _climb(dz: float, dn: float) -> float:
+    return math.atan2(dz, dn) * RAD2DEG
+
+
+@nb.njit(cache=True)
+def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
+    """The four unweighted terms F1..F4 of one decision vector into ``out4``.
+
+    ``sc`` is a scratch buffer ``[S_ROWS, >= n + 2]``. A row with a non-finite entry gets
+    NaN terms.
+    """
     n = x.shape[0] // 3
     N = n + 2
     rows, cols = H.shape
-    decode_into(x, start, goal, p, px, py, pz)
+    px = sc[S_PX]
+    py = sc[S_PY]
+    pz = sc[S_PZ]
+    za = sc[S_ZA]
+    sdx = sc[S_DX]
+    sdy = sc[S_DY]
+    sdn = sc[S_DN]
+    sl3 = sc[S_L3]
+    if not decode_into(x, start, goal, p, px, py, pz):
+        out4[0] = math.nan
+        out4[1] = math.nan
+        out4[2] = math.nan
+        out4[3] = math.nan
+        return
     for i in range(N):
         za[i] = pz[i] + H[_mround_index(py[i], rows), _mround_index(px[i], cols)]
 
-    # F1: 3-D length with absolute altitudes
+    # F1: 3-D length with absolute altitudes; keep the projected segments for F2 and F4
     f1 = 0.0
     for i in range(N - 1):
         dx = px[i + 1] - px[i]
         dy = py[i + 1] - py[i]
         dz = za[i + 1] - za[i]
-        f1 += math.sqrt(dx * dx + dy * dy + dz * dz)
+        sdx[i] = dx
+        sdy[i] = dy
+        sdn[i] = math.sqrt(dx * dx + dy * dy)
+        seg = math.sqrt(dx * dx + dy * dy + dz * dz)
+        sl3[i] = seg
+        f1 += seg
 
     # F2: threats (DistP2S on the xy projection), summed over threats x segments
     jpen = p[P_JPEN]
-    D = p[P_DRONE]
-    S = p[P_DANGER]
-    finite = p[P_FINITE_THREATS] != 0.0
     f2 = 0.0
-    K = threats.shape[0]
+    K = T.shape[1]
+    tx_ = T[T_X]
+    ty_ = T[T_Y]
+    tin_ = T[T_IN]
+    tout_ = T[T_OUT]
+    tlim_ = T[T_LIM2]
+    ttop_ = T[T_TOP]
+    qk = qbuf
     for j in range(N - 1):
-        ax, ay, bx, by = px[j], py[j], px[j + 1], py[j + 1]
-        abx = bx - ax
-        aby = by - ay
-        d_ab = math.sqrt(abx * abx + aby * aby)
+        ax = px[j]
+        ay = py[j]
+        bx = px[j + 1]
+        by = py[j + 1]
+        abx = sdx[j]
+        aby = sdy[j]
+        d2ab = abx * abx + aby * aby
+        d_ab = sdn[j]
         seg_low = min(za[j], za[j + 1])
+        # pass 1 (branch-free, vectorisable): q[k] <= 0 unless the pair is surely farther
+        # than R + D + S (then its cost is exactly 0)
         for k in range(K):
-            tx = threats[k, 0]
-            ty = threats[k, 1]
-            R = threats[k, 3]
-            if finite and seg_low >= threats[k, 2] + heights[k]:
+            axx = tx_[k] - ax
+            axy = ty_[k] - ay
+            bxx = tx_[k] - bx
+            bxy = ty_[k] - by
+            lim2 = tlim_[k]
+            det = abx * axy - aby * axx
+            e_perp = det * det - lim2 * d2ab
+            e_end = min(axx * axx + axy * axy, bxx * bxx + bxy * bxy) - lim2
+            perp = ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0
+            qk[k] = e_perp if perp else e_end
+        # pass 2: the reference's DistP2S for the few pairs that are not rejected
+        for k in range(K):
+            if qk[k] > 0.0:
                 continue
-            outer = R + D + S
-            # quick reject: the segment's bounding box is farther than R + D + S
-            if (tx < min(ax, bx) - outer or tx > max(ax, bx) + outer
-                    or ty < min(ay, by) - outer or ty > max(ay, by) + outer):
+            if seg_low >= ttop_[k]:
                 continue
+            tx = tx_[k]
+            ty = ty_[k]
             axx = tx - ax
             axy = ty - ay
-            if d_ab != 0.0:
+            if d2ab != 0.0:
                 bxx = tx - bx
                 bxy = ty - by
-                # dot(a-b, x-b) * dot(b-a, x-a) >= 0  -> perpendicular foot inside
                 if ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0:
                     dist = abs(abx * axy - aby * axx) / d_ab
                 else:
                     dist = min(math.sqrt(axx * axx + axy * axy), math.sqrt(bxx * bxx + bxy * bxy))
             else:
                 dist = math.sqrt(axx * axx + axy * axy)
+            outer = tout_[k]
             if dist > outer:
                 pass
-            elif dist < R + D:
+            elif dist < tin_[k]:
                 f2 += jpen
             else:
                 f2 += outer - dist
@@ -180,26 +298,59 @@ def _row_terms(x, H, start, goal, threats, heights, p, px, py, pz, za, out4):
     # F4: smoothness (degrees)
     turn_max = p[P_TURN_MAX]
     climb_max = p[P_CLIMB_MAX]
+    turn_skip = cos_turn + _MARGIN
+    climb_skip = cos_climb + _MARGIN
     f4 = 0.0
+    cached_seg = -1  # segment whose (non-fallback) climb angle is in cached_climb
+    cached_climb = 0.0
     for i in range(N - 2):
+        z1 = za[i + 1] - za[i]
+        z2 = za[i + 2] - za[i + 1]
+        nz1 = sdx[i] != 0.0 or sdy[i] != 0.0
+        nz2 = sdx[i + 1] != 0.0 or sdy[i + 1] != 0.0
+        if nz1 and nz2:
+            s1x = sdx[i]
+            s1y = sdy[i]
+            s2x = sdx[i + 1]
+            s2y = sdy[i + 1]
+            n1 = sdn[i]
+            n2 = sdn[i + 1]
+            # turning angle: below the threshold for sure -> nothing to add, no atan2
+            dot = s1x * s2x + s1y * s2y
+            if not (dot > turn_skip * (n1 * n2)):
+                turn = math.atan2(abs(s1x * s2y - s1y * s2x), dot) * RAD2DEG
+                if abs(turn) > turn_max:
+                    f4 += abs(turn)
+            # change of climb angle: angle between (n1, z1) and (n2, z2)
+            if not (n1 * n2 + z1 * z2 > climb_skip * (sl3[i] * sl3[i + 1])):
+                if cached_seg == i:
+                    climb1 = cached_climb
+                else:
+                    climb1 = _climb(z1, n1)
+                climb2 = _climb(z2, n2)
+                cached_seg = i + 1
+                cached_climb = climb2
+                dc = abs(climb2 - climb1)
+                if dc > climb_max:
+                    f4 += dc
+            continue
+        # a zero-length projection: the reference's backward / forward fallback
         s1x = 0.0
         s1y = 0.0
-        for j in range(i, -1, -1):  # walk backward to a non-zero projected segment
-            s1x = px[j + 1] - px[j]
-            s1y = py[j + 1] - py[j]
+        for j in range(i, -1, -1):
+            s1x = sdx[j]
+            s1y = sdy[j]
             if s1x != 0.0 or s1y != 0.0:
                 break
         s2x = 0.0
         s2y = 0.0
-        for j in range(i, N - 2):  # walk forward
-            s2x = px[j + 2] - px[j + 1]
-            s2y = py[j + 2] - py[j + 1]
+        for j in range(i + 1, N - 1):
+            s2x = sdx[j]
+            s2y = sdy[j]
             if s2x != 0.0 or s2y != 0.0:
                 break
-        n1 = math.sqrt(s1x * s1x + s1y * s1y)
-        n2 = math.sqrt(s2x * s2x + s2y * s2y)
-        climb1 = math.atan2(za[i + 1] - za[i], n1) * RAD2DEG
-        climb2 = math.atan2(za[i + 2] - za[i + 1], n2) * RAD2DEG
+        climb1 = _climb(z1, math.sqrt(s1x * s1x + s1y * s1y))
+        climb2 = _climb(z2, math.sqrt(s2x * s2x + s2y * s2y))
         turn = math.atan2(abs(s1x * s2y - s1y * s2x), s1x * s2x + s1y * s2y) * RAD2DEG
         if abs(turn) > turn_max:
             f4 += abs(turn)
@@ -213,19 +364,19 @@ def _row_terms(x, H, start, goal, threats, heights, p, px, py, pz, za, out4):
     out4[3] = f4
 
 
-def _batch(X, H, start, goal, threats, heights, p, out, terms):
-    """Total cost of every row of X into ``out``; the terms too when ``terms`` has rows."""
-    pop, dim = X.shape
-    N = dim // 3 + 2
+@nb.njit(cache=True)
+def _rows(lo, hi, X, H, start, goal, T, p, out, terms):
+    """Rows ``lo..hi-1`` of the batch, in one scratch buffer."""
+    N = X.shape[1] // 3 + 2
+    sc = np.empty((S_ROWS, N))
+    qbuf = np.empty(T.shape[1])
+    t = np.empty(4)
     want = terms.shape[0] > 0
     w1, w2, w3, w4 = p[P_W1], p[P_W2], p[P_W3], p[P_W4]
-    for r in prange(pop):
-        px = np.empty(N)
-        py = np.empty(N)
-        pz = np.empty(N)
-        za = np.empty(N)
-        t = np.empty(4)
-        _row_terms(X[r], H, start, goal, threats, heights, p, px, py, pz, za, t)
+    cos_turn = math.cos(p[P_TURN_MAX] * DEG2RAD)
+    cos_climb = math.cos(p[P_CLIMB_MAX] * DEG2RAD)
+    for r in range(lo, hi):
+        _row_terms(X[r], H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, t)
         out[r] = w1 * t[0] + w2 * t[1] + w3 * t[2] + w4 * t[3]
         if want:
             terms[r, 0] = t[0]
@@ -234,20 +385,40 @@ def _batch(X, H, start, goal, threats, heights, p, out, terms):
             terms[r, 3] = t[3]
 
 
-cost_batch_serial = nb.njit(cache=True)(_batch)
-cost_batch_parallel = nb.njit(cache=True, parallel=True)(_batch)
+@nb.njit(cache=True)
+def cost_batch_serial(X, H, start, goal, threats, heights, p, out, terms):
+    """Total cost of every row of ``X`` into ``out`` (one thread).
+
+    ``terms`` is ``[pop, 4]`` to receive the unweighted F1..F4 too, or ``[0, 4]`` for none.
+    """
+    T = prepare_threats(threats, heights, p)
+    _rows(0, X.shape[0], X, H, start, goal, T, p, out, terms)
+
+
+@nb.njit(cache=True, parallel=True)
+def cost_batch_parallel(X, H, start, goal, threats, heights, p, out, terms):
+    """As :func:`cost_batch_serial`, over all Numba threads (chunks of rows per thread)."""
+    T = prepare_threats(threats, heights, p)
+    pop = X.shape[0]
+    nchunks = (pop + _CHUNK - 1) // _CHUNK
+    for c in prange(nchunks):
+        lo = c * pop // nchunks
+        hi = (c + 1) * pop // nchunks
+        _rows(lo, hi, X, H, start, goal, T, p, out, terms)
 
 
 @nb.njit(cache=True)
 def cost_one(x, H, start, goal, threats, heights, p):
-    """Total cost of one decision vector (for per-point optimizers inside Numba)."""
-    N = x.shape[0] // 3 + 2
-    px = np.empty(N)
-    py = np.empty(N)
-    pz = np.empty(N)
-    za = np.empty(N)
+    """Total cost of one decision vector (for per-point optimizers inside Numba).
+
+    Called as ``cost_one(x, *problem.kernel_args)``. NaN for a non-finite ``x``.
+    """
+    T = prepare_threats(threats, heights, p)
+    sc = np.empty((S_ROWS, x.shape[0] // 3 + 2))
+    qbuf = np.empty(T.shape[1])
     t = np.empty(4)
-    _row_terms(x, H, start, goal, threats, heights, p, px, py, pz, za, t)
+    _row_terms(x, H, start, goal, T, p, math.cos(p[P_TURN_MAX] * DEG2RAD), math.cos(p[P_CLIMB_MAX] * DEG2RAD),
+               sc, qbuf, t)
     return p[P_W1] * t[0] + p[P_W2] * t[1] + p[P_W3] * t[2] + p[P_W4] * t[3]
 
 
