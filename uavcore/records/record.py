@@ -182,13 +182,14 @@ class RunRecord:
         """
         inst = problem.instance
         created = time.time_ns()
+        config = {"n_threats": int(inst.n_threats), **(config or {})}
         x = np.asarray(result.x, dtype=np.float64)
         path = problem.decode(x) if x.size == problem.dim and np.all(np.isfinite(x)) else np.empty((0, 3))
         return cls(
             run_id=run_id or f"{source}-{created}", source=source, instance_id=inst.id,
             instance_digest=_digest(inst), n_waypoints=problem.n_waypoints, budget=int(result.budget),
             optimizer=result.optimizer, options=dict(result.options), seed=result.seed, base_budget=base_budget,
-            time_limit=time_limit, model=problem.options.to_dict(), config=dict(config or {}),
+            time_limit=time_limit, model=problem.options.to_dict(), config=config,
             versions=package_versions(), status="ok", error=None, f=result.f,
             breakdown=None if result.breakdown is None else [float(b) for b in result.breakdown],
             feasible=result.feasible, nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),

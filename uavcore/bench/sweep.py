@@ -1,0 +1,365 @@
+"""Benchmark sweeps (SPEC §5): optimizers x instances x DV x base budgets x seeds.
+
+Each run is an independent task: ``uavcore.minimize(Problem(instance, DV), optimizer,
+budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
+``LocalCluster`` or on an existing Dask scheduler, or serially in this process.
+
+* **Seeds** are derived from one master seed and the task's key only
+  (``SeedSequence(master, spawn_key=(instance, DV, B, repeat, crc32(optimizer)))``), so a run's
+  result does not depend on scheduling order, worker count or which other runs are in the grid.
+* **Records**: the driver process writes every finished run to the output folder (a rosbag2
+  bag directory of MCAP files, one new file per sweep session, one chunk per run) with
+  :class:`uavcore.records.RecordWriter`. Workers only compute, so nothing is lost when a
+  worker dies and nothing needs a shared file system on a cluster.
+* **Resumable**: a sweep re-run with the same output folder reads the runs already recorded
+  (including those of a file whose writer was killed) and skips their run ids, so finished
+  runs are neither redone nor duplicated.
+* **Failures**: a run that raises is recorded with ``status="failed"`` and its error; the
+  sweep goes on (failed runs are retried on resume only with ``retry_failed=True``).
+* **Progress**: a tqdm bar of runs done / total with ETA.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import time
+import traceback
+import zlib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavcore.errors import InvalidOptionError, UavcoreError
+from uavcore.records import RecordWriter, RunRecord, read_runs
+
+__all__ = ["SweepTask", "SweepSpec", "SweepSummary", "run_task", "run_sweep", "task_seed", "DaskNotAvailable"]
+
+STUDY_DIMS = (5, 10, 15, 20)
+STUDY_BASE_BUDGETS = (1000, 10000, 100000)
+
+
+class DaskNotAvailable(ImportError, UavcoreError):
+    """``--dask``/``--scheduler`` was asked for but ``dask.distributed`` is not installed."""
+
+
+@dataclass(frozen=True, order=True)
+class SweepTask:
+    """One run of the grid.
+
+    Attributes:
+        optimizer: registry name.
+        instance: suite index 0..55.
+        n_waypoints: DV.
+        base_budget: B (the run's budget is ``3 * DV * B``).
+        repeat: repetition index 0..seeds-1.
+    """
+
+    optimizer: str
+    instance: int
+    n_waypoints: int
+    base_budget: int
+    repeat: int
+
+    @property
+    def budget(self) -> int:
+        """Evaluations: ``3 * DV * B``."""
+        return 3 * self.n_waypoints * self.base_budget
+
+    @property
+    def run_id(self) -> str:
+        """Stable key, e.g. ``"DE|uav56-v1/07|DV10|B1000|r0"``."""
+        from uavcore.suite import instance_id
+
+        return f"{self.optimizer}|{instance_id(self.instance)}|DV{self.n_waypoints}|B{self.base_budget}|r{self.repeat}"
+
+
+def task_seed(master_seed: int, task: SweepTask) -> int:
+    """The integer seed of ``task``: a function of the master seed and the task key only."""
+    key = (task.instance, task.n_waypoints, task.base_budget, task.repeat, zlib.crc32(task.optimizer.encode()))
+    state = np.random.SeedSequence(int(master_seed), spawn_key=key).generate_state(2, np.uint32)
+    return int((int(state[0]) << 31) ^ int(state[1]))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The grid of a sweep.
+
+    Args:
+        optimizers: registry names (validated against ``uavcore.OPTIMIZERS``).
+        instances: suite indices or ids (default: all 56).
+        dims: DVs (default the study's 5, 10, 15, 20).
+        base_budgets: Bs (default 1000); budget per run is ``3 * DV * B``.
+        seeds: repetitions per cell (``repeat = 0 .. seeds - 1``).
+        master_seed: the one seed every run's seed is derived from.
+        time_limit: optional wall-time cap per run (seconds).
+        optimizer_options: per-optimizer option overrides, ``{name: {option: value}}``.
+    """
+
+    optimizers: tuple[str, ...]
+    instances: tuple[int, ...] = tuple(range(56))
+    dims: tuple[int, ...] = STUDY_DIMS
+    base_budgets: tuple[int, ...] = (1000,)
+    seeds: int = 1
+    master_seed: int = 0
+    time_limit: float | None = None
+    optimizer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from uavcore.optim import OPTIMIZERS
+        from uavcore.suite import parse_instance_ref
+
+        if not self.optimizers:
+            msg = "a sweep needs at least one optimizer"
+            raise InvalidOptionError(msg)
+        names = tuple(OPTIMIZERS[o].name for o in self.optimizers)  # raises with the valid names
+        object.__setattr__(self, "optimizers", names)
+        object.__setattr__(self, "instances", tuple(parse_instance_ref(i) for i in self.instances))
+        for name, vals in (("dims", self.dims), ("base_budgets", self.base_budgets)):
+            vals = tuple(int(v) for v in vals)
+            if not vals or any(v < 1 for v in vals):
+                msg = f"{name} must be positive integers, got {vals!r}"
+                raise InvalidOptionError(msg)
+            object.__setattr__(self, name, vals)
+        if int(self.seeds) < 1:
+            msg = f"seeds must be >= 1, got {self.seeds!r}"
+            raise InvalidOptionError(msg)
+        if self.time_limit is not None and not self.time_limit > 0:
+            msg = f"time_limit must be positive seconds, got {self.time_limit!r}"
+            raise InvalidOptionError(msg)
+        unknown = sorted(set(self.optimizer_options) - set(names))
+        if unknown:
+            msg = f"optimizer_options for optimizers not in the sweep: {', '.join(unknown)}"
+            raise InvalidOptionError(msg)
+
+    def tasks(self) -> list[SweepTask]:
+        """All runs, in a fixed order (optimizer-major, then instance, DV, B, repeat)."""
+        return [SweepTask(o, i, d, b, r) for o in self.optimizers for i in self.instances for d in self.dims
+                for b in self.base_budgets for r in range(int(self.seeds))]
+
+    def __len__(self) -> int:
+        return (len(self.optimizers) * len(self.instances) * len(self.dims) * len(self.base_budgets)
+                * int(self.seeds))
+
+    def total_evaluations(self) -> int:
+        """Sum of the budgets of all runs."""
+        return sum(t.budget for t in self.tasks())
+
+
+@functools.lru_cache(maxsize=2)
+def _instance(i: int) -> Any:
+    from uavcore.suite import load_instance
+
+    return load_instance(i)
+
+
+def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
+             options: dict[str, Any] | None = None) -> RunRecord:
+    """Run one task and return its record; an exception becomes a ``failed`` record.
+
+    Runs in the worker: loads the instance from the suite cache (kept for the next task),
+    evaluates with the serial kernel (one thread per worker process).
+    """
+    import uavcore
+    from uavcore.model.problem import Problem
+    from uavcore.suite import instance_id
+
+    seed = task_seed(master_seed, task)
+    cfg = {"repeat": task.repeat, "master_seed": int(master_seed), "task_pid": os.getpid()}
+    try:
+        prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)
+        res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
+                               **(options or {}))
+        return RunRecord.from_result(prob, res, config=cfg, source="sweep", run_id=task.run_id,
+                                     base_budget=task.base_budget, time_limit=time_limit)
+    except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
+        err = f"{type(exc).__name__}: {exc}"
+        cfg["traceback"] = traceback.format_exc(limit=8)
+        return RunRecord.failed(run_id=task.run_id, source="sweep", error=err, instance_id=instance_id(task.instance),
+                                n_waypoints=task.n_waypoints, budget=task.budget, optimizer=task.optimizer,
+                                options=dict(options or {}), seed=seed, base_budget=task.base_budget,
+                                time_limit=time_limit, config=cfg)
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep did.
+
+    Attributes:
+        total: runs in the grid; skipped: already recorded (resume); ran: run now;
+        failed: of those, how many failed; wall_time: seconds; out_dir: the record folder;
+        file: the record file written by this session (``None`` when nothing ran);
+        evaluations: evaluations made by this session's runs.
+    """
+
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    wall_time: float
+    out_dir: Path
+    file: Path | None
+    evaluations: int
+
+    @property
+    def runs_per_second(self) -> float:
+        """Throughput of this session."""
+        return self.ran / self.wall_time if self.wall_time > 0 else math.nan
+
+    def __str__(self) -> str:
+        return (f"sweep: {self.ran} run(s) in {self.wall_time:.1f} s ({self.runs_per_second:.2f} runs/s, "
+                f"{self.evaluations / max(self.wall_time, 1e-9):.3g} evals/s), {self.failed} failed, "
+                f"{self.skipped} already recorded, {self.total} in the grid -> {self.out_dir}")
+
+
+def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
+    """Run ids already recorded under ``out_dir`` (complete runs only)."""
+    p = Path(out_dir)
+    if not p.exists():
+        return set()
+    return {r.run_id for r in read_runs(p, errors=[]) if include_failed or r.ok}
+
+
+def _progress(total: int, initial: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc="runs", unit="run", disable=not enabled, dynamic_ncols=True,
+                smoothing=0.1)
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int | None = None,
+              backend: str = "process", scheduler: str | None = None, progress: bool = True,
+              retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None) -> SweepSummary:
+    """Run (or resume) a sweep, recording every run under ``out_dir``.
+
+    Args:
+        spec: the grid.
+        out_dir: the record folder (created; earlier sessions' files are kept and honoured).
+        workers: processes (default: ``os.cpu_count()``); for Dask, the LocalCluster's workers.
+        backend: ``"process"`` (local ``ProcessPoolExecutor``), ``"dask"`` (a Dask
+            ``LocalCluster``, or ``scheduler``), or ``"serial"`` (this process, for debugging).
+        scheduler: address of a running Dask scheduler (implies ``backend="dask"``).
+        progress: show a tqdm bar (runs done / total, ETA).
+        retry_failed: also re-run runs recorded as failed.
+        on_record: called in the driver with each new record after it is written.
+
+    Returns:
+        a :class:`SweepSummary`.
+    """
+    if scheduler:
+        backend = "dask"
+    if backend not in ("process", "dask", "serial"):
+        msg = f"backend must be 'process', 'dask' or 'serial', got {backend!r}"
+        raise InvalidOptionError(msg)
+    if workers is not None and workers < 1:
+        msg = f"workers must be >= 1, got {workers}"
+        raise InvalidOptionError(msg)
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    tasks = spec.tasks()
+    done = recorded_run_ids(out, include_failed=not retry_failed)
+    todo = [t for t in tasks if t.run_id not in done]
+    skipped = len(tasks) - len(todo)
+    summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
+                           file=None, evaluations=0)
+    if not todo:
+        summary.wall_time = time.perf_counter() - t0
+        return summary
+    meta = {"producer": "uavcore.bench.sweep", "master_seed": str(spec.master_seed),
+            "optimizers": ",".join(spec.optimizers), "dims": ",".join(map(str, spec.dims)),
+            "base_budgets": ",".join(map(str, spec.base_budgets)), "seeds": str(spec.seeds)}
+    bar = _progress(len(tasks), skipped, progress)
+    writer = RecordWriter(out, metadata=meta)
+    summary.file = writer.path
+
+    def record(rec: RunRecord) -> None:
+        writer.write_run(rec)
+        summary.ran += 1
+        summary.failed += 0 if rec.ok else 1
+        summary.evaluations += rec.nfev
+        bar.update(1)
+        if not rec.ok:
+            bar.write(f"run {rec.run_id} failed: {rec.error}")
+        if on_record is not None:
+            on_record(rec)
+
+    args = [(t, spec.master_seed, spec.time_limit, spec.optimizer_options.get(t.optimizer)) for t in todo]
+    try:
+        if backend == "serial":
+            for a in args:
+                record(run_task(*a))
+        elif backend == "process":
+            _run_pool(args, workers or os.cpu_count() or 1, record)
+        else:
+            _run_dask(args, workers, scheduler, record)
+    finally:
+        writer.close()
+        bar.close()
+        summary.wall_time = time.perf_counter() - t0
+    return summary
+
+
+def _run_pool(args: Sequence[tuple[Any, ...]], workers: int, record: Callable[[RunRecord], None]) -> None:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    # spawn: workers start clean (no inherited threads or Numba state); JIT is cached on disk.
+    ctx = mp.get_context("spawn")
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    try:
+        # Keep a bounded number of tasks in flight so an interrupt loses little work.
+        pending: set[Any] = set()
+        it = iter(args)
+        limit = 4 * workers
+        exhausted = False
+        while pending or not exhausted:
+            while not exhausted and len(pending) < limit:
+                try:
+                    a = next(it)
+                except StopIteration:
+                    exhausted = True
+                    break
+                pending.add(ex.submit(run_task, *a))
+            if not pending:
+                break
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                record(fut.result())
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask() -> Any:
+    try:
+        import dask.distributed as dd
+    except ImportError as exc:
+        msg = ("Dask is not installed; install the extra with  pip install 'uav-planner[dask]'  "
+               f"(or pip install 'dask[distributed]') to use --dask/--scheduler ({exc})")
+        raise DaskNotAvailable(msg) from None
+    return dd
+
+
+def _run_dask(args: Iterable[tuple[Any, ...]], workers: int | None, scheduler: str | None,
+              record: Callable[[RunRecord], None]) -> None:
+    dd = _dask()
+    cluster = None
+    if scheduler:
+        client = dd.Client(scheduler)
+    else:
+        cluster = dd.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None)
+        client = dd.Client(cluster)
+    try:
+        futures = [client.submit(run_task, *a, pure=False, key=f"uavcore-run-{a[0].run_id}-{i}")
+                   for i, a in enumerate(args)]
+        for fut in dd.as_completed(futures):
+            record(fut.result())
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,321 @@
+"""The study's tables from run records (sweep and node records alike).
+
+:class:`Results` indexes run records by (optimizer, instance, DV, B, repeat); the table
+builders turn them into :class:`Table` objects (rendered as Markdown, CSV or LaTeX):
+
+* :func:`summary_table` - per (DV, B): mean relative error, wins, Friedman rank,
+  Wilcoxon vs the best-ranked method with Holm correction (and the Friedman test);
+* :func:`improvement_table` - mean improvement (%) of the final cost when the budget grows,
+  per method and threat density;
+* :func:`variable_dimension_table` - which DV gives the best path per instance; relative
+  error and wins per DV (over the best of all methods, or for one method).
+
+``B`` is the record's ``base_budget``; for records without one (e.g. node requests),
+``budget / (3 DV)`` when it is a whole number, else the raw budget.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavcore.records import RunRecord, read_runs
+from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
+
+__all__ = ["Table", "Results", "summary_table", "improvement_table", "variable_dimension_table", "base_budget_of"]
+
+
+def base_budget_of(run: RunRecord) -> int:
+    """The study's B of a run (see the module docstring)."""
+    if run.base_budget is not None:
+        return int(run.base_budget)
+    q, r = divmod(run.budget, 3 * run.n_waypoints)
+    return int(q) if r == 0 else int(run.budget)
+
+
+def _n_threats(run: RunRecord) -> int | None:
+    v = run.config.get("n_threats")
+    if v is not None:
+        return int(v)
+    if run.instance_id.startswith("uav56-"):
+        try:
+            return 30 if int(run.instance_id.rsplit("/", 1)[1]) % 2 else 15
+        except ValueError:
+            return None
+    return None
+
+
+@dataclass
+class Table:
+    """A titled table: ``columns`` and ``rows`` (lists of cells), with notes under it."""
+
+    title: str
+    columns: list[str]
+    rows: list[list[Any]]
+    notes: list[str] = field(default_factory=list)
+    name: str = "table"
+
+    @staticmethod
+    def _fmt(v: Any) -> str:
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        if isinstance(v, (float, np.floating)):
+            f = float(v)
+            if math.isnan(f):
+                return "-"
+            if math.isinf(f):
+                return "inf" if f > 0 else "-inf"
+            if f != 0 and (abs(f) < 1e-3 or abs(f) >= 1e6):
+                return f"{f:.3e}"
+            return f"{f:.4g}" if abs(f) < 10 else f"{f:.2f}"
+        return str(v)
+
+    def to_markdown(self) -> str:
+        """GitHub-flavoured Markdown (title as a heading, notes as a list)."""
+        lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |",
+                 "|" + "|".join("---" for _ in self.columns) + "|"]
+        lines += ["| " + " | ".join(self._fmt(v) for v in row) + " |" for row in self.rows]
+        if self.notes:
+            lines += [""] + [f"- {n}" for n in self.notes]
+        return "\n".join(lines) + "\n"
+
+    def to_csv(self) -> str:
+        """CSV with a header row (full precision numbers)."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        for row in self.rows:
+            w.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
+        return buf.getvalue()
+
+    def to_latex(self) -> str:
+        """A ``booktabs`` tabular inside a table environment."""
+        def esc(s: str) -> str:
+            for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#"),
+                         ("|", r"\textbar{}"), ("$", r"\$")):
+                s = s.replace(a, b)
+            return s
+
+        spec = "l" + "r" * (len(self.columns) - 1)
+        lines = [r"\begin{table}[ht]", r"\centering", f"\\caption{{{esc(self.title)}}}",
+                 f"\\begin{{tabular}}{{{spec}}}", r"\toprule",
+                 " & ".join(esc(c) for c in self.columns) + r" \\", r"\midrule"]
+        lines += [" & ".join(esc(self._fmt(v)) for v in row) + r" \\" for row in self.rows]
+        lines += [r"\bottomrule", r"\end{tabular}"]
+        for n in self.notes:
+            lines.append(f"\\par\\footnotesize {esc(n)}")
+        lines.append(r"\end{table}")
+        return "\n".join(lines) + "\n"
+
+
+class Results:
+    """Run records indexed for scoring.
+
+    Duplicated run ids (e.g. a failed run retried later) keep one record: a finished
+    (``ok``) record beats a failed one, and among equals the most recent wins.
+
+    Args:
+        runs: the records.
+    """
+
+    def __init__(self, runs: Iterable[RunRecord]) -> None:
+        best: dict[str, RunRecord] = {}
+        for r in runs:
+            old = best.get(r.run_id)
+            if old is None or (r.ok, r.created_ns) > (old.ok, old.created_ns):
+                best[r.run_id] = r
+        self.runs: list[RunRecord] = sorted(best.values(), key=lambda r: r.created_ns)
+        self._cells: dict[tuple[str, str, int, int], list[RunRecord]] = defaultdict(list)
+        for r in self.runs:
+            self._cells[(r.optimizer, r.instance_id, r.n_waypoints, base_budget_of(r))].append(r)
+        order: dict[str, int] = {}
+        for r in self.runs:
+            order.setdefault(r.optimizer, len(order))
+        self.optimizers: list[str] = sorted(order)
+        self.instances: list[str] = sorted({r.instance_id for r in self.runs})
+        self.dims: list[int] = sorted({r.n_waypoints for r in self.runs})
+        self.budgets: list[int] = sorted({base_budget_of(r) for r in self.runs})
+
+    @classmethod
+    def load(cls, paths: str | Path | Sequence[str | Path], errors: list[str] | None = None) -> Results:
+        """Records of every ``.mcap`` file under the given files/folders."""
+        if isinstance(paths, (str, Path)):
+            paths = [paths]
+        runs: list[RunRecord] = []
+        for p in paths:
+            runs += read_runs(p, errors)
+        return cls(runs)
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    def cell(self, optimizer: str, instance: str, dv: int, B: int) -> list[RunRecord]:
+        """The runs (all repeats) of one cell."""
+        return list(self._cells.get((optimizer, instance, dv, B), []))
+
+    def value(self, optimizer: str, instance: str, dv: int, B: int, agg: str = "mean") -> float:
+        """Aggregated final cost of a cell over its repeats (``nan`` if it has no runs;
+        a failed run counts as ``+inf``)."""
+        runs = self.cell(optimizer, instance, dv, B)
+        if not runs:
+            return math.nan
+        f = np.array([r.f if r.ok else math.inf for r in runs])
+        if agg == "mean":
+            return float(np.mean(f))
+        if agg == "median":
+            return float(np.median(f))
+        if agg == "min":
+            return float(np.min(f))
+        msg = f"agg must be 'mean', 'median' or 'min', got {agg!r}"
+        raise ValueError(msg)
+
+    def matrix(self, dv: int, B: int, methods: Sequence[str] | None = None, agg: str = "mean",
+               instances: Sequence[str] | None = None) -> tuple[np.ndarray, list[str], list[str], list[str]]:
+        """``(F, instances, methods, dropped)``: ``F[instance, method]`` for one (DV, B).
+
+        Instances missing a run of any method are dropped (listed in ``dropped``).
+        """
+        methods = list(methods) if methods is not None else [
+            m for m in self.optimizers if any(k[0] == m and k[2] == dv and k[3] == B for k in self._cells)]
+        inst_all = list(instances) if instances is not None else self.instances
+        rows, kept, dropped = [], [], []
+        for i in inst_all:
+            row = [self.value(m, i, dv, B, agg) for m in methods]
+            if any(math.isnan(v) for v in row):
+                if any(not math.isnan(v) for v in row):
+                    dropped.append(i)
+                continue
+            rows.append(row)
+            kept.append(i)
+        F = np.array(rows, dtype=np.float64).reshape(len(rows), len(methods))
+        return F, kept, methods, dropped
+
+
+def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str = "mean") -> Table:
+    """Mean relative error, wins, Friedman rank and Wilcoxon/Holm vs the best, for one (DV, B)."""
+    F, inst, methods, dropped = res.matrix(dv, B, agg=agg)
+    title = f"DV = {dv}, B = {B} (budget {3 * dv * B} evaluations): {len(inst)} instances"
+    cols = ["method", "mean rel. error", "wins", "Friedman rank", "Wilcoxon p", "Holm p", "significant",
+            "feasible runs", "failed runs"]
+    notes: list[str] = []
+    if F.size == 0:
+        return Table(title, cols, [], ["no instance has runs of every method"], name=f"summary_DV{dv}_B{B}")
+    mre = mean_relative_error(F)
+    w = wins(F)
+    from uavcore.stats.core import friedman_ranks
+
+    ranks = friedman_ranks(F)
+    wil = {r.method: r for r in wilcoxon_vs_best(F, alpha)} if len(methods) >= 2 else {}
+    best = int(np.argmin(ranks))
+    rows = []
+    for j, m in enumerate(methods):
+        runs = [r for i in inst for r in res.cell(m, i, dv, B)]
+        feas = sum(1 for r in runs if r.ok and r.feasible)
+        failed = sum(1 for r in runs if not r.ok)
+        if j == best:
+            p = ph = math.nan
+            sig = "(best)"
+        else:
+            p, ph = wil[j].pvalue, wil[j].pvalue_holm
+            sig = ("yes" if wil[j].reject else "no")
+        rows.append([m, float(mre[j]), int(w[j]), float(ranks[j]), p, ph, sig, f"{feas}/{len(runs)}", failed])
+    if len(methods) >= 3 and len(inst) >= 2:
+        ft = friedman_test(F)
+        notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; "
+                     f"Iman-Davenport F = {ft.iman_davenport:.4f}, p = {ft.iman_davenport_pvalue:.4g}")
+    notes.append(f"Relative error to the best value per instance over these methods; costs are the {agg} over "
+                 f"repeats; Wilcoxon signed-rank vs {methods[best]} (best Friedman rank), Holm-adjusted, "
+                 f"alpha = {alpha}.")
+    if dropped:
+        notes.append(f"{len(dropped)} instance(s) dropped for missing runs: {', '.join(dropped[:8])}"
+                     + (" ..." if len(dropped) > 8 else ""))
+    return Table(title, cols, rows, notes, name=f"summary_DV{dv}_B{B}")
+
+
+def improvement_table(res: Results, agg: str = "mean") -> Table:
+    """Mean improvement (%) of the final cost from each budget to the next, per method and threat density.
+
+    For a method, density and budget pair ``B1 -> B2``: the mean over instances and DVs (with
+    runs at both budgets, finite costs) of ``100 (f(B1) - f(B2)) / f(B1)``.
+    """
+    pairs = list(zip(res.budgets[:-1], res.budgets[1:]))
+    cols = ["method", "threats"] + [f"B {a} -> {b} (%)" for a, b in pairs]
+    rows = []
+    dens: dict[str, int | None] = {}
+    for r in res.runs:
+        dens.setdefault(r.instance_id, _n_threats(r))
+    groups = sorted({d for d in dens.values() if d is not None})
+    for m in res.optimizers:
+        for g in [*groups, None]:
+            label = "all" if g is None else str(g)
+            row: list[Any] = [m, label]
+            for a, b in pairs:
+                vals = []
+                for i in res.instances:
+                    if g is not None and dens.get(i) != g:
+                        continue
+                    for d in res.dims:
+                        fa, fb = res.value(m, i, d, a, agg), res.value(m, i, d, b, agg)
+                        if math.isfinite(fa) and math.isfinite(fb) and fa != 0:
+                            vals.append(100.0 * (fa - fb) / abs(fa))
+                row.append(float(np.mean(vals)) if vals else math.nan)
+            rows.append(row)
+    notes = ["Positive values: the larger budget found cheaper paths (mean over instances and DVs)."]
+    if not pairs:
+        notes.append("Only one budget in the records: no improvement to report.")
+    return Table("Improvement of the final cost when the budget grows", cols, rows, notes, name="improvement")
+
+
+def variable_dimension_table(res: Results, B: int, method: str | None = None, agg: str = "mean") -> tuple[Table, Table]:
+    """The variable-dimension analysis for one B.
+
+    For every instance and DV, the cost of the best path found at that DV (by ``method``, or by
+    the best of all methods when ``method`` is None); then per DV the mean relative error to
+    the best over all DVs and the number of wins, and per instance the DV that gave the best path.
+
+    Returns:
+        ``(per_dv, per_instance)`` tables.
+    """
+    methods = [method] if method is not None else res.optimizers
+    dims = res.dims
+    rows, kept = [], []
+    for i in res.instances:
+        row = []
+        for d in dims:
+            vals = [res.value(m, i, d, B, agg) for m in methods]
+            vals = [v for v in vals if not math.isnan(v)]
+            row.append(min(vals) if vals else math.nan)
+        if any(math.isnan(v) for v in row):
+            continue
+        rows.append(row)
+        kept.append(i)
+    who = method or "best of all methods"
+    name = f"vd_B{B}" + (f"_{method}" if method else "")
+    if not rows:
+        empty = Table(f"Variable dimension, B = {B} ({who})", ["DV", "mean rel. error", "wins"], [],
+                      ["no instance has runs at every DV"], name=name)
+        return empty, Table(f"Best DV per instance, B = {B} ({who})", ["instance", "best DV"], [], name=name + "_inst")
+    F = np.array(rows)
+    mre = mean_relative_error(F)
+    w = wins(F)
+    per_dv = Table(f"Variable dimension, B = {B} ({who}): {len(kept)} instances",
+                   ["DV", "mean rel. error", "wins"],
+                   [[d, float(mre[k]), int(w[k])] for k, d in enumerate(dims)],
+                   ["Relative error to the best path over all DVs per instance; ties all win."], name=name)
+    R = relative_error(F)
+    inst_rows = []
+    for r, i in enumerate(kept):
+        k = int(np.argmin(F[r]))
+        inst_rows.append([i, dims[k], float(F[r, k])] + [float(R[r, c]) for c in range(len(dims))])
+    per_inst = Table(f"Best DV per instance, B = {B} ({who})",
+                     ["instance", "best DV", "best cost"] + [f"rel. err DV{d}" for d in dims], inst_rows,
+                     name=name + "_inst")
+    return per_dv, per_inst
