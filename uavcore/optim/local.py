@@ -12,7 +12,12 @@ wraps the objective itself:
 * a per-search cap ``max_evals`` (``fmincon``'s ``MaxFunctionEvaluations``) is enforced by
   the wrapper, which stops scipy by raising a private exception;
 * the best point seen by the wrapper is returned, whichever way the search ended (scipy
-  gives no result when it is interrupted).
+  gives no result when it is interrupted);
+* the gradient is estimated by forward differences as ``fmincon`` does (step
+  ``sqrt(eps)·max(|x_i|, 1)``, stepping backwards at an upper bound), with the ``D``
+  perturbed points evaluated as one batch through the evaluator (``batch_gradient=True``,
+  the default: same count, much less overhead), or by scipy's own point-by-point
+  ``2-point`` scheme (``batch_gradient=False``).
 
 Points are clipped into the box before evaluation (both methods may step a hair outside
 while estimating derivatives); non-finite costs are handed to scipy as ``1e300`` (a
@@ -64,7 +69,8 @@ class LocalResult:
 
 def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
                         method: str = "trust-constr", max_evals: int = 3000, max_iter: int = 1000,
-                        tol: float = 1e-6, step_tol: float = 1e-10) -> LocalResult:
+                        tol: float = 1e-6, step_tol: float = 1e-10,
+                        batch_gradient: bool = True) -> LocalResult:
     """Run a bounded scipy local search from ``x0`` with every evaluation counted by ``ev``.
 
     Args:
@@ -77,6 +83,7 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         max_iter: scipy iteration limit (``MaxIterations``).
         tol: optimality / function tolerance (``OptimalityTolerance``; SLSQP ``ftol``).
         step_tol: step tolerance (``StepTolerance``; trust-constr ``xtol``).
+        batch_gradient: evaluate the forward-difference points as one batch (see above).
 
     Returns:
         A :class:`LocalResult`; the run's best point is tracked by ``ev`` as usual.
@@ -106,15 +113,50 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
             state["x"] = xc.copy()
         return f if math.isfinite(f) else _BIG
 
+    sqrt_eps = math.sqrt(np.finfo(np.float64).eps)
+    last: dict[str, object] = {"x": None, "f": math.nan}
+
+    def fun_cached(x: np.ndarray) -> float:
+        f = fun(x)
+        last["x"] = np.array(x, dtype=np.float64)
+        last["f"] = f
+        return f
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        x = np.clip(np.asarray(x, dtype=np.float64), lo, hi)
+        lx = last["x"]
+        f0 = last["f"] if isinstance(lx, np.ndarray) and np.array_equal(lx, x) else fun_cached(x)
+        dim = x.size
+        if state["n"] + dim > max_evals:
+            raise _CapReached
+        h = sqrt_eps * np.maximum(np.abs(x), 1.0)
+        h = np.where(x + h > hi, -h, h)
+        X = np.repeat(x[None, :], dim, axis=0)
+        X[np.arange(dim), np.arange(dim)] += h
+        n0 = ev.nfev
+        fx = ev(X)
+        used = ev.nfev - n0
+        state["n"] += used
+        i = int(np.argmin(fx))
+        if fx[i] < state["f"]:
+            state["f"] = float(fx[i])
+            state["x"] = X[i].copy()
+        if used < dim:  # truncated by the budget (or another stop criterion)
+            raise BudgetExhausted
+        fx = np.where(np.isfinite(fx), fx, _BIG)
+        return (fx - float(f0)) / h  # type: ignore[arg-type]
+
     stopped = "converged"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if method == "trust-constr":
-                minimize(fun, x_start, method="trust-constr", bounds=Bounds(lo, hi),
+                minimize(fun_cached if batch_gradient else fun, x_start, method="trust-constr",
+                         jac=jac if batch_gradient else "2-point", bounds=Bounds(lo, hi),
                          options={"maxiter": max_iter, "gtol": tol, "xtol": step_tol, "verbose": 0})
             else:
-                minimize(fun, x_start, method="SLSQP", bounds=list(zip(lo, hi)),
+                minimize(fun_cached if batch_gradient else fun, x_start, method="SLSQP",
+                         jac=jac if batch_gradient else None, bounds=list(zip(lo, hi)),
                          options={"maxiter": max_iter, "ftol": tol})
     except _CapReached:
         stopped = "cap"

@@ -1,0 +1,94 @@
+"""AGSK: adaptive gaining-sharing knowledge (Mohamed, Hadi & Mohamed, CEC2020).
+
+Follows Kůdela's ``alg_AGSK.m`` for behaviour:
+
+* ``NP = 100`` fixed (``pop_rule="kudela"``, as the study ran it); ``pop_rule="original"``
+  selects the competition rule ``NP = 40·D`` if ``D > 5`` else 100; AGSK's nonlinear
+  population-size reduction to ``min_pop_size = 12`` (the worst are removed);
+* knowledge rate ``K`` per individual, drawn once: w.p. 0.5 ``U(0,1)``, else ``U{1..20}``;
+  junior dimensions ``ceil(D·(1 - nfes/MaxFES)^K)``;
+* (KF, KR) pairs ``[0.1 1 0.5 1]`` / ``[0.2 0.1 0.9 0.9]`` chosen per individual with
+  probabilities ``KW = [0.85 .05 .05 .05]``, adapted after 10 % of the budget from each
+  pair's share of the improvement;
+* junior and senior (5/90/5) trial vectors, midpoint repair on both, the coordinate mask
+  junior/senior/parent, strict-improvement selection (ties keep the parent).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT, draw_pairs, gsk_trial, update_kw
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import lpsr_agsk, uniform_population
+from uavcore.optim.registry import register
+
+__all__ = ["AGSK"]
+
+
+@register("AGSK", family="GSK", batchable=True,
+          reference="Mohamed, Hadi & Mohamed, CEC2020; Kůdela alg_AGSK.m (NP 100)",
+          summary="adaptive gaining-sharing knowledge with nonlinear population reduction")
+@dataclass(frozen=True, kw_only=True)
+class AGSK(Optimizer):
+    """AGSK: junior/senior knowledge sharing with adaptive (KF, KR) pairs.
+
+    Attributes:
+        pop_rule: ``"kudela"`` (NP = ``pop_size``, default 100) or ``"original"``
+            (``40·D`` if ``D > 5`` else 100).
+        pop_size: initial NP under ``pop_rule="kudela"``.
+        min_pop_size: final NP (12).
+        adapt_start: fraction of the budget after which KW adapts (0.1).
+    """
+
+    pop_rule: str = "kudela"
+    pop_size: int = 100
+    min_pop_size: int = 12
+    adapt_start: float = 0.1
+
+    def _validate(self) -> None:
+        check_option(self.pop_rule in ("kudela", "original"),
+                     f"AGSK: pop_rule must be 'kudela' or 'original', got {self.pop_rule!r}")
+        check_option(self.min_pop_size >= 4, f"AGSK: min_pop_size must be >= 4, got {self.min_pop_size}")
+        check_option(self.pop_size >= self.min_pop_size,
+                     f"AGSK: pop_size must be >= min_pop_size ({self.min_pop_size}), got {self.pop_size}")
+        check_option(0.0 <= self.adapt_start <= 1.0, f"AGSK: adapt_start must be in [0, 1], got {self.adapt_start}")
+
+    def initial_pop_size(self, dim: int) -> int:
+        """NP for dimension ``dim`` under :attr:`pop_rule`."""
+        if self.pop_rule == "original":
+            return 40 * dim if dim > 5 else 100
+        return int(self.pop_size)
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        lo, hi, D = problem.lower, problem.upper, problem.dim
+        NP = max_np = max(self.initial_pop_size(D), self.min_pop_size)
+        X = uniform_population(rng, NP, lo, hi)
+        f = ev(X)
+        K = np.where(rng.random(NP) < 0.5, rng.random(NP), np.ceil(20.0 * rng.random(NP)))
+        kw = KW_INIT.copy()
+        max_nfes = ev.budget
+        nit = 1
+        while not ev.done:
+            t = ev.nfev / max_nfes
+            dj = np.ceil(D * (1.0 - t) ** K)
+            pair = draw_pairs(rng, kw, NP)
+            U = gsk_trial(rng, X, f, KF_POOL[pair], KR_POOL[pair], dj, lo, hi)
+            fu = ev(U)
+            better = fu < f
+            gain = np.where(better, f - fu, 0.0)
+            gain[~np.isfinite(gain)] = 0.0
+            if ev.nfev >= self.adapt_start * max_nfes:
+                kw = update_kw(kw, pair, gain)
+            X[better] = U[better]
+            f[better] = fu[better]
+            nit += 1
+            plan = lpsr_agsk(ev.nfev, max_nfes, max_np, self.min_pop_size)
+            if NP > plan:
+                NP = max(plan, self.min_pop_size)
+                keep = np.sort(np.argsort(f, kind="stable")[:NP])
+                X, f, K = X[keep], f[keep], K[keep]
+        return nit
