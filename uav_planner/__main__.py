@@ -1,0 +1,82 @@
+"""``python -m uav_planner [--ros-args ...]``: run the planner node until SIGINT (exit 0).
+
+Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
+remappings). A params file that rcl cannot parse does not stop the node: it is left out,
+the error is logged and published on ``~/cost``, and the node starts on the other
+arguments.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+__all__ = ["main"]
+
+
+def _params_files(args: list[str]) -> list[int]:
+    """Indices of the file names following ``--params-file`` in ``args``."""
+    return [i + 1 for i, a in enumerate(args[:-1]) if a == "--params-file"]
+
+
+def _drop_bad_params_files(args: list[str]) -> tuple[list[str], list[str]]:
+    """Check each ``--params-file`` alone with rcl; return the args without the bad ones and the reasons."""
+    errors: list[str] = []
+    bad: set[int] = set()
+    for i in _params_files(args):
+        ctx = Context()
+        try:
+            rclpy.init(args=["uav_planner", "--ros-args", "--params-file", args[i]], context=ctx)
+        except Exception as exc:  # noqa: BLE001 - rcl reports parse errors as RCLError
+            first = str(exc).strip().splitlines()[0]
+            errors.append(f"params file {args[i]} could not be parsed and was ignored: {first}")
+            bad.update((i - 1, i))
+        else:
+            rclpy.shutdown(context=ctx)
+    kept = [a for j, a in enumerate(args) if j not in bad]
+    return kept, errors
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node.
+
+    Args:
+        args: command line (default ``sys.argv``), including ``--ros-args``.
+
+    Returns:
+        0 after SIGINT / external shutdown; 1 if ROS could not be initialised at all.
+    """
+    argv = list(sys.argv if args is None else args)
+    startup_errors: list[str] = []
+    try:
+        rclpy.init(args=argv)
+    except Exception:  # noqa: BLE001 - find out whether a params file is to blame
+        argv, startup_errors = _drop_bad_params_files(argv)
+        if not startup_errors:
+            raise
+        for e in startup_errors:
+            print(f"[uav_planner] ERROR: {e}", file=sys.stderr)
+        rclpy.init(args=argv)
+
+    from uav_planner.node import PlannerNode  # after init: imports uavcore and Numba
+
+    node = None
+    try:
+        node = PlannerNode(startup_errors=startup_errors)
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

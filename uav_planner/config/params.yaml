@@ -1,0 +1,25 @@
+# Sample parameters for the uav_planner node.
+#   python -m uav_planner --ros-args --params-file uav_planner/config/params.yaml
+# "/**:" applies to the node under any name and namespace (a plain "uav_planner:" key does
+# not apply once the node is namespaced, e.g. -r __ns:=/uav1).
+/**:
+  ros__parameters:
+    optimizer: "DE"             # any uavcore registry name (uavcore.OPTIMIZERS)
+    waypoints: 10               # DV: free waypoints; the path has waypoints + 2 poses
+    budget_base: 1000           # B: evaluations = 3 * waypoints * B ...
+    budget_evaluations: 0       # ... unless this is > 0
+    seed: 1                     # -1 = fresh entropy per request
+    time_limit: 0.0             # seconds per request, 0 = none (best-so-far path is returned)
+    altitude_min: 100.0         # altitude band above the terrain (m)
+    altitude_max: 200.0
+    default_altitude: 150.0     # used for start/goal poses with z = 0 (RViz "2D Goal Pose")
+    instance: "uav56-v1/00"     # start-up scene: suite id or instance .npz (read-only)
+    heightmap_resolution: 1.0   # m/cell of heightmaps received on ~heightmap
+    heightmap_origin_x: 0.0     # map position of the outer corner of cell (row 0, col 0)
+    heightmap_origin_y: 0.0
+    max_map_cells: 4000000      # larger heightmaps are rejected
+    progress_rate: 5.0          # Hz of best-so-far paths on ~/progress, 0 = off
+    terrain_clearance: false    # extended cost model switches
+    finite_height_threats: false
+    record: false               # MCAP run records (uavcore.records) ...
+    record_dir: "bags/node"     # ... in this rosbag2 bag folder

@@ -1,0 +1,163 @@
+"""Planner status codes and the one function that maps errors to them.
+
+The codes follow Nav2's ``ComputePathToPose`` result (``NONE = 0``, ``UNKNOWN = 200``,
+``INVALID_PLANNER = 201``, ``START_OUTSIDE_MAP = 203`` ... ``NO_VALID_PATH = 208``) so a
+Nav2 user reads them at once; the codes from 220 on are this node's own. They are
+published as the ``error_code`` / ``status`` KeyValues of ``~/cost``.
+
+Every error raised on purpose by the adapter derives from :class:`PlannerError`, which
+carries its :class:`PlanStatus`. :func:`status_of` maps any exception (adapter or
+:mod:`uavcore`) to a status, with ``UNKNOWN`` as the fallback.
+"""
+
+from __future__ import annotations
+
+import enum
+
+from uavcore.errors import (
+    BudgetError,
+    InvalidInstanceError,
+    InvalidOptionError,
+    NoFeasiblePathError,
+    PlanningCancelled,
+    UnknownOptimizerError,
+)
+
+__all__ = [
+    "PlanStatus",
+    "PlannerError",
+    "InvalidMapError",
+    "InvalidThreatsError",
+    "InvalidConfigError",
+    "FrameError",
+    "StartOutsideMapError",
+    "GoalOutsideMapError",
+    "StartOccupiedError",
+    "GoalOccupiedError",
+    "NoValidPathError",
+    "PlanPreemptedError",
+    "NotReadyError",
+    "status_of",
+]
+
+
+class PlanStatus(enum.IntEnum):
+    """Outcome of one planning request (Nav2-compatible numbering where Nav2 has one)."""
+
+    OK = 0
+    UNKNOWN = 200
+    INVALID_PLANNER = 201
+    TF_ERROR = 202
+    START_OUTSIDE_MAP = 203
+    GOAL_OUTSIDE_MAP = 204
+    START_OCCUPIED = 205
+    GOAL_OCCUPIED = 206
+    TIMEOUT = 207
+    NO_VALID_PATH = 208
+    INVALID_MAP = 220
+    INVALID_THREATS = 221
+    INVALID_CONFIG = 222
+    PREEMPTED = 230
+    NOT_READY = 231
+
+
+class PlannerError(Exception):
+    """Base class of the adapter's errors; ``status`` says which :class:`PlanStatus` it is."""
+
+    status: PlanStatus = PlanStatus.UNKNOWN
+
+
+class InvalidMapError(ValueError, PlannerError):
+    """A heightmap message or file was rejected (encoding, size, non-finite, too many cells)."""
+
+    status = PlanStatus.INVALID_MAP
+
+
+class InvalidThreatsError(ValueError, PlannerError):
+    """A threat MarkerArray was rejected (non-cylinder, degenerate or non-finite marker)."""
+
+    status = PlanStatus.INVALID_THREATS
+
+
+class InvalidConfigError(ValueError, PlannerError):
+    """A parameter value or a params file was rejected."""
+
+    status = PlanStatus.INVALID_CONFIG
+
+
+class FrameError(ValueError, PlannerError):
+    """A pose is stamped in a frame other than ``map`` (there is no tf2 on PyPI to transform it)."""
+
+    status = PlanStatus.TF_ERROR
+
+
+class StartOutsideMapError(ValueError, PlannerError):
+    """The start lies outside the map (or below the terrain)."""
+
+    status = PlanStatus.START_OUTSIDE_MAP
+
+
+class GoalOutsideMapError(ValueError, PlannerError):
+    """The goal lies outside the map (or below the terrain)."""
+
+    status = PlanStatus.GOAL_OUTSIDE_MAP
+
+
+class StartOccupiedError(ValueError, PlannerError):
+    """The start lies inside a threat (radius + drone size)."""
+
+    status = PlanStatus.START_OCCUPIED
+
+
+class GoalOccupiedError(ValueError, PlannerError):
+    """The goal lies inside a threat (radius + drone size)."""
+
+    status = PlanStatus.GOAL_OCCUPIED
+
+
+class NoValidPathError(PlannerError):
+    """The optimizer finished but its best path still crosses a threat."""
+
+    status = PlanStatus.NO_VALID_PATH
+
+
+class PlanPreemptedError(PlannerError):
+    """The request was cancelled because a newer request arrived (or the node shut down)."""
+
+    status = PlanStatus.PREEMPTED
+
+
+class NotReadyError(PlannerError):
+    """The node has no usable environment yet."""
+
+    status = PlanStatus.NOT_READY
+
+
+def status_of(exc: BaseException) -> PlanStatus:
+    """The :class:`PlanStatus` for an exception raised while planning.
+
+    Adapter errors carry their own status; :mod:`uavcore` errors map as
+    ``UnknownOptimizerError -> INVALID_PLANNER``, ``BudgetError``/``InvalidOptionError ->
+    INVALID_CONFIG``, ``InvalidInstanceError -> INVALID_MAP``, ``NoFeasiblePathError ->
+    NO_VALID_PATH``, ``PlanningCancelled -> PREEMPTED``; anything else is ``UNKNOWN``.
+
+    Args:
+        exc: the exception.
+
+    Returns:
+        The status code.
+    """
+    if isinstance(exc, PlannerError):
+        return exc.status
+    table: tuple[tuple[type[BaseException], PlanStatus], ...] = (
+        (UnknownOptimizerError, PlanStatus.INVALID_PLANNER),
+        (BudgetError, PlanStatus.INVALID_CONFIG),
+        (InvalidOptionError, PlanStatus.INVALID_CONFIG),
+        (InvalidInstanceError, PlanStatus.INVALID_MAP),
+        (NoFeasiblePathError, PlanStatus.NO_VALID_PATH),
+        (PlanningCancelled, PlanStatus.PREEMPTED),
+    )
+    for cls, status in table:
+        if isinstance(exc, cls):
+            return status
+    return PlanStatus.UNKNOWN

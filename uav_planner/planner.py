@@ -1,0 +1,288 @@
+"""The ROS-free planning step of the node: environment + request + parameters -> outcome.
+
+:class:`Environment` is the scene in the ``map`` frame (heightmap with its geometry,
+threats in metres, the current start). :func:`plan` turns one :class:`PlanRequest` into a
+:class:`PlanOutcome`: it checks the endpoints against the map and the threats, builds a
+:class:`uavcore.Instance` and :class:`uavcore.Problem`, runs :func:`uavcore.minimize` with
+the cooperative ``should_stop`` and the progress callback, and never raises: every error
+becomes a :class:`~uav_planner.errors.PlanStatus` with a message.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import uavcore
+from uav_planner.conversions import (
+    MapGeometry,
+    ThreatSet,
+    endpoint_to_cell,
+    threats_from_cells,
+    threats_to_cells,
+)
+from uav_planner.errors import (
+    GoalOccupiedError,
+    NotReadyError,
+    PlanPreemptedError,
+    PlanStatus,
+    StartOccupiedError,
+    StartOutsideMapError,
+    status_of,
+)
+from uav_planner.parameters import PlannerParams, canonical_optimizer
+from uavcore.optim.base import StopReason
+
+__all__ = ["Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
+
+ProgressFn = Callable[[np.ndarray], None]
+"""Receives the best path so far, ``[N, 3]`` (cell x, cell y, absolute z)."""
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The planning scene in the ``map`` frame.
+
+    Attributes:
+        H: heightmap ``H[row, col]`` in metres (read-only array).
+        geom: where the grid lies in ``map``.
+        threats: threats by marker key, in metres.
+        start: current start ``(x, y, z)`` in map metres (``z == 0``: default altitude), or
+            ``None`` until one is known.
+        source: what the terrain came from (a suite id, a file, ``"heightmap topic"``).
+        constants: instance constants (``drone_size``, ``danger_dist``, ``j_pen``).
+    """
+
+    H: np.ndarray
+    geom: MapGeometry
+    threats: ThreatSet = field(default_factory=dict)
+    start: tuple[float, float, float] | None = None
+    source: str = "custom"
+    constants: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_instance(cls, inst: uavcore.Instance, origin: tuple[float, float] = (0.0, 0.0)) -> Environment:
+        """The scene of a suite or file instance, placed with ``origin`` (its start becomes the start)."""
+        geom = MapGeometry(inst.rows, inst.cols, inst.resolution, origin[0], origin[1])
+        sx, sy = geom.to_map(inst.start[0], inst.start[1])
+        start_abs = float(inst.start[2] + inst.terrain_at(inst.start[0], inst.start[1]))
+        return cls(H=inst.H, geom=geom, threats=threats_from_cells(inst.threats, inst.threat_heights, geom),
+                   start=(float(sx), float(sy), start_abs), source=inst.id,
+                   constants={"drone_size": inst.drone_size, "danger_dist": inst.danger_dist, "j_pen": inst.j_pen})
+
+    def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
+        """The scene with a new terrain; threats whose centre falls off the new map are dropped.
+
+        Returns:
+            ``(environment, dropped threat keys)``.
+        """
+        H = np.array(H, dtype=np.float64)
+        H.setflags(write=False)
+        _, _, _, dropped = threats_to_cells(self.threats, geom)
+        kept = {k: v for k, v in self.threats.items() if k not in set(dropped)}
+        return Environment(H=H, geom=geom, threats=kept, start=self.start, source="heightmap topic",
+                           constants=self.constants), dropped
+
+    def with_threats(self, threats: ThreatSet) -> Environment:
+        """The scene with another threat set."""
+        return Environment(H=self.H, geom=self.geom, threats=dict(threats), start=self.start, source=self.source,
+                           constants=self.constants)
+
+    def with_start(self, start: tuple[float, float, float]) -> Environment:
+        """The scene with another start position (map metres)."""
+        return Environment(H=self.H, geom=self.geom, threats=self.threats, start=start, source=self.source,
+                           constants=self.constants)
+
+    @property
+    def display_top(self) -> float:
+        """An absolute altitude above everything (for drawing unbounded threats)."""
+        return float(np.max(self.H)) + 250.0
+
+
+def load_environment(ref: str) -> Environment:
+    """The start-up scene from a suite id/index or an instance ``.npz`` file.
+
+    Raises:
+        uavcore.errors.InvalidInstanceError: unknown id, or a file that is not an instance.
+    """
+    p = Path(ref)
+    if p.suffix == ".npz":
+        if not p.exists():
+            msg = f"instance file {p} does not exist"
+            raise uavcore.errors.InvalidInstanceError(msg)
+        return Environment.from_instance(uavcore.Instance.load(p))
+    return Environment.from_instance(uavcore.load_instance(ref))
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planning request.
+
+    Attributes:
+        goal: ``(x, y, z)`` map metres (``z == 0``: default altitude above the terrain).
+        start: ``(x, y, z)`` or ``None`` for the environment's current start.
+        source: ``"goal_pose"`` or ``"get_plan"``.
+        request_id: increasing id (for logs and records).
+    """
+
+    goal: tuple[float, float, float]
+    start: tuple[float, float, float] | None = None
+    source: str = "goal_pose"
+    request_id: int = 0
+
+
+@dataclass
+class PlanOutcome:
+    """What one request produced.
+
+    Attributes:
+        status: the outcome code; ``message`` says it in words.
+        result: the optimizer's result (``None`` when planning did not start).
+        points: the decoded path ``[N, 3]`` (cells, absolute z), or ``None``.
+        problem: the problem that was optimised (or ``None``).
+        planning_time: seconds from the start of :func:`plan` to its end.
+        seed: the seed actually used.
+        config: the parameters and request, JSON-friendly.
+        dropped_threats: threat keys ignored because their centre is off the map.
+    """
+
+    status: PlanStatus
+    message: str
+    result: uavcore.OptimizeResult | None = None
+    points: np.ndarray | None = None
+    problem: uavcore.Problem | None = None
+    planning_time: float = 0.0
+    seed: int | None = None
+    config: dict[str, Any] = field(default_factory=dict)
+    dropped_threats: list[tuple[str, int]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True for a usable path."""
+        return self.status == PlanStatus.OK
+
+
+def _check_clear(p: np.ndarray, threats: np.ndarray, keys: list[tuple[str, int]], drone: float, what: str) -> None:
+    err = GoalOccupiedError if what == "goal" else StartOccupiedError
+    for (tx, ty, _zb, r), key in zip(threats, keys):
+        d = math.hypot(p[0] - tx, p[1] - ty)
+        if d < r + drone:
+            msg = (f"{what} lies inside threat {key[0]}/{key[1]} (distance {d:.2f} < radius + drone size "
+                   f"= {r + drone:.2f} cells)")
+            raise err(msg)
+
+
+def _build(env: Environment, params: PlannerParams, req: PlanRequest
+           ) -> tuple[uavcore.Instance, list[tuple[str, int]]]:
+    start_xyz = req.start if req.start is not None else env.start
+    if start_xyz is None:
+        msg = "no start known: publish initialpose or give a start in the get_plan request"
+        raise StartOutsideMapError(msg)
+    start = endpoint_to_cell(start_xyz, env.geom, env.H, params.default_altitude, "start")
+    goal = endpoint_to_cell(req.goal, env.geom, env.H, params.default_altitude, "goal")
+    threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom)
+    drone = env.constants.get("drone_size", 1.0)
+    _check_clear(start, threats, keys, drone, "start")
+    _check_clear(goal, threats, keys, drone, "goal")
+    if math.hypot(goal[0] - start[0], goal[1] - start[1]) == 0:
+        msg = "goal coincides with the start in x, y"
+        raise GoalOccupiedError(msg)
+    inst = uavcore.Instance(H=env.H, threats=threats, threat_heights=heights, start=start, goal=goal,
+                            zmin=params.altitude_min, zmax=params.altitude_max, resolution=env.geom.resolution,
+                            id=env.source, **env.constants)
+    return inst, dropped
+
+
+def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
+         should_stop: Callable[[], bool] | None = None, progress: ProgressFn | None = None,
+         progress_interval: float = 0.2) -> PlanOutcome:
+    """Plan one request; never raises (errors become the outcome's status).
+
+    Args:
+        env: the scene (``None``: not ready).
+        params: parameter snapshot.
+        req: the request.
+        should_stop: cooperative cancellation, polled between batches.
+        progress: receives the best path so far at most every ``progress_interval`` s.
+        progress_interval: seconds between progress calls.
+
+    Returns:
+        The outcome: ``OK`` with a path, ``PREEMPTED`` when ``should_stop`` fired,
+        ``NO_VALID_PATH`` when the best path crosses a threat, or an error status.
+    """
+    t0 = time.perf_counter()
+    seed = params.seed if params.seed >= 0 else int(np.random.SeedSequence().generate_state(1)[0])
+    config = {"params": params.to_dict(), "request": {"goal": list(req.goal), "start": None if req.start is None
+                                                      else list(req.start), "source": req.source,
+                                                      "request_id": req.request_id},
+              "seed_used": seed}
+    prob: uavcore.Problem | None = None
+    dropped: list[tuple[str, int]] = []
+    try:
+        if env is None:
+            msg = "no environment loaded (the start-up instance failed to load); publish a heightmap"
+            raise NotReadyError(msg)
+        optimizer = canonical_optimizer(params.optimizer)
+        inst, dropped = _build(env, params, req)
+        prob = uavcore.Problem(inst, params.waypoints, params.model_options())
+        cb = None
+        if progress is not None:
+            pr = prob
+
+            def cb(x: np.ndarray, f: float, nfev: int) -> None:  # noqa: ARG001 - callback signature
+                progress(pr.decode(x))
+
+        res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed,
+                               time_limit=params.time_limit if params.time_limit > 0 else None,
+                               should_stop=should_stop, callback=cb, callback_interval=progress_interval)
+        if res.stop_reason == StopReason.CANCELLED:
+            msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
+            raise PlanPreemptedError(msg)
+        points = prob.decode(res.x)
+        if not res.feasible:
+            return PlanOutcome(PlanStatus.NO_VALID_PATH,
+                               f"best path still crosses a threat (f = {res.f:.6g} >= J_pen = {res.j_pen:g}) "
+                               f"after {res.nfev} evaluations", res, points, prob, time.perf_counter() - t0,
+                               seed, config, dropped)
+        return PlanOutcome(PlanStatus.OK, f"{optimizer}: f = {res.f:.6g} in {res.nfev} evaluations ({res.message})",
+                           res, points, prob, time.perf_counter() - t0, seed, config, dropped)
+    except Exception as exc:  # noqa: BLE001 - every failure becomes a status, the node keeps serving
+        return PlanOutcome(status_of(exc), str(exc) or type(exc).__name__, None, None, prob,
+                           time.perf_counter() - t0, seed, config, dropped)
+
+
+def warm_up(env: Environment | None, params: PlannerParams) -> float:
+    """Load every Numba kernel a request uses (batch sizes above and below the parallel
+    threshold, breakdown, decode and the optimizer's own) with a tiny run.
+
+    Returns:
+        Seconds taken. Errors are left to the first real request to report.
+    """
+    t0 = time.perf_counter()
+    if env is None or env.start is None:
+        return 0.0
+    x0, x1, y0, y1 = env.geom.extent
+    goal = (x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0)
+    req = PlanRequest(goal=goal, start=(x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0), source="warmup")
+    quiet = PlannerParams(**{**params.to_dict(), "budget_evaluations": 300, "time_limit": 0.0})
+    clear = env.with_threats({})
+    try:
+        inst, _ = _build(clear, quiet, req)
+        prob = uavcore.Problem(inst, quiet.waypoints, quiet.model_options())
+        rng = np.random.default_rng(0)
+        for n in (1, 128):
+            X = prob.random(n, rng)
+            prob.evaluate(X)
+            prob.breakdown(X)
+            prob.decode(X[0])
+    except Exception:  # noqa: BLE001 - the first request reports configuration errors
+        return time.perf_counter() - t0
+    plan(clear, quiet, req)
+    return time.perf_counter() - t0
+
