@@ -394,6 +394,9 @@ class CMAState:
         mean: initial mean ``[N]``.
         sigma: initial step size.
         lam: population size λ (sets μ, weights and the learning rates).
+        hsig_rule: ``"purecmaes"`` (current: ``|ps| / sqrt(1 - (1-cs)^(2 t/λ)) / chiN < 1.4 +
+            2/(N+1)``) or ``"legacy"`` (older purecmaes, used by LSHADE-SPACMA:
+            ``|ps|² / (1 - (1-cs)^(2 t/λ)) / N < 2 + 4/(N+1)``).
 
     Attributes:
         mean, sigma, pc, ps, C, B, D, invsqrtC: the CMA state (``D`` holds standard
@@ -402,7 +405,7 @@ class CMAState:
         ok: False after an update produced a non-finite or non-positive-definite ``C``.
     """
 
-    def __init__(self, mean: np.ndarray, sigma: float, lam: int) -> None:
+    def __init__(self, mean: np.ndarray, sigma: float, lam: int, *, hsig_rule: str = "purecmaes") -> None:
         self.N = int(np.size(mean))
         if self.N < 1:
             msg = "CMAState: the mean must have at least one coordinate"
@@ -413,6 +416,10 @@ class CMAState:
         if not (sigma > 0 and math.isfinite(sigma)):
             msg = f"CMAState: sigma must be a positive finite number, got {sigma}"
             raise ValueError(msg)
+        if hsig_rule not in ("purecmaes", "legacy"):
+            msg = f"CMAState: hsig_rule must be 'purecmaes' or 'legacy', got {hsig_rule!r}"
+            raise ValueError(msg)
+        self.hsig_rule = hsig_rule
         N = self.N
         self.mean = np.asarray(mean, dtype=np.float64).copy().ravel()
         self.sigma = float(sigma)
@@ -453,12 +460,13 @@ class CMAState:
         Z = rng.standard_normal((n, self.N))
         return self.mean + self.sigma * (Z * self.D) @ self.B.T
 
-    def update(self, X_best: np.ndarray, n_evals: int | None = None) -> bool:
+    def update(self, X_best: np.ndarray, n_evals: int | None = None, *, counteval: int | None = None) -> bool:
         """One ``purecmaes`` update from the ``μ`` best points (sorted, best first).
 
         Args:
             X_best: at least ``μ`` rows sorted by increasing fitness; the first ``μ`` are used.
             n_evals: evaluations to add to ``counteval`` (default λ).
+            counteval: set the evaluation counter instead (hybrids that pass the run's nfes).
 
         Returns:
             ``self.ok``: False when the new covariance is not finite / positive definite (the
@@ -469,14 +477,20 @@ class CMAState:
             msg = f"CMAState.update needs at least mu = {self.mu} points, got {X_best.shape[0]}"
             raise ValueError(msg)
         N = self.N
-        self.counteval += self.lam if n_evals is None else int(n_evals)
+        if counteval is not None:
+            self.counteval = int(counteval)
+        else:
+            self.counteval += self.lam if n_evals is None else int(n_evals)
         sel = X_best[: self.mu]
         xold = self.mean
         self.mean = self.weights @ sel
         y = (self.mean - xold) / self.sigma
         self.ps = (1.0 - self.cs) * self.ps + math.sqrt(self.cs * (2.0 - self.cs) * self.mueff) * (self.invsqrtC @ y)
-        denom = math.sqrt(1.0 - (1.0 - self.cs) ** (2.0 * self.counteval / self.lam))
-        hsig = float(np.linalg.norm(self.ps) / max(denom, 1e-300) / self.chiN < 1.4 + 2.0 / (N + 1.0))
+        den2 = max(1.0 - (1.0 - self.cs) ** (2.0 * self.counteval / self.lam), 1e-300)
+        if self.hsig_rule == "legacy":
+            hsig = float(np.sum(self.ps ** 2) / den2 / N < 2.0 + 4.0 / (N + 1.0))
+        else:
+            hsig = float(np.linalg.norm(self.ps) / math.sqrt(den2) / self.chiN < 1.4 + 2.0 / (N + 1.0))
         self.pc = (1.0 - self.cc) * self.pc + hsig * math.sqrt(self.cc * (2.0 - self.cc) * self.mueff) * y
         artmp = (sel - xold) / self.sigma
         self.C = ((1.0 - self.c1 - self.cmu) * self.C
