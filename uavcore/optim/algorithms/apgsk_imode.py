@@ -1,0 +1,209 @@
+"""APGSK-IMODE: hybrid of adaptive-parameter GSK and IMODE (Mohamed et al., CEC2021).
+
+Follows Kůdela's ``alg_APGSK_IMODE.m`` for behaviour:
+
+* ``NP = 30·D`` split into IMODE (``PS1 = NP - floor(NP/4)``, min 4) and APGSK
+  (``PS2 = floor(NP/4)``, min 12), each with linear population-size reduction;
+* cycles of ``CS = 50`` generations: both run for CS generations, then the one with the
+  better best (``P = clip(1 - q/Σq, 0.1, 0.9)``) runs alone for CS more; then they share
+  (IMODE better: its best overwrites APGSK's last row; otherwise APGSK's row 1 goes into
+  IMODE's worst if it lies inside the box) and the cycle restarts;
+* IMODE: success-history memory (``H = 15·D``, 0.5; an unsuccessful generation writes
+  0.2/0.2 without advancing), CRs sorted and given to the fitness-sorted population,
+  three operators (current-to-φbest/1 with archive, φ = 25 %; the same without archive;
+  ``F·x_r1 + F·(x_φ - x_r3)`` with φ = 50 %) with adaptive probabilities, binomial
+  crossover w.p. 0.3 else exponential, ``han_boun`` bound handling, strict selection;
+* APGSK: AGSK's (KF, KR) pairs and KW adaptation, one junior-dimension count per
+  generation (``round(D(1-t)^0.5)`` if ``U > t`` else ``round(D(1-t)^2)``), senior split
+  10/80/10, midpoint repair with the true bounds.
+
+Reference bugs (reproduced with ``faithful_bugs``, see :data:`BUGS`): the ±100 box of
+``han_boun`` and of the sharing check, ``han_boun``'s upper-bound formula, the always-empty
+IMODE archive (``archive.Pop`` vs ``archive.pop``), ``KF = -0.1`` of APGSK's ``KF_poool``
+rule, and the sharing of APGSK's row 1 instead of its best.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
+from uavcore.optim.algorithms._de_ops import assign_ops, exponential_crossover, han_boun, update_op_probs
+from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT, draw_pairs, gsk_trial, update_kw
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import (
+    Archive,
+    SuccessMemory,
+    binomial_crossover,
+    distinct_indices,
+    lpsr_linear,
+    sample_cauchy_f,
+    sample_normal_cr,
+    uniform_population,
+)
+from uavcore.optim.registry import register
+
+__all__ = ["APGSKIMODE", "BUGS"]
+
+BUGS: dict[str, str] = {
+    "cec_box": "han_boun and the sharing feasibility check use the CEC box [-100, 100]^D",
+    "han_boun_upper": "han_boun method 2 reflects upper violations with 2*x_L - x",
+    "empty_archive": "the IMODE archive is written to archive.Pop but read from archive.pop (always empty)",
+    "kf_minus": "APGSK: after 10 % of the budget KF = -0.1 unless rand >= 0.1 and nfes > 0.5 MaxFES",
+    "share_row1": "APGSK shares its row 1 (APGSK never sorts) instead of its best",
+}
+
+
+@dataclass
+class _Imode:
+    X: np.ndarray
+    f: np.ndarray
+    mem: SuccessMemory
+    arch: Archive
+    probs: np.ndarray
+    n_max: int
+
+
+@register("APGSK-IMODE", family="GSK", batchable=True,
+          reference="Mohamed et al., CEC2021; Kůdela alg_APGSK_IMODE.m",
+          summary="hybrid of adaptive-parameter GSK and IMODE with cyclic sub-population scheduling")
+@dataclass(frozen=True, kw_only=True)
+class APGSKIMODE(Optimizer):
+    """APGSK-IMODE: two sub-populations (IMODE and APGSK) scheduled in cycles.
+
+    Attributes:
+        pop_factor: ``NP = pop_factor·D`` (30).
+        cycle: generations per phase ``CS`` (50).
+        memory_factor: IMODE memory size ``H = memory_factor·D`` (15).
+        archive_rate: IMODE archive capacity / PS1 (2.6).
+        faithful_bugs: ``False`` (true bounds, default), ``True`` (all of :data:`BUGS`) or a
+            tuple of bug names.
+    """
+
+    pop_factor: int = 30
+    cycle: int = 50
+    memory_factor: int = 15
+    archive_rate: float = 2.6
+    faithful_bugs: bool | tuple[str, ...] = False
+
+    def _validate(self) -> None:
+        check_option(self.pop_factor >= 1, f"APGSK-IMODE: pop_factor must be >= 1, got {self.pop_factor}")
+        check_option(self.cycle >= 1, f"APGSK-IMODE: cycle must be >= 1, got {self.cycle}")
+        check_option(self.memory_factor >= 1, f"APGSK-IMODE: memory_factor must be >= 1, got {self.memory_factor}")
+        check_option(self.archive_rate >= 0, f"APGSK-IMODE: archive_rate must be >= 0, got {self.archive_rate}")
+        check_bugs(self.faithful_bugs, BUGS, "APGSK-IMODE")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        lo, hi, D = problem.lower, problem.upper, problem.dim
+        bugs = resolve_bugs(self.faithful_bugs, BUGS)
+        blo = np.full(D, -100.0) if "cec_box" in bugs else lo
+        bhi = np.full(D, 100.0) if "cec_box" in bugs else hi
+        NP = self.pop_factor * D
+        ps2 = max(NP // 4, 12)
+        ps1 = max(NP - NP // 4, 4)
+        max_nfes = ev.budget
+        X1 = uniform_population(rng, ps1, lo, hi)
+        X2 = uniform_population(rng, ps2, lo, hi)
+        f1 = ev(X1)
+        f2 = ev(X2)
+        o = np.argsort(f1, kind="stable")
+        im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5),
+                    Archive(D, round(self.archive_rate * ps1)), np.full(3, 1.0 / 3.0), ps1)
+        kw = KW_INIT.copy()
+        cy = 0
+        runners = (True, True)
+        nit = 1
+        while not ev.done:
+            cy += 1
+            if cy == self.cycle + 1:
+                imode_better = float(np.min(im.f)) <= float(np.min(f2))
+                runners = (imode_better, not imode_better)
+            if runners[0]:
+                self._imode_step(rng, im, ev, lo, hi, blo, bhi, bugs, max_nfes)
+            if runners[1] and not ev.done:
+                X2, f2, kw = self._apgsk_step(rng, X2, f2, kw, ev, lo, hi, bugs, max_nfes, ps2)
+            if cy == 2 * self.cycle:
+                if runners[0]:
+                    X2[-1] = im.X[0]
+                    f2[-1] = im.f[0]
+                else:
+                    j = 0 if "share_row1" in bugs else int(np.argmin(f2))
+                    if np.all(X2[j] >= blo) and np.all(X2[j] <= bhi):
+                        im.X[-1] = X2[j]
+                        im.f[-1] = f2[j]
+                        o = np.argsort(im.f, kind="stable")
+                        im.X, im.f = im.X[o], im.f[o]
+                cy = 0
+                runners = (True, True)
+            nit += 1
+        return nit
+
+    def _imode_step(self, rng: np.random.Generator, im: _Imode, ev: Evaluator, lo: np.ndarray, hi: np.ndarray,
+                    blo: np.ndarray, bhi: np.ndarray, bugs: frozenset[str], max_nfes: int) -> None:
+        X, f = im.X, im.f  # sorted by f
+        n, D = X.shape
+        slots = im.mem.sample_slots(rng, n)
+        F = sample_cauchy_f(rng, im.mem.M_F[slots])
+        CR = np.sort(sample_normal_cr(rng, im.mem.M_CR[slots]))
+        ops = assign_ops(rng, im.probs, n)
+        use_arch = "empty_archive" not in bugs and len(im.arch) > 0
+        PA = np.vstack([X, im.arch.X]) if use_arch else X
+        R = distinct_indices(rng, n, (n, PA.shape[0], n))
+        r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
+        phi25 = rng.integers(0, max(int(round(0.25 * n)), 1), n)
+        phi50 = rng.integers(0, max(int(round(0.5 * n)), 1), n)
+        Fc = F[:, None]
+        V = np.empty_like(X)
+        m = ops == 0
+        V[m] = X[m] + Fc[m] * (X[phi25[m]] - X[m] + X[r1[m]] - PA[r2[m]])
+        m = ops == 1
+        V[m] = X[m] + Fc[m] * (X[phi25[m]] - X[m] + X[r1[m]] - X[r3[m]])
+        m = ops == 2
+        V[m] = Fc[m] * X[r1[m]] + Fc[m] * (X[phi50[m]] - X[r3[m]])
+        V = han_boun(rng, V, X, blo, bhi, upper_bug="han_boun_upper" in bugs)
+        U = binomial_crossover(rng, X, V, CR) if rng.random() < 0.3 else exponential_crossover(rng, X, V, CR)
+        fu = ev(U)
+        im.probs = update_op_probs(im.probs, ops, f, fu)
+        better = fu < f
+        if better.any():
+            if "empty_archive" not in bugs and im.arch.capacity > 0:
+                im.arch.add(X[better], f[better], rng)
+            im.mem.update(F[better], CR[better], np.abs(f[better] - fu[better]))
+        else:
+            im.mem.M_F[im.mem.k] = 0.2
+            im.mem.M_CR[im.mem.k] = 0.2
+        X[better] = U[better]
+        f[better] = fu[better]
+        plan = max(lpsr_linear(ev.nfev, max_nfes, im.n_max, 4), 4)
+        o = np.argsort(f, kind="stable")[: min(plan, n)]
+        im.X, im.f = X[o], f[o]
+        if len(o) < n:
+            im.arch.resize(round(self.archive_rate * len(o)), rng)
+
+    def _apgsk_step(self, rng: np.random.Generator, X: np.ndarray, f: np.ndarray, kw: np.ndarray, ev: Evaluator,
+                    lo: np.ndarray, hi: np.ndarray, bugs: frozenset[str], max_nfes: int,
+                    n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n, D = X.shape
+        t = ev.nfev / max_nfes
+        dj = round(D * (1.0 - t) ** 0.5) if rng.random() > t else round(D * (1.0 - t) ** 2)
+        pair = draw_pairs(rng, kw, n)
+        KF = KF_POOL[pair].copy()
+        if "kf_minus" in bugs and ev.nfev >= 0.1 * max_nfes:
+            keep = (rng.random(n) >= 0.1) & (ev.nfev > 0.5 * max_nfes)
+            KF[~keep] = -0.1
+        U = gsk_trial(rng, X, f, KF, KR_POOL[pair], float(dj), lo, hi, senior_split=(0.1, 0.1))
+        fu = ev(U)
+        better = fu < f
+        gain = np.where(better, f - fu, 0.0)
+        gain[~np.isfinite(gain)] = 0.0
+        if ev.nfev >= 0.1 * max_nfes:
+            kw = update_kw(kw, pair, gain)
+        X[better] = U[better]
+        f[better] = fu[better]
+        plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, 12), 12)
+        if n > plan:
+            keep = np.sort(np.argsort(f, kind="stable")[:plan])
+            X, f = X[keep], f[keep]
+        return X, f, kw
