@@ -21,7 +21,7 @@ setup: $(STAMP)
 
 ## The main job: plan one example goal on the default instance and record it.
 run: setup
-	$(PY) -m uavcore.cli demo --out out/demo
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(PY) -m uav_planner.demo --record-dir out/node_bag
 
 ## The tests (default: everything but the long benchmarks and sweeps).
 test: setup

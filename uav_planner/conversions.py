@@ -65,6 +65,7 @@ __all__ = [
     "path_to_msg",
     "path_msg_to_array",
     "diagnostics",
+    "fill_message",
 ]
 
 MAP_FRAME = "map"
@@ -514,3 +515,38 @@ def diagnostics(level: int | bytes, message: str, values: Mapping[str, Any], *, 
     arr.status = [st]
     return arr
 
+
+
+# ---------------------------------------------------------------------------- YAML examples
+def fill_message(msg: Any, values: Mapping[str, Any]) -> Any:
+    """Set the fields of a ROS message from a nested dict (the YAML of ``msg_examples/``).
+
+    Nested messages are filled recursively and lists of dicts become sequences of the
+    field's message type. Unknown keys raise ``ValueError`` naming the key and the type.
+
+    Returns:
+        ``msg`` (filled in place).
+    """
+    import importlib
+
+    types = msg.get_fields_and_field_types()
+    for key, value in values.items():
+        if key not in types:
+            msg_ = f"{type(msg).__name__} has no field {key!r} (fields: {', '.join(types)})"
+            raise ValueError(msg_)
+        current = getattr(msg, key)
+        ftype = types[key]
+        if isinstance(value, Mapping):
+            fill_message(current, value)
+        elif isinstance(value, list) and value and isinstance(value[0], Mapping):
+            inner = ftype[ftype.index("<") + 1: ftype.rindex(">")] if "<" in ftype else ftype
+            pkg, name = inner.split("/")
+            cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+            setattr(msg, key, [fill_message(cls(), v) for v in value])
+        elif ftype == "octet" and isinstance(value, int):
+            setattr(msg, key, bytes([value]))
+        elif ftype in ("float", "double") and isinstance(value, int):
+            setattr(msg, key, float(value))
+        else:
+            setattr(msg, key, value)
+    return msg

@@ -1,0 +1,73 @@
+"""``make run``: start the node on the default instance, send the example goal, print the
+path summary and the cost breakdown, then stop the node with SIGINT (it must exit 0).
+
+Runs the node as a subprocess on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) in
+its own ``ROS_DOMAIN_ID`` (default 42, or the environment's), with recording on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the demo; 0 when the plan succeeded and the node exited cleanly."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--optimizer", default="DE", help="registry name (default: %(default)s)")
+    ap.add_argument("--record-dir", default="out/node_bag", help="bag folder (default: %(default)s)")
+    ap.add_argument("--no-record", action="store_true", help="do not record")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each step")
+    a = ap.parse_args(argv)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", "42")
+
+    import rclpy
+    import yaml
+
+    from uav_planner.client import PlannerClient, summary
+
+    cmd = [sys.executable, "-m", "uav_planner", "--ros-args", "-p", f"optimizer:={a.optimizer}",
+           "-p", f"record:={'false' if a.no_record else 'true'}", "-p", f"record_dir:={a.record_dir}"]
+    print("starting:", " ".join(cmd[1:]), f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})", flush=True)
+    node = subprocess.Popen(cmd)
+    rc = 1
+    rclpy.init()
+    client = PlannerClient()
+    try:
+        t0 = time.monotonic()
+        if not client.wait_ready(a.timeout):
+            print("the node did not become ready", file=sys.stderr)
+            return 1
+        print(f"node ready after {time.monotonic() - t0:.1f} s (warm-up included)", flush=True)
+        goal = yaml.safe_load((REPO / "msg_examples" / "goal.yaml").read_text())["pose"]["position"]
+        print(f"goal_pose -> ({goal['x']}, {goal['y']}, {goal['z']}) in map", flush=True)
+        t1 = time.monotonic()
+        plan, vals = client.send_goal(goal["x"], goal["y"], goal["z"], timeout=a.timeout)
+        print(f"answer after {time.monotonic() - t1:.3f} s")
+        print(summary(plan, vals), flush=True)
+        rc = 0 if vals is not None and vals.get("status") == "OK" else 1
+    finally:
+        client.close()
+        rclpy.try_shutdown()
+        node.send_signal(signal.SIGINT)
+        try:
+            code = node.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            code = node.wait()
+        print(f"node stopped with SIGINT, exit code {code}")
+        if code != 0:
+            rc = rc or 1
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
