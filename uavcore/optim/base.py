@@ -17,6 +17,8 @@ import dataclasses
 import enum
 import math
 import time
+import types
+import typing
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -299,6 +301,30 @@ class Evaluator:
                 self.callback(self.best_x, self.best_f, self.nfev)
 
 
+def _allowed_types(hint: Any) -> tuple[type, ...] | None:
+    """The simple types an annotation allows, or ``None`` when it is not a simple one."""
+    simple = (bool, int, float, str, type(None))
+    if hint in simple:
+        return (hint,)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = typing.get_args(hint)
+        if all(a in simple for a in args):
+            return tuple(args)
+    return None
+
+
+def _is_instance(value: Any, t: type) -> bool:
+    if t is bool:
+        return isinstance(value, (bool, np.bool_))
+    if t is int:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if t is float:
+        return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    if t is type(None):
+        return value is None
+    return isinstance(value, t)
+
+
 def _jsonable(v: Any) -> Any:
     if isinstance(v, enum.Enum):
         return v.value
@@ -321,7 +347,26 @@ class Optimizer(ABC):
     name: ClassVar[str] = "?"
 
     def __post_init__(self) -> None:
+        self._check_types()
         self._validate()
+
+    def _check_types(self) -> None:
+        """Reject option values whose type does not match the field's annotation
+        (``int``, ``float``, ``bool``, ``str`` and their ``| None`` forms), naming the option."""
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            if not f.init or f.name not in hints:
+                continue
+            value = getattr(self, f.name)
+            allowed = _allowed_types(hints[f.name])
+            if allowed is None:
+                continue
+            ok = any(_is_instance(value, t) for t in allowed)
+            if not ok:
+                names = " or ".join("None" if t is type(None) else t.__name__ for t in allowed)
+                msg = (f"{self.name}: option {f.name} must be {names}, got {value!r}; "
+                       f"valid options: {', '.join(self.option_names())}")
+                raise InvalidOptionError(msg)
 
     def _validate(self) -> None:  # noqa: B027 - optional hook
         """Raise :class:`InvalidOptionError` for bad option values (override)."""
