@@ -1,0 +1,273 @@
+"""EA4eig: cooperative ensemble of CoBiDE, IDE, CMA-ES and jSO (Bujok & Kolenovský, CEC2022).
+
+Follows Kůdela's ``alg_EA4eig.m`` (his modified copy) for behaviour:
+
+* one population, ``N = 100`` shrinking linearly to 10 over the budget;
+* each generation one component is chosen by roulette on its success counts ``n_i``
+  (``n0 = 2``; reset to ``n0`` when some probability falls below ``δ = 1/20``); each
+  success of the chosen component adds one to its count;
+* eigen crossover w.p. 0.4 per generation (CoBiDE, IDE, jSO): binomial crossover in the
+  eigenbasis of the covariance of the best 50 % of P, with CoBiDE's per-individual CR;
+* CoBiDE: DE/rand/1/bin, F ~ Cauchy(0.65 or 1, 0.1), CR ~ Cauchy(0.1 or 0.95, 0.1),
+  regenerated only for individuals that failed; mirror repair (Kůdela's modulo
+  ``zrcad``) of mutant and trial; ties replace;
+* IDE: rank-dependent F and CR, superior set of ratio ``0.1 + 0.9·10^(5(g/gmax - 1))``,
+  perturbation of r3 with probability ``0.1·ps``, two stages (switch when the success rate
+  stays <= 0.1 for ``gmax/10`` IDE generations, at the latest at ``gmax/2``), random
+  reset of out-of-bounds coordinates; ties replace;
+* CMA-ES (Hansen's purecmaes, ``λ = N``, ``σ0 = (b1 - a1)/2`` of the first coordinate):
+  mean re-derived from the best μ of P, samples repaired by the midpoint with the
+  previous CMA generation's k-th sample, each sample that beats the worst of P replaces
+  it (batch evaluated, then replaced sequentially);
+* jSO: H = 5 (0.3/0.8, last slot fixed at 0.9/0.9), CR ~ N(M_CR, √0.1) with floors,
+  F ~ Cauchy(M_F, 0.1) capped at 0.7 for the first 60 %, weighted F, p 0.25 -> 0.125,
+  archive 2.6·N, ties replace (success for the memory only if strictly better).
+
+The original's CMA-triggered termination (``PopFit(1) <= 1e-6 or cond(C) > 1e14``) is
+disabled as in the study's copy; ``early_stop=True`` enables it. Reference bug flag
+(``faithful_bugs``): ``"jso_eig_unbounded"`` - the jSO eigen-crossover branch applies no
+bound handling (the default repairs it with the midpoint rule, like the binomial branch).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import (
+    Archive,
+    CMAState,
+    SuccessMemory,
+    binomial_crossover,
+    distinct_indices,
+    draw_r1r2,
+    lpsr_linear,
+    midpoint_repair,
+    pbest_indices,
+    sample_cauchy_f,
+    uniform_population,
+)
+from uavcore.optim.registry import register
+
+__all__ = ["EA4eig", "BUGS", "mirror"]
+
+BUGS: dict[str, str] = {
+    "jso_eig_unbounded": "the jSO eigen-crossover branch applies no bound handling",
+}
+
+
+def mirror(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Repeated reflection into the box (Kůdela's modulo form of ``zrcad``)."""
+    w = upper - lower
+    t = np.mod(X - lower, 2.0 * w)
+    return lower + np.where(t <= w, t, 2.0 * w - t)
+
+
+def _eig_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray,
+                   B: np.ndarray) -> np.ndarray:
+    """Binomial crossover in the eigenbasis ``B`` (columns): ``u = B · bin(B^T x, B^T v)``."""
+    return binomial_crossover(rng, X @ B, V @ B, CR) @ B.T
+
+
+def _cauchy_pos(rng: np.random.Generator, loc: np.ndarray, scale: float) -> np.ndarray:
+    out = loc + scale * np.tan(np.pi * (rng.random(loc.size) - 0.5))
+    for _ in range(10_000):
+        bad = out < 0
+        if not bad.any():
+            break
+        out[bad] = loc[bad] + scale * np.tan(np.pi * (rng.random(int(bad.sum())) - 0.5))
+    return out
+
+
+@register("EA4eig", family="CMA-hybrid", batchable=True,
+          reference="Bujok & Kolenovský, CEC2022; Kůdela alg_EA4eig.m (early stop disabled)",
+          summary="ensemble of CoBiDE, IDE, CMA-ES and jSO with eigen crossover")
+@dataclass(frozen=True, kw_only=True)
+class EA4eig(Optimizer):
+    """EA4eig: four cooperating components chosen by success-based roulette.
+
+    Attributes:
+        pop_size: initial N (100); min_pop_size: final N (10).
+        p_eig: probability of eigen crossover per generation (0.4).
+        eig_ratio: share of the best individuals for the eigenbasis (0.5).
+        early_stop: enable the original's CMA-triggered termination (off in the study).
+        faithful_bugs: ``False``, ``True`` or a tuple of :data:`BUGS` names.
+    """
+
+    pop_size: int = 100
+    min_pop_size: int = 10
+    p_eig: float = 0.4
+    eig_ratio: float = 0.5
+    early_stop: bool = False
+    faithful_bugs: bool | tuple[str, ...] = False
+
+    def _validate(self) -> None:
+        check_option(self.min_pop_size >= 6, f"EA4eig: min_pop_size must be >= 6, got {self.min_pop_size}")
+        check_option(self.pop_size >= self.min_pop_size,
+                     f"EA4eig: pop_size must be >= min_pop_size ({self.min_pop_size}), got {self.pop_size}")
+        check_option(0.0 <= self.p_eig <= 1.0, f"EA4eig: p_eig must be in [0, 1], got {self.p_eig}")
+        check_option(0.0 < self.eig_ratio <= 1.0, f"EA4eig: eig_ratio must be in (0, 1], got {self.eig_ratio}")
+        check_bugs(self.faithful_bugs, BUGS, "EA4eig")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
+        lo, hi, D = problem.lower, problem.upper, problem.dim
+        bugs = resolve_bugs(self.faithful_bugs, BUGS)
+        N = n_max = int(self.pop_size)
+        max_nfes = ev.budget
+        P = uniform_population(rng, N, lo, hi)
+        fP = ev(P)
+        n0 = 2.0
+        succ = np.full(4, n0)
+        delta = 1.0 / (5 * 4)
+        # CoBiDE parameters (per individual, kept while successful)
+        def cobide_params(k: int) -> tuple[np.ndarray, np.ndarray]:
+            Fl = np.where(rng.random(k) < 0.5, 0.65, 1.0)
+            CRl = np.where(rng.random(k) < 0.5, 0.1, 0.95)
+            F = np.minimum(_cauchy_pos(rng, Fl, 0.1), 1.0)
+            CR = np.clip(CRl + 0.1 * np.tan(np.pi * (rng.random(k) - 0.5)), 0.0, 1.0)
+            return F, CR
+        CBF, CBCR = cobide_params(N)
+        # IDE state
+        gmax = max(round(max_nfes / n_max), 1)
+        g_ide = 0
+        gt = gmax / 2.0
+        low_sr = 0
+        T = max(gmax / 10.0, 1.0)
+        # CMA-ES state
+        sigma0 = float(hi[0] - lo[0]) / 2.0
+        order = np.argsort(fP, kind="stable")
+        cma = CMAState(np.mean(P[order[: max(N // 2, 1)]], axis=0), sigma0, N)
+        old_cma = np.repeat(cma.mean[None, :], N, axis=0)
+        # jSO state
+        mem = SuccessMemory(5, 0.3, 0.8, terminal_cr=True, n_cycled=4, blend_with_old=True)
+        mem.M_F[-1] = mem.M_CR[-1] = 0.9
+        arch = Archive(D, round(2.6 * N))
+        nit = 1
+        while not ev.done:
+            nit += 1
+            p = succ / succ.sum()
+            if p.min() < delta:
+                succ[:] = n0
+                p = succ / succ.sum()
+            k = int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), 3))
+            order = np.argsort(fP, kind="stable")
+            eig = k != 2 and rng.random() < self.p_eig
+            B = None
+            if eig:
+                nb = max(int(round(self.eig_ratio * N)), 2)
+                C = np.cov(P[order[:nb]].T) if D > 1 else np.ones((1, 1))
+                C = np.atleast_2d(C)
+                if np.all(np.isfinite(C)):
+                    _, B = np.linalg.eigh((C + C.T) / 2.0)
+                else:
+                    eig = False
+            n_succ = 0
+            if k == 0:  # CoBiDE
+                R = distinct_indices(rng, N, (N, N, N))
+                V = mirror(P[R[:, 0]] + CBF[:, None] * (P[R[:, 1]] - P[R[:, 2]]), lo, hi)
+                U = _eig_crossover(rng, P, V, CBCR, B) if eig else binomial_crossover(rng, P, V, CBCR)
+                U = mirror(U, lo, hi)
+                fU = ev(U)
+                ok = fU <= fP
+                n_succ = int(ok.sum())
+                P[ok], fP[ok] = U[ok], fU[ok]
+                if (~ok).any():
+                    CBF[~ok], CBCR[~ok] = cobide_params(int((~ok).sum()))
+            elif k == 1:  # IDE
+                g_ide += 1
+                ps = 0.1 + 0.9 * 10.0 ** (5.0 * (g_ide / gmax - 1.0))
+                pd = 0.1 * ps
+                rank = np.empty(N, dtype=np.int64)
+                rank[order] = np.arange(N)
+                n_sup = max(int(round(ps * N)), 1)
+                stage2 = g_ide > gt
+                base = np.arange(N)
+                if stage2:
+                    rnd = rng.integers(0, N, N)
+                    base = np.where(rng.random(N) < 0.5, base, rnd)
+                R = distinct_indices(rng, N, (N, N, N))
+                r1 = np.where(rank[base] >= n_sup, order[rng.integers(0, n_sup, N)], R[:, 0])
+                Xr3 = P[R[:, 2]].copy()
+                pert = rng.random((N, D)) < pd
+                Xr3[pert] = (lo + rng.random((N, D)) * (hi - lo))[pert]
+                Fo = np.clip(rank[base] / N + 0.1 * rng.standard_normal(N), 1e-8, 1.0)[:, None]
+                CRi = np.clip(rank / N + 0.1 * rng.standard_normal(N), 0.0, 1.0)
+                V = P[base] + Fo * (P[r1] - P[base]) + Fo * (P[R[:, 1]] - Xr3)
+                if eig:
+                    U = mirror(_eig_crossover(rng, P, mirror(V, lo, hi), CBCR, B), lo, hi)
+                else:
+                    U = binomial_crossover(rng, P, V, CRi)
+                    out = (U < lo) | (U > hi)
+                    U[out] = (lo + rng.random((N, D)) * (hi - lo))[out]
+                fU = ev(U)
+                ok = fU <= fP
+                n_succ = int(ok.sum())
+                P[ok], fP[ok] = U[ok], fU[ok]
+                low_sr = low_sr + 1 if n_succ / N <= 0.1 else 0
+                if not stage2 and low_sr >= T:
+                    gt = g_ide
+            elif k == 2:  # CMA-ES
+                cma.mean = cma.weights @ P[order[: cma.mu]]
+                if not (1e-300 <= cma.sigma <= 1e300):
+                    cma.sigma = sigma0
+                S = cma.sample(rng, N)
+                below, above = S < lo, S > hi
+                S[below] = ((old_cma + lo) / 2.0)[below]
+                S[above] = ((old_cma + hi) / 2.0)[above]
+                fS = ev(S)
+                old_cma = S.copy()
+                for j in range(N):
+                    w = int(np.argmax(fP))
+                    if fS[j] < fP[w]:
+                        P[w], fP[w] = S[j], fS[j]
+                        n_succ += 1
+                so = np.argsort(fS, kind="stable")
+                if np.isfinite(fS[so[: cma.mu]]).all():
+                    cma.update(S[so], n_evals=N)
+                if self.early_stop and (float(np.min(fP)) <= 1e-6 or (cma.D.max() > 1e7 * cma.D.min())):
+                    ev.converged()
+                    break
+            else:  # jSO
+                t = ev.nfev / max_nfes
+                slots = mem.sample_slots(rng, N)
+                mcr = mem.M_CR[slots]
+                CR = np.clip(mcr + math.sqrt(0.1) * rng.standard_normal(N), 0.0, 1.0)
+                CR[mcr == -1.0] = 0.0
+                CR = np.maximum(CR, 0.7) if t < 0.25 else (np.maximum(CR, 0.6) if t < 0.5 else CR)
+                F = sample_cauchy_f(rng, mem.M_F[slots])
+                if t < 0.6:
+                    F = np.minimum(F, 0.7)
+                Fw = F * (0.7 if t < 0.2 else (0.8 if t < 0.4 else 1.2))
+                pbr = 0.25 - 0.125 * t
+                pb = pbest_indices(rng, order, pbr)
+                PA = np.vstack([P, arch.X]) if len(arch) else P
+                r1, r2 = draw_r1r2(rng, N, len(arch))
+                V = P + Fw[:, None] * (P[pb] - P) + F[:, None] * (P[r1] - PA[r2])
+                if eig:
+                    U = _eig_crossover(rng, P, V, CBCR, B)
+                    if "jso_eig_unbounded" not in bugs:
+                        U = midpoint_repair(U, P, lo, hi)
+                else:
+                    U = binomial_crossover(rng, P, midpoint_repair(V, P, lo, hi), CR)
+                fU = ev(U)
+                better = fU < fP
+                ok = fU <= fP
+                n_succ = int(ok.sum())
+                if better.any():
+                    arch.add(P[better], fP[better], rng, unique=False)
+                    mem.update(F[better], CR[better], np.abs(fP[better] - fU[better]))
+                P[ok], fP[ok] = U[ok], fU[ok]
+            succ[k] += n_succ
+            # linear population-size reduction
+            plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, self.min_pop_size), self.min_pop_size)
+            if N > plan:
+                keep = np.sort(np.argsort(fP, kind="stable")[:plan])
+                P, fP, CBF, CBCR, old_cma = P[keep], fP[keep], CBF[keep], CBCR[keep], old_cma[keep]
+                N = plan
+                arch.resize(round(2.6 * N), rng)
+                cma.set_population_size(N)
+        return nit
