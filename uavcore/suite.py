@@ -12,8 +12,13 @@ seed and its three children seed (terrain parameters + terrain), the 15-threat l
 and the 30-threat layout, so any instance can be generated alone and in any order.
 
 Cache: ``$UAVCORE_CACHE_DIR`` or ``$XDG_CACHE_HOME/uavcore`` (default ``~/.cache/uavcore``),
-subfolder ``uav56-v1``: ``terrain_TT.npy`` (float64) and ``instance_II.json``. Files are
-written atomically, so concurrent first uses are safe.
+subfolder ``uav56-v1``: ``terrain_TT.gR.npy`` (float64) and ``instance_II.gR.json`` where ``R``
+is :data:`GENERATOR_REVISION`. The revision is bumped whenever the generated content
+changes (terrain algorithm, draw order, threat rules), so caches written by an older
+generator are regenerated, never silently reused; the JSON also records the revision
+and the instance digest, and a digest mismatch (corrupted or edited terrain or JSON)
+regenerates both files. Files are written atomically (temporary file + ``os.replace``),
+so concurrent first uses are safe.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from uavcore.terrain.mcclure import generate_terrain
 
 __all__ = [
     "SUITE_VERSION",
+    "GENERATOR_REVISION",
     "N_INSTANCES",
     "N_TERRAINS",
     "MASTER_SEED",
@@ -49,6 +55,9 @@ __all__ = [
 ]
 
 SUITE_VERSION = "uav56-v1"
+GENERATOR_REVISION = 2
+"""Revision of the generated content; 1 was the naive-interpolation skeleton (its
+heightmaps differ from revision 2's in the last bits). Part of every cache file name."""
 N_TERRAINS = 28
 N_INSTANCES = 56
 MASTER_SEED = 2501_14503  # the study's arXiv number
@@ -149,11 +158,11 @@ def _make_threats(H: np.ndarray, k: int, g: np.random.Generator, drone: float = 
 
 
 def _terrain_path(t: int) -> Path:
-    return cache_dir() / f"terrain_{t:02d}.npy"
+    return cache_dir() / f"terrain_{t:02d}.g{GENERATOR_REVISION}.npy"
 
 
 def _meta_path(i: int) -> Path:
-    return cache_dir() / f"instance_{i:02d}.json"
+    return cache_dir() / f"instance_{i:02d}.g{GENERATOR_REVISION}.json"
 
 
 def _atomic_write_bytes(path: Path, write: Any) -> None:
@@ -164,18 +173,23 @@ def _atomic_write_bytes(path: Path, write: Any) -> None:
     os.replace(tmp, path)
 
 
-def _terrain(t: int) -> tuple[np.ndarray, dict[str, Any]]:
-    """Terrain ``t`` from the cache, generating (and caching) it if missing."""
+def _terrain_prov(t: int, r0: float, rr: float) -> dict[str, Any]:
+    return {"suite_version": SUITE_VERSION, "generator_revision": GENERATOR_REVISION, "terrain": t,
+            "generator": "mcclure", "n": TERRAIN_ITERATIONS, "mesh_size": MAP_SIZE, "h0": H0,
+            "r0": r0, "rr": rr, "master_seed": MASTER_SEED}
+
+
+def _terrain(t: int, regenerate: bool = False) -> tuple[np.ndarray, dict[str, Any]]:
+    """Terrain ``t`` from the cache, generating (and caching) it if missing or unreadable."""
     g, r0, rr = _terrain_params(t)
-    prov = {"suite_version": SUITE_VERSION, "terrain": t, "generator": "mcclure", "n": TERRAIN_ITERATIONS,
-            "mesh_size": MAP_SIZE, "h0": H0, "r0": r0, "rr": rr, "master_seed": MASTER_SEED}
+    prov = _terrain_prov(t, r0, rr)
     path = _terrain_path(t)
-    if path.exists():
+    if not regenerate and path.exists():
         try:
             H = np.load(path, allow_pickle=False)
             if H.shape == (MAP_SIZE, MAP_SIZE) and H.dtype == np.float64:
                 return H, prov
-        except (OSError, ValueError):
+        except (OSError, ValueError, EOFError):
             pass  # corrupted cache entry: regenerate
     H = generate_terrain(TERRAIN_ITERATIONS, MAP_SIZE, H0, r0, rr, rng=g)
     _atomic_write_bytes(path, lambda fh: np.save(fh, H))
@@ -191,8 +205,60 @@ def _build_instance(i: int, H: np.ndarray, terrain_prov: dict[str, Any]) -> Inst
     return Instance(H=H, threats=threats, start=start, goal=goal, id=instance_id(i), provenance=prov)
 
 
+def _cached_instance(i: int, H: np.ndarray) -> Instance | None:
+    """Instance ``i`` from its cached JSON, or ``None`` if missing, stale or inconsistent with ``H``."""
+    mp = _meta_path(i)
+    if not mp.exists():
+        return None
+    try:
+        meta = json.loads(mp.read_text())
+        if meta.get("provenance", {}).get("generator_revision") != GENERATOR_REVISION:
+            return None
+        if "digest" not in meta:
+            return None
+        return Instance.from_metadata(H, meta)  # verifies the digest (heightmap included)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, InvalidInstanceError):
+        return None
+
+
+def _load_terrain_instances(t: int, which: tuple[int, ...] = (0, 1)) -> list[Instance]:
+    """The instances ``2t + w`` for ``w`` in ``which``, sharing one read-only heightmap."""
+    H, prov = _terrain(t)
+    for attempt in range(2):
+        result: list[Instance] = []
+        built: list[bool] = []
+        stale = False
+        for w in which:
+            inst = _cached_instance(2 * t + w, H)
+            built.append(inst is None)
+            if inst is None:
+                stale = stale or _meta_path(2 * t + w).exists()
+                inst = _build_instance(2 * t + w, H, prov)
+            result.append(inst)
+            H = inst.H  # share the instance's immutable copy (hashed once)
+        if not stale or attempt:
+            break
+        # A JSON exists but does not match the heightmap: the terrain file itself may be
+        # corrupted, so regenerate it and rebuild (a JSON that still fails is rewritten).
+        H, prov = _terrain(t, regenerate=True)
+    for w, inst, new in zip(which, result, built):
+        if new:
+            data = json.dumps(inst.metadata()).encode()
+            _atomic_write_bytes(_meta_path(2 * t + w), lambda fh, data=data: fh.write(data))
+    return result
+
+
 def load_instance(ref: int | str) -> Instance:
     """Instance ``ref`` (0..55 or ``"uav56-v1/07"``), generated on first use and cached.
+
+    Args:
+        ref: index, ``"07"`` or ``"uav56-v1/07"``.
+
+    Returns:
+        The validated instance (its digest verified against the cache).
+
+    Raises:
+        InvalidInstanceError: ``ref`` is not a valid reference.
 
     Example:
         >>> inst = load_instance("uav56-v1/07")
@@ -200,28 +266,25 @@ def load_instance(ref: int | str) -> Instance:
         30
     """
     i = parse_instance_ref(ref)
-    H, prov = _terrain(i // 2)
-    mp = _meta_path(i)
-    if mp.exists():
-        try:
-            meta = json.loads(mp.read_text())
-            return Instance.from_metadata(H, meta)
-        except (OSError, ValueError, KeyError, InvalidInstanceError):
-            pass  # stale or corrupted: rebuild below
-    inst = _build_instance(i, H, prov)
-    data = json.dumps(inst.metadata()).encode()
-    _atomic_write_bytes(mp, lambda fh: fh.write(data))
-    return inst
+    return _load_terrain_instances(i // 2, (i % 2,))[0]
 
 
 def _warm_terrain(t: int) -> int:
-    load_instance(2 * t)
-    load_instance(2 * t + 1)
+    _load_terrain_instances(t)
     return t
 
 
 def generate_suite(workers: int | None = None, progress: bool = False) -> None:
-    """Generate (or verify the cache of) all 56 instances, in parallel over terrains."""
+    """Generate the missing cache entries of the 56 instances, in parallel over terrains.
+
+    Args:
+        workers: processes (default: one per core, at most one per missing terrain);
+            ``1`` generates in this process.
+        progress: show a tqdm bar.
+
+    A terrain counts as present when its heightmap and both JSON files of the current
+    :data:`GENERATOR_REVISION` exist; their content is verified when they are loaded.
+    """
     todo = [t for t in range(N_TERRAINS)
             if not (_terrain_path(t).exists() and _meta_path(2 * t).exists() and _meta_path(2 * t + 1).exists())]
     if not todo:
@@ -247,16 +310,18 @@ def generate_suite(workers: int | None = None, progress: bool = False) -> None:
 
 
 def load_suite(workers: int | None = None, progress: bool = False) -> list[Instance]:
-    """All 56 instances (generating missing ones first)."""
+    """All 56 instances in index order (generating missing ones first, in parallel).
+
+    The two instances of a terrain share one read-only heightmap array.
+    """
     generate_suite(workers=workers, progress=progress)
-    return [load_instance(i) for i in range(N_INSTANCES)]
+    return [inst for t in range(N_TERRAINS) for inst in _load_terrain_instances(t)]
 
 
 def suite_table() -> list[dict[str, Any]]:
     """One row per instance for listings (uses the cache; generates what is missing)."""
     rows = []
-    for i in range(N_INSTANCES):
-        inst = load_instance(i)
+    for i, inst in enumerate(load_suite()):
         p = inst.provenance
         rows.append({
             "id": inst.id, "terrain": i // 2, "threats": inst.n_threats,

@@ -11,6 +11,9 @@ import hashlib
 import json
 import math
 import os
+import threading
+import weakref
+import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -25,9 +28,15 @@ FORMAT_VERSION = 1
 """Version of the single-file instance format written by :meth:`Instance.save`."""
 
 
+def _is_immutable_f64(value: Any) -> bool:
+    """An owned, read-only, C-contiguous float64 array (e.g. another instance's): safe to share."""
+    return (isinstance(value, np.ndarray) and value.dtype == np.float64 and not value.flags.writeable
+            and value.flags.owndata and value.flags.c_contiguous)
+
+
 def _as_float_array(value: Any, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
     try:
-        arr = np.array(value, dtype=np.float64)
+        arr = value if _is_immutable_f64(value) else np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         msg = f"{name} must be numeric, got {type(value).__name__} ({exc})"
         raise InvalidInstanceError(msg) from None
@@ -36,6 +45,35 @@ def _as_float_array(value: Any, name: str, shape: tuple[int | None, ...]) -> np.
         msg = f"{name} must have shape ({want}), got {arr.shape}"
         raise InvalidInstanceError(msg)
     return arr
+
+
+def _hash_array(h: Any, arr: np.ndarray) -> None:
+    a = np.ascontiguousarray(arr, dtype=np.float64)
+    h.update(str(a.shape).encode())
+    h.update(a.data if a.size else b"")  # the raw bytes, without a tobytes() copy
+
+
+# SHA-256 state after hashing a heightmap, per live read-only heightmap object: the two suite
+# instances of a terrain share one array, so its 6.5 MB are hashed once, not twice.
+_HEIGHTMAP_HASH: dict[int, tuple[weakref.ref[np.ndarray], Any]] = {}
+_HEIGHTMAP_HASH_LOCK = threading.Lock()
+
+
+def _heightmap_hash(H: np.ndarray) -> Any:
+    """A fresh ``hashlib.sha256`` object that has consumed ``H`` (shape, then bytes)."""
+    key = id(H)
+    with _HEIGHTMAP_HASH_LOCK:
+        entry = _HEIGHTMAP_HASH.get(key)
+        if entry is not None and entry[0]() is H:
+            return entry[1].copy()
+    h = hashlib.sha256()
+    _hash_array(h, H)
+    if not H.flags.writeable:
+        with _HEIGHTMAP_HASH_LOCK:
+            if key not in _HEIGHTMAP_HASH:
+                _HEIGHTMAP_HASH[key] = (weakref.ref(H), h.copy())
+                weakref.finalize(H, _HEIGHTMAP_HASH.pop, key, None)
+    return h
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,11 +132,19 @@ class Instance:
         heights = (
             np.full(k, np.inf) if self.threat_heights is None else _as_float_array(self.threat_heights, "threat_heights", (k,))
         )
-        for name, val in (("zmin", self.zmin), ("zmax", self.zmax), ("drone_size", self.drone_size),
-                          ("danger_dist", self.danger_dist), ("resolution", self.resolution)):
-            if not math.isfinite(val):
+        for name in ("zmin", "zmax", "drone_size", "danger_dist", "j_pen", "resolution"):
+            val = getattr(self, name)
+            try:
+                if isinstance(val, (bool, np.bool_)):
+                    raise TypeError
+                fval = float(val)
+            except (TypeError, ValueError):
+                msg = f"{name} must be a real number, got {val!r}"
+                raise InvalidInstanceError(msg) from None
+            if name != "j_pen" and not math.isfinite(fval):
                 msg = f"{name} must be finite, got {val}"
                 raise InvalidInstanceError(msg)
+            object.__setattr__(self, name, fval)
         if not (0 <= self.zmin < self.zmax):
             msg = f"altitude band must satisfy 0 <= zmin < zmax, got zmin={self.zmin}, zmax={self.zmax}"
             raise InvalidInstanceError(msg)
@@ -157,8 +203,7 @@ class Instance:
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "goal", goal)
         object.__setattr__(self, "threat_heights", heights)
-        for name in ("zmin", "zmax", "drone_size", "danger_dist", "j_pen", "resolution"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "_digest", None)
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -193,14 +238,20 @@ class Instance:
 
     # ------------------------------------------------------------------ identity
     def digest(self) -> str:
-        """SHA-256 over everything that enters the cost (heightmap, threats, endpoints, constants)."""
-        h = hashlib.sha256()
-        for arr in (self.H, self.threats, self.threat_heights, self.start, self.goal):
-            a = np.ascontiguousarray(arr, dtype=np.float64)
-            h.update(str(a.shape).encode())
-            h.update(a.tobytes())
+        """SHA-256 over everything that enters the cost (heightmap, threats, endpoints, constants).
+
+        Computed once per object (instances are immutable: arrays are read-only).
+        """
+        cached = getattr(self, "_digest", None)
+        if cached is not None:
+            return cached
+        h = _heightmap_hash(self.H)
+        for arr in (self.threats, self.threat_heights, self.start, self.goal):
+            _hash_array(h, arr)
         h.update(json.dumps(self._constants(), sort_keys=True).encode())
-        return h.hexdigest()
+        out = h.hexdigest()
+        object.__setattr__(self, "_digest", out)
+        return out
 
     def _constants(self) -> dict[str, float]:
         return {
@@ -244,34 +295,61 @@ class Instance:
             with np.load(path, allow_pickle=False) as z:
                 H = z["H"]
                 meta = json.loads(z["meta"].tobytes().decode())
-        except (OSError, KeyError, ValueError) as exc:
-            msg = f"{path}: not a uavcore instance file ({exc})"
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            msg = f"{path}: not a readable uavcore instance file ({type(exc).__name__}: {exc})"
             raise InvalidInstanceError(msg) from None
-        return cls.from_metadata(H, meta)
+        if not isinstance(meta, dict):
+            msg = f"{path}: instance metadata must be a JSON object, got {type(meta).__name__}"
+            raise InvalidInstanceError(msg)
+        try:
+            return cls.from_metadata(H, meta)
+        except InvalidInstanceError as exc:
+            msg = f"{path}: {exc}"
+            raise InvalidInstanceError(msg) from None
 
     @classmethod
     def from_metadata(cls, H: np.ndarray, meta: dict[str, Any]) -> Instance:
-        """Build an instance from a heightmap and the dict of :meth:`metadata`."""
-        if meta.get("format_version", 1) > FORMAT_VERSION:
+        """Build an instance from a heightmap and the dict of :meth:`metadata`.
+
+        Raises:
+            InvalidInstanceError: a field is missing or invalid, the format is newer than
+                supported, or the stored ``digest`` does not match the content.
+        """
+        if not isinstance(meta, dict):
+            msg = f"instance metadata must be a dict, got {type(meta).__name__}"
+            raise InvalidInstanceError(msg)
+        for key in ("start", "goal"):
+            if key not in meta:
+                msg = f"instance metadata lacks the required field {key!r}"
+                raise InvalidInstanceError(msg)
+        fv = meta.get("format_version", 1)
+        if not isinstance(fv, int) or isinstance(fv, bool):
+            msg = f"format_version must be an int, got {fv!r}"
+            raise InvalidInstanceError(msg)
+        if fv > FORMAT_VERSION:
             msg = f"instance format version {meta['format_version']} is newer than supported ({FORMAT_VERSION})"
             raise InvalidInstanceError(msg)
 
-        def num(v: Any) -> float:  # None encodes inf in JSON
-            return math.inf if v is None else float(v)
-
         heights = meta.get("threat_heights")
+        try:
+            threats = np.array(meta.get("threats", []), dtype=np.float64)
+        except (TypeError, ValueError):
+            msg = f"threats must be a list of [x, y, z_base, R] rows, got {meta.get('threats')!r:.80}"
+            raise InvalidInstanceError(msg) from None
+        if threats.size == 0:
+            threats = threats.reshape(0, 4)
         inst = cls(
             H=H,
-            threats=np.array(meta.get("threats", []), dtype=np.float64).reshape(-1, 4),
+            threats=threats,
             start=meta["start"],
             goal=meta["goal"],
             threat_heights=None if heights is None else [math.inf if h is None else h for h in heights],
-            zmin=num(meta.get("zmin", 100.0)),
-            zmax=num(meta.get("zmax", 200.0)),
-            drone_size=num(meta.get("drone_size", 1.0)),
-            danger_dist=num(meta.get("danger_dist", 10.0)),
-            j_pen=num(meta.get("j_pen", 1e4)),
-            resolution=num(meta.get("resolution", 1.0)),
+            zmin=meta.get("zmin", 100.0),
+            zmax=meta.get("zmax", 200.0),
+            drone_size=meta.get("drone_size", 1.0),
+            danger_dist=meta.get("danger_dist", 10.0),
+            j_pen=math.inf if meta.get("j_pen", 1e4) is None else meta.get("j_pen", 1e4),  # None encodes inf
+            resolution=meta.get("resolution", 1.0),
             id=str(meta.get("id", "custom")),
             provenance=dict(meta.get("provenance", {})),
         )
@@ -290,33 +368,66 @@ class Instance:
         goal: Any,
         **kwargs: Any,
     ) -> Instance:
-        """A custom instance from a heightmap array or file (``.npy``, ``.npz`` with key ``H``,
-        ``.csv``/``.txt``), a threat list ``[[x, y, z_base, R], ...]`` (``[x, y, R]`` rows get
-        ``z_base = 0``) and start/goal ``[x, y, z_rel]``."""
+        """A custom instance from a heightmap, a threat list and start/goal.
+
+        Args:
+            heightmap: ``H[row, col]`` array, or a file: ``.npy``, ``.npz`` (array ``H``),
+                ``.csv`` (comma-separated) or ``.txt`` (whitespace-separated).
+            threats: ``[[x, y, z_base, R], ...]``; ``[x, y, R]`` rows get ``z_base = 0``;
+                ``[]`` or ``None`` for no threats.
+            start: ``[x, y, z_rel]`` (cells, cells, metres above the terrain).
+            goal: ``[x, y, z_rel]``.
+            **kwargs: any other :class:`Instance` field (``zmin``, ``j_pen``, ``id``, ...).
+
+        Returns:
+            The validated instance.
+
+        Raises:
+            InvalidInstanceError: unreadable file or any invalid field (named in the message).
+
+        Example:
+            >>> H = np.zeros((100, 120))
+            >>> inst = Instance.from_heightmap(H, [[60, 50, 20]], [5, 5, 150], [110, 95, 150])
+            >>> inst.threats.tolist()
+            [[60.0, 50.0, 0.0, 20.0]]
+        """
         if isinstance(heightmap, (str, os.PathLike)):
             p = Path(heightmap)
-            if not p.exists():
+            if not p.is_file():
                 msg = f"heightmap file {p} does not exist"
                 raise InvalidInstanceError(msg)
-            if p.suffix == ".npy":
-                H = np.load(p, allow_pickle=False)
-            elif p.suffix == ".npz":
-                with np.load(p, allow_pickle=False) as z:
-                    if "H" not in z:
-                        msg = f"{p}: .npz heightmap must contain an array named 'H'"
-                        raise InvalidInstanceError(msg)
-                    H = z["H"]
-            elif p.suffix in (".csv", ".txt"):
-                H = np.loadtxt(p, delimiter="," if p.suffix == ".csv" else None)
-            else:
-                msg = f"{p}: unsupported heightmap format {p.suffix!r} (use .npy, .npz, .csv or .txt)"
-                raise InvalidInstanceError(msg)
+            try:
+                if p.suffix == ".npy":
+                    H = np.load(p, allow_pickle=False)
+                elif p.suffix == ".npz":
+                    with np.load(p, allow_pickle=False) as z:
+                        if "H" not in z:
+                            msg = f"{p}: .npz heightmap must contain an array named 'H' (has {sorted(z.files)})"
+                            raise InvalidInstanceError(msg)
+                        H = z["H"]
+                elif p.suffix in (".csv", ".txt"):
+                    H = np.loadtxt(p, delimiter="," if p.suffix == ".csv" else None, ndmin=2)
+                else:
+                    msg = f"{p}: unsupported heightmap format {p.suffix!r} (use .npy, .npz, .csv or .txt)"
+                    raise InvalidInstanceError(msg)
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+                if isinstance(exc, InvalidInstanceError):
+                    raise
+                msg = f"heightmap file {p} could not be read ({type(exc).__name__}: {exc})"
+                raise InvalidInstanceError(msg) from None
             kwargs.setdefault("provenance", {"heightmap_file": str(p)})
         else:
             H = heightmap
-        t = np.array(threats if threats is not None and len(threats) else np.empty((0, 4)), dtype=np.float64)
-        if t.ndim == 2 and t.shape[1] == 3:
-            t = np.column_stack([t[:, 0], t[:, 1], np.zeros(len(t)), t[:, 2]])
+        if threats is None or len(threats) == 0:
+            t = np.empty((0, 4))
+        else:
+            try:
+                t = np.array(threats, dtype=np.float64)
+            except (TypeError, ValueError):
+                msg = "threats must be a list of [x, y, z_base, R] or [x, y, R] rows of numbers"
+                raise InvalidInstanceError(msg) from None
+            if t.ndim == 2 and t.shape[1] == 3:
+                t = np.column_stack([t[:, 0], t[:, 1], np.zeros(len(t)), t[:, 2]])
         return cls(H=H, threats=t, start=start, goal=goal, **kwargs)
 
     def __repr__(self) -> str:

@@ -29,6 +29,7 @@ Two implementations give the same heightmap (to rounding, ~1e-12 relative):
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Literal
 
@@ -42,6 +43,8 @@ from uavcore.terrain import _kernels as K
 __all__ = ["TerrainCloud", "TerrainMethod", "grow_cloud", "generate_terrain", "mesh_cloud", "MESH_BOXES"]
 
 TerrainMethod = Literal["fast", "reference"]
+
+_log = logging.getLogger(__name__)
 
 _ANCHORS = np.array([[-100.0, -100.0], [-100.0, 100.0], [100.0, -100.0], [100.0, 100.0]])
 _N_ANCHORS = 4
@@ -242,6 +245,8 @@ def _mesh_fast(cloud: TerrainCloud, mesh_size: int, boxes: tuple[float, ...]) ->
         if box is not None:
             dropped = np.column_stack([cloud.x[~keep], cloud.y[~keep]])
             if not _verified(t, idx, box, dropped):
+                _log.debug("mesh: box %.2f (%d of %d points) not verified, trying the next", box,
+                           int(keep.sum()), keep.size)
                 continue
         out = np.empty(mesh_size * mesh_size)
         out[flat] = t.interpolate(cloud.h[keep], idx, bary)
