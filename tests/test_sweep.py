@@ -1,0 +1,139 @@
+"""Sweeps: task-keyed seeds, local pool and Dask, failures, resume after SIGKILL, end-to-end scoring."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import uavcore
+from uavcore.bench.sweep import SweepSpec, SweepTask, run_sweep, run_task, task_seed
+from uavcore.errors import InvalidOptionError, UnknownOptimizerError
+from uavcore.records import read_runs
+
+
+def _two_optimizers() -> tuple[str, str]:
+    names = list(uavcore.OPTIMIZERS)
+    assert "RS" in names
+    other = next((n for n in ("DE", "PSO", "LSHADE") if n in names), None) or next(n for n in names if n != "RS")
+    return "RS", other
+
+
+TINY = dict(instances=(0, 1), dims=(5,), base_budgets=(20,), seeds=2, master_seed=7)
+
+
+def test_seeds_depend_on_task_only() -> None:
+    t = SweepTask("RS", 3, 10, 1000, 0)
+    assert task_seed(5, t) == task_seed(5, SweepTask("RS", 3, 10, 1000, 0))
+    others = [SweepTask("RS", 3, 10, 1000, 1), SweepTask("DE", 3, 10, 1000, 0), SweepTask("RS", 4, 10, 1000, 0),
+              SweepTask("RS", 3, 5, 1000, 0), SweepTask("RS", 3, 10, 100, 0)]
+    seeds = {task_seed(5, o) for o in others} | {task_seed(5, t), task_seed(6, t)}
+    assert len(seeds) == 7
+    assert t.budget == 30000 and t.run_id == "RS|uav56-v1/03|DV10|B1000|r0"
+
+
+def test_spec_validation() -> None:
+    with pytest.raises(UnknownOptimizerError, match="valid names"):
+        SweepSpec(optimizers=("NOPE",))
+    with pytest.raises(InvalidOptionError, match="dims"):
+        SweepSpec(optimizers=("RS",), dims=(0,))
+    with pytest.raises(InvalidOptionError, match="seeds"):
+        SweepSpec(optimizers=("RS",), seeds=0)
+    s = SweepSpec(optimizers=("rs",), instances=("uav56-v1/02", 3), dims=(5, 10), base_budgets=(10,), seeds=3)
+    assert s.optimizers == ("RS",) and s.instances == (2, 3) and len(s) == len(s.tasks()) == 12
+
+
+def test_failed_run_is_recorded_and_sweep_goes_on(tmp_path: Path) -> None:
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(10,), seeds=2,
+                     optimizer_options={"RS": {"batch_size": 0}})
+    s = run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
+    assert (s.ran, s.failed) == (2, 2)
+    runs = read_runs(tmp_path / "f")
+    assert len(runs) == 2 and all(not r.ok and "batch_size" in (r.error or "") for r in runs)
+    # failed runs are not redone on resume unless asked
+    assert run_sweep(spec, tmp_path / "f", backend="serial", progress=False).ran == 0
+    assert run_sweep(spec, tmp_path / "f", backend="serial", progress=False, retry_failed=True).ran == 2
+
+
+def test_tiny_sweep_local_pool_matches_serial_and_scores(tmp_path: Path) -> None:
+    a, b = _two_optimizers()
+    spec = SweepSpec(optimizers=(a, b), **TINY)
+    s1 = run_sweep(spec, tmp_path / "pool", workers=2, progress=False)
+    assert (s1.total, s1.ran, s1.failed) == (8, 8, 0)
+    s2 = run_sweep(spec, tmp_path / "serial", backend="serial", progress=False)
+    pool = {r.run_id: r for r in read_runs(tmp_path / "pool")}
+    ser = {r.run_id: r for r in read_runs(tmp_path / "serial")}
+    assert set(pool) == set(ser) == {t.run_id for t in spec.tasks()} and s2.ran == 8
+    assert all(pool[k].same_result(ser[k]) for k in pool)  # same results whatever the scheduling
+    # run_task alone reproduces a sweep run
+    t = spec.tasks()[3]
+    assert run_task(t, spec.master_seed).same_result(pool[t.run_id])
+    # nothing left to do on a second pass
+    assert run_sweep(spec, tmp_path / "pool", workers=2, progress=False).ran == 0
+
+    from uavcore.reports import write_report
+
+    rep = write_report(tmp_path / "pool", tmp_path / "report", figures=False)
+    assert rep.runs == 8
+    text = (tmp_path / "report" / "tables" / "summary_DV5_B20.md").read_text()
+    assert a in text and b in text and "Friedman rank" in text
+
+
+def test_tiny_sweep_on_dask_local_cluster(tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    a, b = _two_optimizers()
+    spec = SweepSpec(optimizers=(a, b), **TINY)
+    # the sweep runs from a script with the __main__ guard the spawn start method needs
+    script = tmp_path / "dask_sweep.py"
+    script.write_text(
+        "import sys\n"
+        "from uavcore.bench.sweep import SweepSpec, run_sweep\n"
+        "if __name__ == '__main__':\n"
+        f"    spec = SweepSpec(optimizers=({a!r}, {b!r}), instances=(0, 1), dims=(5,), base_budgets=(20,),"
+        " seeds=2, master_seed=7)\n"
+        "    s = run_sweep(spec, sys.argv[1], backend='dask', workers=2, progress=False)\n"
+        "    print('RAN', s.ran, s.failed)\n")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = subprocess.run([sys.executable, str(script), str(tmp_path / "dask")], capture_output=True, text=True,
+                         timeout=180, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "RAN 8 0" in out.stdout
+    got = {r.run_id: r for r in read_runs(tmp_path / "dask")}
+    ref = {t.run_id: run_task(t, spec.master_seed) for t in spec.tasks()}
+    assert set(got) == set(ref) and all(got[k].same_result(ref[k]) for k in ref)
+    assert len({r.config["task_pid"] for r in got.values()}) >= 1
+
+
+def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
+    a, b = _two_optimizers()
+    out = tmp_path / "resume"
+    args = [sys.executable, "-m", "uavcore.cli", "sweep", "-a", f"{a},{b}", "-i", "0,1", "-d", "5", "-B", "300",
+            "-s", "6", "--master-seed", "3", "--out", str(out), "--serial", "--no-progress"]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                            start_new_session=True)
+    t0 = time.monotonic()
+    n = 0
+    try:
+        while time.monotonic() - t0 < 90 and proc.poll() is None:
+            time.sleep(0.2)
+            if out.exists():
+                n = len(read_runs(out, errors=[]))
+                if n >= 4:
+                    break
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert 4 <= n < 24, f"the sweep was not interrupted mid-way ({n} runs)"
+    before = len(read_runs(out, errors=[]))
+    done = subprocess.run(args, capture_output=True, text=True, env=env, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    ids = [r.run_id for r in read_runs(out, errors=[])]
+    assert len(ids) == 24 and len(set(ids)) == 24  # none missing, none duplicated
+    assert f"{before} already recorded" in done.stdout
