@@ -1,0 +1,342 @@
+"""EBOwithCMAR: effective butterfly optimizer with covariance-matrix-adapted retreat
+(Kumar, Misra & Singh, CEC2017 winner).
+
+Follows Kůdela's ``alg_EBOwithCMAR.m`` for behaviour:
+
+* EBO population ``PS1 = 18·D`` (linear reduction to 4, kept sorted) and CMAR population
+  ``PS2 = 4 + floor(3 ln D)``; cycle ``CS = 50/100/150/150`` and ``G_Max =
+  2163/2745/3022/3401`` for ``D <= 10/30/50/more``;
+* at generation ``CS+1`` of a cycle the run probabilities of the two parts become
+  ``clip(norm. quality + norm. diversity, 0.1, 0.9)``; at ``2·CS`` they share (EBO better:
+  random EBO members enter CMAR, which restarts with ``σ·(1 - FE/MaxFE)``; otherwise
+  CMAR's first row replaces EBO's worst if feasible) and the cycle restarts at 1;
+* EBO step: memories (H = 6; F 0.7, CR 0.5, T 0.1, freq 0.5) with weighted Lehmer
+  updates (the position advances before T and freq are written, as in the reference),
+  CR profile ``cr·exp(-T/D·k)`` symmetric from a random start, EpSin-like ``tan`` F during
+  the first half of the budget, two operators with adaptive probabilities (IMODE rule
+  with the ``count_S ~= 0`` guard), midpoint repair, binomial crossover with the CR
+  profile, strict selection, archive of replaced parents (rate 2.6);
+* CMAR step: non-Gaussian samples (``√π(asin U + asin(-U))`` or ``√π·asin(2U - 1)``),
+  ``σ0 = 0.3``, recombination weights = the μ best raw costs normalised and flipped,
+  ``han_boun`` method 2 (reflection of the current CMAR rows) after 50 % of the budget;
+* LS2: after 75 % of the budget, w.p. ``p_ls`` (0.1; 0.1 after a success, 0.01 after a
+  failure) a bounded SQP (scipy ``SLSQP``, capped at ``ceil(0.02·MaxFES)`` evaluations,
+  finite differences counted) from the best point; on success it replaces EBO's worst
+  and CMAR restarts around the best with ``σ = 1e-5``.
+
+Reference bugs (``faithful_bugs``, see :data:`BUGS`): the ±100 feasibility checks of the
+best point and of the sharing step, ``han_boun``'s upper-bound formula, and the absent
+bound handling of CMAR samples during the first half of the budget (by default they are
+repaired from the start, so no point outside the box is ever evaluated). The returned
+result is always the evaluator's best evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
+from uavcore.optim.algorithms._de_ops import assign_ops
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.common import (
+    Archive,
+    distinct_indices,
+    lpsr_linear,
+    midpoint_repair,
+    sample_cauchy_f,
+    uniform_population,
+    weighted_lehmer_mean,
+)
+from uavcore.optim.local import capped_local_search
+from uavcore.optim.registry import register
+
+__all__ = ["EBOwithCMAR", "BUGS", "cycle_params"]
+
+BUGS: dict[str, str] = {
+    "cec_box": "the best point and the shared CMAR row are accepted only inside [-100, 100]^D",
+    "han_boun_upper": "CMAR bound handling reflects upper violations with 2*x_L - x",
+    "cmar_unbounded": "CMAR samples get no bound handling during the first 50 % of the budget",
+}
+
+
+def cycle_params(dim: int) -> tuple[int, int]:
+    """``(CS, G_Max)`` of the reference for dimension ``dim``."""
+    if dim <= 10:
+        return 50, 2163
+    if dim <= 30:
+        return 100, 2745
+    if dim <= 50:
+        return 150, 3022
+    return 150, 3401
+
+
+def _asin_noise(rng: np.random.Generator, shape: tuple[int, ...] | int) -> np.ndarray:
+    return np.sqrt(np.pi) * (np.arcsin(-rng.random(shape)) + np.arcsin(rng.random(shape)))
+
+
+class _CMAR:
+    """The CMA-ES variant of EBOwithCMAR's scout phase (own weights, damping and schedule)."""
+
+    def __init__(self, X: np.ndarray, n2: int) -> None:
+        n = X.shape[1]
+        self.n = n
+        self.mean = X.mean(axis=0)
+        self.sigma = 0.3
+        self.pc = np.zeros(n)
+        self.ps = np.zeros(n)
+        self.B = np.eye(n)
+        self.diagD = np.ones(n)
+        self.BD = np.eye(n)
+        self.C = np.eye(n)
+        self.chiN = n ** 0.5 * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+        self.mu = int(math.ceil(n2 / 2))
+        w = math.log(max(self.mu, n / 2) + 0.5) - np.log(np.arange(1, self.mu + 1))
+        self.mueff = float(w.sum() ** 2 / np.sum(w ** 2))
+        self.weights = w / w.sum()
+        me = self.mueff
+        self.cc = (4 + me / n) / (n + 4 + 2 * me / n)
+        self.cs = (me + 2) / (n + me + 3)
+        self.c1 = 2 / ((n + 1.3) ** 2 + me)
+        self.cmu = 2 * (me - 2 + 1 / me) / ((n + 2) ** 2 + me)
+        self.damps = 0.5 + 0.5 * min(1.0, (0.27 * n2 / me - 1) ** 2) + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1) + self.cs
+
+    def update(self, arx: np.ndarray, arz: np.ndarray, f_sorted: np.ndarray, it: int,
+               repair_mean: object) -> None:
+        n, mu = self.n, self.mu
+        w = f_sorted[:mu].copy()
+        if not (np.sum(w) <= 1e25):
+            w = np.full(mu, 1.0 / mu)
+        w = (w / w.sum())[::-1]
+        xold = self.mean
+        self.mean = w @ arx[:mu]
+        if callable(repair_mean):
+            self.mean = repair_mean(self.mean)
+        zmean = w @ arz[:mu]
+        cs = self.cs
+        self.ps = (1 - cs) * self.ps + math.sqrt(cs * (2 - cs) * self.mueff) * (self.B @ zmean)
+        hsig = float(np.linalg.norm(self.ps) / math.sqrt(max(1 - (1 - cs) ** (2 * it), 1e-300)) / self.chiN
+                     < 1.4 + 2 / (n + 1))
+        self.pc = (1 - self.cc) * self.pc + hsig * (math.sqrt(self.cc * (2 - self.cc) * self.mueff)
+                                                    / self.sigma) * (self.mean - xold)
+        arpos = (arx[:mu] - xold) / self.sigma
+        self.C = ((1 - self.c1 - self.cmu) * self.C + self.c1 * np.outer(self.pc, self.pc)
+                  + self.cmu * (arpos.T * w) @ arpos)
+        self.sigma *= math.exp(min(1.0, (np.linalg.norm(self.ps) / self.chiN - 1) * cs / self.damps))
+        if math.fmod(it, 1 / (self.c1 + self.cmu) / n / 10) < 1:
+            C = np.triu(self.C) + np.triu(self.C, 1).T
+            if not np.all(np.isfinite(C)):
+                return
+            d, B = np.linalg.eigh(C)
+            if d.min() <= 0:
+                d = np.maximum(d, 0.0)
+                t = d.max() / 1e14
+                C = C + t * np.eye(n)
+                d = d + t
+            if d.max() > 1e14 * d.min():
+                t = d.max() / 1e14 - d.min()
+                C = C + t * np.eye(n)
+                d = d + t
+            self.C, self.B = C, B
+            self.diagD = np.sqrt(d)
+            self.BD = B * self.diagD
+
+
+@register("EBOwithCMAR", family="CMA-hybrid", batchable=True,
+          reference="Kumar, Misra & Singh, CEC2017; Kůdela alg_EBOwithCMAR.m; LS2 via scipy SLSQP",
+          summary="effective butterfly optimizer with CMA-ES retreat and SQP local search")
+@dataclass(frozen=True, kw_only=True)
+class EBOwithCMAR(Optimizer):
+    """EBOwithCMAR: EBO (DE-like) and CMAR (CMA-ES-like) sub-populations plus LS2.
+
+    Attributes:
+        pop_factor: ``PS1 = pop_factor·D`` (18); min_pop_size: final PS1 (4).
+        memory_size: H (6); archive_rate: archive capacity / PS1 (2.6).
+        ls_start: fraction of the budget after which LS2 may run (0.75).
+        ls_budget: LS2 cap as a fraction of the budget (0.02).
+        local_search: run LS2 at all.
+        faithful_bugs: ``False``, ``True`` or a tuple of :data:`BUGS` names.
+    """
+
+    pop_factor: int = 18
+    min_pop_size: int = 4
+    memory_size: int = 6
+    archive_rate: float = 2.6
+    ls_start: float = 0.75
+    ls_budget: float = 0.02
+    local_search: bool = True
+    faithful_bugs: bool | tuple[str, ...] = False
+
+    def _validate(self) -> None:
+        check_option(self.pop_factor >= 1, f"EBOwithCMAR: pop_factor must be >= 1, got {self.pop_factor}")
+        check_option(self.min_pop_size >= 4, f"EBOwithCMAR: min_pop_size must be >= 4, got {self.min_pop_size}")
+        check_option(self.memory_size >= 1, f"EBOwithCMAR: memory_size must be >= 1, got {self.memory_size}")
+        check_option(self.archive_rate >= 0, f"EBOwithCMAR: archive_rate must be >= 0, got {self.archive_rate}")
+        check_option(0.0 <= self.ls_start <= 1.0, f"EBOwithCMAR: ls_start must be in [0, 1], got {self.ls_start}")
+        check_option(0.0 < self.ls_budget <= 1.0, f"EBOwithCMAR: ls_budget must be in (0, 1], got {self.ls_budget}")
+        check_bugs(self.faithful_bugs, BUGS, "EBOwithCMAR")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
+        lo, hi, n = problem.lower, problem.upper, problem.dim
+        bugs = resolve_bugs(self.faithful_bugs, BUGS)
+        flo = np.full(n, -100.0) if "cec_box" in bugs else lo
+        fhi = np.full(n, 100.0) if "cec_box" in bugs else hi
+
+        def feasible(x: np.ndarray) -> bool:
+            return bool(np.all(x >= flo) and np.all(x <= fhi))
+
+        max_fes = ev.budget
+        CS, G_max = cycle_params(n)
+        ps1 = max(self.pop_factor * n, self.min_pop_size)
+        ps2 = 4 + int(math.floor(3 * math.log(n)))
+        init_ps1 = ps1
+        X = uniform_population(rng, ps1 + ps2, lo, hi)
+        fx = ev(X)
+        b = int(np.argmin(fx))
+        bestold, bestx = float(fx[b]), X[b].copy()
+        o = np.argsort(fx[:ps1], kind="stable")
+        E1, f1 = X[:ps1][o], fx[:ps1][o]
+        E2, f2 = X[ps1:].copy(), fx[ps1:].copy()
+        cma = _CMAR(E2, ps2)
+        prob_de = np.full(2, 0.5)
+        arch = Archive(n, round(self.archive_rate * ps1))
+        H = self.memory_size
+        m_f, m_cr = np.full(H, 0.7), np.full(H, 0.5)
+        m_t, m_freq = np.full(H, 0.1), np.full(H, 0.5)
+        pos = 0
+        prob_ls = 0.1
+        cy, indx = 0, -1
+        probs = np.ones(2)
+        it = 1
+
+        def repair_cmar(S: np.ndarray, X2: np.ndarray) -> np.ndarray:
+            S = S.copy()
+            below, above = S < lo, S > hi
+            low_ref = np.minimum(hi, np.maximum(lo, 2 * lo - X2))
+            up_ref = np.maximum(lo, np.minimum(hi, (2 * lo - X2) if "han_boun_upper" in bugs else (2 * hi - X2)))
+            S[below] = np.broadcast_to(low_ref, S.shape)[below]
+            S[above] = np.broadcast_to(up_ref, S.shape)[above]
+            return S
+
+        while not ev.done:
+            cy += 1
+            if cy == CS + 1:
+                qual = np.array([f1[0], f2[0]])
+                nq = 1 - qual / qual.sum() if np.isfinite(qual).all() and qual.sum() != 0 else np.full(2, 0.5)
+                div = np.array([np.mean(np.linalg.norm(E1[1:] - E1[0], axis=1)) if len(E1) > 1 else 0.0,
+                                np.mean(np.linalg.norm(E2[1:] - E2[0], axis=1)) if len(E2) > 1 else 0.0])
+                nd = div / div.sum() if div.sum() > 0 else np.full(2, 0.5)
+                pr = nq + nd
+                probs = np.clip(pr / pr.sum(), 0.1, 0.9)
+                indx = -1 if probs[0] == probs[1] else int(np.argmax(probs))
+            elif cy == 2 * CS:
+                if indx == 0:
+                    sel = rng.permutation(ps1)[: min(ps2, ps1)]
+                    E2[: len(sel)], f2[: len(sel)] = E1[sel], f1[sel]
+                    cma = _CMAR(E2, ps2)
+                    cma.sigma *= 1 - ev.nfev / max_fes
+                elif feasible(E2[0]):
+                    E1[-1], f1[-1] = E2[0], f2[0]
+                    o = np.argsort(f1, kind="stable")
+                    E1, f1 = E1[o], f1[o]
+                cy, probs = 1, np.ones(2)
+            # ------------------------------------------------------------ EBO
+            if not ev.done and rng.random() < probs[0]:
+                plan = max(lpsr_linear(ev.nfev, max_fes, init_ps1, self.min_pop_size), self.min_pop_size)
+                if ps1 > plan:
+                    ps1 = plan
+                    E1, f1 = E1[:ps1], f1[:ps1]
+                    arch.resize(round(self.archive_rate * ps1), rng)
+                NP = ps1
+                slot = rng.integers(0, H, NP)
+                mu_cr = m_cr[slot]
+                cr = np.clip(mu_cr + 0.1 * _asin_noise(rng, NP), 0.0, 1.0)
+                cr[mu_cr == -1] = 0.0
+                F = sample_cauchy_f(rng, m_f[slot])
+                T = np.clip(m_t[slot] + 0.05 * _asin_noise(rng, NP), 0.0, 0.5)
+                k = np.arange(n)
+                expo = np.minimum(k, n - 1 - k)
+                start = rng.integers(0, n, NP)
+                prof = cr[:, None] * np.exp(-T[:, None] / n * expo[None, :])
+                CRm = np.empty((NP, n))
+                CRm[np.arange(NP)[:, None], (start[:, None] + k[None, :]) % n] = prof
+                freq = sample_cauchy_f(rng, m_freq[slot])
+                if ev.nfev <= max_fes / 2:
+                    if rng.random() < 0.5:
+                        F = np.full(NP, 0.5 * (math.tan(2 * math.pi * 0.5 * it + math.pi) * ((G_max - it) / G_max) + 1))
+                    else:
+                        F = 0.5 * (np.tan(2 * np.pi * freq * it) * (it / G_max) + 1)
+                PA = np.vstack([E1, arch.X]) if len(arch) else E1
+                R = distinct_indices(rng, NP, (NP, PA.shape[0], NP))
+                r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
+                ops = assign_ops(rng, prob_de, NP)
+                if 2 * n > NP:
+                    phi = rng.integers(0, max(int(round(0.1 * NP)), 2), NP)
+                else:
+                    phi = np.array([rng.choice(NP, n, replace=False).min() for _ in range(NP)])
+                Fc = F[:, None]
+                V = np.where((ops == 0)[:, None], E1 + Fc * (E1[r1] - E1 + E1[r3] - PA[r2]),
+                             E1 + Fc * (E1[phi] - E1 + E1[r1] - E1[r3]))
+                V = midpoint_repair(V, E1, lo, hi)
+                mask = rng.random((NP, n)) > CRm
+                mask[np.arange(NP), rng.integers(0, n, NP)] = False
+                U = np.where(mask, E1, V)
+                fu = ev(U)
+                I = fu < f1
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    d2 = np.maximum(0.0, f1 - fu) / np.abs(f1)
+                d2[~np.isfinite(d2)] = 0.0
+                cs_ = np.array([max(0.0, d2[ops == j].mean()) if np.any(ops == j) else 0.0 for j in range(2)])
+                prob_de = np.clip(cs_ / cs_.sum(), 0.1, 0.9) if np.all(cs_ != 0) else np.full(2, 0.5)
+                if I.any():
+                    arch.add(E1[I], f1[I], rng)
+                    w = np.abs(f1[I] - fu[I])
+                    m_f[pos] = weighted_lehmer_mean(F[I], w)
+                    m_cr[pos] = -1.0 if (cr[I].max() == 0 or m_cr[pos] == -1) else weighted_lehmer_mean(cr[I], w)
+                    pos = (pos + 1) % H
+                    m_t[pos] = weighted_lehmer_mean(T[I], w)
+                    m_freq[pos] = (-1.0 if (freq[I].max() == 0 or m_freq[pos] == -1)
+                                   else weighted_lehmer_mean(freq[I], w))
+                E1[I], f1[I] = U[I], fu[I]
+                o = np.argsort(f1, kind="stable")
+                E1, f1 = E1[o], f1[o]
+                if f1[0] < bestold and feasible(E1[0]):
+                    bestold, bestx = float(f1[0]), E1[0].copy()
+            # ------------------------------------------------------------ CMAR
+            if not ev.done and rng.random() < probs[1]:
+                if rng.random() < 0.5:
+                    arz = _asin_noise(rng, (ps2, n))
+                else:
+                    arz = np.sqrt(np.pi) * np.arcsin(2 * rng.random((ps2, n)) - 1)
+                arx = cma.mean + cma.sigma * arz @ cma.BD.T
+                bounded = "cmar_unbounded" not in bugs or ev.nfev >= 0.5 * max_fes
+                arxv = repair_cmar(arx, E2) if bounded else arx
+                fs = ev(arxv)
+                o = np.argsort(fs, kind="stable")
+                fs, arxv, arx, arz = fs[o], arxv[o], arx[o], arz[o]
+                if fs[0] < bestold and feasible(arxv[0]):
+                    bestold, bestx = float(fs[0]), arxv[0].copy()
+                first = E2[0].copy()
+                cma.update(arx, arz, fs, it, (lambda m: repair_cmar(m[None, :], first[None, :])[0]) if bounded else None)
+                E2, f2 = arxv, fs
+            # ------------------------------------------------------------ LS2
+            if (self.local_search and not ev.done and ev.nfev > self.ls_start * max_fes
+                    and rng.random() < prob_ls):
+                res = capped_local_search(ev, bestx, lo, hi, method="SLSQP",
+                                          max_evals=int(math.ceil(self.ls_budget * max_fes)), tol=1e-6)
+                if bestold - res.f > 0:
+                    bestold, bestx = res.f, res.x.copy()
+                    E1[-1], f1[-1] = bestx, bestold
+                    o = np.argsort(f1, kind="stable")
+                    E1, f1 = E1[o], f1[o]
+                    E2 = np.repeat(E1[:1], ps2, axis=0)
+                    cma = _CMAR(E2, ps2)
+                    cma.sigma = 1e-5
+                    f2 = np.full(ps2, f1[0])
+                    prob_ls = 0.1
+                else:
+                    prob_ls = 0.01
+            it += 1
+        return it
