@@ -1,0 +1,122 @@
+"""Reports and tables from records; ``uav-bench score``; the offline half of ``uav-bench replay``."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import uavcore
+from uavcore.cli import main
+from uavcore.records import RecordWriter, RunRecord, read_runs
+from uavcore.records.replay import compare_paths, replay_plan
+from uavcore.stats import Results, improvement_table, summary_table, variable_dimension_table
+
+
+def _rec(opt: str, inst: int, dv: int, B: int, rep: int, f: float, ok: bool = True) -> RunRecord:
+    iid = f"uav56-v1/{inst:02d}"
+    if not ok:
+        return RunRecord.failed(run_id=f"{opt}|{iid}|DV{dv}|B{B}|r{rep}", source="sweep", error="boom",
+                                instance_id=iid, n_waypoints=dv, budget=3 * dv * B, optimizer=opt, base_budget=B)
+    return RunRecord(run_id=f"{opt}|{iid}|DV{dv}|B{B}|r{rep}", source="sweep", instance_id=iid, instance_digest="",
+                     n_waypoints=dv, budget=3 * dv * B, base_budget=B, optimizer=opt, f=f, feasible=f < 1e4,
+                     nfev=3 * dv * B, history=np.array([[1, 2 * f], [3 * dv * B, f]]))
+
+
+@pytest.fixture
+def synthetic() -> Results:
+    """3 methods x 4 instances x DV {5, 10} x B {10, 100}; C always best, A worst; B improves 50 % with budget."""
+    runs = []
+    for inst in range(4):
+        for dv in (5, 10):
+            for B in (10, 100):
+                base = 1000.0 * (inst + 1) * (1 if dv == 5 else 0.9)
+                scale = 1.0 if B == 10 else 0.5
+                runs += [_rec("A", inst, dv, B, 0, base * 1.5), _rec("B", inst, dv, B, 0, base * 1.2 * scale),
+                         _rec("C", inst, dv, B, 0, base * scale * 0.9)]
+    runs.append(_rec("A", 0, 5, 10, 0, math.inf, ok=False))  # an earlier failed copy: the ok one wins
+    return Results(runs)
+
+
+def test_summary_table_values(synthetic: Results) -> None:
+    t = summary_table(synthetic, 5, 10)
+    rows = {r[0]: r for r in t.rows}
+    assert rows["C"][1] == 0.0 and rows["C"][2] == 4 and rows["C"][3] == 1.0 and rows["C"][6] == "(best)"
+    assert rows["A"][1] == pytest.approx(1.5 / 0.9 - 1) and rows["A"][3] == 3.0
+    assert rows["B"][3] == 2.0 and rows["A"][8] == 0  # the failed duplicate was replaced
+    assert any("Friedman test" in n for n in t.notes)
+    md, tex, csv_text = t.to_markdown(), t.to_latex(), t.to_csv()
+    assert "| C | 0 | 4 | 1 |" in md
+    assert r"\begin{tabular}" in tex and r"\toprule" in tex
+    assert list(csv.reader(csv_text.splitlines()))[0][:3] == ["method", "mean rel. error", "wins"]
+
+
+def test_improvement_and_variable_dimension(synthetic: Results) -> None:
+    t = improvement_table(synthetic)
+    rows = {(r[0], r[1]): r[2] for r in t.rows}
+    assert rows[("B", "all")] == pytest.approx(50.0) and rows[("A", "all")] == pytest.approx(0.0)
+    assert ("C", "15") in rows and ("C", "30") in rows  # threat densities from the suite ids
+    per_dv, per_inst = variable_dimension_table(synthetic, 10)
+    dv = {r[0]: r for r in per_dv.rows}
+    assert dv[10][2] == 4 and dv[5][2] == 0 and dv[5][1] == pytest.approx(1 / 0.9 - 1)
+    assert all(r[1] == 10 for r in per_inst.rows)
+    only_a = variable_dimension_table(synthetic, 10, method="A")[0]
+    assert {r[0]: r[2] for r in only_a.rows} == {5: 0, 10: 4}
+
+
+def test_score_cli_end_to_end_with_node_records(tmp_path: Path) -> None:
+    prob = uavcore.Problem(uavcore.load_instance(0), 5, parallel=False)
+    with RecordWriter(tmp_path / "sweep") as w:
+        for opt in ("RS", "RS2"):
+            for seed in (1, 2, 3):
+                res = uavcore.minimize(prob, "RS", budget=60 if opt == "RS" else 300, seed=seed)
+                r = RunRecord.from_result(prob, res, run_id=f"{opt}|{seed}", base_budget=20)
+                r.optimizer = opt  # two "methods" from one registered optimizer
+                w.write_run(r)
+    res = uavcore.minimize(prob, "RS", budget=300, seed=9)
+    with RecordWriter(tmp_path / "node") as w:  # a node bag scored alongside
+        w.write_run(RunRecord.from_result(prob, res, source="node", run_id="node-1",
+                                          config={"request": {"goal": [800.0, 800.0, 0.0], "start": None},
+                                                  "params": {"optimizer": "RS", "waypoints": 5, "seed": 9}}))
+    out = tmp_path / "report"
+    rc = main(["score", str(tmp_path / "sweep"), str(tmp_path / "node"), "--out", str(out)])
+    assert rc == 0
+    names = {p.name for p in (out / "tables").iterdir()}
+    assert {"summary_DV5_B20.md", "summary_DV5_B20.csv", "summary_DV5_B20.tex"} <= names
+    figs = {p.name for p in (out / "figures").iterdir()}
+    assert "boxplot_relerr_B20.png" in figs and "convergence_DV5_B20.png" in figs and "paths_uav56-v1_00.png" in figs
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert len(rows) == 7 and {r["source"] for r in rows} == {"sweep", "node"}
+    report = (out / "report.md").read_text()
+    assert "7 run(s)" in report and "![boxplot_relerr_B20]" in report
+    assert main(["score", str(tmp_path / "missing"), "--out", str(out)]) == 2
+
+
+def test_replay_offline_plan_and_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    prob = uavcore.Problem(uavcore.load_instance(0), 5, parallel=False)
+    res = uavcore.minimize(prob, "RS", budget=100, seed=4)
+    node = RunRecord.from_result(prob, res, source="node", run_id="node-7-get_plan", origin=(-0.5, -0.5),
+                                 config={"request": {"goal": [870.0, 810.0, 0.0], "start": [140.0, 120.0, 0.0]},
+                                         "params": {"optimizer": "RS", "waypoints": 5, "seed": 1, "record": True},
+                                         "seed_used": 4})
+    sweep = RunRecord.from_result(prob, res, source="sweep", run_id="s")
+    items, skipped = replay_plan([node, sweep])
+    assert len(items) == 1 and len(skipped) == 1 and "not a node request" in skipped[0]
+    it = items[0]
+    assert it.parameters == {"optimizer": "RS", "waypoints": 5, "seed": 4}  # the seed actually used
+    assert it.goal == (870.0, 810.0, 0.0) and it.start == (140.0, 120.0, 0.0)
+    np.testing.assert_allclose(it.expected[:, :2], node.path[:, :2] - 0.5)
+    assert compare_paths(it.expected, it.expected.copy()).match
+    off = it.expected.copy()
+    off[2, 1] += 0.01
+    c = compare_paths(it.expected, off)
+    assert not c.match and c.max_deviation == pytest.approx(0.01) and "MISMATCH" in str(c)
+    assert not compare_paths(it.expected, it.expected[:-1]).match
+    with RecordWriter(tmp_path / "nb") as w:
+        w.write_run(node)
+    assert main(["replay", str(tmp_path / "nb"), "--dry-run"]) == 0
+    assert "node-7-get_plan" in capsys.readouterr().out
+    assert read_runs(tmp_path / "nb")[0].same_result(node)
