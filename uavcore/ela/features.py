@@ -18,8 +18,9 @@ mix them with published feature tables):
 * ``ela_meta.*.adj_r2``: ``adj_r2="flacco"`` (default) uses R flacco's
   ``calculateAdjustedR2`` (``n = df.residual``, ``p = rank``); ``"pflacco"`` uses
   ``1 - (1 - R²)(N - 1)/(N - k - 1)`` as pflacco does. The least-squares fits are the same.
-* ``ela_distr.number_of_peaks``: a mode's mass is ``mean density x width`` as in R flacco
-  (pflacco adds the two, a typo); the kernel density is SciPy's Gaussian KDE (Scott's rule).
+* ``ela_distr.number_of_peaks``: as pflacco (SciPy Gaussian KDE with Scott's rule on 512
+  points; a "mode mass" of mean density + width above 0.1), which counts the KDE's modes;
+  R flacco uses a Sheather-Jones bandwidth, so counts can differ from R.
 * ``nbc``: ties between equally distant better neighbours go to the lowest index (pflacco
   draws from the global NumPy RNG); the best point's missing nearest-better distance is its
   nearest-neighbour distance (as flacco); ``ic``: the tour start is drawn from the given seed.
@@ -110,12 +111,30 @@ def ela_distr(X: np.ndarray, y: np.ndarray) -> dict[str, float]:
     peaks = 0
     for a, b1 in zip(bounds[:-1], bounds[1:]):
         b = int(b1) - 1
-        mass = float(d[a:b].mean()) * abs(pos[a] - pos[b]) if b > a else 0.0
+        # pflacco's "mode mass" (mean density + width, kept for comparability): with the 0.1
+        # threshold this counts the modes of the kernel density estimate
+        mass = float(d[a:b].mean()) + abs(pos[a] - pos[b]) if b > a else 0.0
         peaks += mass > 0.1
     return {"ela_distr.skewness": skew, "ela_distr.kurtosis": kurt, "ela_distr.number_of_peaks": float(peaks)}
 
 
 # --------------------------------------------------------------------------- ela_meta
+def _solve_ls(Z: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, int]:
+    """Least squares via the Cholesky factor of the (standardised) normal equations - 5-10x
+    faster than a pivoted QR for the 1,831-column interaction model - falling back to the
+    rank-revealing pivoted QR when the Gram matrix is numerically singular."""
+    G = Z.T @ Z
+    try:
+        c, low = linalg.cho_factor(G, check_finite=False)
+        d = np.diag(c)
+        if d.min() > 1e-7 * d.max():
+            return linalg.cho_solve((c, low), Z.T @ y, check_finite=False), Z.shape[1]
+    except linalg.LinAlgError:
+        pass
+    coef, _, rank, _ = linalg.lstsq(Z, y, lapack_driver="gelsy", check_finite=False)
+    return coef, int(rank)
+
+
 def _lstsq_r2(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float, int]:
     """OLS of ``y`` on ``[1, A]``; returns (coefficients incl. intercept, R², rank).
 
@@ -128,7 +147,7 @@ def _lstsq_r2(A: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float, int]:
     Z[:, 0] = 1.0
     np.subtract(A, mu, out=Z[:, 1:])
     Z[:, 1:] /= sd
-    coef, _, rank, _ = linalg.lstsq(Z, y, lapack_driver="gelsy", check_finite=False)
+    coef, rank = _solve_ls(Z, y)
     resid = y - Z @ coef
     yc = y - y.mean()
     ss_tot = float(yc @ yc)
