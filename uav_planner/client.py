@@ -7,6 +7,8 @@ The client spins its own single-threaded executor in a background thread.
 
 from __future__ import annotations
 
+import itertools
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -24,6 +26,8 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
 from uav_planner.node import COST_QOS, LATCHED
+
+_CLIENT_IDS = itertools.count()
 
 __all__ = ["PlannerClient", "cost_values", "make_pose", "summary", "init_context"]
 
@@ -53,7 +57,7 @@ class PlannerClient:
 
     def __init__(self, context: Context | None = None, node_name: str = "/uav_planner", namespace: str = "") -> None:
         self.context = context
-        self.node = Node("uav_planner_client", context=context)
+        self.node = Node(f"uav_planner_client_{next(_CLIENT_IDS)}_{os.getpid()}", context=context)
         ns = namespace.rstrip("/")
         self._cond = threading.Condition()
         self.costs: list[DiagnosticArray] = []

@@ -1,0 +1,108 @@
+"""Helpers for the node's integration tests: a planner node in a subprocess, a client in
+this process, real DDS on loopback, a unique ``ROS_DOMAIN_ID`` per node process."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+rclpy = pytest.importorskip("rclpy")
+
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from uav_planner.client import PlannerClient, init_context  # noqa: E402
+
+_counter = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A domain id in 1..100 derived from the pid and a per-process counter."""
+    return 1 + (os.getpid() * 7 + next(_counter) * 13) % 100
+
+
+@dataclass
+class RunningNode:
+    """A planner subprocess and a client connected to it."""
+
+    proc: subprocess.Popen
+    client: PlannerClient
+    domain_id: int
+    log: Path
+
+    def set_params(self, **values: object) -> list[object]:
+        """Set parameters on the node through its set_parameters service; the results."""
+        cli = self.client.node.create_client(SetParameters, "/uav_planner/set_parameters")
+        assert cli.wait_for_service(timeout_sec=10.0)
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        fut = cli.call_async(req)
+        assert self.client.wait_for(fut.done, 10.0), "set_parameters did not answer"
+        self.client.node.destroy_client(cli)
+        return list(fut.result().results)
+
+    def stop(self, timeout: float = 20.0) -> int:
+        """SIGINT the node and return its exit code (SIGKILL and shm clean-up after ``timeout``)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                return self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                subprocess.run([str(Path(sys.executable).parent / "fastdds"), "shm", "clean"], check=False,
+                               capture_output=True)
+                return -9
+        return int(self.proc.returncode)
+
+
+def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 90.0) -> RunningNode:
+    """Start ``python -m uav_planner --ros-args <ros_args>`` in its own domain and connect a client."""
+    dom = next_domain_id()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    log = tmp / f"node_{dom}.log"
+    fh = open(log, "w")  # noqa: SIM115 - closed with the process
+    proc = subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", *ros_args], env=env,
+                            stdout=fh, stderr=subprocess.STDOUT)
+    ctx = init_context(dom)
+    client = PlannerClient(context=ctx)
+    node = RunningNode(proc, client, dom, log)
+    if ready and not client.wait_ready(timeout):
+        node.stop()
+        pytest.fail(f"planner node did not become ready; log:\n{log.read_text()}")
+    return node
+
+
+def close_node(node: RunningNode) -> int:
+    """Stop the node and the client; the node's exit code."""
+    code = node.stop()
+    ctx = node.client.context
+    node.client.close()
+    rclpy.try_shutdown(context=ctx)
+    return code
+
+
+FAST = ("-p", "optimizer:=RS", "-p", "waypoints:=5", "-p", "budget_evaluations:=3000", "-p", "progress_rate:=20.0")
+"""Start-up arguments for quick plans."""
+
+
+def wait_status(node: RunningNode, pred, timeout: float = 15.0) -> dict[str, str] | None:  # noqa: ANN001
+    """The first ``~/cost`` values (newest last) that satisfy ``pred``."""
+    from uav_planner.client import cost_values
+
+    return node.client.wait_for(lambda: next((v for v in map(cost_values, node.client.costs) if pred(v)), None),
+                                timeout)
+
+
+def now() -> float:
+    """Monotonic seconds."""
+    return time.monotonic()

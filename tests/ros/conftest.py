@@ -1,0 +1,21 @@
+"""Fixtures of the node's integration tests (helpers in ``_rosnode.py``)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+pytest.importorskip("rclpy")
+
+from _rosnode import FAST, RunningNode, close_node, start_node  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def planner(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningNode]:
+    """One planner node on the default instance, shared by a module's tests."""
+    node = start_node(tmp_path_factory.mktemp("node"), *FAST)
+    yield node
+    close_node(node)
