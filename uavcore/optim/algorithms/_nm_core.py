@@ -1,16 +1,22 @@
 """The fminsearch clone (Lagarias et al. 1998, MATLAB ``fminsearch``) used by :mod:`.nm`.
 
-Written once as plain Python so that it runs compiled with Numba (UAV problems, objective
-= the Numba cost kernel) or as ordinary Python (generic problems); see
-:mod:`uavcore.optim._scalar`.
+Written once, as plain Python calling the module-level name ``_objective(x, args)``:
+
+* :func:`fminsearch_jit` is that code compiled (and cached) by Numba with ``_objective =``
+  :func:`uavcore.optim._scalar.uav_cost` (the UAV cost kernel);
+* :func:`fminsearch` runs the *same code object* as ordinary Python with ``_objective``
+  rebound to any Python callable (generic problems, the scipy comparison test).
 """
 
 from __future__ import annotations
 
 import math
+import types
 
 import numba as nb
 import numpy as np
+
+from uavcore.optim._scalar import uav_cost as _objective
 
 __all__ = ["fminsearch", "fminsearch_jit"]
 
@@ -27,8 +33,8 @@ def _eps_of(v):  # noqa: ANN001, ANN202
     return 2.0 ** (e - 52)
 
 
-def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):  # noqa: ANN001, ANN201, PLR0913, PLR0912, PLR0915
-    """Nelder–Mead as in MATLAB ``fminsearch`` on ``fun(clip(x, lo, hi), args)``.
+def _fminsearch(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):  # noqa: ANN001, ANN201, PLR0913, PLR0912, PLR0915
+    """Nelder–Mead as in MATLAB ``fminsearch`` on ``_objective(clip(x, lo, hi), args)``.
 
     Initial simplex: ``x0`` plus 5 % of each coordinate (0.00025 for a zero coordinate);
     coefficients 1 / 2 / 0.5 / 0.5; stable sorts; stop when ``max|f1 - fi| <=
@@ -62,7 +68,7 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
             fv[j] = math.inf
             continue
         yc = np.minimum(np.maximum(y, lo), hi)
-        fy = fun(yc, args)
+        fy = _objective(yc, args)
         if record:
             Xrec[cnt] = yc
             frec[cnt] = fy
@@ -100,7 +106,7 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
         if cnt >= cap:
             break
         xrc = np.minimum(np.maximum(xr, lo), hi)
-        fxr = fun(xrc, args)
+        fxr = _objective(xrc, args)
         if record:
             Xrec[cnt] = xrc
             frec[cnt] = fxr
@@ -116,7 +122,7 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
             if cnt >= cap:
                 break
             xec = np.minimum(np.maximum(xe, lo), hi)
-            fxe = fun(xec, args)
+            fxe = _objective(xec, args)
             if record:
                 Xrec[cnt] = xec
                 frec[cnt] = fxe
@@ -143,7 +149,7 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
             if cnt >= cap:
                 break
             xcc = np.minimum(np.maximum(xc, lo), hi)
-            fxc = fun(xcc, args)
+            fxc = _objective(xcc, args)
             if record:
                 Xrec[cnt] = xcc
                 frec[cnt] = fxc
@@ -169,7 +175,7 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
                     stop = True
                     break
                 yc = np.minimum(np.maximum(v[j], lo), hi)
-                fy = fun(yc, args)
+                fy = _objective(yc, args)
                 if record:
                     Xrec[cnt] = yc
                     frec[cnt] = fy
@@ -190,5 +196,16 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
     return cnt, itercount, best_x.copy(), best_f
 
 
-fminsearch_jit = nb.njit(cache=True)(fminsearch)
-"""``fminsearch`` compiled (its ``fun`` must be a Numba kernel)."""
+fminsearch_jit = nb.njit(cache=True)(_fminsearch)
+"""``fminsearch`` compiled on the UAV cost kernel: ``fminsearch_jit(Problem.kernel_args, x0, ...)``."""
+
+
+def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):  # noqa: ANN001, ANN201, PLR0913
+    """The same fminsearch code run as Python with the objective ``fun(x, args)``.
+
+    Arguments and result as in the compiled version (see ``_fminsearch``).
+    """
+    g = dict(_fminsearch.__globals__)
+    g["_objective"] = fun
+    run = types.FunctionType(_fminsearch.__code__, g, "fminsearch_py")
+    return run(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record)

@@ -1,18 +1,23 @@
 """One asynchronous SPSO iteration (Phung & Ha 2021, ``SPSO_MAIN.m``), used by :mod:`.spso`.
 
-Plain Python so that it runs compiled with Numba on the UAV cost kernel or as ordinary
-Python on generic problems (see :mod:`uavcore.optim._scalar`).
+Plain Python calling the module-level ``_objective(x, args)``: compiled and cached by
+Numba on the UAV cost kernel (:func:`spso_async_iteration_jit`), or the same code object
+run as Python with ``_objective`` rebound (:func:`spso_async_iteration`).
 """
 
 from __future__ import annotations
 
+import types
+
 import numba as nb
 import numpy as np
+
+from uavcore.optim._scalar import uav_cost as _objective
 
 __all__ = ["spso_async_iteration", "spso_async_iteration_jit"]
 
 
-def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,  # noqa: ANN001, ANN201, PLR0913
+def _spso_async_iteration(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,  # noqa: ANN001, ANN201, PLR0913
                          R1, R2, cap, Xrec, frec, record):
     """Move, evaluate and update the particles one after the other (in place).
 
@@ -38,7 +43,7 @@ def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, 
                 vk = -vk
             vel[i, k] = vk
             pos[i, k] = min(max(xk, lo[k]), hi[k])
-        fi = fun(pos[i], args)
+        fi = _objective(pos[i], args)
         if record:
             Xrec[cnt] = pos[i]
             frec[cnt] = fi
@@ -52,5 +57,15 @@ def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, 
     return cnt
 
 
-spso_async_iteration_jit = nb.njit(cache=True)(spso_async_iteration)
-"""``spso_async_iteration`` compiled (its ``fun`` must be a Numba kernel)."""
+spso_async_iteration_jit = nb.njit(cache=True)(_spso_async_iteration)
+"""Compiled on the UAV cost kernel: ``spso_async_iteration_jit(Problem.kernel_args, pos, ...)``."""
+
+
+def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,  # noqa: ANN001, ANN201, PLR0913
+                         R1, R2, cap, Xrec, frec, record):
+    """The same iteration run as Python with the objective ``fun(x, args)``."""
+    g = dict(_spso_async_iteration.__globals__)
+    g["_objective"] = fun
+    run = types.FunctionType(_spso_async_iteration.__code__, g, "spso_async_iteration_py")
+    return run(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec,
+               record)

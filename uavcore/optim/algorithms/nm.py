@@ -67,7 +67,7 @@ class NelderMead(Optimizer):
             restarts += 1
             if obj.jit:
                 t = time.perf_counter()
-                cnt, _, _, _ = fminsearch_jit(obj.fun, obj.args, x0, lo, hi, self.tol, self.tol, maxfev, maxfev,
+                cnt, _, _, _ = fminsearch_jit(obj.args, x0, lo, hi, self.tol, self.tol, maxfev, maxfev,
                                               min(cap, Xrec.shape[0]), target, Xrec, frec, True)
                 ev.kernel_time += time.perf_counter() - t
                 ev.tell_external(Xrec[:cnt], frec[:cnt])

@@ -109,7 +109,7 @@ class SPSO(Optimizer):
                     gbest, gbestval[0] = pbest[ib].copy(), pbestval[ib]
             elif obj.jit:
                 t = time.perf_counter()
-                cnt = spso_async_iteration_jit(obj.fun, obj.args, pos, vel, pbest, pbestval, gbest, gbestval, w,
+                cnt = spso_async_iteration_jit(obj.args, pos, vel, pbest, pbestval, gbest, gbestval, w,
                                                self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, True)
                 ev.kernel_time += time.perf_counter() - t
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
