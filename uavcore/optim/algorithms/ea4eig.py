@@ -183,7 +183,7 @@ class EA4eig(Optimizer):
                 pd = 0.1 * ps
                 rank = np.empty(N, dtype=np.int64)
                 rank[order] = np.arange(N)
-                n_sup = max(int(round(ps * N)), 1)
+                n_sup = min(max(int(round(ps * N)), 1), N)
                 stage2 = g_ide > gt
                 base = np.arange(N)
                 if stage2:
