@@ -12,7 +12,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "print the result and cost breakdown, and write a PNG of the path.")
     p.add_argument("--instance", default="uav56-v1/00", help="suite id/index or .npz file (default: %(default)s)")
     p.add_argument("--waypoints", "-n", type=int, default=10, help="waypoints (default: %(default)s)")
-    p.add_argument("--optimizer", default="RS", help="registry name (default: %(default)s)")
+    p.add_argument("--optimizer", default="DE", help="registry name (default: %(default)s)")
     p.add_argument("--budget-base", type=int, default=1000, help="B; budget = 3 * n * B (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
     p.add_argument("--out", default="out/demo", help="output folder (default: %(default)s)")

@@ -1,0 +1,80 @@
+"""``uav-bench solve``: run one registered optimizer on one suite instance, print the result, write a PNG."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+
+def _parse_option(text: str) -> tuple[str, Any]:
+    if "=" not in text:
+        msg = f"--option expects KEY=VALUE, got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    key, raw = text.split("=", 1)
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw  # a bare string such as mode=sync
+    return key.strip(), value
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "solve", help="run one optimizer on one instance and plot the path and convergence",
+        description="Run a registered optimizer on a suite instance (or an instance .npz) with "
+                    "budget = 3 * waypoints * budget-base evaluations, print the result and its cost "
+                    "breakdown, and write a PNG of the path (top and 3-D views) and the convergence curve.")
+    p.add_argument("instance", help="suite id ('uav56-v1/07'), index (7) or .npz instance file")
+    p.add_argument("--waypoints", "-n", type=int, default=10, help="number of waypoints DV (default: %(default)s)")
+    p.add_argument("--optimizer", "-a", default="DE", help="registry name, see 'uav-bench solve --list' "
+                                                           "(default: %(default)s)")
+    p.add_argument("--budget-base", "-B", type=int, default=1000,
+                   help="B; the budget is 3 * n * B evaluations (default: %(default)s)")
+    p.add_argument("--seed", "-s", type=int, default=1, help="random seed (default: %(default)s)")
+    p.add_argument("--time-limit", type=float, default=None, help="optional wall-time limit in seconds")
+    p.add_argument("--option", "-O", action="append", type=_parse_option, default=[], metavar="KEY=VALUE",
+                   help="optimizer option (JSON value), repeatable, e.g. -O pop_size=50 -O mode=sync")
+    p.add_argument("-o", "--out", default=None,
+                   help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
+    p.add_argument("--json", default=None, help="also write the result as JSON to this path")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uavcore.cli._common import breakdown_lines, resolve_instance
+    from uavcore.errors import BudgetError, InvalidOptionError
+    from uavcore.model.problem import Problem
+    from uavcore.optim.registry import OPTIMIZERS, make_optimizer
+    from uavcore.plots import plot_paths
+
+    if args.budget_base < 1:
+        msg = f"--budget-base must be >= 1, got {args.budget_base}"
+        raise BudgetError(msg)
+    if args.waypoints < 1:
+        msg = f"--waypoints must be >= 1, got {args.waypoints}"
+        raise InvalidOptionError(msg)
+    info = OPTIMIZERS[args.optimizer]
+    opt = make_optimizer(info.name, **dict(args.option))
+    inst = resolve_instance(args.instance)
+    prob = Problem(inst, args.waypoints)
+    budget = 3 * args.waypoints * args.budget_base
+    res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit)
+    print(res)
+    print(f"  options: {json.dumps(res.options)}")
+    if res.breakdown is not None:
+        print("cost breakdown (unweighted x weight):")
+        print("\n".join(breakdown_lines(res.breakdown, prob.options.weights)))
+    out = Path(args.out) if args.out else (
+        Path("out/solve") / f"{inst.id.replace('/', '_')}_{res.optimizer}_DV{args.waypoints}_s{args.seed}.png")
+    if res.nfev > 0 and res.x is not None:
+        plot_paths(inst, prob.decode(res.x), [f"{res.optimizer} f={res.f:.1f}"], out=out,
+                   title=f"{inst.id}, {res.optimizer}, DV {args.waypoints}, {res.nfev} evaluations",
+                   history=res.history)
+        print(f"wrote {out}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(res.to_dict(), indent=1))
+        print(f"wrote {args.json}")
+    return 0
