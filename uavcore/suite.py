@@ -27,6 +27,7 @@ import json
 import math
 import os
 import re
+import threading
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -167,10 +168,14 @@ def _meta_path(i: int) -> Path:
 
 def _atomic_write_bytes(path: Path, write: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        write(fh)
-    os.replace(tmp, path)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _terrain_prov(t: int, r0: float, rr: float) -> dict[str, Any]:
@@ -205,20 +210,28 @@ def _build_instance(i: int, H: np.ndarray, terrain_prov: dict[str, Any]) -> Inst
     return Instance(H=H, threats=threats, start=start, goal=goal, id=instance_id(i), provenance=prov)
 
 
-def _cached_instance(i: int, H: np.ndarray) -> Instance | None:
-    """Instance ``i`` from its cached JSON, or ``None`` if missing, stale or inconsistent with ``H``."""
+def _cached_instance(i: int, H: np.ndarray) -> tuple[Instance | None, bool]:
+    """Instance ``i`` from its cached JSON.
+
+    Returns:
+        ``(instance, suspect_terrain)``: ``(None, False)`` when the JSON is missing,
+        unreadable or from another generator revision (rebuild it); ``(None, True)`` when it
+        is a current JSON whose digest does not match ``H`` (the terrain file is suspect).
+    """
     mp = _meta_path(i)
-    if not mp.exists():
-        return None
     try:
         meta = json.loads(mp.read_text())
-        if meta.get("provenance", {}).get("generator_revision") != GENERATOR_REVISION:
-            return None
-        if "digest" not in meta:
-            return None
-        return Instance.from_metadata(H, meta)  # verifies the digest (heightmap included)
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, InvalidInstanceError):
-        return None
+    except (OSError, ValueError):
+        return None, False
+    if (not isinstance(meta, dict) or not isinstance(meta.get("provenance"), dict)
+            or meta["provenance"].get("generator_revision") != GENERATOR_REVISION or "digest" not in meta):
+        return None, False
+    try:
+        return Instance.from_metadata(H, meta), False  # verifies the digest (heightmap included)
+    except InvalidInstanceError as exc:
+        return None, "digest mismatch" in str(exc)
+    except (ValueError, KeyError, TypeError):
+        return None, False
 
 
 def _load_terrain_instances(t: int, which: tuple[int, ...] = (0, 1)) -> list[Instance]:
@@ -227,19 +240,19 @@ def _load_terrain_instances(t: int, which: tuple[int, ...] = (0, 1)) -> list[Ins
     for attempt in range(2):
         result: list[Instance] = []
         built: list[bool] = []
-        stale = False
+        suspect = False
         for w in which:
-            inst = _cached_instance(2 * t + w, H)
+            inst, bad_terrain = _cached_instance(2 * t + w, H)
             built.append(inst is None)
+            suspect = suspect or bad_terrain
             if inst is None:
-                stale = stale or _meta_path(2 * t + w).exists()
                 inst = _build_instance(2 * t + w, H, prov)
             result.append(inst)
             H = inst.H  # share the instance's immutable copy (hashed once)
-        if not stale or attempt:
+        if not suspect or attempt:
             break
-        # A JSON exists but does not match the heightmap: the terrain file itself may be
-        # corrupted, so regenerate it and rebuild (a JSON that still fails is rewritten).
+        # A current JSON does not match the heightmap: the terrain file may be corrupted, so
+        # regenerate it and rebuild (a JSON that still fails is then rewritten).
         H, prov = _terrain(t, regenerate=True)
     for w, inst, new in zip(which, result, built):
         if new:
