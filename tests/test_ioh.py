@@ -1,0 +1,132 @@
+"""IOHprofiler bridge (uavcore.iohbridge): problems, fixed ids, bounds, exact nfev, Analyzer files."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+ioh = pytest.importorskip("ioh")
+
+import uavcore  # noqa: E402
+from uavcore.cli import main  # noqa: E402
+from uavcore.errors import InvalidOptionError, UnknownOptimizerError  # noqa: E402
+from uavcore.iohbridge import (  # noqa: E402
+    IOHBoxProblem,
+    UAVIOHProblem,
+    ioh_function_id,
+    log_runs,
+    output_files,
+    run_ioh,
+)
+
+
+def _read_dat(path):
+    """Runs of an IOHprofiler .dat file: list of (evaluations[], raw_y[])."""
+    runs, cur = [], None
+    for line in path.read_text().splitlines():
+        if line.startswith("evaluations"):
+            assert line.split() == ["evaluations", "raw_y"]
+            cur = ([], [])
+            runs.append(cur)
+        elif line.strip():
+            e, y = line.split()
+            cur[0].append(int(e))
+            cur[1].append(float(y))
+    return runs
+
+
+def test_problem_bounds_ids_and_values():
+    p9 = UAVIOHProblem(9, 4)  # created before 2: ids must not depend on registration order
+    p2 = UAVIOHProblem("uav56-v1/02", 4)
+    assert (p9.meta_data.problem_id, p2.meta_data.problem_id) == (5609, 5602) == (ioh_function_id(9),
+                                                                                 ioh_function_id(2))
+    assert p2.meta_data.name == "UAV56v1_02_DV4" and p2.meta_data.n_variables == 12
+    ref = uavcore.Problem(uavcore.load_instance(2), 4)
+    assert np.array_equal(np.array(p2.bounds.lb), ref.lower)  # per-dimension, despite ioh 0.4.2's bug
+    assert np.array_equal(np.array(p2.bounds.ub), ref.upper)
+    assert len(set(np.array(p2.bounds.ub).tolist())) == 3
+    x = np.random.default_rng(0).uniform(ref.lower, ref.upper, (3, ref.dim))
+    assert np.allclose(p2(x), ref.evaluate(x))
+    assert not np.isfinite(p2.optimum.y)  # unknown optimum
+    p2.reset()
+    assert np.array_equal(np.array(p2.bounds.lb), ref.lower)
+    custom = dataclasses.replace(uavcore.load_instance(2), id="my-map")
+    with pytest.raises(InvalidOptionError, match="function_id"):
+        UAVIOHProblem(custom, 4)
+    assert UAVIOHProblem(custom, 4, function_id=7001).meta_data.problem_id == 7001
+
+
+def test_box_problem_counts_exactly_with_truncated_batches():
+    p = UAVIOHProblem(0, 3)
+    box = IOHBoxProblem(p)
+    res = uavcore.minimize(box, "RS", budget=1234, seed=1, batch_size=500)  # last batch truncated to 234
+    assert res.nfev == 1234 == p.state.evaluations
+    assert res.breakdown is not None and res.problem == "uav56-v1/00@DV3"
+    assert np.isclose(res.f, p.uav.cost(res.x)) and np.isclose(res.f, p.state.current_best.y)
+    bbob = ioh.get_problem(3, 1, 5, ioh.ProblemClass.BBOB)  # any ioh minimisation problem works too
+    res = uavcore.minimize(IOHBoxProblem(bbob), "RS", budget=700, seed=2, batch_size=300)
+    assert res.nfev == 700 == bbob.state.evaluations and res.breakdown is None
+
+
+def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):
+    results = run_ioh("RS", [3, 8], 5, 1500, runs=2, seed=10, root=tmp_path, folder_name="rs",
+                      options={"batch_size": 256})
+    assert [r.problem for r in results] == ["uav56-v1/03@DV5"] * 2 + ["uav56-v1/08@DV5"] * 2
+    assert all(r.nfev == 1500 for r in results)
+    for k, idx in enumerate((3, 8)):
+        fid = 5600 + idx
+        meta = json.loads((tmp_path / "rs" / f"IOHprofiler_f{fid}_UAV56v1_{idx:02d}_DV5.json").read_text())
+        assert meta["function_id"] == fid and meta["function_name"] == f"UAV56v1_{idx:02d}_DV5"
+        assert meta["maximization"] is False and meta["algorithm"]["name"] == "RS"
+        assert meta["algorithm"]["info"] == "batch_size=256"
+        assert {"budget": "1500"} in meta["experiment_attributes"] and meta["run_attributes"] == ["seed"]
+        (scen,) = meta["scenarios"]
+        assert scen["dimension"] == 15
+        mine = results[2 * k:2 * k + 2]
+        assert [r["evals"] for r in scen["runs"]] == [r.nfev for r in mine]
+        assert [r["seed"] for r in scen["runs"]] == [10, 11]
+        assert [r["best"]["y"] for r in scen["runs"]] == pytest.approx([r.f for r in mine])
+        assert [r["best"]["evals"] for r in scen["runs"]] == [r.evals_at_best for r in mine]
+        runs = _read_dat(tmp_path / "rs" / scen["path"])
+        assert len(runs) == 2
+        for (ev, y), res in zip(runs, mine):
+            # improvement rows, then ioh's closing row at the last evaluation
+            assert ev[-1] == res.nfev and all(a < b for a, b in zip(ev, ev[1:]))
+            assert all(b < a for a, b in zip(y[:-1], y[1:-1]))
+            assert min(y) == pytest.approx(res.f)
+            hist = res.history
+            assert ev[:-1] == hist[:, 0].astype(int).tolist()
+    assert len(output_files(tmp_path)) == 4
+
+
+def test_log_runs_single_task_and_errors(tmp_path):
+    (res,) = log_runs("RS", 1, 3, 400, [5], root=tmp_path, folder_name="task")
+    assert res.nfev == 400
+    assert (tmp_path / "task" / "IOHprofiler_f5601_UAV56v1_01_DV3.json").exists()
+    with pytest.raises(UnknownOptimizerError, match="valid names"):
+        log_runs("NOPE", 1, 3, 400, [5], root=tmp_path)
+    with pytest.raises(InvalidOptionError, match="seeds"):
+        log_runs("RS", 1, 3, 400, [-1], root=tmp_path)
+
+
+def test_cli_ioh(tmp_path, capsys):
+    rc = main(["ioh", "RS", "-i", "0,1", "-n", "3", "-b", "300", "-r", "1", "-o", "batch_size=100",
+               "--out", str(tmp_path), "--no-progress"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "nfev = 300" in out and "IOHprofiler files" in out
+    assert len(output_files(tmp_path)) == 4
+    assert main(["ioh", "RS", "-o", "oops", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize("name", ["DE", "NM", "LSHADE"])
+def test_study_optimizers_run_through_ioh(name, tmp_path):
+    if name not in uavcore.OPTIMIZERS:
+        pytest.skip(f"{name} not registered yet")
+    (res,) = log_runs(name, 0, 3, 600, [1], root=tmp_path, folder_name=name)  # raises if counts differ
+    assert 0 < res.nfev <= 600
+    meta = json.loads(next((tmp_path / name).glob("IOHprofiler_*.json")).read_text())
+    assert meta["scenarios"][0]["runs"][0]["evals"] == res.nfev
