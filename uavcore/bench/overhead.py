@@ -1,0 +1,91 @@
+"""Optimizer overhead: wall time of a run divided by the time spent inside the cost function.
+
+For each registered optimizer, :func:`bench_overhead` runs it on one suite instance
+(default: DV 10, budget ``3 * 10 * 1000 = 30 000``, population 100 for the optimizers that
+take a ``pop_size`` option) and reports the wall time, the time inside the cost
+(:attr:`uavcore.OptimizeResult.kernel_time`) and their ratio. A ratio of 1.0 means the
+algorithm itself costs nothing next to the cost evaluations; SPEC §7's target for the
+population-based optimizers is <= 1.5.
+
+For the per-point optimizers that run compiled on the cost kernel (NM, exact SPSO) the
+"kernel" time is the time of the whole compiled loop (cost plus the algorithm's own
+arithmetic), so their ratio measures only the Python orchestration around it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from uavcore.model.problem import Problem
+from uavcore.optim.registry import OPTIMIZERS, make_optimizer
+from uavcore.suite import load_instance
+
+__all__ = ["bench_overhead", "format_overhead"]
+
+
+def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 0, waypoints: int = 10,
+                   budget_base: int = 1000, pop_size: int = 100, seed: int = 1, repeats: int = 1,
+                   warmup: bool = True, parallel: bool = True) -> list[dict[str, Any]]:
+    """Measure wall / kernel time for each optimizer.
+
+    Args:
+        names: registry names (default: all registered optimizers).
+        instance: suite instance (id or index).
+        waypoints: DV; the dimension is ``3 * waypoints``.
+        budget_base: B; the budget is ``3 * waypoints * B``.
+        pop_size: population for optimizers that have a ``pop_size`` option.
+        seed: seed of every run.
+        repeats: runs per optimizer; the fastest (by wall time) is reported.
+        warmup: first do a short run of each optimizer (Numba compilation, caches).
+        parallel: evaluate batches on all Numba threads (the ``Problem`` default).
+
+    Returns:
+        One dict per optimizer: ``name, family, batchable, options, budget, nfev, wall_s,
+        kernel_s, overhead_s, ratio, f``.
+    """
+    if repeats < 1:
+        msg = f"repeats must be >= 1, got {repeats}"
+        raise ValueError(msg)
+    names = list(OPTIMIZERS) if names is None else [OPTIMIZERS[n].name for n in names]
+    prob = Problem(load_instance(instance), waypoints, parallel=parallel)
+    budget = 3 * waypoints * budget_base
+    rows: list[dict[str, Any]] = []
+    for name in names:
+        info = OPTIMIZERS[name]
+        opts = {"pop_size": pop_size} if "pop_size" in info.cls.option_names() else {}
+        opt = make_optimizer(name, **opts)
+        if warmup:
+            opt.minimize(prob, min(budget, 2 * max(pop_size, 18 * prob.dim) + 7), seed)
+        best = None
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = opt.minimize(prob, budget, seed)
+            wall = time.perf_counter() - t0
+            if best is None or wall < best[0]:
+                best = (wall, res)
+        assert best is not None
+        wall, res = best
+        rows.append({
+            "name": name, "family": info.family, "batchable": info.batchable, "options": opt.options(),
+            "budget": budget, "nfev": res.nfev, "wall_s": wall, "kernel_s": res.kernel_time,
+            "overhead_s": wall - res.kernel_time,
+            "ratio": wall / res.kernel_time if res.kernel_time > 0 else float("inf"), "f": res.f,
+        })
+    return rows
+
+
+def format_overhead(rows: Sequence[dict[str, Any]]) -> str:
+    """A plain-text table of :func:`bench_overhead` rows."""
+    head = f"{'optimizer':<16}{'family':<12}{'batch':>6}{'nfev':>8}{'wall s':>9}{'kernel s':>10}{'ratio':>8}  best f"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['name']:<16}{r['family']:<12}{'yes' if r['batchable'] else 'no':>6}{r['nfev']:>8}"
+                     f"{r['wall_s']:>9.3f}{r['kernel_s']:>10.3f}{r['ratio']:>8.2f}  {r['f']:.6g}")
+    ratios = [r["ratio"] for r in rows if r["batchable"] and np.isfinite(r["ratio"])]
+    if ratios:
+        lines.append(f"batchable optimizers: median ratio {np.median(ratios):.2f}, max {max(ratios):.2f}")
+    return "\n".join(lines)
