@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export MPLBACKEND := Agg
 
-.PHONY: setup run test test-slow bench clean
+.PHONY: setup run test test-slow bench clean ela-setup
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,12 @@ test-slow: setup
 
 bench: setup
 	$(PY) -m uavcore.cli bench
+
+## Optional landscape-analysis extra (t-SNE; pflacco for cross-checks). pflacco 1.2.2 pins
+## numpy~=1.24 / scipy~=1.10, so it goes in with --no-deps next to the [ela] extra.
+ela-setup: setup
+	$(PY) -m pip install --quiet -e '.[ela]'
+	$(PY) -m pip install --quiet --no-deps pflacco==1.2.2
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
