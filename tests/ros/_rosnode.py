@@ -39,6 +39,7 @@ class RunningNode:
     client: PlannerClient
     domain_id: int
     log: Path
+    closed: bool = False
 
     def set_params(self, **values: object) -> list[object]:
         """Set parameters on the node through its set_parameters service; the results."""
@@ -83,8 +84,11 @@ def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 9
 
 
 def close_node(node: RunningNode) -> int:
-    """Stop the node and the client; the node's exit code."""
+    """Stop the node and the client (idempotent); the node's exit code."""
     code = node.stop()
+    if node.closed:
+        return code
+    node.closed = True
     ctx = node.client.context
     node.client.close()
     rclpy.try_shutdown(context=ctx)

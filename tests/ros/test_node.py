@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from _rosnode import FAST, RunningNode, close_node, start_node, wait_status
+from _rosnode import FAST, RunningNode, close_node, now, start_node, wait_status
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
@@ -222,7 +222,9 @@ def test_parameters_answered_while_planning(planner: RunningNode) -> None:
 
 # ------------------------------------------------------------------ a node with its own scene
 def test_heightmap_and_threats_replace_environment(tmp_path) -> None:  # noqa: ANN001
-    node = start_node(tmp_path, *FAST, "-p", "heightmap_resolution:=10.0", "-p", "waypoints:=4")
+    bag = tmp_path / "bag"
+    node = start_node(tmp_path, *FAST, "-p", "heightmap_resolution:=10.0", "-p", "waypoints:=4",
+                      "-p", "record:=true", "-p", f"record_dir:={bag}")
     try:
         H = 20.0 + np.add.outer(np.arange(40.0), np.arange(40.0))  # 40 x 40 cells, 400 m x 400 m
         node.client.heightmap_pub.publish(heightmap_to_image(H))
@@ -251,8 +253,16 @@ def test_heightmap_and_threats_replace_environment(tmp_path) -> None:  # noqa: A
         assert node.client.wait_for(lambda: False, 0.5) is None
         plan4, v4 = node.client.send_goal(370.0, 370.0)
         assert np.allclose(path_msg_to_array(plan4), p1)
+        assert v4["recording"].startswith(str(bag))
     finally:
         assert close_node(node) == 0
+    # every request was recorded (uavcore.records run records), failures included
+    from uavcore.records import read_runs
+
+    runs = read_runs(bag)
+    assert [r.config["status"] for r in runs] == ["OK", v2["status"], "GOAL_OCCUPIED", "OK"]
+    assert runs[0].source == "node" and runs[0].nfev == 3000 and runs[2].status == "failed"
+    assert np.allclose(runs[0].map_path(), p1)
 
 
 def test_bad_startup_parameters_reported_and_sigint_exits_zero(tmp_path) -> None:  # noqa: ANN001
@@ -279,5 +289,13 @@ def test_unknown_optimizer_at_startup_fails_requests(tmp_path) -> None:  # noqa:
         assert node.set_params(optimizer="RS")[0].successful
         plan, v = node.client.send_goal(*GOAL)
         assert v["status"] == "OK"
-    finally:
+        # SIGINT while a long plan runs: cancelled cooperatively, clean exit
+        assert node.set_params(budget_evaluations=500_000_000)[0].successful
+        n_prog = len(node.client.progress)
+        node.client.goal_pub.publish(make_pose(*GOAL))
+        assert node.client.wait_for(lambda: len(node.client.progress) > n_prog, 10.0)
+        t0 = now()
         assert close_node(node) == 0
+        assert now() - t0 < 15.0
+    finally:
+        close_node(node)
