@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 
 __all__ = [
     "midpoint_repair",
@@ -204,11 +205,15 @@ class Archive:
             return
         allX = np.vstack([self.X, X])
         allf = np.concatenate([self.f, f])
-        if unique:
-            # MATLAB's unique sorts the rows; the sorted order is what later random
-            # truncation and index draws see, so keep the same convention.
-            allX, idx = np.unique(allX, axis=0, return_index=True)
-            allf = allf[idx]
+        if unique and allX.shape[0] > 1:
+            # exact duplicate rows (bitwise), first occurrence kept, insertion order kept.
+            # MATLAB's unique also sorts the rows; the order only relabels the uniform
+            # index draws and the random truncation, so it is not reproduced.
+            keys = np.ascontiguousarray(allX).view(np.dtype((np.void, allX.shape[1] * allX.itemsize))).ravel()
+            _, idx = np.unique(keys, return_index=True)
+            if idx.size < allX.shape[0]:
+                idx.sort()
+                allX, allf = allX[idx], allf[idx]
         self.X, self.f = allX, allf
         self._truncate(rng)
 
@@ -508,7 +513,9 @@ class CMAState:
         if not np.all(np.isfinite(C)) or not math.isfinite(self.sigma):
             self.ok = False
             return False
-        evals, B = np.linalg.eigh(C)
+        # scipy's LAPACK: for these small matrices numpy's multithreaded OpenBLAS eigh is
+        # up to 30x slower on a loaded machine (thread start-up), measured 6 ms vs 0.2 ms at N = 30
+        evals, B = scipy.linalg.eigh(C, check_finite=False)
         if not np.all(evals > 0):
             self.ok = False
             return False
