@@ -340,6 +340,21 @@ def test_environment_from_instance_and_new_heightmap() -> None:
     assert all(0 <= t.x <= 100 and 0 <= t.y <= 100 for t in small.threats.values())
 
 
+def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> None:
+    from uavcore.errors import InvalidInstanceError
+
+    from uav_planner.planner import load_environment
+
+    inst = uavcore.Instance.from_heightmap(np.ones((20, 30)), [[10, 10, 5]], [2, 2, 150], [28, 18, 150], id="mine")
+    env = load_environment(str(inst.save(tmp_path / "mine.npz")))
+    assert env.source == "mine" and (env.geom.rows, env.geom.cols) == (20, 30) and len(env.threats) == 1
+    assert load_environment("uav56-v1/00").source == "uav56-v1/00"
+    with pytest.raises(InvalidInstanceError, match="does not exist"):
+        load_environment(str(tmp_path / "nope.npz"))
+    with pytest.raises(InvalidInstanceError):
+        load_environment("uav56-v9/00")
+
+
 def test_recorder_writes_runs_and_failures(tmp_path: Path, small_env: Environment) -> None:
     records = pytest.importorskip("uavcore.records")
     from uav_planner.recording import Recorder

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
+from pathlib import Path as PathLib
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -87,6 +88,7 @@ class PlannerNode(Node):
 
         self._env_lock = threading.Lock()
         self._env: Environment | None = None
+        self._start_hint: tuple[float, float, float] | None = None
         try:
             self._env = load_environment(self._params.instance)
         except Exception as exc:  # noqa: BLE001 - reported, the node keeps serving
@@ -128,6 +130,8 @@ class PlannerNode(Node):
             self.get_logger().warning(f"parameter change rejected: {reason}")
             return SetParametersResult(successful=False, reason=reason)
         self._params = apply_changes(changes, self._params)
+        if any(c.name in ("record", "record_dir") for c in changes):
+            self._recorder_error = None  # retry opening the recording on the next request
         return SetParametersResult(successful=True)
 
     @property
@@ -166,6 +170,7 @@ class PlannerNode(Node):
             self._reject_input("initialpose", exc)
             return
         with self._env_lock:
+            self._start_hint = xyz
             if self._env is not None:
                 self._env = self._env.with_start(xyz)
         self.get_logger().info(f"start set to ({xyz[0]:.2f}, {xyz[1]:.2f}, {xyz[2]:.2f})")
@@ -181,8 +186,9 @@ class PlannerNode(Node):
             return
         with self._env_lock:
             base = self._env
-            if base is None:
-                base = Environment(H=H, geom=geom, constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
+            if base is None:  # the start-up instance failed to load: the heightmap makes the scene
+                base = Environment(H=H, geom=geom, start=self._start_hint, source="heightmap topic",
+                                   constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
             self._env, dropped = base.with_heightmap(H, geom)
         if dropped:
             self.get_logger().warning(f"{len(dropped)} threat(s) lie off the new map and were dropped: "
@@ -321,6 +327,10 @@ class PlannerNode(Node):
         if outcome.ok and outcome.points is not None and geom is not None:
             job.path = conv.path_to_msg(outcome.points, geom, self._stamp())
         self._publish_outcome(job, env)
+        if self._recorder is not None and (not params.record or self._recorder.directory != PathLib(params.record_dir)):
+            self._recorder.close()  # recording switched off or moved: finish the current file
+            self._recorder = None
+            self._recorder_error = None
         if params.record and self._recorder is None and self._recorder_error is None:
             self._open_recorder()
         if params.record and self._recorder is not None:

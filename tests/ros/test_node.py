@@ -268,14 +268,21 @@ def test_heightmap_and_threats_replace_environment(tmp_path) -> None:  # noqa: A
 def test_bad_startup_parameters_reported_and_sigint_exits_zero(tmp_path) -> None:  # noqa: ANN001
     bad = tmp_path / "params.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    waypoints: [1, 2\n   budget: : :\n")
-    node = start_node(tmp_path, *FAST, "-p", "budget_base:=0", "--params-file", str(bad))
+    node = start_node(tmp_path, *FAST, "-p", "budget_base:=0", "--params-file", str(bad),
+                      "-p", f"instance:={tmp_path / 'missing.npz'}")
     try:
         vals = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")
         assert vals is not None
         assert f"params file {bad} could not be parsed" in vals["error_msg"]
         assert "budget_base" in vals["error_msg"]
-        plan, v = node.client.send_goal(*GOAL)  # serves with the defaults for what was rejected
-        assert v["status"] == "OK"
+        assert "missing.npz does not exist" in vals["error_msg"]
+        plan, v = node.client.send_goal(*GOAL)  # no scene yet, but the node serves
+        assert v["status"] == "NOT_READY" and len(plan.poses) == 0
+        _start(node, 5.0, 5.0)  # remembered until a scene exists
+        node.client.heightmap_pub.publish(heightmap_to_image(np.zeros((30, 30))))
+        assert node.client.wait_for(lambda: False, 0.5) is None
+        plan, v = node.client.send_goal(25.0, 25.0)  # serves with the defaults for what was rejected
+        assert v["status"] == "OK" and np.allclose(path_msg_to_array(plan)[0, :2], (5.0, 5.0))
     finally:
         assert close_node(node) == 0
 
