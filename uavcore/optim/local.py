@@ -70,7 +70,7 @@ class LocalResult:
 def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
                         method: str = "trust-constr", max_evals: int = 3000, max_iter: int = 1000,
                         tol: float = 1e-6, step_tol: float = 1e-10,
-                        batch_gradient: bool = True) -> LocalResult:
+                        batch_gradient: bool = True, relative_tol: bool = True) -> LocalResult:
     """Run a bounded scipy local search from ``x0`` with every evaluation counted by ``ev``.
 
     Args:
@@ -84,6 +84,9 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         tol: optimality / function tolerance (``OptimalityTolerance``; SLSQP ``ftol``).
         step_tol: step tolerance (``StepTolerance``; trust-constr ``xtol``).
         batch_gradient: evaluate the forward-difference points as one batch (see above).
+        relative_tol: scale the optimality tolerance by ``max(1, ||grad f(x0)||_inf)``, as
+            ``fmincon`` measures first-order optimality relative to the start (needs
+            ``batch_gradient``; the start gradient is reused by scipy, not re-evaluated).
 
     Returns:
         A :class:`LocalResult`; the run's best point is tracked by ``ev`` as usual.
@@ -122,8 +125,18 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         last["f"] = f
         return f
 
+    jcache: dict[str, object] = {"x": None, "g": None}
+
     def jac(x: np.ndarray) -> np.ndarray:
         x = np.clip(np.asarray(x, dtype=np.float64), lo, hi)
+        jx = jcache["x"]
+        if isinstance(jx, np.ndarray) and np.array_equal(jx, x):
+            return np.array(jcache["g"])
+        g = _jac(x)
+        jcache["x"], jcache["g"] = x.copy(), g.copy()
+        return g
+
+    def _jac(x: np.ndarray) -> np.ndarray:
         lx = last["x"]
         f0 = last["f"] if isinstance(lx, np.ndarray) and np.array_equal(lx, x) else fun_cached(x)
         dim = x.size
@@ -148,12 +161,15 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
 
     stopped = "converged"
     try:
+        gtol = tol
+        if batch_gradient and relative_tol:
+            gtol = tol * max(1.0, float(np.max(np.abs(jac(x_start)))))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if method == "trust-constr":
                 minimize(fun_cached if batch_gradient else fun, x_start, method="trust-constr",
                          jac=jac if batch_gradient else "2-point", bounds=Bounds(lo, hi),
-                         options={"maxiter": max_iter, "gtol": tol, "xtol": step_tol, "verbose": 0})
+                         options={"maxiter": max_iter, "gtol": gtol, "xtol": step_tol, "verbose": 0})
             else:
                 minimize(fun_cached if batch_gradient else fun, x_start, method="SLSQP",
                          jac=jac if batch_gradient else None, bounds=list(zip(lo, hi)),

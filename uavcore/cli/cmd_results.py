@@ -1,0 +1,51 @@
+"""``uav-bench results``: regenerate the DV 5 / B 1e3 results table (``docs/results-dv5.md``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("results", help="median best cost of every optimizer vs random search (Markdown table)",
+                       description="Runs every registered optimizer (the study's twelve plus RS) on a few suite "
+                                   "instances at one DV and base budget B (budget 3*DV*B) over several seeds, and "
+                                   "writes the median best costs as a Markdown table.")
+    p.add_argument("-o", "--out", default="docs/results-dv5.md", help="Markdown file (default: %(default)s; '-' = stdout)")
+    p.add_argument("--instances", default="2,10,20", help="comma-separated suite indices (default: %(default)s)")
+    p.add_argument("--dv", type=int, default=5, help="waypoints DV (default: %(default)s)")
+    p.add_argument("--base", type=int, default=1000, help="base budget B (default: %(default)s)")
+    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default: %(default)s)")
+    p.add_argument("--optimizers", default=None, help="comma-separated names (default: all registered)")
+    p.add_argument("--workers", type=int, default=1, help="processes (default: %(default)s)")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uavcore.bench.results_table import run_results_table
+
+    try:
+        instances = [int(v) for v in args.instances.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--instances must be comma-separated integers, got {args.instances!r}") from None
+    names = [v.strip() for v in args.optimizers.split(",")] if args.optimizers else None
+
+    def progress(done: int, total: int) -> None:
+        print(f"\r  runs {done}/{total}", end="", file=sys.stderr, flush=True)
+
+    table = run_results_table(instances, n_waypoints=args.dv, base=args.base, seeds=tuple(range(args.seeds)),
+                              optimizers=names, workers=args.workers, progress=progress)
+    print(file=sys.stderr)
+    md = table.to_markdown()
+    if args.out == "-":
+        print(md, end="")
+    else:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(md)
+        print(f"wrote {out}")
+    losers = [n for n in table.values if n != "RS" and table.wins_over_baseline(n) < 2]
+    if losers:
+        print(f"note: below RS on more than one instance: {', '.join(losers)}", file=sys.stderr)
+    return 0
