@@ -172,8 +172,10 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
     cfg = {"repeat": task.repeat, "master_seed": int(master_seed), "task_pid": os.getpid()}
     try:
         prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)
+        cpu0 = time.process_time()
         res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
                                **(options or {}))
+        cfg["cpu_time"] = time.process_time() - cpu0  # this process's CPU seconds (robust to a loaded machine)
         return RunRecord.from_result(prob, res, config=cfg, source="sweep", run_id=task.run_id,
                                      base_budget=task.base_budget, time_limit=time_limit)
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on

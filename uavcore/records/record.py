@@ -74,6 +74,8 @@ def _clean(v: Any) -> Any:
     if isinstance(v, (list, tuple)):
         return [_clean(u) for u in v]
     if isinstance(v, np.ndarray):
+        if v.dtype.kind in "iub" or (v.dtype.kind == "f" and bool(np.isfinite(v).all())):
+            return v.tolist()  # fast path: nothing to replace
         return _clean(v.tolist())
     if isinstance(v, (np.bool_, bool)):
         return bool(v)
