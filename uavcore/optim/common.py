@@ -90,9 +90,10 @@ def distinct_indices(rng: np.random.Generator, n: int, pool_sizes: tuple[int, ..
                      exclude_self: bool = True) -> np.ndarray:
     """For each of ``n`` individuals, indices that differ from each other and from ``i``.
 
-    Column ``j`` is drawn uniformly from ``range(pool_sizes[j])`` and redrawn while it
-    equals ``i`` (when ``exclude_self``) or any earlier column of the same row. This is
-    Hadi's ``Gen_R`` / the L-SHADE ``gnR1R2`` scheme, generalised to k columns.
+    Column ``j`` is uniform on ``range(pool_sizes[j])`` minus ``{i}`` (when
+    ``exclude_self``) and minus the earlier columns of the same row - the distribution of
+    Hadi's ``Gen_R`` / L-SHADE's ``gnR1R2`` rejection loops, drawn without rejection: a
+    uniform rank among the allowed indices is shifted past the (sorted) excluded ones.
 
     Args:
         rng: random generator.
@@ -109,25 +110,28 @@ def distinct_indices(rng: np.random.Generator, n: int, pool_sizes: tuple[int, ..
     """
     k = len(pool_sizes)
     R = np.empty((n, k), dtype=np.int64)
-    rows = np.arange(n)
+    rows = np.arange(n, dtype=np.int64)
     for j, size in enumerate(pool_sizes):
-        need = j + (1 if exclude_self else 0) + 1
-        if size < need:
-            msg = f"distinct_indices: column {j} needs a pool of at least {need} indices, got {size}"
+        size = int(size)
+        excl = ([rows] if exclude_self else []) + [R[:, q] for q in range(j)]
+        m = len(excl)
+        if m == 0:
+            if size < 1:
+                msg = f"distinct_indices: column {j} needs a pool of at least 1 index, got {size}"
+                raise ValueError(msg)
+            R[:, j] = rng.integers(0, size, n)
+            continue
+        E = np.sort(np.stack(excl, axis=1), axis=1)
+        inside = E < size
+        free = size - inside.sum(axis=1)
+        if n and int(free.min()) < 1:
+            msg = (f"distinct_indices: column {j} needs a pool of at least {m + 1} indices "
+                   f"(distinct from i and the earlier columns), got {size}")
             raise ValueError(msg)
-        col = rng.integers(0, size, n)
-        for _ in range(10_000):
-            bad = (col == rows) if exclude_self else np.zeros(n, dtype=bool)
-            for q in range(j):
-                bad |= col == R[:, q]
-            nb = int(bad.sum())
-            if nb == 0:
-                break
-            col[bad] = rng.integers(0, size, nb)
-        else:  # pragma: no cover - probability ~0
-            msg = "distinct_indices: could not draw distinct indices"
-            raise RuntimeError(msg)
-        R[:, j] = col
+        u = (rng.random(n) * free).astype(np.int64)
+        for c in range(m):
+            u += (u >= E[:, c]) & inside[:, c]
+        R[:, j] = u
     return R
 
 
