@@ -1,0 +1,143 @@
+"""BIRMIN and I-DTC-GL: partition invariants, batching, budget exactness, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavcore.errors import InvalidOptionError
+from uavcore.optim import Evaluator, FunctionProblem, make_optimizer, minimize
+from uavcore.optim.algorithms.birmin import hull_points
+from uavcore.optim.algorithms.idtcgl import pareto_front_groups
+from uavcore.optim.problems import rotated_ellipsoid
+
+
+class Recorder(FunctionProblem):
+    """A function problem that records every batch it evaluates."""
+
+    def __init__(self, dim: int = 4, lo: float = -3.0, hi: float = 7.0) -> None:
+        self.batches: list[np.ndarray] = []
+        Q = np.linalg.qr(np.random.default_rng(5).standard_normal((dim, dim)))[0]
+
+        def fun(X: np.ndarray) -> np.ndarray:
+            self.batches.append(np.array(X))
+            Z = (X - 1.3) @ Q
+            return np.sum(Z * Z * (1 + np.arange(dim)), axis=1) + np.sin(3 * X).sum(axis=1)
+
+        super().__init__(fun, np.full(dim, lo), np.full(dim, hi), "recorder")
+
+    @property
+    def points(self) -> np.ndarray:
+        return np.vstack(self.batches)
+
+
+@pytest.mark.parametrize("tie_break", ["least_divided", "first"])
+def test_idtcgl_partition_invariants(tie_break: str) -> None:
+    prob = Recorder()
+    ev = Evaluator(prob, 3001)
+    it, part = make_optimizer("I-DTC-GL", tie_break=tie_break).partition(prob, ev)
+    C, L, F, G = part["C"], part["L"].astype(np.int64), part["F"], part["G"]
+    sizes = [len(b) for b in prob.batches]
+    assert ev.nfev == 3001 == np.count_nonzero(np.isfinite(F))  # one rectangle per evaluated point
+    assert np.all(np.isinf(F[3001:]))  # the truncated tail of the last batch
+    half = 0.5 * 3.0 ** -L
+    assert np.all(C - half >= -1e-15) and np.all(C + half <= 1 + 1e-15)  # rectangles inside the cube
+    assert np.isclose(np.sum(np.prod(3.0 ** -L, axis=1)), 1.0)  # they tile the cube
+    assert np.array_equal(G, L.sum(axis=1))
+    assert np.all(L.max(axis=1) - L.min(axis=1) <= 1)  # always a longest side is divided
+    assert len(np.unique(np.round(C, 14), axis=0)) == len(C)  # centres are distinct
+    finite = np.isfinite(F)
+    assert np.allclose(F[finite], prob.fun(prob.lower + C[finite] * (prob.upper - prob.lower)))
+    # batches: the first point alone, then two points per selected rectangle per iteration
+    assert sizes[0] == 1 and all(s % 2 == 0 for s in sizes[1:-1]) and len(sizes) == it + 1
+
+
+def test_idtcgl_tie_break_variants_differ_and_are_deterministic() -> None:
+    prob = rotated_ellipsoid(6)
+    a = minimize(prob, "I-DTC-GL", budget=4000, seed=1)
+    b = minimize(prob, "I-DTC-GL", budget=4000, seed=99)
+    c = minimize(prob, "I-DTC-GL", budget=4000, seed=1, tie_break="first")
+    assert a.f == b.f and np.array_equal(a.x, b.x)
+    assert not np.array_equal(a.history, c.history)
+
+
+def test_pareto_front_groups_strict_and_from_large_to_small() -> None:
+    idx = np.array([10, 11, -1, 13, 14])
+    val = np.array([5.0, 5.0, np.inf, 2.0, 3.0])
+    assert pareto_front_groups(idx, val) == [10, 13]
+
+
+def test_birmin_partition_invariants() -> None:
+    prob = Recorder(dim=3)
+    ev = Evaluator(prob, 2001)
+    it, part = make_optimizer("BIRMIN", local_search=False).partition(prob, ev)
+    P1, P2, G = part["P1"], part["P2"], part["G"]
+    d = P1.shape[1]
+    k, m = np.divmod(G, d)
+    side = 2.0 ** -(k[:, None] + (np.arange(d)[None, :] < m[:, None]))
+    assert np.isclose(np.sum(2.0 ** -G), 1.0)  # bisections tile the cube
+    assert np.allclose(np.abs(P2 - P1), side / 3)  # two points on a diagonal, a third apart
+    lo_c = np.minimum(P1, P2) - side / 3
+    hi_c = np.maximum(P1, P2) + side / 3
+    assert np.all(lo_c >= -1e-15) and np.all(hi_c <= 1 + 1e-15)
+    assert np.all((P1 > 0) & (P1 < 1) & (P2 > 0) & (P2 < 1))
+    assert ev.nfev == 2001 <= 2 * len(G)  # the last batch is truncated at the budget
+    f1, f2 = part["F1"], part["F2"]
+    fin = np.isfinite(f1)
+    assert np.allclose(f1[fin], prob.fun(prob.lower + P1[fin] * (prob.upper - prob.lower)))
+    assert np.count_nonzero(~np.isfinite(np.concatenate([f1, f2]))) == 2 * len(G) - 2001
+
+
+def test_birmin_local_search_counts_in_budget() -> None:
+    prob = Recorder(dim=4)
+    ev = Evaluator(prob, 5000)
+    _, part = make_optimizer("BIRMIN").partition(prob, ev)
+    n_rect = len(part["G"])
+    assert int(part["n_local"]) >= 1
+    assert ev.nfev == 5000 == len(prob.points)
+    assert ev.nfev <= 2 * n_rect + int(part["local_evals"])
+    assert np.all(prob.points >= prob.lower) and np.all(prob.points <= prob.upper)
+
+
+def test_birmin_deterministic_and_beats_its_start() -> None:
+    prob = rotated_ellipsoid(5)
+    a = minimize(prob, "BIRMIN", budget=3000, seed=0)
+    b = minimize(prob, "BIRMIN", budget=3000, seed=7)
+    assert a.f == b.f and a.nfev == 3000
+    assert a.f < 1e-3 < a.history[0, 1]
+
+
+def test_hull_points_keeps_collinear_and_lower_hull() -> None:
+    x = np.array([0.0, 1.0, 2.0, 3.0, 1.5])
+    y = np.array([0.0, 1.0, 2.0, 0.0, 5.0])
+    h = set(hull_points(x, y).tolist())
+    assert h == {0, 3, 4}  # interior points dropped
+    x2 = np.array([0.0, 1.0, 2.0, 1.0])
+    y2 = np.array([0.0, 0.0, 0.0, -1.0])
+    assert set(hull_points(x2, y2).tolist()) == {0, 1, 2, 3}  # collinear (1, 0) kept
+
+
+@pytest.mark.parametrize(("name", "opts", "frag"), [
+    ("I-DTC-GL", {"tie_break": "last"}, "tie_break"),
+    ("I-DTC-GL", {"max_level": 0}, "max_level"),
+    ("BIRMIN", {"ls_method": "BFGS"}, "ls_method"),
+    ("BIRMIN", {"ep": -1.0}, "ep"),
+    ("BIRMIN", {"ls_max_evals": 0}, "ls_max_evals"),
+])
+def test_direct_bad_options(name: str, opts: dict, frag: str) -> None:
+    with pytest.raises(InvalidOptionError, match=frag):
+        make_optimizer(name, **opts)
+
+
+def test_direct_time_limit_and_cancel_stop_early() -> None:
+    prob = rotated_ellipsoid(4)
+    calls = {"n": 0}
+
+    def stop() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 20
+
+    for name in ("BIRMIN", "I-DTC-GL"):
+        calls["n"] = 0
+        r = minimize(prob, name, budget=10**6, should_stop=stop)
+        assert r.stop_reason.value == "cancelled" and r.nfev < 10**6
