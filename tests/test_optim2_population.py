@@ -1,0 +1,170 @@
+"""AGSK, APGSK-IMODE, EA4eig, EBOwithCMAR: options, bug flags, bounds, operators."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import uavcore
+from uavcore.errors import InvalidOptionError
+from uavcore.optim import FunctionProblem, make_optimizer, minimize
+from uavcore.optim.algorithms._de_ops import assign_ops, exponential_crossover, han_boun, update_op_probs
+from uavcore.optim.algorithms._gsk import update_kw
+from uavcore.optim.algorithms.ea4eig import mirror
+
+MINE = ["AGSK", "APGSK-IMODE", "EA4eig", "EBOwithCMAR", "BIRMIN", "I-DTC-GL"]
+
+
+class Recorder(FunctionProblem):
+    """Shifted sphere on a non-CEC box ([150, 400]^D: the ±100 box misses it entirely)."""
+
+    def __init__(self, dim: int = 6, lo: float = 150.0, hi: float = 400.0) -> None:
+        self.batches: list[np.ndarray] = []
+
+        def fun(X: np.ndarray) -> np.ndarray:
+            self.batches.append(np.array(X))
+            return np.sum(((X - 160.0) / 50.0) ** 2, axis=1)
+
+        super().__init__(fun, np.full(dim, lo), np.full(dim, hi), "shifted-box")
+
+    @property
+    def points(self) -> np.ndarray:
+        return np.vstack(self.batches)
+
+    def inside(self) -> bool:
+        P = self.points
+        return bool(np.all(P >= self.lower) and np.all(P <= self.upper))
+
+
+@pytest.mark.parametrize("name", MINE)
+def test_default_never_evaluates_outside_the_box(name: str) -> None:
+    prob = Recorder()
+    res = minimize(prob, name, budget=4000, seed=3)
+    assert prob.inside()
+    assert res.nfev == 4000 == len(prob.points)
+    assert res.f < 0.5  # well below a uniform sample's typical value (~ 60)
+
+
+@pytest.mark.parametrize(("name", "bugs"), [
+    ("APGSK-IMODE", ("cec_box",)),
+    ("EBOwithCMAR", ("cmar_unbounded",)),
+])
+def test_bug_flags_reproduce_out_of_box_evaluations(name: str, bugs: tuple[str, ...]) -> None:
+    prob = Recorder()
+    minimize(prob, name, budget=6000, seed=3, faithful_bugs=bugs)
+    assert not prob.inside()
+
+
+@pytest.mark.parametrize("name", ["APGSK-IMODE", "EA4eig", "EBOwithCMAR"])
+def test_faithful_bugs_change_the_run_and_are_validated(name: str) -> None:
+    prob = Recorder()
+    a = minimize(prob, name, budget=5000, seed=1)
+    b = minimize(prob, name, budget=5000, seed=1, faithful_bugs=True)
+    assert a.f != b.f or not np.array_equal(a.history, b.history)
+    with pytest.raises(InvalidOptionError, match="unknown faithful_bugs"):
+        make_optimizer(name, faithful_bugs=("no_such_bug",))
+    with pytest.raises(InvalidOptionError, match="faithful_bugs"):
+        make_optimizer(name, faithful_bugs="all")
+
+
+def test_apgsk_kf_bug_alone_changes_behaviour() -> None:
+    prob = Recorder()
+    a = minimize(prob, "APGSK-IMODE", budget=8000, seed=2)
+    b = minimize(prob, "APGSK-IMODE", budget=8000, seed=2, faithful_bugs=("kf_minus",))
+    assert not np.array_equal(a.history, b.history)
+
+
+def test_agsk_population_rules() -> None:
+    p15 = Recorder(dim=15)
+    minimize(p15, "AGSK", budget=1000, seed=0)
+    assert len(p15.batches[0]) == 100
+    p15o = Recorder(dim=15)
+    minimize(p15o, "AGSK", budget=1000, seed=0, pop_rule="original")
+    assert len(p15o.batches[0]) == 600
+    p5 = Recorder(dim=5)
+    minimize(p5, "AGSK", budget=1000, seed=0, pop_rule="original")
+    assert len(p5.batches[0]) == 100
+    with pytest.raises(InvalidOptionError, match="pop_rule"):
+        make_optimizer("AGSK", pop_rule="40D")
+
+
+def test_population_sizes_of_the_hybrids() -> None:
+    p = Recorder(dim=15)
+    minimize(p, "APGSK-IMODE", budget=2000, seed=0)
+    assert [len(b) for b in p.batches[:2]] == [450 - 112, 112]  # NP = 30 D split 3/4 : 1/4
+    q = Recorder(dim=15)
+    minimize(q, "EBOwithCMAR", budget=2000, seed=0)
+    assert len(q.batches[0]) == 18 * 15 + 4 + int(np.floor(3 * np.log(15)))
+    r = Recorder(dim=15)
+    minimize(r, "EA4eig", budget=2000, seed=0)
+    assert len(r.batches[0]) == 100
+
+
+def test_ea4eig_early_stop_option() -> None:
+    prob = FunctionProblem(lambda X: np.sum(X * X, axis=1), np.full(3, -1.0), np.full(3, 1.0))
+    r = minimize(prob, "EA4eig", budget=200_000, seed=0, early_stop=True)
+    assert r.stop_reason.value in ("converged", "budget")
+    assert r.f <= 1e-6 or r.nfev == 200_000
+
+
+def test_han_boun_methods_and_upper_bug() -> None:
+    rng = np.random.default_rng(0)
+    lo, hi = np.zeros(2), np.ones(2)
+    P = np.array([[0.5, 0.5]])
+    V = np.array([[1.5, -0.25]])
+    assert np.allclose(han_boun(rng, V, P, lo, hi, 1), [[0.75, 0.25]])
+    assert np.allclose(han_boun(rng, V, P, lo, hi, 2), [[0.5, 0.25]])
+    assert np.allclose(han_boun(rng, V, P, lo, hi, 2, upper_bug=True), [[0.0, 0.25]])
+    R = han_boun(rng, np.array([[2.0, 0.3]]), P, lo, hi, 3)
+    assert 0 <= R[0, 0] <= 1 and R[0, 1] == 0.3
+    with pytest.raises(ValueError, match="method"):
+        han_boun(rng, V, P, lo, hi, 4)
+
+
+def test_exponential_crossover_takes_a_cyclic_run_from_the_mutant() -> None:
+    rng = np.random.default_rng(1)
+    X = np.zeros((200, 7))
+    V = np.ones((200, 7))
+    U = exponential_crossover(rng, X, V, np.full(200, 0.6))
+    assert np.all(U.sum(axis=1) >= 1)
+    for row in U:
+        runs = np.flatnonzero(np.diff(np.concatenate([row, row[:1]])) != 0)
+        assert len(runs) in (0, 2)  # one cyclic block of ones
+    assert np.all(exponential_crossover(rng, X, V, np.zeros(200)).sum(axis=1) == 1)
+
+
+def test_operator_probabilities_guard_and_assignment() -> None:
+    ops = np.array([0, 0, 1, 1, 2, 2])
+    f_old = np.full(6, 10.0)
+    f_new = np.array([9.0, 10.0, 8.0, 10.0, 10.0, 10.0])  # operator 2 improved nothing
+    assert np.allclose(update_op_probs(np.full(3, 1 / 3), ops, f_old, f_new), 1 / 3)
+    f_new[4] = 5.0
+    p = update_op_probs(np.full(3, 1 / 3), ops, f_old, f_new)
+    assert np.all((p >= 0.1) & (p <= 0.9)) and p[2] > p[0]
+    rng = np.random.default_rng(0)
+    a = assign_ops(rng, np.array([0.2, 0.3, 0.5]), 20_000)
+    assert abs(np.mean(a == 0) - 0.2) < 0.02 and abs(np.mean(a == 2) - 0.5) < 0.02
+
+
+def test_update_kw_floors_shares() -> None:
+    kw = np.array([0.85, 0.05, 0.05, 0.05])
+    new = update_kw(kw, np.array([0, 1, 1, 2]), np.array([0.0, 5.0, 5.0, 0.0]))
+    assert np.isclose(new.sum(), 1.0) and new[1] > kw[1]
+    assert np.array_equal(update_kw(kw, np.array([0, 1]), np.zeros(2)), kw)
+
+
+def test_mirror_reflects_into_the_box() -> None:
+    lo, hi = np.zeros(3), np.array([1.0, 2.0, 4.0])
+    X = np.array([[-0.25, 2.5, 9.0], [3.5, -3.0, 1.0]])
+    M = mirror(X, lo, hi)
+    assert np.allclose(M, [[0.25, 1.5, 1.0], [0.5, 1.0, 1.0]])
+
+
+@pytest.mark.parametrize("name", ["AGSK", "APGSK-IMODE", "EA4eig", "EBOwithCMAR"])
+def test_uav_dv5_same_seed_same_result_and_beats_rs(name: str) -> None:
+    prob = uavcore.Problem(uavcore.load_instance(2), 5)
+    a = minimize(prob, name, budget=6000, seed=11)
+    b = minimize(prob, name, budget=6000, seed=11)
+    assert a.f == b.f and np.array_equal(a.x, b.x)
+    rs = np.median([minimize(prob, "RS", budget=6000, seed=s).f for s in range(3)])
+    assert a.f < rs
