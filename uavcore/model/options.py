@@ -10,7 +10,7 @@ so new switches extend the array without changing the kernel's signature.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -57,10 +57,23 @@ class ModelOptions:
     finite_height_threats: bool = False
 
     def __post_init__(self) -> None:
-        if len(self.weights) != 4 or not all(math.isfinite(w) and w >= 0 for w in self.weights):
+        try:
+            weights = tuple(float(w) for w in self.weights)
+        except (TypeError, ValueError):
+            weights = ()
+        if len(weights) != 4 or not all(math.isfinite(w) and w >= 0 for w in weights):
             msg = f"weights must be four finite non-negative numbers, got {self.weights!r}"
             raise InvalidOptionError(msg)
-        object.__setattr__(self, "weights", tuple(float(w) for w in self.weights))
+        object.__setattr__(self, "weights", weights)
+        for name in ("turning_max", "climb_max", "clearance_margin", "clearance_samples"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                msg = f"{name} must be a number, got {v!r}"
+                raise InvalidOptionError(msg)
+        if self.j_pen is not None and (isinstance(self.j_pen, bool)
+                                       or not isinstance(self.j_pen, (int, float, np.integer, np.floating))):
+            msg = f"j_pen must be a positive number, inf or None, got {self.j_pen!r}"
+            raise InvalidOptionError(msg)
         for name in ("turning_max", "climb_max"):
             v = getattr(self, name)
             if not (0.0 <= v <= 180.0):
@@ -72,9 +85,16 @@ class ModelOptions:
         if not (math.isfinite(self.clearance_margin) and self.clearance_margin >= 0):
             msg = f"clearance_margin must be a finite non-negative number, got {self.clearance_margin}"
             raise InvalidOptionError(msg)
-        if int(self.clearance_samples) != self.clearance_samples or self.clearance_samples < 1:
+        if not math.isfinite(self.clearance_samples) or int(self.clearance_samples) != self.clearance_samples \
+                or self.clearance_samples < 1:
             msg = f"clearance_samples must be a positive integer, got {self.clearance_samples}"
             raise InvalidOptionError(msg)
+        object.__setattr__(self, "clearance_samples", int(self.clearance_samples))
+        for name in ("terrain_clearance", "finite_height_threats"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                msg = f"{name} must be True or False, got {getattr(self, name)!r}"
+                raise InvalidOptionError(msg)
+            object.__setattr__(self, name, bool(getattr(self, name)))
 
     @property
     def extended(self) -> bool:
@@ -89,8 +109,16 @@ class ModelOptions:
 
     @classmethod
     def from_dict(cls, d: dict[str, object]) -> ModelOptions:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Raises:
+            InvalidOptionError: an unknown key or an invalid value.
+        """
         kw = dict(d)
+        unknown = sorted(set(kw) - {f.name for f in fields(cls)})
+        if unknown:
+            msg = f"unknown model option(s) {unknown}; valid: {sorted(f.name for f in fields(cls))}"
+            raise InvalidOptionError(msg)
         if "weights" in kw:
             kw["weights"] = tuple(kw["weights"])  # type: ignore[arg-type]
         return cls(**kw)  # type: ignore[arg-type]
