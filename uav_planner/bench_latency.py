@@ -21,10 +21,10 @@ import sys
 import time
 
 
-def _bare(optimizer: str, waypoints: int, budget: int, repeats: int) -> list[float]:
+def _bare(optimizer: str, waypoints: int, budget: int, repeats: int, parallel: bool) -> list[float]:
     import uavcore
 
-    prob = uavcore.Problem(uavcore.load_instance(uavcore.DEFAULT_INSTANCE), waypoints)
+    prob = uavcore.Problem(uavcore.load_instance(uavcore.DEFAULT_INSTANCE), waypoints, parallel=parallel)
     uavcore.minimize(prob, optimizer, budget=300, seed=0)
     out = []
     for k in range(repeats):
@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget-base", type=int, default=1000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--timeout", type=float, default=120.0)
+    ap.add_argument("--parallel-kernel", action="store_true", help="set the node's parallel_kernel parameter")
     a = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", "43")
@@ -52,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     from uav_planner.client import PlannerClient
 
     cmd = [sys.executable, "-m", "uav_planner", "--ros-args", "-p", f"optimizer:={a.optimizer}",
-           "-p", f"waypoints:={a.waypoints}", "-p", f"budget_base:={a.budget_base}", "-p", "progress_rate:=0.0"]
+           "-p", f"waypoints:={a.waypoints}", "-p", f"budget_base:={a.budget_base}", "-p", "progress_rate:=0.0",
+           "-p", f"parallel_kernel:={'true' if a.parallel_kernel else 'false'}"]
     node = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     client = PlannerClient()
@@ -80,13 +82,13 @@ def main(argv: list[str] | None = None) -> int:
             node.wait(timeout=20)
         except subprocess.TimeoutExpired:
             node.kill()
-    bare = _bare(a.optimizer, a.waypoints, budget, a.repeats)
+    bare = _bare(a.optimizer, a.waypoints, budget, a.repeats, a.parallel_kernel)
     med, bmed = statistics.median(lat), statistics.median(bare)
     print(f"uav_planner latency: {a.optimizer}, DV {a.waypoints}, B {a.budget_base} ({budget} evaluations), "
-          f"{a.repeats} goals after warm-up")
+          f"{a.repeats} goals after warm-up, parallel_kernel={a.parallel_kernel}")
     print(f"  node start-up to READY (imports + instance + warm-up): {startup:.2f} s")
     print(f"  goal -> plan:  median {med:.3f} s, min {min(lat):.3f} s, max {max(lat):.3f} s  (target <= 1 s)")
-    print(f"  bare uavcore.minimize in-process: median {bmed:.3f} s; node overhead {med - bmed:+.3f} s "
+    print(f"  bare uavcore.minimize in-process (same kernel): median {bmed:.3f} s; node overhead {med - bmed:+.3f} s "
           f"(ratio {med / bmed:.2f})")
     print(f"  load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     return 0 if ok else 1

@@ -117,6 +117,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("progress_rate", 5.0, "maximum rate (Hz) of best-so-far paths on ~/progress; 0 = off", 0.0, 100.0),
     ParamSpec("terrain_clearance", False, "extended model: penalise segments below the terrain"),
     ParamSpec("finite_height_threats", False, "extended model: threats are cylinders of finite height"),
+    ParamSpec("parallel_kernel", False, "evaluate large batches on all Numba threads (off: one thread; "
+              "faster for population-sized batches when the CPU is shared)"),
     ParamSpec("record", False, "record every request/response to MCAP (uavcore.records)"),
     ParamSpec("record_dir", "bags/node", "folder (rosbag2 bag) that recordings are written to"),
     ParamSpec("warmup", True, "run a tiny planning call at start-up so the Numba kernels are loaded",
@@ -156,6 +158,7 @@ class PlannerParams:
     progress_rate: float = 5.0
     terrain_clearance: bool = False
     finite_height_threats: bool = False
+    parallel_kernel: bool = False
     record: bool = False
     record_dir: str = "bags/node"
     warmup: bool = True

@@ -230,7 +230,7 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
             raise NotReadyError(msg)
         optimizer = canonical_optimizer(params.optimizer)
         inst, dropped = _build(env, params, req)
-        prob = uavcore.Problem(inst, params.waypoints, params.model_options())
+        prob = uavcore.Problem(inst, params.waypoints, params.model_options(), parallel=params.parallel_kernel)
         cb = None
         if progress is not None:
             pr = prob
@@ -274,7 +274,7 @@ def warm_up(env: Environment | None, params: PlannerParams) -> float:
     clear = env.with_threats({})
     try:
         inst, _ = _build(clear, quiet, req)
-        prob = uavcore.Problem(inst, quiet.waypoints, quiet.model_options())
+        prob = uavcore.Problem(inst, quiet.waypoints, quiet.model_options(), parallel=quiet.parallel_kernel)
         rng = np.random.default_rng(0)
         for n in (1, 128):
             X = prob.random(n, rng)

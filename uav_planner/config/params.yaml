@@ -21,5 +21,6 @@
     progress_rate: 5.0          # Hz of best-so-far paths on ~/progress, 0 = off
     terrain_clearance: false    # extended cost model switches
     finite_height_threats: false
+    parallel_kernel: false      # true: large batches on all Numba threads
     record: false               # MCAP run records (uavcore.records) ...
     record_dir: "bags/node"     # ... in this rosbag2 bag folder
