@@ -52,7 +52,7 @@ def test_goal_gives_path_from_start_to_goal_with_breakdown(planner: RunningNode)
     assert all(p.header.frame_id == "map" for p in plan.poses)
     terms = [float(vals[k]) for k in ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")]
     assert math.isclose(float(vals["total"]), float(np.dot(terms, (5, 1, 10, 1))), rel_tol=1e-9)
-    assert vals["feasible"] == "true" and int(vals["nfev"]) == 3000 and vals["optimizer"] == "RS"
+    assert vals["feasible"] == "true" and int(vals["nfev"]) == 3000 and vals["optimizer"] == "DE"
     assert vals["instance"] == "uav56-v1/00" and float(vals["planning_time"]) > 0
     # the goal altitude is default_altitude (150 m) above the terrain; progress paths were published
     assert pts[-1, 2] > 150.0
@@ -107,7 +107,7 @@ def test_start_inside_threat_and_outside_map(planner: RunningNode) -> None:
 
 def test_unknown_optimizer_and_zero_budget_rejected_on_set(planner: RunningNode) -> None:
     r = planner.set_params(optimizer="NOPE")
-    assert not r[0].successful and "unknown optimizer 'NOPE'" in r[0].reason and "RS" in r[0].reason
+    assert not r[0].successful and "unknown optimizer 'NOPE'" in r[0].reason and "LSHADE" in r[0].reason
     r = planner.set_params(budget_base=0)
     assert not r[0].successful and "budget_base" in r[0].reason
     r = planner.set_params(budget_evaluations=-5)
@@ -117,7 +117,7 @@ def test_unknown_optimizer_and_zero_budget_rejected_on_set(planner: RunningNode)
     r = planner.set_params(instance="uav56-v1/03")
     assert not r[0].successful and "read-only" in r[0].reason
     plan, vals = planner.client.send_goal(*GOAL)  # still serving with the old values
-    assert vals["status"] == "OK" and vals["optimizer"] == "RS"
+    assert vals["status"] == "OK" and vals["optimizer"] == "DE"
 
 
 def test_parameter_change_applies_to_next_request(planner: RunningNode) -> None:
