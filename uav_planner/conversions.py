@@ -421,19 +421,14 @@ def terrain_to_markers(H: np.ndarray, geom: MapGeometry, stamp: Time | None = No
     m.pose.orientation.w = 1.0
     m.scale.x = m.scale.y = m.scale.z = 1.0
     m.color = _color(1, 1, 1, 1)
-    pts: list[Point] = []
-    cols_: list[ColorRGBA] = []
-
-    def vertex(a: int, b: int) -> None:
-        z = float(Z[a, b])
-        u = (z - lo) / span
-        pts.append(Point(x=float(X[b]), y=float(Y[a]), z=z))
-        cols_.append(_color(0.25 + 0.6 * u, 0.55 - 0.1 * u, 0.2 + 0.5 * u * u, 1.0))
-
-    for a in range(len(ri) - 1):
-        for b in range(len(ci) - 1):
-            for (p, q) in ((a, b), (a, b + 1), (a + 1, b + 1), (a, b), (a + 1, b + 1), (a + 1, b)):
-                vertex(p, q)
+    # one Point/colour per grid vertex, shared by the (up to six) triangles that use it
+    U = (Z - lo) / span
+    verts = [[Point(x=float(X[b]), y=float(Y[a]), z=float(Z[a, b])) for b in range(len(ci))] for a in range(len(ri))]
+    vcols = [[_color(0.25 + 0.6 * u, 0.55 - 0.1 * u, 0.2 + 0.5 * u * u, 1.0) for u in row] for row in U.tolist()]
+    corners = ((0, 0), (0, 1), (1, 1), (0, 0), (1, 1), (1, 0))
+    tri = [(a + da, b + db) for a in range(len(ri) - 1) for b in range(len(ci) - 1) for da, db in corners]
+    pts = [verts[a][b] for a, b in tri]
+    cols_ = [vcols[a][b] for a, b in tri]
     m.points = pts
     m.colors = cols_
     return MarkerArray(markers=[m])
