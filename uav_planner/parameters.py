@@ -120,7 +120,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("parallel_kernel", False, "evaluate large batches on all Numba threads (off: one thread; "
               "faster for population-sized batches when the CPU is shared)"),
     ParamSpec("record", False, "record every request/response to MCAP (uavcore.records)"),
-    ParamSpec("record_dir", "bags/node", "folder (rosbag2 bag) that recordings are written to"),
+    ParamSpec("record_dir", "out/node_bag", "folder (rosbag2 bag) that recordings are written to"),
     ParamSpec("warmup", True, "run a tiny planning call at start-up so the Numba kernels are loaded",
               read_only=True),
 )
@@ -160,7 +160,7 @@ class PlannerParams:
     finite_height_threats: bool = False
     parallel_kernel: bool = False
     record: bool = False
-    record_dir: str = "bags/node"
+    record_dir: str = "out/node_bag"
     warmup: bool = True
 
     @property

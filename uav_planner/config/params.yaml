@@ -23,4 +23,4 @@
     finite_height_threats: false
     parallel_kernel: false      # true: large batches on all Numba threads
     record: false               # MCAP run records (uavcore.records) ...
-    record_dir: "bags/node"     # ... in this rosbag2 bag folder
+    record_dir: "out/node_bag"     # ... in this rosbag2 bag folder
