@@ -247,21 +247,27 @@ class Evaluator:
         if X.ndim == 1:
             X = X[None, :]
         pop = X.shape[0]
-        f = np.full(pop, np.inf)
         if self.done:
-            return f
+            return np.full(pop, np.inf)
         m = min(pop, self.remaining)
         if m <= 0:
-            return f
+            return np.full(pop, np.inf)
+        Xm = X[:m] if m < pop else X
         t = time.perf_counter()
-        fm = np.asarray(self.problem.evaluate(X[:m] if m < pop else X), dtype=np.float64)
+        fm = np.array(self.problem.evaluate(Xm), dtype=np.float64)  # own copy: callers update it in place
         self.kernel_time += time.perf_counter() - t
         if fm.shape != (m,):
             msg = f"problem.evaluate returned shape {fm.shape}, expected ({m},)"
             raise RuntimeError(msg)
-        fm = np.where(np.isnan(fm), np.inf, fm)
+        fmin = float(fm.min()) if m else math.inf
+        if math.isnan(fmin):  # NaN (only) is mapped to +inf; one reduction checks both
+            fm = np.where(np.isnan(fm), np.inf, fm)
+            fmin = float(fm.min())
+        self._account(Xm, fm, fmin)
+        if m == pop:
+            return fm
+        f = np.full(pop, np.inf)
         f[:m] = fm
-        self._account(X[:m], fm)
         return f
 
     def tell_external(self, X: np.ndarray, f: np.ndarray) -> None:
@@ -272,7 +278,7 @@ class Evaluator:
         if len(f) > self.remaining:
             msg = f"{len(f)} external evaluations exceed the remaining budget {self.remaining}"
             raise RuntimeError(msg)
-        self._account(X, f)
+        self._account(X, f, float(f.min()) if len(f) else math.inf)
 
     def scalar(self, x: np.ndarray) -> float:
         """One evaluation, for scalar local searches (scipy); raises :class:`BudgetExhausted`
@@ -281,10 +287,10 @@ class Evaluator:
             raise BudgetExhausted
         return float(self(np.asarray(x, dtype=np.float64)[None, :])[0])
 
-    def _account(self, X: np.ndarray, f: np.ndarray) -> None:
+    def _account(self, X: np.ndarray, f: np.ndarray, fmin: float) -> None:
         n0 = self.nfev
         self.nfev += len(f)
-        if len(f) and float(np.min(f)) < self.best_f:
+        if fmin < self.best_f:
             # every new record inside the batch goes into the history, at its own row
             prev = np.concatenate(([self.best_f], np.minimum.accumulate(f)[:-1]))
             rec = np.flatnonzero(f < np.minimum(prev, self.best_f))

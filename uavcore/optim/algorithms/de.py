@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import binomial_crossover, distinct_indices, midpoint_repair, uniform_population
+from uavcore.optim._pop_kernels import de_rand1_bin
+from uavcore.optim.common import uniform_population
 from uavcore.optim.registry import register
 
 
@@ -40,15 +41,12 @@ class DE(Optimizer):
         check_option(0.0 <= self.CR <= 1.0, f"DE: CR must be in [0, 1], got {self.CR!r}")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
-        lo, hi, NP = problem.lower, problem.upper, int(self.pop_size)
+        lo, hi, NP = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), int(self.pop_size)
         X = uniform_population(rng, NP, lo, hi)
         f = ev(X)
         nit = 1
         while not ev.done:
-            R = distinct_indices(rng, NP, (NP, NP, NP))
-            V = X[R[:, 0]] + self.F * (X[R[:, 1]] - X[R[:, 2]])
-            V = midpoint_repair(V, X, lo, hi)
-            U = binomial_crossover(rng, X, V, self.CR)
+            U = de_rand1_bin(rng, X, float(self.F), float(self.CR), lo, hi)  # mutation, repair, crossover
             fu = ev(U)
             better = fu < f
             X[better] = U[better]

@@ -8,19 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import (
-    Archive,
-    CMAState,
-    SuccessMemory,
-    binomial_crossover,
-    draw_r1r2,
-    lpsr_linear,
-    midpoint_repair,
-    pbest_indices,
-    sample_cauchy_f,
-    sample_normal_cr,
-    uniform_population,
-)
+from uavcore.optim._pop_kernels import current_to_pbest_bin, repair_crossover, shade_parameters
+from uavcore.optim.common import Archive, CMAState, SuccessMemory, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 _CMA_INIT = ("population", "unit_cube")
@@ -101,16 +90,12 @@ class ELSHADESPACMA(Optimizer):
     @staticmethod
     def _parameters(rng: np.random.Generator, mem: SuccessMemory, NP: int, first_half: bool
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        slots = mem.sample_slots(rng, NP)
-        CR = sample_normal_cr(rng, mem.M_CR[slots])
-        if first_half:
-            F = 0.45 + 0.1 * rng.random(NP)
-        else:
-            F = sample_cauchy_f(rng, mem.M_F[slots])
+        # F ~ U(0.45, 0.55) in the first half of the budget, Cauchy(M_F, 0.1) after
+        slots, F, CR = shade_parameters(rng, mem.M_F, mem.M_CR, NP, 0.45, 0.55 if first_half else 0.0)
         return slots, CR, F
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: PLR0915
-        lo, hi, D = problem.lower, problem.upper, problem.dim
+        lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
         min_np = int(self.min_pop_size)
         max_nfes = ev.budget
@@ -135,16 +120,13 @@ class ELSHADESPACMA(Optimizer):
             class1 = fcp[slots] >= rng.random(NP) if hybrid else np.ones(NP, dtype=bool)
             order = np.argsort(f, kind="stable")
             popAll = np.vstack([X, arch.X]) if len(arch) else X
-            r1, r2 = draw_r1r2(rng, NP, len(arch))
-            pb = pbest_indices(rng, order, p_best)
-            V = np.empty_like(X)
-            c1 = class1
-            V[c1] = X[c1] + F[c1, None] * (X[pb[c1]] - X[c1] + X[r1[c1]] - popAll[r2[c1]])
-            n2 = int((~c1).sum())
+            V = X
+            n2 = int((~class1).sum())
             if n2:
-                V[~c1] = cma.sample(rng, n2)
-            V = midpoint_repair(V, X, lo, hi)
-            U = binomial_crossover(rng, X, V, CR)
+                V = np.zeros_like(X)
+                V[~class1] = cma.sample(rng, n2)
+            pnp = min(max(round(p_best * NP), 2), NP)
+            U = current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, ~class1)
             fu = ev(U)
             succ = fu <= f
             dif = np.abs(f - fu)
@@ -177,8 +159,7 @@ class ELSHADESPACMA(Optimizer):
             rw = worst[rng.integers(0, len(worst), NP)]
             rm = mid[rng.integers(0, len(mid), NP)]
             V = X[rm] + Fe[:, None] * (X[rb] - X[rw])
-            V = midpoint_repair(V, X, lo, hi)
-            U = binomial_crossover(rng, X, V, CR)
+            U = repair_crossover(rng, X, V, CR, lo, hi)
             fu = ev(U)
             succ = fu <= f
             if arch.capacity > 0:

@@ -7,18 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import (
-    Archive,
-    SuccessMemory,
-    binomial_crossover,
-    draw_r1r2,
-    lpsr_linear,
-    midpoint_repair,
-    pbest_indices,
-    sample_cauchy_f,
-    sample_normal_cr,
-    uniform_population,
-)
+from uavcore.optim._pop_kernels import current_to_pbest_bin, shade_parameters
+from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 _PRESETS = {
@@ -82,7 +72,7 @@ class LSHADE(Optimizer):
                 ties if self.ties_replace is None else bool(self.ties_replace))
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
-        lo, hi, D = problem.lower, problem.upper, problem.dim
+        lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         H, arc_rate, ties_replace = self._settings()
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
         min_np = int(self.min_pop_size)
@@ -94,15 +84,10 @@ class LSHADE(Optimizer):
         nit = 1
         while not ev.done:
             order = np.argsort(f, kind="stable")
-            slots = mem.sample_slots(rng, NP)
-            CR = sample_normal_cr(rng, mem.M_CR[slots])
-            F = sample_cauchy_f(rng, mem.M_F[slots])
+            _, F, CR = shade_parameters(rng, mem.M_F, mem.M_CR, NP, 0.0, 0.0)
             popAll = np.vstack([X, arch.X]) if len(arch) else X
-            r1, r2 = draw_r1r2(rng, NP, len(arch))
-            pb = pbest_indices(rng, order, self.p_best_rate)
-            V = X + F[:, None] * (X[pb] - X + X[r1] - popAll[r2])
-            V = midpoint_repair(V, X, lo, hi)
-            U = binomial_crossover(rng, X, V, CR)
+            pnp = min(max(round(self.p_best_rate * NP), 2), NP)
+            U = current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, X, np.zeros(NP, dtype=np.bool_))
             fu = ev(U)
             success = fu < f
             replace = (fu <= f) & np.isfinite(fu) if ties_replace else success

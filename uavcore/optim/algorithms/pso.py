@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim._pop_kernels import pso_move
 from uavcore.optim.common import uniform_population
 from uavcore.optim.registry import register
 
@@ -54,7 +55,8 @@ class PSO(Optimizer):
                      f"PSO: w_start and w_end must be finite, got {self.w_start}, {self.w_end}")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
-        lo, hi, NP, D = problem.lower, problem.upper, int(self.pop_size), problem.dim
+        lo, hi = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64)
+        NP, D = int(self.pop_size), problem.dim
         rng_w = hi - lo
         vmax = self.vmax_fraction * rng_w
         max_gen = math.ceil(ev.budget / NP)
@@ -67,17 +69,11 @@ class PSO(Optimizer):
         while not ev.done:
             g += 1
             w = self.w_start - g * (self.w_start - self.w_end) / max_gen
-            vel = (w * vel + self.c1 * rng.random((NP, D)) * (pbest - pos)
-                   + self.c2 * rng.random((NP, D)) * (gbest - pos))
-            vel = np.clip(vel, -vmax, vmax)
-            pos = pos + vel
-            below, above = pos < lo, pos > hi
-            reset_lo = lo + self.reset_fraction * rng_w * rng.random((NP, D))
-            reset_hi = hi - self.reset_fraction * rng_w * rng.random((NP, D))
-            pos = np.where(below, reset_lo, np.where(above, reset_hi, pos))
+            pso_move(rng, pos, vel, pbest, gbest, w, float(self.c1), float(self.c2), vmax, lo, hi,
+                     float(self.reset_fraction))
             e = ev(pos)
-            keep = pbestval < e
-            pbest = np.where(keep[:, None], pbest, pos)
-            pbestval = np.where(keep, pbestval, e)
+            move = ~(pbestval < e)  # pbest kept only when strictly better
+            pbest[move] = pos[move]
+            pbestval[move] = e[move]
             gbest = pbest[int(np.argmin(pbestval))].copy()
         return g
