@@ -250,3 +250,13 @@ def test_whole_suite(tmp_path, monkeypatch):
     assert [r["id"] for r in rows] == [suite.instance_id(i) for i in range(suite.N_INSTANCES)]
     _no_generation(monkeypatch)
     suite.generate_suite(workers=2)  # everything cached: nothing to do
+
+
+def test_terrain_points_matches_the_generator():
+    from uavcore.terrain.mcclure import grow_cloud
+
+    for t in (0, 3, 7):
+        g, r0, rr = suite._terrain_params(t)
+        n0 = grow_cloud(1, suite.H0, r0, rr, rng=g).x.size // 4  # same first draw: n0
+        assert suite.terrain_points(t) == n0 * 4**suite.TERRAIN_ITERATIONS
+    assert suite.terrain_points(7) == 5 * 4**8  # the worst case the benchmark times

@@ -28,7 +28,7 @@ import math
 import os
 import re
 import threading
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,7 @@ __all__ = [
     "MASTER_SEED",
     "DEFAULT_INSTANCE",
     "cache_dir",
+    "terrain_points",
     "instance_id",
     "parse_instance_ref",
     "load_instance",
@@ -120,6 +121,12 @@ def _terrain_params(t: int) -> tuple[np.random.Generator, float, float]:
     r0 = float(g.uniform(*R0_RANGE))
     rr = float(g.uniform(*RR_RANGE))
     return g, r0, rr
+
+
+def terrain_points(t: int) -> int:
+    """Number of cloud points of terrain ``t`` (``n0 * 4^8``; its cost is proportional)."""
+    g, _, _ = _terrain_params(t)
+    return int(g.integers(1, 6)) * 4**TERRAIN_ITERATIONS  # the generator's first draw: n0 = randi(5)
 
 
 def _mround(v: np.ndarray | float) -> np.ndarray:
@@ -314,8 +321,10 @@ def generate_suite(workers: int | None = None, progress: bool = False) -> None:
             if bar:
                 bar.update()
     else:
+        todo.sort(key=lambda t: -terrain_points(t))  # largest first: balanced workers
         with ProcessPoolExecutor(workers) as ex:
-            for _ in ex.map(_warm_terrain, todo):
+            for fut in as_completed([ex.submit(_warm_terrain, t) for t in todo]):
+                fut.result()
                 if bar:
                     bar.update()
     if bar:

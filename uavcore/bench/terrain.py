@@ -19,13 +19,6 @@ __all__ = ["bench_terrain", "WORST_CASE_TERRAIN"]
 WORST_CASE_TERRAIN = 7
 
 
-def _n0_of(t: int) -> int:
-    from uavcore.suite import _terrain_params
-
-    g, _, _ = _terrain_params(t)
-    return int(g.integers(1, 6))  # the generator's first draw after r0, rr: randi(5)
-
-
 def bench_terrain(terrain: int = WORST_CASE_TERRAIN, reference: bool = True, suite: bool = True,
                   workers: int = 2, repeats: int = 1) -> dict[str, Any]:
     """Time terrain generation and the suite cache.
@@ -47,17 +40,17 @@ def bench_terrain(terrain: int = WORST_CASE_TERRAIN, reference: bool = True, sui
         Wall times on a loaded machine are noisy: compare ratios from one call.
     """
     from uavcore import suite as S
-    from uavcore.terrain.mcclure import generate_terrain
+    from uavcore.terrain.mcclure import TerrainMethod, generate_terrain
 
     generate_terrain(3, 16, rng=0)  # compile / load the Numba kernels outside the timings
-    n0 = _n0_of(terrain)
-    out: dict[str, Any] = {"terrain": terrain, "n0": n0, "points": n0 * 4**S.TERRAIN_ITERATIONS,
+    points = S.terrain_points(terrain)
+    out: dict[str, Any] = {"terrain": terrain, "n0": points // 4**S.TERRAIN_ITERATIONS, "points": points,
                            "cpu_count": os.cpu_count(), "machine": platform.machine()}
 
-    def run(method: str) -> tuple[np.ndarray, float, float]:
+    def run(method: TerrainMethod) -> tuple[np.ndarray, float, float]:
         g, r0, rr = S._terrain_params(terrain)
         w, c = time.perf_counter(), time.process_time()
-        H = generate_terrain(S.TERRAIN_ITERATIONS, S.MAP_SIZE, S.H0, r0, rr, rng=g, method=method)  # type: ignore[arg-type]
+        H = generate_terrain(S.TERRAIN_ITERATIONS, S.MAP_SIZE, S.H0, r0, rr, rng=g, method=method)
         return H, time.perf_counter() - w, time.process_time() - c
 
     best = None

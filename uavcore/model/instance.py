@@ -130,7 +130,8 @@ class Instance:
         goal = _as_float_array(self.goal, "goal", (3,))
         k = threats.shape[0]
         heights = (
-            np.full(k, np.inf) if self.threat_heights is None else _as_float_array(self.threat_heights, "threat_heights", (k,))
+            np.full(k, np.inf) if self.threat_heights is None
+            else _as_float_array(self.threat_heights, "threat_heights", (k,))
         )
         for name in ("zmin", "zmax", "drone_size", "danger_dist", "j_pen", "resolution"):
             val = getattr(self, name)

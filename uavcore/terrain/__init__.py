@@ -1,5 +1,5 @@
 """Terrain generation (McClure's algorithm)."""
 
-from uavcore.terrain.mcclure import TerrainCloud, generate_terrain, grow_cloud, mesh_cloud
+from uavcore.terrain.mcclure import MESH_BOXES, TerrainCloud, TerrainMethod, generate_terrain, grow_cloud, mesh_cloud
 
-__all__ = ["TerrainCloud", "generate_terrain", "grow_cloud", "mesh_cloud"]
+__all__ = ["MESH_BOXES", "TerrainCloud", "TerrainMethod", "generate_terrain", "grow_cloud", "mesh_cloud"]
