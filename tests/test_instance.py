@@ -229,6 +229,10 @@ def test_from_metadata_rejects_non_dict_and_bad_threats():
     meta["digest"] = None
     with pytest.raises(InvalidInstanceError, match="threats"):
         Instance.from_metadata(_H(), meta)
+    meta = Instance(**_kw()).metadata()
+    meta["provenance"] = [1]
+    with pytest.raises(InvalidInstanceError, match="provenance must be a JSON object"):
+        Instance.from_metadata(_H(), meta)
 
 
 # ---------------------------------------------------------------- custom instances

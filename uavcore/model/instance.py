@@ -323,6 +323,9 @@ class Instance:
             if key not in meta:
                 msg = f"instance metadata lacks the required field {key!r}"
                 raise InvalidInstanceError(msg)
+        if not isinstance(meta.get("provenance", {}), dict):
+            msg = f"provenance must be a JSON object, got {type(meta['provenance']).__name__}"
+            raise InvalidInstanceError(msg)
         fv = meta.get("format_version", 1)
         if not isinstance(fv, int) or isinstance(fv, bool):
             msg = f"format_version must be an int, got {fv!r}"
