@@ -57,6 +57,8 @@ def test_archive_dedup_truncation_resize():
     A = C.Archive(2, 5)
     A.add(np.array([[1.0, 2.0], [1.0, 2.0], [3.0, 4.0]]), np.array([1.0, 1.0, 2.0]), rng)
     assert len(A) == 2
+    A.add(np.array([[3.0, 4.0], [5.0, 6.0]]), None, rng)  # [3, 4] is already stored
+    assert len(A) == 3 and sorted(map(tuple, A.X)) == [(1.0, 2.0), (3.0, 4.0), (5.0, 6.0)]
     A.add(rng.random((10, 2)), None, rng)
     assert len(A) == 5
     A.resize(3, rng)

@@ -32,25 +32,37 @@ def _repair(v, parent, lo, hi):  # noqa: ANN001, ANN202
     return v
 
 
+@nb.njit(cache=True, inline="always")
+def _index(u, n):  # noqa: ANN001, ANN202
+    """``floor(u * n)`` as MATLAB's ``floor(rand * n) + 1`` (0-based), guarded against u = 1."""
+    return min(int(math.floor(u * n)), n - 1)
+
+
 @nb.njit(cache=True)
 def de_rand1_bin(rng, X, F, CR, lo, hi):  # noqa: ANN001, ANN201
     """DE/rand/1/bin trial vectors: ``r1, r2, r3`` distinct and ``!= i``; ``v = x_r1 + F (x_r2 -
-    x_r3)``; midpoint repair against ``x_i``; binomial crossover with ``CR`` -> ``U[NP, D]``."""
+    x_r3)``; midpoint repair against ``x_i``; binomial crossover with ``CR`` -> ``U[NP, D]``.
+
+    The uniforms are drawn in bulk (one ``(NP, D)`` block for the crossover, one ``(NP, 4)``
+    block for the indices and ``jrand``); a colliding index is redrawn until distinct.
+    """
     NP, D = X.shape
     U = np.empty_like(X)
+    Uc = rng.random((NP, D))
+    Ui = rng.random((NP, 4))
     for i in range(NP):
-        r1 = rng.integers(0, NP)
+        r1 = _index(Ui[i, 0], NP)
         while r1 == i:
-            r1 = rng.integers(0, NP)
-        r2 = rng.integers(0, NP)
+            r1 = _index(rng.random(), NP)
+        r2 = _index(Ui[i, 1], NP)
         while r2 == i or r2 == r1:
-            r2 = rng.integers(0, NP)
-        r3 = rng.integers(0, NP)
+            r2 = _index(rng.random(), NP)
+        r3 = _index(Ui[i, 2], NP)
         while r3 == i or r3 == r1 or r3 == r2:
-            r3 = rng.integers(0, NP)
-        jr = rng.integers(0, D)
+            r3 = _index(rng.random(), NP)
+        jr = _index(Ui[i, 3], D)
         for k in range(D):
-            if k == jr or rng.random() < CR:
+            if k == jr or Uc[i, k] < CR:
                 v = X[r1, k] + F * (X[r2, k] - X[r3, k])
                 U[i, k] = _repair(v, X[i, k], lo[k], hi[k])
             else:
@@ -66,30 +78,33 @@ def current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, given):  
     sample in LSHADE-SPACMA); it is repaired and crossed over the same way. Otherwise
     ``v = x_i + F_i (x_pbest - x_i + x_r1 - a_r2)`` with ``r1 != i`` from P, ``r2 != i, r1``
     from P ∪ A (``popAll``), and pbest uniform among the ``pnp`` best (``order``).
+    Uniforms are drawn in bulk as in :func:`de_rand1_bin`.
     """
     NP, D = X.shape
     NA = popAll.shape[0]
     U = np.empty_like(X)
     v = np.empty(D)
+    Uc = rng.random((NP, D))
+    Ui = rng.random((NP, 4))
     for i in range(NP):
         if given[i]:
             for k in range(D):
                 v[k] = V[i, k]
         else:
-            r1 = rng.integers(0, NP)
+            r1 = _index(Ui[i, 0], NP)
             while r1 == i:
-                r1 = rng.integers(0, NP)
-            r2 = rng.integers(0, NA)
+                r1 = _index(rng.random(), NP)
+            r2 = _index(Ui[i, 1], NA)
             while r2 == i or r2 == r1:
-                r2 = rng.integers(0, NA)
-            pb = order[int(math.floor(rng.random() * pnp))]
+                r2 = _index(rng.random(), NA)
+            pb = order[_index(Ui[i, 2], pnp)]
             Fi = F[i]
             for k in range(D):
                 v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - popAll[r2, k])
-        jr = rng.integers(0, D)
+        jr = _index(Ui[i, 3], D)
         cr = CR[i]
         for k in range(D):
-            if k == jr or rng.random() < cr:
+            if k == jr or Uc[i, k] < cr:
                 U[i, k] = _repair(v[k], X[i, k], lo[k], hi[k])
             else:
                 U[i, k] = X[i, k]
@@ -101,10 +116,12 @@ def repair_crossover(rng, X, V, CR, lo, hi):  # noqa: ANN001, ANN201
     """Midpoint repair of mutants ``V`` against ``X`` and binomial crossover with per-row ``CR``."""
     NP, D = X.shape
     U = np.empty_like(X)
+    Uc = rng.random((NP, D))
+    Uj = rng.random(NP)
     for i in range(NP):
-        jr = rng.integers(0, D)
+        jr = _index(Uj[i], D)
         for k in range(D):
-            if k == jr or rng.random() < CR[i]:
+            if k == jr or Uc[i, k] < CR[i]:
                 U[i, k] = _repair(V[i, k], X[i, k], lo[k], hi[k])
             else:
                 U[i, k] = X[i, k]
@@ -149,10 +166,12 @@ def pso_move(rng, pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fractio
     ``lo`` is reset to ``lo + reset_fraction * range * U``, above ``hi`` to ``hi -
     reset_fraction * range * U``."""
     NP, D = pos.shape
+    R1 = rng.random((NP, D))
+    R2 = rng.random((NP, D))
     for i in range(NP):
         for k in range(D):
-            vk = (w * vel[i, k] + c1 * rng.random() * (pbest[i, k] - pos[i, k])
-                  + c2 * rng.random() * (gbest[k] - pos[i, k]))
+            vk = (w * vel[i, k] + c1 * R1[i, k] * (pbest[i, k] - pos[i, k])
+                  + c2 * R2[i, k] * (gbest[k] - pos[i, k]))
             vk = min(max(vk, -vmax[k]), vmax[k])
             vel[i, k] = vk
             x = pos[i, k] + vk

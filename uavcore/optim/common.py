@@ -190,12 +190,23 @@ class Archive:
         self.capacity = int(capacity)
         self.X = np.empty((0, self.dim))
         self.f = np.empty(0)
+        self._h = np.empty(0, dtype=np.uint64)  # a hash per row, to find duplicates cheaply
+        self._mult = (np.arange(1, self.dim + 1, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)) | np.uint64(1)
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
 
+    def _hash(self, X: np.ndarray) -> np.ndarray:
+        with np.errstate(over="ignore"):
+            return (np.ascontiguousarray(X).view(np.uint64) * self._mult).sum(axis=1, dtype=np.uint64)
+
     def add(self, X: np.ndarray, f: np.ndarray | None, rng: np.random.Generator, *, unique: bool = True) -> None:
         """Add replaced parents ``X`` (and their costs), drop duplicate rows, truncate at random.
+
+        Duplicates are exact (bitwise) duplicate rows; the first occurrence is kept and the
+        insertion order is kept. (MATLAB's ``unique(..., 'rows')`` also sorts the rows; the
+        order only relabels the uniform index draws and the random truncation, so it is not
+        reproduced.)
 
         Args:
             X: rows to add ``[k, dim]``.
@@ -207,18 +218,19 @@ class Archive:
         f = np.full(X.shape[0], np.nan) if f is None else np.asarray(f, dtype=np.float64).ravel()
         if X.shape[0] == 0:
             return
+        hn = self._hash(X)
         allX = np.vstack([self.X, X])
         allf = np.concatenate([self.f, f])
-        if unique and allX.shape[0] > 1:
-            # exact duplicate rows (bitwise), first occurrence kept, insertion order kept.
-            # MATLAB's unique also sorts the rows; the order only relabels the uniform
-            # index draws and the random truncation, so it is not reproduced.
+        allh = np.concatenate([self._h, hn])
+        # the stored rows are already distinct: only a hash shared with a stored row or
+        # among the new rows can be a duplicate; then the exact check decides
+        if unique and (np.unique(hn).size < hn.size or np.isin(hn, self._h).any()):
             keys = np.ascontiguousarray(allX).view(np.dtype((np.void, allX.shape[1] * allX.itemsize))).ravel()
             _, idx = np.unique(keys, return_index=True)
             if idx.size < allX.shape[0]:
                 idx.sort()
-                allX, allf = allX[idx], allf[idx]
-        self.X, self.f = allX, allf
+                allX, allf, allh = allX[idx], allf[idx], allh[idx]
+        self.X, self.f, self._h = allX, allf, allh
         self._truncate(rng)
 
     def resize(self, capacity: int, rng: np.random.Generator) -> None:
@@ -227,12 +239,9 @@ class Archive:
         self._truncate(rng)
 
     def _truncate(self, rng: np.random.Generator) -> None:
-        excess = len(self) - self.capacity
-        if excess > 0:
-            drop = rng.permutation(len(self))[:excess]
-            keep = np.ones(len(self), dtype=bool)
-            keep[drop] = False
-            self.X, self.f = self.X[keep], self.f[keep]
+        if len(self) > self.capacity:
+            keep = np.sort(rng.permutation(len(self))[: self.capacity])
+            self.X, self.f, self._h = self.X[keep], self.f[keep], self._h[keep]
 
 
 # --------------------------------------------------------------------------- LPSR
