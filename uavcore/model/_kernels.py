@@ -171,8 +171,8 @@ def _climb(dz: float, dn: float) -> float:
     return math.atan2(dz, dn) * RAD2DEG
 
 
-@nb.njit(cache=True)
-def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
+@nb.njit(cache=True, error_model="numpy")
+def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, out4):
     """The four unweighted terms F1..F4 of one decision vector into ``out4``.
 
     ``sc`` is a scratch buffer ``[S_ROWS, >= n + 2]``. A row with a non-finite entry gets
@@ -221,7 +221,11 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
     tout_ = T[T_OUT]
     tlim_ = T[T_LIM2]
     ttop_ = T[T_TOP]
-    qk = qbuf
+    qk = qbuf[0]
+    dk = qbuf[1]
+    mk = qbuf[2]
+    pk = qbuf[3]
+    ik = ibuf
     for j in range(N - 1):
         ax = px[j]
         ay = py[j]
@@ -232,8 +236,8 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
         d2ab = abx * abx + aby * aby
         d_ab = sdn[j]
         seg_low = min(za[j], za[j + 1])
-        # pass 1 (branch-free, vectorisable): q[k] <= 0 unless the pair is surely farther
-        # than R + D + S (then its cost is exactly 0)
+        # pass 1 (branch-free, vectorisable): q[k] <= 0 unless the pair is surely farther than
+        # R + D + S (then its cost is exactly 0)
         for k in range(K):
             axx = tx_[k] - ax
             axy = ty_[k] - ay
@@ -245,32 +249,22 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
             e_end = min(axx * axx + axy * axy, bxx * bxx + bxy * bxy) - lim2
             perp = ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0
             qk[k] = e_perp if perp else e_end
-        # pass 2: the reference's DistP2S for the few pairs that are not rejected
+        d_div = d_ab if d2ab != 0.0 else 1.0
+        use_perp = d2ab != 0.0
         for k in range(K):
-            if qk[k] > 0.0:
+            if not ((qk[k] <= 0.0) & (seg_low < ttop_[k])):
                 continue
-            if seg_low >= ttop_[k]:
-                continue
-            tx = tx_[k]
-            ty = ty_[k]
-            axx = tx - ax
-            axy = ty - ay
-            if d2ab != 0.0:
-                bxx = tx - bx
-                bxy = ty - by
-                if ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0:
-                    dist = abs(abx * axy - aby * axx) / d_ab
-                else:
-                    dist = min(math.sqrt(axx * axx + axy * axy), math.sqrt(bxx * bxx + bxy * bxy))
-            else:
-                dist = math.sqrt(axx * axx + axy * axy)
+            axx = tx_[k] - ax
+            axy = ty_[k] - ay
+            bxx = tx_[k] - bx
+            bxy = ty_[k] - by
+            perp = ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0
+            v_perp = abs(abx * axy - aby * axx) / d_div
+            v_end = math.sqrt(min(axx * axx + axy * axy, bxx * bxx + bxy * bxy))
+            dist = v_perp if (perp & use_perp) else v_end
             outer = tout_[k]
-            if dist > outer:
-                pass
-            elif dist < tin_[k]:
-                f2 += jpen
-            else:
-                f2 += outer - dist
+            c = outer - dist if dist <= outer else 0.0
+            f2 += jpen if dist < tin_[k] else c
 
     # extended mode: terrain clearance along each segment (J_pen per offending segment)
     if p[P_CLEARANCE] != 0.0:
@@ -369,14 +363,15 @@ def _rows(lo, hi, X, H, start, goal, T, p, out, terms):
     """Rows ``lo..hi-1`` of the batch, in one scratch buffer."""
     N = X.shape[1] // 3 + 2
     sc = np.empty((S_ROWS, N))
-    qbuf = np.empty(T.shape[1])
+    qbuf = np.empty((4, T.shape[1]))
+    ibuf = np.empty(T.shape[1], dtype=np.int64)
     t = np.empty(4)
     want = terms.shape[0] > 0
     w1, w2, w3, w4 = p[P_W1], p[P_W2], p[P_W3], p[P_W4]
     cos_turn = math.cos(p[P_TURN_MAX] * DEG2RAD)
     cos_climb = math.cos(p[P_CLIMB_MAX] * DEG2RAD)
     for r in range(lo, hi):
-        _row_terms(X[r], H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, t)
+        _row_terms(X[r], H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, t)
         out[r] = w1 * t[0] + w2 * t[1] + w3 * t[2] + w4 * t[3]
         if want:
             terms[r, 0] = t[0]
@@ -415,10 +410,11 @@ def cost_one(x, H, start, goal, threats, heights, p):
     """
     T = prepare_threats(threats, heights, p)
     sc = np.empty((S_ROWS, x.shape[0] // 3 + 2))
-    qbuf = np.empty(T.shape[1])
+    qbuf = np.empty((4, T.shape[1]))
+    ibuf = np.empty(T.shape[1], dtype=np.int64)
     t = np.empty(4)
     _row_terms(x, H, start, goal, T, p, math.cos(p[P_TURN_MAX] * DEG2RAD), math.cos(p[P_CLIMB_MAX] * DEG2RAD),
-               sc, qbuf, t)
+               sc, qbuf, ibuf, t)
     return p[P_W1] * t[0] + p[P_W2] * t[1] + p[P_W3] * t[2] + p[P_W4] * t[3]
 
 
