@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--heightmap", action="store_true",
                     help="publish heightmap.yaml (sets heightmap_resolution) and plan across it")
     ap.add_argument("--service", action="store_true", help="call get_plan instead of publishing goal_pose")
-    ap.add_argument("--node", default="/uav_planner", help="planner node name (default: %(default)s)")
+    ap.add_argument("--namespace", default="", help="the node's namespace, e.g. /uav1 (default: none)")
+    ap.add_argument("--node", default=None, help="planner node name (default: <namespace>/uav_planner)")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for the node")
     a = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -50,16 +51,17 @@ def main(argv: list[str] | None = None) -> int:
     from uav_planner.client import PlannerClient, make_pose, summary
     from uav_planner.conversions import fill_message, heightmap_to_image
 
+    node_name = a.node or f"{a.namespace.rstrip('/')}/uav_planner"
     rclpy.init()
-    client = PlannerClient(node_name=a.node)
+    client = PlannerClient(node_name=node_name, namespace=a.namespace)
     try:
         if not client.wait_ready(a.timeout):
-            print(f"no planner node {a.node} answered within {a.timeout} s", file=sys.stderr)
+            print(f"no planner node {node_name} answered within {a.timeout} s", file=sys.stderr)
             return 2
         goal = fill_message(PoseStamped(), _load("goal.yaml"))
         if a.heightmap:
             hm = _load("heightmap.yaml")
-            setp = client.node.create_client(SetParameters, f"{a.node}/set_parameters")
+            setp = client.node.create_client(SetParameters, f"{node_name}/set_parameters")
             setp.wait_for_service(timeout_sec=a.timeout)
             req = SetParameters.Request(parameters=[Parameter("heightmap_resolution",
                                                               value=float(hm["resolution"])).to_parameter_msg()])

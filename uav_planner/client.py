@@ -103,8 +103,16 @@ class PlannerClient:
                 self._cond.wait(min(left, 0.1))
 
     def wait_ready(self, timeout: float = 60.0) -> bool:
-        """Wait for the planner's READY status and for it to subscribe to ``goal_pose``."""
-        ok = self.wait_for(lambda: any(cost_values(m).get("status") == "READY" for m in self.costs), timeout)
+        """Wait until the planner has warmed up and subscribes to ``goal_pose``.
+
+        Warm-up is over when ``~/cost`` (transient-local, last 10 kept) shows the READY status
+        or the answer to a request (requests are answered only after warm-up).
+        """
+        def warm() -> bool:
+            return any(v.get("status") == "READY" or v.get("source") in ("goal_pose", "get_plan")
+                       for v in map(cost_values, self.costs))
+
+        ok = self.wait_for(warm, timeout)
         ok2 = self.wait_for(lambda: self.goal_pub.get_subscription_count() > 0, timeout)
         return bool(ok and ok2)
 
@@ -158,8 +166,9 @@ class PlannerClient:
         return fut.result().plan if fut.done() else None
 
     def close(self) -> None:
-        """Stop spinning and destroy the client node."""
-        self._executor.shutdown(timeout_sec=1.0)
+        """Stop spinning, wait for the spin thread, and destroy the client node."""
+        self._executor.shutdown(timeout_sec=5.0)
+        self._thread.join(timeout=5.0)
         self.node.destroy_node()
 
 

@@ -25,6 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--record-dir", default="out/node_bag", help="bag folder (default: %(default)s)")
     ap.add_argument("--no-record", action="store_true", help="do not record")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each step")
+    ap.add_argument("--namespace", default="", help="run the node in this namespace (default: none)")
     a = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", "42")
@@ -36,11 +37,14 @@ def main(argv: list[str] | None = None) -> int:
 
     cmd = [sys.executable, "-m", "uav_planner", "--ros-args", "-p", f"optimizer:={a.optimizer}",
            "-p", f"record:={'false' if a.no_record else 'true'}", "-p", f"record_dir:={a.record_dir}"]
+    ns = a.namespace.rstrip("/")
+    if ns:
+        cmd += ["-r", f"__ns:={ns}"]
     print("starting:", " ".join(cmd[1:]), f"(ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']})", flush=True)
     node = subprocess.Popen(cmd)
     rc = 1
     rclpy.init()
-    client = PlannerClient()
+    client = PlannerClient(node_name=f"{ns}/uav_planner", namespace=ns)
     try:
         t0 = time.monotonic()
         if not client.wait_ready(a.timeout):

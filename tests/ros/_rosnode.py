@@ -39,11 +39,12 @@ class RunningNode:
     client: PlannerClient
     domain_id: int
     log: Path
+    namespace: str = ""
     closed: bool = False
 
     def set_params(self, **values: object) -> list[object]:
         """Set parameters on the node through its set_parameters service; the results."""
-        cli = self.client.node.create_client(SetParameters, "/uav_planner/set_parameters")
+        cli = self.client.node.create_client(SetParameters, f"{self.namespace}/uav_planner/set_parameters")
         assert cli.wait_for_service(timeout_sec=10.0)
         req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
         fut = cli.call_async(req)
@@ -66,17 +67,26 @@ class RunningNode:
         return int(self.proc.returncode)
 
 
-def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 90.0) -> RunningNode:
-    """Start ``python -m uav_planner --ros-args <ros_args>`` in its own domain and connect a client."""
+def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 90.0,
+               namespace: str | None = None) -> RunningNode:
+    """Start ``python -m uav_planner --ros-args <ros_args>`` in its own domain and connect a client.
+
+    The node runs in a namespace unique to this process and node (``-r __ns:=...``), so
+    that even a domain id shared with someone else's node cannot mix their traffic with
+    the test's. With ``namespace`` given, ``ros_args`` must set that namespace itself.
+    """
     dom = next_domain_id()
+    if namespace is None:
+        namespace = f"/t{os.getpid()}_{dom}"
+        ros_args = ("-r", f"__ns:={namespace}", *ros_args)
     env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     log = tmp / f"node_{dom}.log"
-    fh = open(log, "w")  # noqa: SIM115 - closed with the process
-    proc = subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", *ros_args], env=env,
-                            stdout=fh, stderr=subprocess.STDOUT)
+    with open(log, "w") as fh:
+        proc = subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", *ros_args], env=env,
+                                stdout=fh, stderr=subprocess.STDOUT)
     ctx = init_context(dom)
-    client = PlannerClient(context=ctx)
-    node = RunningNode(proc, client, dom, log)
+    client = PlannerClient(context=ctx, node_name=f"{namespace}/uav_planner", namespace=namespace)
+    node = RunningNode(proc, client, dom, log, namespace)
     if ready and not client.wait_ready(timeout):
         node.stop()
         pytest.fail(f"planner node did not become ready; log:\n{log.read_text()}")

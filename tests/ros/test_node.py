@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from _rosnode import FAST, RunningNode, close_node, now, start_node, wait_status
+from _rosnode import FAST, RunningNode, close_node, next_domain_id, start_node, wait_status
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
@@ -207,15 +207,24 @@ def test_preemption_by_a_new_goal(planner: RunningNode) -> None:
 
 
 def test_parameters_answered_while_planning(planner: RunningNode) -> None:
+    client = planner.client
+
+    def answers(n: int) -> list[dict[str, str]]:
+        return [v for v in map(cost_values, client.costs[n:]) if "request_id" in v]
+
     try:
         planner.set_params(budget_evaluations=50_000_000, time_limit=2.0)
-        n_prog = len(planner.client.progress)
-        planner.client.goal_pub.publish(make_pose(*GOAL))
-        assert planner.client.wait_for(lambda: len(planner.client.progress) > n_prog, 10.0)
+        n_prog, n = len(client.progress), len(client.costs)
+        client.goal_pub.publish(make_pose(*GOAL))
+        assert client.wait_for(lambda: len(client.progress) > n_prog, 10.0)
         r = planner.set_params(seed=7)  # answered by the executor while the worker plans
         assert r[0].successful
-        assert planner.client.wait_for(lambda: (planner.client.last_status() or {}).get("stop_reason")
-                                       == "time_limit", 10.0)
+        assert answers(n) == []  # the plan was still running when the parameter call returned
+        done = client.wait_for(lambda: answers(n), 15.0)
+        assert done and done[0]["status"] == "OK" and done[0]["stop_reason"] == "time_limit"
+        # ~/progress is rate-limited: progress_rate = 20 Hz over a 2 s plan (+ the final call)
+        sent = len(client.progress) - n_prog
+        assert 1 <= sent <= 2.0 * 20 + 5, sent
     finally:
         planner.set_params(budget_evaluations=3000, time_limit=0.0, seed=1)
 
@@ -301,8 +310,42 @@ def test_unknown_optimizer_at_startup_fails_requests(tmp_path) -> None:  # noqa:
         n_prog = len(node.client.progress)
         node.client.goal_pub.publish(make_pose(*GOAL))
         assert node.client.wait_for(lambda: len(node.client.progress) > n_prog, 10.0)
-        t0 = now()
-        assert close_node(node) == 0
-        assert now() - t0 < 15.0
+        assert close_node(node) == 0  # close_node SIGKILLs (and returns -9) after 20 s
     finally:
         close_node(node)
+
+
+def test_namespace_and_params_file_with_wildcard_key(tmp_path) -> None:  # noqa: ANN001
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    waypoints: 4\n    budget_evaluations: 1200\n")
+    node = start_node(tmp_path, "-r", "__ns:=/uav1", "--params-file", str(params), namespace="/uav1")
+    try:
+        plan, v = node.client.send_goal(*GOAL)
+        assert v is not None and v["status"] == "OK" and int(v["nfev"]) == 1200, v
+        assert len(plan.poses) == 4 + 2
+    finally:
+        assert close_node(node) == 0
+
+
+def test_example_publisher_and_demo_scripts(planner: RunningNode, tmp_path) -> None:  # noqa: ANN001
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(planner.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = subprocess.run([sys.executable, str(repo / "msg_examples" / "publish_examples.py"), "--service",
+                          "--namespace", planner.namespace],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "path: 7 poses in frame map" in out.stdout and "F1_length" in out.stdout
+    # make run: its own node (default optimizer DE, recording on), goal, summary, SIGINT -> 0
+    env["ROS_DOMAIN_ID"] = str(next_domain_id())
+    bag = tmp_path / "demo_bag"
+    out = subprocess.run([sys.executable, "-m", "uav_planner.demo", "--record-dir", str(bag),
+                          "--namespace", f"/demo{os.getpid()}"], env=env,
+                         capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "status                   OK" in out.stdout and "node stopped with SIGINT, exit code 0" in out.stdout
+    assert list(bag.glob("*.mcap"))
