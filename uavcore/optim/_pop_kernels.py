@@ -141,18 +141,21 @@ def shade_parameters(rng, M_F, M_CR, NP, f_uniform_lo, f_uniform_hi):  # noqa: A
     slots = np.empty(NP, dtype=np.int64)
     F = np.empty(NP)
     CR = np.empty(NP)
+    Us = rng.random(NP)
+    Zc = rng.standard_normal(NP)
+    Uf = rng.random(NP)
     for i in range(NP):
-        s = rng.integers(0, H)
+        s = _index(Us[i], H)
         slots[i] = s
         mcr = M_CR[s]
         if mcr == -1.0:
             CR[i] = 0.0
         else:
-            CR[i] = min(max(mcr + 0.1 * rng.standard_normal(), 0.0), 1.0)
+            CR[i] = min(max(mcr + 0.1 * Zc[i], 0.0), 1.0)
         if f_uniform_hi > f_uniform_lo:
-            F[i] = f_uniform_lo + (f_uniform_hi - f_uniform_lo) * rng.random()
+            F[i] = f_uniform_lo + (f_uniform_hi - f_uniform_lo) * Uf[i]
         else:
-            fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+            fi = M_F[s] + 0.1 * math.tan(math.pi * (Uf[i] - 0.5))
             while fi <= 0.0:
                 fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
             F[i] = min(fi, 1.0)

@@ -222,9 +222,8 @@ class Archive:
         allX = np.vstack([self.X, X])
         allf = np.concatenate([self.f, f])
         allh = np.concatenate([self._h, hn])
-        # the stored rows are already distinct: only a hash shared with a stored row or
-        # among the new rows can be a duplicate; then the exact check decides
-        if unique and (np.unique(hn).size < hn.size or np.isin(hn, self._h).any()):
+        # equal rows have equal hashes: only when some hash repeats does the exact check run
+        if unique and np.unique(allh).size < allh.size:
             keys = np.ascontiguousarray(allX).view(np.dtype((np.void, allX.shape[1] * allX.itemsize))).ravel()
             _, idx = np.unique(keys, return_index=True)
             if idx.size < allX.shape[0]:
