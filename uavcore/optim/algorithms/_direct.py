@@ -64,3 +64,108 @@ def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:
     out = np.empty((new,) + a.shape[1:], dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def trisect(C: np.ndarray, L: np.ndarray, G: np.ndarray, count: np.ndarray, sel: np.ndarray, n: int,
+            least_divided: bool) -> None:  # pragma: no cover - numba
+    """Trisect the rectangles ``sel`` along one longest side each (I-DTC-GL).
+
+    The parent keeps its centre (the middle third); the two new centres
+    ``c -+ 3^-(k+1) e_j`` go to rows ``n + 2q`` and ``n + 2q + 1``. The side ``j`` is the
+    longest side (fewest trisections ``k``) divided least often in the run (``count``,
+    first index on ties) when ``least_divided``, else the first longest side.
+    """
+    d = C.shape[1]
+    for q in range(sel.size):
+        r = sel[q]
+        k = 255
+        for t in range(d):
+            if L[r, t] < k:
+                k = L[r, t]
+        j = -1
+        for t in range(d):
+            if L[r, t] == k:
+                if j < 0:
+                    j = t
+                    if not least_divided:
+                        break
+                elif count[t] < count[j]:
+                    j = t
+        count[j] += 1
+        L[r, j] = k + 1
+        G[r] += 1
+        delta = 3.0 ** (-(k + 1.0))
+        for s in range(2):
+            row = n + 2 * q + s
+            for t in range(d):
+                C[row, t] = C[r, t]
+                L[row, t] = L[r, t]
+            C[row, j] += delta if s == 1 else -delta
+            G[row] = G[r]
+
+
+@nb.njit(cache=True, nogil=True)
+def bisect(P1: np.ndarray, P2: np.ndarray, F2: np.ndarray, G: np.ndarray, sel: np.ndarray, n: int,
+           new_pts: np.ndarray) -> None:  # pragma: no cover - numba
+    """Bisect the rectangles ``sel`` along their first longest side (BIRMIN).
+
+    In the unit cube a rectangle bisected ``t`` times has its first longest side at
+    ``t mod D``, of length ``2^-(t // D)``. The left child stays in row ``r``, keeps ``p1``
+    and gets a new ``p2``; the right child goes to row ``n + q``, keeps ``p2`` (and its
+    cost) and gets a new ``p1``. The new points are written to ``new_pts[2q]`` (right's
+    ``p1``) and ``new_pts[2q + 1]`` (left's ``p2``).
+    """
+    d = P1.shape[1]
+    for q in range(sel.size):
+        r = sel[q]
+        t = G[r]
+        ls = t % d
+        dl = 2.0 ** (-(t // d + 1.0))
+        s = n + q
+        for j in range(d):
+            P1[s, j] = P1[r, j]
+            P2[s, j] = P2[r, j]
+        F2[s] = F2[r]
+        if P1[r, ls] < P2[r, ls]:
+            P1[s, ls] = P1[r, ls] + dl
+            P2[r, ls] = P2[r, ls] - dl
+        else:
+            P1[s, ls] = P1[r, ls] - dl
+            P2[r, ls] = P2[r, ls] + dl
+        G[r] = t + 1
+        G[s] = t + 1
+        for j in range(d):
+            new_pts[2 * q, j] = P1[s, j]
+            new_pts[2 * q + 1, j] = P2[r, j]
+
+
+@nb.njit(cache=True, nogil=True)
+def hull_mask(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
+    """Convex-hull membership (collinear points kept) of points sorted by ``(x, y)``, distinct.
+
+    Andrew's monotone chain for the lower and the upper hull; a point is removed only on
+    a strict right turn, so points on a hull edge stay.
+    """
+    m = xs.size
+    keep = np.zeros(m, dtype=np.bool_)
+    if m <= 2:
+        keep[:] = True
+        return keep
+    st = np.empty(m, dtype=np.int64)
+    for direction in range(2):
+        h = 0
+        for q in range(m):
+            i = q if direction == 0 else m - 1 - q
+            while h >= 2:
+                o, a = st[h - 2], st[h - 1]
+                cr = (xs[a] - xs[o]) * (ys[i] - ys[o]) - (ys[a] - ys[o]) * (xs[i] - xs[o])
+                if cr < 0:
+                    h -= 1
+                else:
+                    break
+            st[h] = i
+            h += 1
+        for q in range(h):
+            keep[st[q]] = True
+    return keep

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._direct import group_argmin, grow
+from uavcore.optim.algorithms._direct import bisect, group_argmin, grow, hull_mask
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.local import LOCAL_METHODS, capped_local_search
 from uavcore.optim.registry import register
@@ -50,27 +50,11 @@ def hull_points(x: np.ndarray, y: np.ndarray, tol: float = 1e-12) -> np.ndarray:
     Points are rounded to ``tol`` first (as DIRECTGO's ``conhull``); duplicates of a hull
     point are all returned.
     """
-    xr = np.round(x / tol) * tol
-    yr = np.round(y / tol) * tol
-    pts = sorted(set(zip(xr.tolist(), yr.tolist())))
-    if len(pts) <= 2:
-        keep = set(pts)
-    else:
-        def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-            return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-        lower: list[tuple[float, float]] = []
-        for p in pts:
-            while len(lower) >= 2 and cross(lower[-2], lower[-1], p) < 0:
-                lower.pop()
-            lower.append(p)
-        upper: list[tuple[float, float]] = []
-        for p in reversed(pts):
-            while len(upper) >= 2 and cross(upper[-2], upper[-1], p) < 0:
-                upper.pop()
-            upper.append(p)
-        keep = set(lower) | set(upper)
-    return np.array([i for i, p in enumerate(zip(xr.tolist(), yr.tolist())) if p in keep], dtype=np.int64)
+    xr = np.round(np.asarray(x, dtype=np.float64) / tol) * tol
+    yr = np.round(np.asarray(y, dtype=np.float64) / tol) * tol
+    pts, inv = np.unique(np.column_stack([xr, yr]), axis=0, return_inverse=True)
+    keep = hull_mask(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]))
+    return np.flatnonzero(keep[np.asarray(inv).ravel()])
 
 
 @register("BIRMIN", family="DIRECT", batchable=True, deterministic=True,
@@ -141,6 +125,8 @@ class BIRMIN(Optimizer):
         local_evals = 0
         diam: list[float] = []
         it = 0
+        n_groups = 1
+        ib = 0
 
         def diameter(t: int) -> float:
             k, m = divmod(t, d)
@@ -149,47 +135,33 @@ class BIRMIN(Optimizer):
 
         while not ev.done:
             it += 1
-            n_groups = int(G[:n].max()) + 1
             while len(diam) < n_groups:
                 diam.append(diameter(len(diam)))
             idx, val = group_argmin(FM, G, n, n_groups, False)
             sel = self._select(idx, val, np.asarray(diam[:n_groups]), f_gen, not_impr, d)
-            sel = [r for r in sel if G[r] < self.max_level]
-            if not sel:
+            rows = np.asarray(sel, dtype=np.int64)
+            rows = rows[G[rows] < self.max_level]
+            if rows.size == 0:
                 ev.converged()
                 break
-            m = len(sel)
+            m = int(rows.size)
             need = n + m
             if need > P1.shape[0]:
                 P1, P2, F1, F2, G, FM = (grow(a, need, cap_max) for a in (P1, P2, F1, F2, G, FM))
             new_pts = np.empty((2 * m, d))
-            for q, r in enumerate(sel):
-                t = int(G[r])
-                ls = t % d
-                dl = 2.0 ** -(t // d + 1)
-                s = n + q  # right child (IR): keeps p2, gets a new p1
-                P1[s] = P1[r]
-                P2[s] = P2[r]
-                F2[s] = F2[r]
-                if P1[r, ls] < P2[r, ls]:
-                    P1[s, ls] = P1[r, ls] + dl
-                    P2[r, ls] = P2[r, ls] - dl
-                else:
-                    P1[s, ls] = P1[r, ls] - dl
-                    P2[r, ls] = P2[r, ls] + dl
-                G[r] = G[s] = t + 1
-                new_pts[2 * q] = P1[s]  # left child (IL = slot r) keeps p1, gets a new p2
-                new_pts[2 * q + 1] = P2[r]
+            bisect(P1, P2, F2, G, rows, n, new_pts)
             fn = ev(lo + new_pts * span)
-            rows = np.asarray(sel, dtype=np.int64)
             right = np.arange(n, n + m)
             F1[right] = fn[0::2]
             F2[rows] = fn[1::2]
             n += m
             FM[rows] = np.minimum(F1[rows], F2[rows])
             FM[right] = np.minimum(F1[right], F2[right])
-            # Arewedone: improvement bookkeeping and local search
-            ib = int(np.argmin(FM[:n]))
+            n_groups = max(n_groups, int(G[rows].max()) + 1)
+            # Arewedone: improvement bookkeeping and local search (the partition's best can
+            # only change to one of the divided rectangles' children)
+            cand = np.concatenate([[ib], rows, right])
+            ib = int(cand[np.argmin(FM[cand])])
             minval = float(FM[ib])
             if abs(minval - f_before) < 0.01 * abs(minval):
                 not_impr += 1
@@ -226,16 +198,16 @@ class BIRMIN(Optimizer):
         if not_impr > 5 * d and not_impr % 5 != 0:
             i_m -= (6 * i_m) // 8
         jl = i_m + jj
-        groups = [g for g in nonempty if g <= jl]
+        groups = nonempty[nonempty <= jl]
         if i_m <= 1:
-            return [int(idx[g]) for g in groups]
+            return idx[groups].tolist()
         a1, b1 = diam[i_min], val[i_min]
         a2, b2 = diam[jj], val[jj]
         slope = (b2 - b1) / (a2 - a1)
         const = b1 - slope * a1
-        cand = [g for g in groups if val[g] <= slope * diam[g] + const + 1e-8 and math.isfinite(val[g])]
-        if not cand:
-            cand = [g for g in nonempty if math.isfinite(val[g])]
-        ca = np.asarray(cand, dtype=np.int64)
+        vg = val[groups]
+        ca = groups[(vg <= slope * diam[groups] + const + 1e-8) & np.isfinite(vg)]
+        if ca.size == 0:
+            ca = nonempty[np.isfinite(val[nonempty])]
         h = hull_points(diam[ca], val[ca])
-        return [int(idx[g]) for g in ca[h]]
+        return idx[ca[h]].tolist()

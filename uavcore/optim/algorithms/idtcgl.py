@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._direct import group_argmin, grow, sq_dist_rows
+from uavcore.optim.algorithms._direct import group_argmin, grow, sq_dist_rows, trisect
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.registry import register
 
@@ -102,7 +102,6 @@ class IDTCGL(Optimizer):
         best = 0
         dist[0] = 0.0
         n_groups = 1
-        third = 3.0 ** -(np.arange(self.max_level + 2, dtype=np.float64) + 1.0)
         it = 0
         while not ev.done:
             it += 1
@@ -111,32 +110,20 @@ class IDTCGL(Optimizer):
             idx2, val2 = group_argmin(dist, G, n, n_groups, True)
             seen = set(sel)
             sel += [i for i in pareto_front_groups(idx2, val2) if i not in seen]
-            sel = [i for i in sel if int(L[i].min()) < self.max_level]
-            if not sel:
+            sel_a = np.asarray(sel, dtype=np.int64)
+            sel_a = sel_a[L[sel_a].min(axis=1) < self.max_level]
+            if sel_a.size == 0:
                 ev.converged()
                 break
-            m = len(sel)
+            m = int(sel_a.size)
             need = n + 2 * m
             if need > C.shape[0]:
                 C, L, F, G, dist = (grow(a, need, cap_max) for a in (C, L, F, G, dist))
-            for r in sel:
-                lr = L[r]
-                k = int(lr.min())
-                cand = np.flatnonzero(lr == k)
-                j = int(cand[np.argmin(count[cand])]) if self.tie_break == "least_divided" else int(cand[0])
-                count[j] += 1
-                lr[j] = k + 1
-                G[r] += 1
-                delta = third[k]
-                for s, sign in ((n, -1.0), (n + 1, 1.0)):
-                    C[s] = C[r]
-                    C[s, j] += sign * delta
-                    L[s] = lr
-                    G[s] = G[r]
-                n += 2
+            trisect(C, L, G, count, sel_a, n, self.tie_break == "least_divided")
+            n += 2 * m
             new = slice(n - 2 * m, n)
             F[new] = ev(lo + C[new] * span)
-            n_groups = max(n_groups, int(G[n - 1]) + 1, int(G[sel].max()) + 1)
+            n_groups = max(n_groups, int(G[n - 1]) + 1, int(G[sel_a].max()) + 1)
             nb_ = n - 2 * m + int(np.argmin(F[new]))
             if F[nb_] < F[best]:
                 best = nb_
