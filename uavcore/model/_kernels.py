@@ -247,8 +247,11 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, out
             det = abx * axy - aby * axx
             e_perp = det * det - lim2 * d2ab
             e_end = min(axx * axx + axy * axy, bxx * bxx + bxy * bxy) - lim2
-            perp = ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0
-            qk[k] = e_perp if perp else e_end
+            # foot of the perpendicular inside the segment: 0 <= ab.ax <= |ab|^2. Near the two
+            # ends a rounding slip only swaps the line distance (a lower bound: still a safe
+            # reject) and the end-point distance (equal there to ~1e-30 relative)
+            t = abx * axx + aby * axy
+            qk[k] = e_perp if (t >= 0.0) & (t <= d2ab) else e_end
         d_div = d_ab if d2ab != 0.0 else 1.0
         use_perp = d2ab != 0.0
         for k in range(K):
