@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
@@ -162,7 +163,7 @@ class EA4eig(Optimizer):
                 C = np.cov(P[order[:nb]].T) if D > 1 else np.ones((1, 1))
                 C = np.atleast_2d(C)
                 if np.all(np.isfinite(C)):
-                    _, B = np.linalg.eigh((C + C.T) / 2.0)
+                    _, B = scipy.linalg.eigh((C + C.T) / 2.0)
                 else:
                     eig = False
             n_succ = 0

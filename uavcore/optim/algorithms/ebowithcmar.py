@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._de_ops import assign_ops
@@ -129,7 +130,7 @@ class _CMAR:
             C = np.triu(self.C) + np.triu(self.C, 1).T
             if not np.all(np.isfinite(C)):
                 return
-            d, B = np.linalg.eigh(C)
+            d, B = scipy.linalg.eigh(C)
             if d.min() <= 0:
                 d = np.maximum(d, 0.0)
                 t = d.max() / 1e14
@@ -275,7 +276,8 @@ class EBOwithCMAR(Optimizer):
                 if 2 * n > NP:
                     phi = rng.integers(0, max(int(round(0.1 * NP)), 2), NP)
                 else:
-                    phi = np.array([rng.choice(NP, n, replace=False).min() for _ in range(NP)])
+                    # the best of n distinct random ranks (E1 is sorted), one draw per individual
+                    phi = np.argpartition(rng.random((NP, NP)), n - 1, axis=1)[:, :n].min(axis=1)
                 Fc = F[:, None]
                 V = np.where((ops == 0)[:, None], E1 + Fc * (E1[r1] - E1 + E1[r3] - PA[r2]),
                              E1 + Fc * (E1[phi] - E1 + E1[r1] - E1[r3]))
