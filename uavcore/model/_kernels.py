@@ -18,14 +18,17 @@ Speed (SPEC §7) comes from exact shortcuts, never from approximations:
 * the threat table is precomputed once per batch in structure-of-arrays form
   (:func:`prepare_threats`: centre, ``R + D``, ``R + D + S``, a squared reject radius,
   the top of finite cylinders);
-* a threat x segment pair is rejected with squared distances (no ``sqrt``, no division)
-  when it is farther than ``(R + D + S)(1 + 1e-9)``, where the cost is 0 exactly; every
-  pair that is not rejected is evaluated with the reference's ``DistP2S`` operations;
+* F2 runs in two passes per segment: a branch-free pass over all threats (SIMD-vectorised
+  by LLVM) rejects with squared distances (no ``sqrt``, no division) every pair farther
+  than ``(R + D + S)(1 + 1e-9)``, where the cost is 0 exactly; the second pass evaluates the
+  pairs that are left (about 5 % on the suite) with the reference's ``DistP2S`` operations;
 * the turning and climb angles of F4 are first compared with their thresholds through
   cosines (dot products against the segment lengths already computed for F1), with the
   same 1e-9 safety margin; only angles near or above the threshold call ``atan2``, and a
   climb angle is computed once per segment and reused by the next interior point;
-* no allocation per row: each thread works in one scratch buffer for its chunk of rows.
+* no allocation per row: each work item (16 rows) allocates its scratch buffers once;
+* no ``fastmath`` and no FMA contraction, so the branch decisions at the exact boundaries
+  (``d < R + D``, ``turn > 45``, MATLAB rounding of ``x.5``) are the reference's.
 
 The per-chunk function is written once and compiled twice (serial, and ``parallel=True``
 over chunks of the batch).
@@ -172,11 +175,11 @@ def _climb(dz: float, dn: float) -> float:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, out4):
+def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
     """The four unweighted terms F1..F4 of one decision vector into ``out4``.
 
-    ``sc`` is a scratch buffer ``[S_ROWS, >= n + 2]``. A row with a non-finite entry gets
-    NaN terms.
+    ``sc`` is a scratch buffer ``[S_ROWS, >= n + 2]`` and ``qbuf`` one of length K.
+    A row with a non-finite entry gets NaN terms.
     """
     n = x.shape[0] // 3
     N = n + 2
@@ -221,11 +224,7 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, out
     tout_ = T[T_OUT]
     tlim_ = T[T_LIM2]
     ttop_ = T[T_TOP]
-    qk = qbuf[0]
-    dk = qbuf[1]
-    mk = qbuf[2]
-    pk = qbuf[3]
-    ik = ibuf
+    qk = qbuf
     for j in range(N - 1):
         ax = px[j]
         ay = py[j]
@@ -252,6 +251,8 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, out
             # reject) and the end-point distance (equal there to ~1e-30 relative)
             t = abx * axx + aby * axy
             qk[k] = e_perp if (t >= 0.0) & (t <= d2ab) else e_end
+        # pass 2: the reference's DistP2S and threat cost for the pairs that are left, with the
+        # same operations (branch-free; a zero-length segment takes |xa|, which equals |xb|)
         d_div = d_ab if d2ab != 0.0 else 1.0
         use_perp = d2ab != 0.0
         for k in range(K):
@@ -366,15 +367,14 @@ def _rows(lo, hi, X, H, start, goal, T, p, out, terms):
     """Rows ``lo..hi-1`` of the batch, in one scratch buffer."""
     N = X.shape[1] // 3 + 2
     sc = np.empty((S_ROWS, N))
-    qbuf = np.empty((4, T.shape[1]))
-    ibuf = np.empty(T.shape[1], dtype=np.int64)
+    qbuf = np.empty(T.shape[1])
     t = np.empty(4)
     want = terms.shape[0] > 0
     w1, w2, w3, w4 = p[P_W1], p[P_W2], p[P_W3], p[P_W4]
     cos_turn = math.cos(p[P_TURN_MAX] * DEG2RAD)
     cos_climb = math.cos(p[P_CLIMB_MAX] * DEG2RAD)
     for r in range(lo, hi):
-        _row_terms(X[r], H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, ibuf, t)
+        _row_terms(X[r], H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, t)
         out[r] = w1 * t[0] + w2 * t[1] + w3 * t[2] + w4 * t[3]
         if want:
             terms[r, 0] = t[0]
@@ -413,11 +413,10 @@ def cost_one(x, H, start, goal, threats, heights, p):
     """
     T = prepare_threats(threats, heights, p)
     sc = np.empty((S_ROWS, x.shape[0] // 3 + 2))
-    qbuf = np.empty((4, T.shape[1]))
-    ibuf = np.empty(T.shape[1], dtype=np.int64)
+    qbuf = np.empty(T.shape[1])
     t = np.empty(4)
     _row_terms(x, H, start, goal, T, p, math.cos(p[P_TURN_MAX] * DEG2RAD), math.cos(p[P_CLIMB_MAX] * DEG2RAD),
-               sc, qbuf, ibuf, t)
+               sc, qbuf, t)
     return p[P_W1] * t[0] + p[P_W2] * t[1] + p[P_W3] * t[2] + p[P_W4] * t[3]
 
 
