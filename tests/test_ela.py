@@ -99,6 +99,8 @@ def test_input_validation_names_the_problem():
         F.compute_features(np.zeros((10, 2)), np.zeros(10), sets=("ela_level",))
     with pytest.raises(InvalidOptionError, match="CEC 2022"):
         ProblemRef("cec2022", 1, 1, 30)
+    with pytest.raises(InvalidOptionError, match="hybrid"):
+        ProblemRef("cec2022", 7, 1, 2)
     with pytest.raises(InvalidOptionError, match="x_scaling"):
         S.ELAConfig(x_scaling="log")
     assert parse_selection("0-3,7, 10-11") == [0, 1, 2, 3, 7, 10, 11]
@@ -167,11 +169,11 @@ def test_cli_ela_end_to_end(tmp_path, capsys):
                "--no-progress"])
     assert rc == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["problems"] == {"UAV D6": 2, "BBOB D6": 5, "CEC2022 D2": 12}
+    assert summary["problems"] == {"UAV D6": 2, "BBOB D6": 5, "CEC2022 D2": 9}
     assert 0 < len(summary["features_kept"]) < 46
     assert (out / "ela_embedding.png").stat().st_size > 10_000
     lines = (out / "features.csv").read_text().splitlines()
-    assert len(lines) == 20 and lines[0].startswith("key,suite,fid")
+    assert len(lines) == 17 and lines[0].startswith("key,suite,fid")
     assert len((out / "nearest.csv").read_text().splitlines()) == 3
     assert "features kept" in capsys.readouterr().out
 

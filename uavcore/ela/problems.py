@@ -18,6 +18,8 @@ __all__ = ["SUITES", "CEC2022_DIMS", "ProblemRef", "uav_refs", "bbob_refs", "cec
 SUITES = ("uav", "bbob", "cec2022")
 CEC2022_DIMS = (2, 10, 20)
 """Dimensions for which ``ioh`` ships the CEC 2022 rotation/shift data."""
+CEC2022_HYBRID = (6, 7, 8)
+"""The hybrid functions F6-F8 are defined for D = 10 and 20 only (ioh: "Invalid n_variables: 2")."""
 
 
 @dataclass(frozen=True, order=True)
@@ -56,6 +58,9 @@ class ProblemRef:
                 raise InvalidOptionError(msg)
             if self.dim not in CEC2022_DIMS:
                 msg = f"ioh's CEC 2022 supports dimensions {CEC2022_DIMS} only, got {self.dim}"
+                raise InvalidOptionError(msg)
+            if self.dim == 2 and self.fid in CEC2022_HYBRID:
+                msg = f"CEC 2022 hybrid function F{self.fid} is defined for dimensions 10 and 20 only, not 2"
                 raise InvalidOptionError(msg)
 
     @property
@@ -106,8 +111,9 @@ def bbob_refs(dim: int, instances: tuple[int, ...] = (1, 2, 3), fids: tuple[int,
 
 
 def cec2022_refs(dim: int, fids: tuple[int, ...] = tuple(range(1, 13))) -> list[ProblemRef]:
-    """CEC 2022 F1-F12 (or ``fids``) at ``dim`` (2, 10 or 20), instance 1."""
-    return [ProblemRef("cec2022", f, 1, dim) for f in fids]
+    """CEC 2022 F1-F12 (or ``fids``) at ``dim`` (2, 10 or 20), instance 1; at ``dim == 2`` the
+    hybrid functions F6-F8 (undefined there) are left out."""
+    return [ProblemRef("cec2022", f, 1, dim) for f in fids if not (dim == 2 and f in CEC2022_HYBRID)]
 
 
 def parse_selection(text: str) -> list[int]:
