@@ -10,7 +10,6 @@ from __future__ import annotations
 import types
 
 import numba as nb
-import numpy as np
 
 from uavcore.optim._scalar import uav_cost as _objective
 

@@ -57,8 +57,7 @@ class PSO(Optimizer):
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         lo, hi = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64)
         NP, D = int(self.pop_size), problem.dim
-        rng_w = hi - lo
-        vmax = self.vmax_fraction * rng_w
+        vmax = self.vmax_fraction * (hi - lo)
         max_gen = math.ceil(ev.budget / NP)
         pos = uniform_population(rng, NP, lo, hi)
         e = ev(pos)
