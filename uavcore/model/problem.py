@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import numba
 import numpy as np
 
 from uavcore.errors import InvalidOptionError, NonFiniteCostWarning
@@ -33,7 +34,8 @@ class Problem:
         instance: the terrain, threats and endpoints.
         n_waypoints: number of free waypoints n (the study's DV: 5, 10, 15, 20).
         options: model options (default: the faithful benchmark cost).
-        parallel: evaluate large batches on all Numba threads.
+        parallel: evaluate batches of 64 rows or more on all Numba threads (``numba.set_num_threads``
+            limits them; with one thread the serial kernel is used). Results do not depend on it.
 
     Example:
         >>> import numpy as np, uavcore
@@ -100,7 +102,10 @@ class Problem:
 
     def _run(self, X: np.ndarray, terms: np.ndarray) -> np.ndarray:
         out = np.empty(X.shape[0])
-        fn = K.cost_batch_parallel if (self.parallel and X.shape[0] >= _PARALLEL_MIN_BATCH) else K.cost_batch_serial
+        # numba.set_num_threads(1) (e.g. in the workers of a process pool) selects the serial
+        # kernel: the parallel one would only add its scheduling overhead
+        use_parallel = self.parallel and X.shape[0] >= _PARALLEL_MIN_BATCH and numba.get_num_threads() > 1
+        fn = K.cost_batch_parallel if use_parallel else K.cost_batch_serial
         fn(X, self._H, self._start, self._goal, self._threats, self._heights, self.params, out, terms)
         return out
 
@@ -108,7 +113,11 @@ class Problem:
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Total cost of each row of ``X[pop, dim]`` (a 1-D ``x`` is one row) -> ``f[pop]``.
 
-        NaN costs (from NaN inputs) become ``+inf`` with a :class:`NonFiniteCostWarning`.
+        A row holding a NaN or an infinity (or a NaN cost, e.g. ``0 * inf`` with a zero weight
+        and ``j_pen = inf``) costs ``+inf``, with a :class:`NonFiniteCostWarning`.
+
+        Raises:
+            ValueError: ``X`` is not ``(pop, dim)`` (or ``(dim,)``).
         """
         X = self._as_batch(X)
         f = self._run(X, self._no_terms)
@@ -128,7 +137,12 @@ class Problem:
     def breakdown(self, X: np.ndarray) -> np.ndarray:
         """The four **unweighted** terms ``[F1, F2, F3, F4]`` of each row -> ``[pop, 4]``.
 
-        The total is ``breakdown(X) @ options.weights``.
+        The total is ``breakdown(X) @ options.weights``. Rows with a NaN or an infinity get
+        NaN terms (no warning; :meth:`evaluate` is the one that maps them to ``+inf``).
+        Extended-mode penalties (terrain clearance) are part of F2.
+
+        Raises:
+            ValueError: ``X`` is not ``(pop, dim)`` (or ``(dim,)``).
         """
         X = self._as_batch(X)
         terms = np.empty((X.shape[0], 4))
@@ -136,7 +150,14 @@ class Problem:
         return terms
 
     def decode(self, x: np.ndarray) -> np.ndarray:
-        """The full path ``[start, w1..wn, goal]`` as ``(n + 2, 3)`` with **absolute** altitudes."""
+        """The full path ``[start, w1..wn, goal]`` as ``(n + 2, 3)`` with **absolute** altitudes.
+
+        A batch ``(pop, dim)`` gives ``(pop, n + 2, 3)``. Columns are x, y (cells) and
+        ``z_rel + H`` at the MATLAB-rounded cell.
+
+        Raises:
+            ValueError: ``x`` is not ``(dim,)`` or ``(pop, dim)``.
+        """
         X = self._as_batch(x)
         out = np.empty((X.shape[0], self.n_waypoints + 2, 3))
         K.decode_batch(X, self._H, self._start, self._goal, self.params, out)
