@@ -244,3 +244,14 @@ def test_options_round_trip(name: str) -> None:
     assert again == opt
     assert all(isinstance(k, str) for k in opt.options())
     assert math.isfinite(len(OPTIMIZERS[name].reference))
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_infinite_costs_are_handled(name: str) -> None:
+    # +inf on most of the box (an infeasible region) and everywhere: no crash, budget kept
+    part = FunctionProblem(lambda X: np.where(X[:, 0] > 0.3, np.inf, X.sum(axis=1)), np.zeros(4), np.ones(4), "part")
+    res = minimize(part, name, budget=1200, seed=0)
+    assert res.nfev <= 1200 and np.isfinite(res.f)
+    flat = FunctionProblem(lambda X: np.full(len(X), np.inf), np.zeros(4), np.ones(4), "inf")
+    res = minimize(flat, name, budget=300, seed=0)
+    assert res.nfev <= 300 and res.f == math.inf

@@ -256,14 +256,21 @@ def lpsr_agsk(nfes: int, max_nfes: int, n_max: int, n_min: int) -> int:
 
 
 # --------------------------------------------------------------------------- parameter adaptation
+def _finite_weights(weights: np.ndarray) -> np.ndarray:
+    w = np.asarray(weights, dtype=np.float64)
+    inf = np.isinf(w)
+    return inf.astype(np.float64) if inf.any() else w
+
+
 def weighted_lehmer_mean(values: np.ndarray, weights: np.ndarray) -> float:
     """Weighted Lehmer mean ``sum(w v^2) / sum(w v)`` with ``w`` normalised to sum 1.
 
     With all-zero weights (e.g. ELSHADE-SPACMA ties of Δf = 0) the weights are taken
-    equal; with ``sum(w v) == 0`` the result is 0.
+    equal; infinite weights (an infinite parent improved) share all the weight; with
+    ``sum(w v) == 0`` the result is 0.
     """
     v = np.asarray(values, dtype=np.float64)
-    w = np.asarray(weights, dtype=np.float64)
+    w = _finite_weights(weights)
     if v.size == 0:
         msg = "weighted_lehmer_mean of an empty set"
         raise ValueError(msg)
@@ -276,7 +283,7 @@ def weighted_lehmer_mean(values: np.ndarray, weights: np.ndarray) -> float:
 def weighted_mean(values: np.ndarray, weights: np.ndarray) -> float:
     """Weighted arithmetic mean (equal weights when they sum to 0)."""
     v = np.asarray(values, dtype=np.float64)
-    w = np.asarray(weights, dtype=np.float64)
+    w = _finite_weights(weights)
     s = w.sum()
     return float(np.mean(v)) if not (s > 0) else float(np.sum(w * v) / s)
 

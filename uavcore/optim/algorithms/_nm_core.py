@@ -89,7 +89,8 @@ def _fminsearch(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec
     while cnt < maxfev and itercount < maxiter:
         fmax = 0.0
         for j in range(1, n + 1):
-            fmax = max(fmax, abs(fv[0] - fv[j]))
+            if fv[j] != fv[0]:  # (equal infinities differ by 0, not NaN)
+                fmax = max(fmax, abs(fv[0] - fv[j]))
         xmax = 0.0
         for j in range(1, n + 1):
             for k in range(n):

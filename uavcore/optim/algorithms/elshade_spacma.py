@@ -128,8 +128,9 @@ class ELSHADESPACMA(Optimizer):
             pnp = min(max(round(p_best * NP), 2), NP)
             U = current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, ~class1)
             fu = ev(U)
-            succ = fu <= f
-            dif = np.abs(f - fu)
+            succ = (fu <= f) & np.isfinite(fu)  # ties succeed; an unevaluated (+inf) row never does
+            dif = np.zeros(NP)
+            dif[succ] = np.abs(f[succ] - fu[succ])
             if arch.capacity > 0:
                 arch.add(X[succ], f[succ], rng)
             if succ.any():
@@ -161,11 +162,11 @@ class ELSHADESPACMA(Optimizer):
             V = X[rm] + Fe[:, None] * (X[rb] - X[rw])
             U = repair_crossover(rng, X, V, CR, lo, hi)
             fu = ev(U)
-            succ = fu <= f
+            succ = (fu <= f) & np.isfinite(fu)
             if arch.capacity > 0:
                 arch.add(X[succ], f[succ], rng)
             if succ.any():
-                mem.update(sf[succ], CR[succ], np.abs(f - fu)[succ])
+                mem.update(sf[succ], CR[succ], np.abs(f[succ] - fu[succ]))
             X[succ], f[succ] = U[succ], fu[succ]
             nit += 1
             if ev.done:
