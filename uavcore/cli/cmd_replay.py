@@ -2,7 +2,7 @@
 
 For every node request recorded in the bag, the command sets the node parameters that decide
 the result (optimizer, waypoints, budget, the seed actually used, altitude band, model switches)
-through the node's ``set_parameters`` service, calls ``get_plan`` (``nav_msgs/srv/GetPlan``)
+through the node's ``set_parameters`` service, calls ``get_plan`` (``nav_msgs/srv/GetPlan``, in the node's namespace)
 with the recorded start and goal, and compares the returned path with the recorded one pose by
 pose: same seed and inputs => same path. DDS stays on loopback
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set). ``rclpy`` is imported only here,
@@ -23,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Read node requests from a record bag, re-issue them to a running uav_planner node over "
                     "DDS on loopback and report whether each returned path matches the recorded one.")
     p.add_argument("bag", help="record file or bag folder written by the node")
-    p.add_argument("--node", default="/uav_planner", help="fully qualified node name (default /uav_planner)")
+    p.add_argument("--node", default="/uav_planner",
+                   help="fully qualified node name, for <node>/set_parameters (default /uav_planner)")
+    p.add_argument("--namespace", default="", help="namespace of the node's get_plan service (default: none)")
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the node / each answer")
     p.add_argument("--atol", type=float, default=1e-6, help="largest accepted pose deviation in metres")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use (default: the environment's)")
@@ -89,7 +91,8 @@ def _run(args: argparse.Namespace) -> int:
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     name = args.node.rstrip("/")
-    plan_cli = node.create_client(GetPlan, f"{name}/get_plan")
+    srv = f"{args.namespace.rstrip('/')}/get_plan"
+    plan_cli = node.create_client(GetPlan, srv)
     par_cli = node.create_client(SetParameters, f"{name}/set_parameters")
 
     def call(client: Any, req: Any) -> Any:
@@ -100,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
     n_match = 0
     try:
         if not plan_cli.wait_for_service(timeout_sec=args.timeout):
-            print(f"replay: error: no service {name}/get_plan within {args.timeout} s (is the node running, "
+            print(f"replay: error: no service {srv} within {args.timeout} s (is the node running, "
                   f"same ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST?)")
             return 2
         for it in items:

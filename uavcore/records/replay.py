@@ -31,7 +31,8 @@ class ReplayItem:
         run: the recorded run.
         goal, start: ``(x, y, z)`` map metres (``start`` None: the node's current start).
         parameters: node parameter values to set first.
-        expected: ``(N, 3)`` recorded path in the map frame (empty for a recorded failure).
+        expected: ``(N, 3)`` recorded path in the map frame; empty for a recorded failure or
+            when the node published no path (``config["published_poses"] == 0``).
     """
 
     run: RunRecord
@@ -64,8 +65,11 @@ def replay_plan(runs: list[RunRecord], *, include_failed: bool = False) -> tuple
             params["seed"] = r.seed
         goal = tuple(float(v) for v in req["goal"])
         start = None if req.get("start") is None else tuple(float(v) for v in req["start"])
+        # the node answers an empty plan when it publishes none (e.g. NO_VALID_PATH): expect that
+        published = r.config.get("published_poses")
+        empty = not r.ok or (published is not None and int(published) == 0)
         items.append(ReplayItem(run=r, goal=goal, start=start, parameters=params,  # type: ignore[arg-type]
-                                expected=r.map_path() if r.ok else np.empty((0, 3))))
+                                expected=np.empty((0, 3)) if empty else r.map_path()))
     return items, skipped
 
 

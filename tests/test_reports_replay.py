@@ -1,0 +1,73 @@
+"""``uav-bench replay`` against a live planner node (DDS on loopback, private domain)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _domain() -> int:
+    try:
+        from domain_coordinator import domain_id
+
+        return int(domain_id().__enter__())
+    except Exception:  # noqa: BLE001 - fall back to a pid-derived id
+        return 20 + os.getpid() % 70
+
+
+def _node(args: list[str], env: dict[str, str]) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", *args], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _stop(p: subprocess.Popen[bytes]) -> None:
+    p.send_signal(signal.SIGINT)
+    try:
+        p.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+
+
+def test_replay_reproduces_recorded_node_requests(tmp_path: Path) -> None:
+    pytest.importorskip("rclpy")
+    client_mod = pytest.importorskip("uav_planner.client")
+    dom = _domain()
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(dom))
+    env.pop("RMW_IMPLEMENTATION", None)
+    bag = tmp_path / "session"
+    rec = _node(["-p", "record:=true", "-p", f"record_dir:={bag}", "-p", "waypoints:=5", "-p", "budget_base:=200",
+                 "-p", "optimizer:=DE", "-p", "seed:=3"], env)
+    try:
+        import rclpy
+
+        ctx = client_mod.init_context(dom)
+        client = client_mod.PlannerClient(context=ctx)
+        assert client.wait_ready(timeout=90), "the recording node did not become ready"
+        for goal in ((870.0, 810.0, 0.0), (860.0, 600.0, 0.0)):
+            plan = client.call_get_plan(client_mod.make_pose(*goal), timeout=60)
+            assert plan is not None  # 7 poses, or none when the best path still crosses a threat
+        client.close()
+        rclpy.try_shutdown(context=ctx)
+    finally:
+        _stop(rec)
+    from uavcore.records import read_runs
+
+    runs = read_runs(bag)
+    assert len(runs) == 2 and all(r.source == "node" and r.ok for r in runs)
+    # a fresh node with other parameters: replay sets the recorded ones and must get the same paths
+    other = _node(["-p", "optimizer:=PSO", "-p", "seed:=11", "-p", "waypoints:=8"], env)
+    try:
+        out = subprocess.run([sys.executable, "-m", "uavcore.cli", "replay", str(bag), "--timeout", "60"],
+                             env=env, capture_output=True, text=True, timeout=150)
+    finally:
+        _stop(other)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "2/2 request(s) reproduced" in out.stdout and out.stdout.count(": match (") == 2
