@@ -86,7 +86,9 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         batch_gradient: evaluate the forward-difference points as one batch (see above).
         relative_tol: scale the optimality tolerance by ``max(1, ||grad f(x0)||_inf)``, as
             ``fmincon`` measures first-order optimality relative to the start (needs
-            ``batch_gradient``; the start gradient is reused by scipy, not re-evaluated).
+            ``batch_gradient``; the start gradient is reused by scipy, not re-evaluated),
+            and the step tolerance by ``1 + ||x0||`` (fmincon's relative ``StepTolerance``;
+            trust-constr's ``xtol`` is absolute).
 
     Returns:
         A :class:`LocalResult`; the run's best point is tracked by ``ev`` as usual.
@@ -161,15 +163,17 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
 
     stopped = "converged"
     try:
-        gtol = tol
-        if batch_gradient and relative_tol:
-            gtol = tol * max(1.0, float(np.max(np.abs(jac(x_start)))))
+        gtol, xtol = tol, step_tol
+        if relative_tol:
+            xtol = step_tol * (1.0 + float(np.linalg.norm(x_start)))
+            if batch_gradient:
+                gtol = tol * max(1.0, float(np.max(np.abs(jac(x_start)))))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if method == "trust-constr":
                 minimize(fun_cached if batch_gradient else fun, x_start, method="trust-constr",
                          jac=jac if batch_gradient else "2-point", bounds=Bounds(lo, hi),
-                         options={"maxiter": max_iter, "gtol": gtol, "xtol": step_tol, "verbose": 0})
+                         options={"maxiter": max_iter, "gtol": gtol, "xtol": xtol, "verbose": 0})
             else:
                 minimize(fun_cached if batch_gradient else fun, x_start, method="SLSQP",
                          jac=jac if batch_gradient else None, bounds=list(zip(lo, hi)),
