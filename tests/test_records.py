@@ -229,3 +229,27 @@ def test_sigkill_mid_write_keeps_every_complete_run(tmp_path: Path) -> None:
     assert ids == [f"r{i}" for i in range(len(ids))]  # complete runs, in order, none duplicated
     assert len(ids) >= reported + 1  # every run reported as written is readable
     assert all(g.path.shape == (7, 3) and g.history.shape == (200, 2) for g in got)
+
+
+def test_seal_truncated_rewrites_complete_runs(bag: Path, runs: list[RunRecord], tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Reader
+
+    from uavcore.records import seal_truncated
+
+    data = record_files(bag)[0].read_bytes()
+    d = tmp_path / "crashed"
+    d.mkdir()
+    target = d / "crashed_0.mcap"
+    for frac in np.linspace(0.2, 0.95, 16):  # a writer killed after one or two runs
+        target.write_bytes(data[: int(len(data) * frac)])
+        n = len(read_runs(d))
+        if 0 < n < len(runs):
+            break
+    assert 0 < n < len(runs)
+    assert seal_truncated(d, min_age=3600) == []  # a recent file may belong to a live writer: untouched
+    (res,) = seal_truncated(d, min_age=0.0)
+    assert res[0].name == "crashed_0.mcap" and res[1] is not None and res[1].name == "crashed_1.mcap" and res[2] == n
+    assert [p.name for p in record_files(d)] == ["crashed_1.mcap"]
+    assert [r.to_json() for r in read_runs(d)] == [r.to_json() for r in runs[:n]]
+    with Reader(d) as rd:  # complete again: the rosbag2 reader opens the folder
+        assert sum(1 for c, _, _ in rd.messages() if c.topic == TOPIC_RUN) == n

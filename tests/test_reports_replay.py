@@ -14,12 +14,8 @@ pytestmark = pytest.mark.ros
 
 
 def _domain() -> int:
-    try:
-        from domain_coordinator import domain_id
-
-        return int(domain_id().__enter__())
-    except Exception:  # noqa: BLE001 - fall back to a pid-derived id
-        return 20 + os.getpid() % 70
+    """A ROS domain id unlikely to collide with parallel test processes (valid ids: 0..101)."""
+    return 10 + os.getpid() % 90
 
 
 def _node(args: list[str], env: dict[str, str]) -> subprocess.Popen[bytes]:

@@ -137,3 +137,8 @@ def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
     ids = [r.run_id for r in read_runs(out, errors=[])]
     assert len(ids) == 24 and len(set(ids)) == 24  # none missing, none duplicated
     assert f"{before} already recorded" in done.stdout
+    # the killed session's file was sealed: every file is complete, so rosbags reads the folder
+    from rosbags.rosbag2 import Reader
+
+    with Reader(out) as rd:
+        assert sum(1 for c, _, _ in rd.messages() if c.topic == "/uavcore/run") == 24

@@ -11,9 +11,10 @@ budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
   bag directory of MCAP files, one new file per sweep session, one chunk per run) with
   :class:`uavcore.records.RecordWriter`. Workers only compute, so nothing is lost when a
   worker dies and nothing needs a shared file system on a cluster.
-* **Resumable**: a sweep re-run with the same output folder reads the runs already recorded
-  (including those of a file whose writer was killed) and skips their run ids, so finished
-  runs are neither redone nor duplicated.
+* **Resumable**: a sweep re-run with the same output folder first rewrites any truncated file
+  of a killed session as a complete one (:func:`uavcore.records.seal_truncated`), then reads
+  the runs already recorded and skips their run ids, so finished runs are neither redone nor
+  duplicated. One sweep at a time per output folder.
 * **Failures**: a run that raises is recorded with ``status="failed"`` and its error; the
   sweep goes on (failed runs are retried on resume only with ``retry_failed=True``).
 * **Progress**: a tqdm bar of runs done / total with ETA.
@@ -35,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from uavcore.errors import InvalidOptionError, UavcoreError
-from uavcore.records import RecordWriter, RunRecord, read_runs
+from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
 
 __all__ = ["SweepTask", "SweepSpec", "SweepSummary", "run_task", "run_sweep", "task_seed", "DaskNotAvailable"]
 
@@ -196,6 +197,7 @@ class SweepSummary:
         failed: of those, how many failed; wall_time: seconds; out_dir: the record folder;
         file: the record file written by this session (``None`` when nothing ran);
         evaluations: evaluations made by this session's runs.
+        sealed: truncated files of an interrupted session rewritten as complete files.
     """
 
     total: int
@@ -206,6 +208,7 @@ class SweepSummary:
     out_dir: Path
     file: Path | None
     evaluations: int
+    sealed: int = 0
 
     @property
     def runs_per_second(self) -> float:
@@ -215,7 +218,8 @@ class SweepSummary:
     def __str__(self) -> str:
         return (f"sweep: {self.ran} run(s) in {self.wall_time:.1f} s ({self.runs_per_second:.2f} runs/s, "
                 f"{self.evaluations / max(self.wall_time, 1e-9):.3g} evals/s), {self.failed} failed, "
-                f"{self.skipped} already recorded, {self.total} in the grid -> {self.out_dir}")
+                f"{self.skipped} already recorded, {self.total} in the grid -> {self.out_dir}"
+                + (f" ({self.sealed} truncated file(s) sealed)" if self.sealed else ""))
 
 
 def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
@@ -263,11 +267,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     out = Path(out_dir)
     t0 = time.perf_counter()
     tasks = spec.tasks()
+    sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbags/ros2 bag)
     done = recorded_run_ids(out, include_failed=not retry_failed)
     todo = [t for t in tasks if t.run_id not in done]
     skipped = len(tasks) - len(todo)
     summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
-                           file=None, evaluations=0)
+                           file=None, evaluations=0, sealed=len(sealed))
     if not todo:
         summary.wall_time = time.perf_counter() - t0
         return summary

@@ -15,7 +15,15 @@ Example:
 """
 
 from uavcore.records.bag import BagWriter, iter_messages, write_metadata_yaml
-from uavcore.records.io import RecordWriter, decode_path, iter_runs, path_message, read_runs, record_files
+from uavcore.records.io import (
+    RecordWriter,
+    decode_path,
+    iter_runs,
+    path_message,
+    read_runs,
+    record_files,
+    seal_truncated,
+)
 from uavcore.records.record import (
     FORMAT,
     TOPIC_COST,
@@ -31,5 +39,5 @@ from uavcore.records.record import (
 __all__ = [
     "FORMAT", "TOPIC_COST", "TOPIC_PATH", "TOPIC_RUN", "TYPE_COST", "TYPE_PATH", "TYPE_RUN",
     "BagWriter", "RecordWriter", "RunRecord", "decode_path", "iter_messages", "iter_runs", "package_versions",
-    "path_message", "read_runs", "record_files", "write_metadata_yaml",
+    "path_message", "read_runs", "record_files", "seal_truncated", "write_metadata_yaml",
 ]

@@ -23,7 +23,7 @@ from uavcore.records.record import (
     RunRecord,
 )
 
-__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path"]
+__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path", "seal_truncated"]
 
 
 def _next_file(folder: Path) -> Path:
@@ -202,3 +202,46 @@ def read_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = No
         errors: optional list that receives a line per truncated file or unreadable record.
     """
     return list(iter_runs(path_or_dir, errors))
+
+
+def seal_truncated(folder: str | os.PathLike[str], *, min_age: float = 2.0) -> list[tuple[Path, Path | None, int]]:
+    """Replace each truncated record file directly in ``folder`` by a complete one.
+
+    A writer killed mid-file leaves an ``.mcap`` without summary and footer: :func:`read_runs`
+    reads it, but ``rosbags``/``ros2 bag`` do not. This copies the complete runs of every such
+    file (not modified for ``min_age`` seconds, so a live writer's file is left alone) into a
+    new complete file of the folder, then deletes the truncated one. Files holding topics other
+    than the run-record topics are left alone. Only one process may write to a record folder
+    while this runs.
+
+    Returns:
+        ``(truncated file, new file or None when it held no complete run, runs copied)`` per file.
+    """
+    from uavcore.records.bag import iter_messages
+
+    out: list[tuple[Path, Path | None, int]] = []
+    folder = Path(folder)
+    if not folder.is_dir():
+        return out
+    ours = {TOPIC_RUN, TOPIC_PATH, TOPIC_COST}
+    for f in sorted(folder.glob("*.mcap")):
+        if time.time() - f.stat().st_mtime < min_age:
+            continue
+        errors: list[str] = []
+        topics = {m.topic for m in iter_messages(f, errors)}
+        if not errors or not topics <= ours:
+            continue
+        runs = read_runs(f)
+        new: Path | None = None
+        if runs:
+            with RecordWriter(folder, metadata={"recovered_from": f.name}) as w:
+                for r in runs:
+                    w.write_run(r)
+            new = w.path
+        f.unlink()
+        out.append((f, new, len(runs)))
+    if out:
+        from uavcore.records.bag import write_metadata_yaml
+
+        write_metadata_yaml(folder)
+    return out
