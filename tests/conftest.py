@@ -4,7 +4,7 @@ Hypothesis profiles:
 
 * ``uav`` (the default): derandomised, so every run of the suite draws the same examples
   and a failure reproduces exactly; no deadline (Numba compiles on first use).
-* ``thorough``: randomised and ten times more examples; select it with
+* ``thorough``: randomised and many more examples (4000 per property); select it with
   ``HYPOTHESIS_PROFILE=thorough pytest tests/test_kernel_properties.py``.
 """
 
@@ -25,6 +25,6 @@ settings.register_profile(
     "thorough",
     parent=settings.get_profile("uav"),
     derandomize=False,
-    max_examples=1000,
+    max_examples=4000,
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "uav"))

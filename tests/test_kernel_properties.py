@@ -203,7 +203,8 @@ def _check(inst: Instance, n: int, opts: ModelOptions, X: np.ndarray) -> None:
     assert_close(f_one, f_ref, "cost_one")
 
 
-@settings(max_examples=400)
+# at least 400 examples; more under a profile that asks for more (HYPOTHESIS_PROFILE=thorough)
+@settings(max_examples=max(400, settings.default.max_examples))
 @given(scenarios())
 def test_kernel_matches_reference(case: tuple[Instance, int, ModelOptions, np.ndarray]) -> None:
     _check(*case)
@@ -217,7 +218,7 @@ def suite_instance() -> Instance:
     return uavcore.load_instance(1)  # 30 threats, 900 x 900
 
 
-@settings(max_examples=25)
+@settings(max_examples=max(25, settings.default.max_examples // 10))
 @given(seed=st.integers(0, 2**32 - 1), n=st.sampled_from([5, 10, 20]),
        moves=st.lists(st.sampled_from(MOVES), min_size=1, max_size=4))
 def test_kernel_matches_reference_on_suite_instance(suite_instance: Instance, seed: int, n: int,

@@ -43,6 +43,7 @@ def decode(x: Sequence[float], start: Sequence[float], goal: Sequence[float],
            limits: tuple[float, float, float, float], zmin: float, zmax: float) -> list[list[float]]:
     """Full path [start, waypoints, goal] with relative z (reference ``SphericalToCart``)."""
     xmin, xmax, ymin, ymax = limits
+    x = [float(v) for v in x]  # plain Python floats throughout (no NumPy scalar semantics)
     n = len(x) // 3
     pts = [[float(start[0]), float(start[1]), float(start[2])]]
     for i in range(n):
