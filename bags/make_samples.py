@@ -40,7 +40,7 @@ def make_node_session(domain_id: int = 87) -> None:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id))
     env.pop("RMW_IMPLEMENTATION", None)
     node = subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", "-p", "record:=true",
-                             "-p", f"record_dir:={out}", "-p", "waypoints:=5", "-p", "budget_base:=200",
+                             "-p", f"record_dir:={out}", "-p", "waypoints:=5", "-p", "budget_base:=1000",
                              "-p", "optimizer:=DE", "-p", "seed:=3"], env=env)
     try:
         import rclpy
@@ -53,8 +53,8 @@ def make_node_session(domain_id: int = 87) -> None:
         if not client.wait_ready(timeout=90):
             msg = "the node did not become ready"
             raise RuntimeError(msg)
-        for goal, start in (((870.0, 810.0, 0.0), None), ((700.0, 860.0, 0.0), (150.0, 130.0, 0.0)),
-                            ((860.0, 600.0, 0.0), None)):
+        for goal, start in (((870.0, 810.0, 0.0), None), ((700.0, 860.0, 0.0), None),
+                            ((850.0, 830.0, 0.0), (160.0, 125.0, 0.0))):
             plan = client.call_get_plan(make_pose(*goal), None if start is None else make_pose(*start), timeout=60)
             print("get_plan", goal, "->", None if plan is None else f"{len(plan.poses)} poses")
         client.close()

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 209413315
+    nanoseconds: 133740228
   starting_time:
-    nanoseconds_since_epoch: 1797185828500182941
+    nanoseconds_since_epoch: 1797186867774788449
   message_count: 9
   topics_with_message_count:
   - topic_metadata:
@@ -80,9 +80,9 @@ rosbag2_bagfile_information:
   files:
   - path: node_session_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797185828500182941
+      nanoseconds_since_epoch: 1797186867774788449
     duration:
-      nanoseconds: 209413315
+      nanoseconds: 133740228
     message_count: 9
   custom_data: {}
   ros_distro: jazzy

@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 1052921822
+    nanoseconds: 210892837
   starting_time:
-    nanoseconds_since_epoch: 1797185821569163850
+    nanoseconds_since_epoch: 1797186840949963921
   message_count: 96
   topics_with_message_count:
   - topic_metadata:
@@ -80,9 +80,9 @@ rosbag2_bagfile_information:
   files:
   - path: sweep_tiny_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797185821569163850
+      nanoseconds_since_epoch: 1797186840949963921
     duration:
-      nanoseconds: 1052921822
+      nanoseconds: 210892837
     message_count: 96
   custom_data: {}
   ros_distro: jazzy

@@ -65,7 +65,9 @@ def relative_error(F: np.ndarray, best: np.ndarray | None = None) -> np.ndarray:
     if b.shape != (A.shape[0],):
         msg = f"best must have one value per instance ({A.shape[0]}), got shape {b.shape}"
         raise ValueError(msg)
-    if np.any(np.isfinite(b)[:, None] & (A < b[:, None] - 1e-12 * np.abs(b[:, None]))):
+    with np.errstate(invalid="ignore"):
+        below = np.isfinite(b)[:, None] & (A < b[:, None] - 1e-12 * np.abs(b[:, None]))
+    if np.any(below):
         msg = "best must not exceed any value of its row (it is the reference best)"
         raise ValueError(msg)
     scale = np.where(b == 0.0, 1.0, np.abs(b))

@@ -187,6 +187,8 @@ class Results:
             m for m in self.optimizers if any(k[0] == m and k[2] == dv and k[3] == B for k in self._cells)]
         inst_all = list(instances) if instances is not None else self.instances
         rows, kept, dropped = [], [], []
+        if not methods:
+            return np.empty((0, 0)), [], [], []
         for i in inst_all:
             row = [self.value(m, i, dv, B, agg) for m in methods]
             if any(math.isnan(v) for v in row):
