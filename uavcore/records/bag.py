@@ -144,6 +144,10 @@ class BagWriter:
         self._t_first = log_time if self._t_first is None else min(self._t_first, log_time)
         self._t_last = max(self._t_last, log_time)
 
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Add an MCAP metadata record (string key/values)."""
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def flush(self) -> None:
         """End the current chunk and hand it to the OS (survives a SIGKILL of this process)."""
         self._writer.flush()
@@ -261,7 +265,7 @@ def iter_messages(path: str | os.PathLike[str], errors: list[str] | None = None)
 
 def scan_file(path: str | os.PathLike[str]) -> tuple[dict[str, tuple[str, str, int]], int | None, int]:
     """``({topic: (type, qos_yaml, count)}, first log_time, last log_time)`` of a file, by stream reading."""
-    from mcap.records import Channel, Message
+    from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
     topics: dict[int, list[Any]] = {}
@@ -271,8 +275,8 @@ def scan_file(path: str | os.PathLike[str]) -> tuple[dict[str, tuple[str, str, i
         try:
             schemas: dict[int, str] = {}
             for rec in StreamReader(fh).records:
-                if type(rec).__name__ == "Schema":
-                    schemas[rec.id] = rec.name  # type: ignore[attr-defined]
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
                 elif isinstance(rec, Channel) and rec.id not in topics:
                     topics[rec.id] = [rec.topic, schemas.get(rec.schema_id, ""),
                                       rec.metadata.get("offered_qos_profiles", ""), 0]

@@ -125,7 +125,7 @@ class RecordWriter:
         self._bag.add_topic(TOPIC_PATH, TYPE_PATH)
         self._bag.add_topic(TOPIC_COST, TYPE_COST)
         self._bag.add_topic(TOPIC_RUN, TYPE_RUN)
-        self._bag._writer.add_metadata("uavcore", {"format": "uavcore.run/1", **meta})
+        self._bag.add_metadata("uavcore", {"format": "uavcore.run/1", **meta})
         self._bag.flush()
 
     def write_run(self, run: RunRecord) -> None:
