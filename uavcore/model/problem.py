@@ -36,6 +36,15 @@ class Problem:
         options: model options (default: the faithful benchmark cost).
         parallel: evaluate batches of 64 rows or more on all Numba threads (``numba.set_num_threads``
             limits them; with one thread the serial kernel is used). Results do not depend on it.
+        device: ``"cpu"`` (the Numba kernels) or ``"cuda"``: :meth:`evaluate` and
+            :meth:`breakdown` run on the GPU with ``numba.cuda`` (the same per-row code compiled
+            for the device; for large batches; up to 64 waypoints and 256 threats). ``decode``
+            and ``kernel_args`` stay on the CPU.
+
+    Raises:
+        InvalidOptionError: a bad ``n_waypoints`` or ``device``, or ``device="cuda"`` without
+            a usable GPU.
+        TypeError: ``instance`` is not an :class:`Instance`.
 
     Example:
         >>> import numpy as np, uavcore
@@ -46,13 +55,28 @@ class Problem:
     """
 
     def __init__(self, instance: Instance, n_waypoints: int, options: ModelOptions | None = None,
-                 *, parallel: bool = True) -> None:
+                 *, parallel: bool = True, device: str = "cpu") -> None:
         if not isinstance(instance, Instance):
             msg = f"instance must be a uavcore Instance, got {type(instance).__name__}"
             raise TypeError(msg)
         if isinstance(n_waypoints, bool) or not isinstance(n_waypoints, (int, np.integer)) or n_waypoints < 1:
             msg = f"n_waypoints must be a positive integer, got {n_waypoints!r}"
             raise InvalidOptionError(msg)
+        if device not in ("cpu", "cuda"):
+            msg = f"device must be 'cpu' or 'cuda', got {device!r}"
+            raise InvalidOptionError(msg)
+        if device == "cuda":
+            from uavcore.model import _cuda
+
+            if not _cuda.available():
+                msg = "device='cuda' needs a CUDA GPU (numba.cuda.is_available() is False); use device='cpu'"
+                raise InvalidOptionError(msg)
+            try:
+                _cuda.check_size(int(n_waypoints) + 2, instance.n_threats)
+            except ValueError as exc:
+                raise InvalidOptionError(str(exc)) from None
+        self.device = device
+        self._gpu: tuple | None = None
         self.instance = instance
         self.n_waypoints = int(n_waypoints)
         self.options = options if options is not None else FAITHFUL
@@ -102,6 +126,13 @@ class Problem:
 
     def _run(self, X: np.ndarray, terms: np.ndarray) -> np.ndarray:
         out = np.empty(X.shape[0])
+        if self.device == "cuda":
+            from uavcore.model import _cuda
+
+            if self._gpu is None:  # upload the terrain and the constants once
+                self._gpu = _cuda.prepare(*self.kernel_args)
+            _cuda.cost_batch(X, self._gpu, out, terms)
+            return out
         # numba.set_num_threads(1) (e.g. in the workers of a process pool) selects the serial
         # kernel: the parallel one would only add its scheduling overhead
         use_parallel = self.parallel and X.shape[0] >= _PARALLEL_MIN_BATCH and numba.get_num_threads() > 1
