@@ -13,7 +13,13 @@ import uavcore
 from uavcore.cli import main
 from uavcore.records import RecordWriter, RunRecord, read_runs
 from uavcore.records.replay import compare_paths, replay_plan
-from uavcore.stats import Results, improvement_table, summary_table, variable_dimension_table
+from uavcore.stats import (
+    Results,
+    improvement_table,
+    summary_table,
+    variable_dimension_by_method,
+    variable_dimension_table,
+)
 
 
 def _rec(opt: str, inst: int, dv: int, B: int, rep: int, f: float, ok: bool = True) -> RunRecord:
@@ -65,6 +71,9 @@ def test_improvement_and_variable_dimension(synthetic: Results) -> None:
     assert all(r[1] == 10 for r in per_inst.rows)
     only_a = variable_dimension_table(synthetic, 10, method="A")[0]
     assert {r[0]: r[2] for r in only_a.rows} == {5: 0, 10: 4}
+    bym = {r[0]: r for r in variable_dimension_by_method(synthetic, 10).rows}
+    assert bym["B"][1] == 4 and bym["B"][2] == pytest.approx(1 / 0.9 - 1) and bym["B"][3] == 0.0
+    assert (bym["B"][4], bym["B"][5]) == (0, 4)
 
 
 def test_score_cli_end_to_end_with_node_records(tmp_path: Path) -> None:

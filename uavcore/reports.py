@@ -32,6 +32,7 @@ from uavcore.stats.tables import (
     base_budget_of,
     improvement_table,
     summary_table,
+    variable_dimension_by_method,
     variable_dimension_table,
 )
 
@@ -74,6 +75,9 @@ def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[T
             per_dv, per_inst = variable_dimension_table(res, B, agg=agg)
             if per_dv.rows:
                 tables += [per_dv, per_inst]
+            by_method = variable_dimension_by_method(res, B, agg=agg)
+            if by_method.rows:
+                tables.append(by_method)
     return tables
 
 

@@ -24,11 +24,12 @@ from uavcore.stats.tables import (
     base_budget_of,
     improvement_table,
     summary_table,
+    variable_dimension_by_method,
     variable_dimension_table,
 )
 
 __all__ = [
     "FriedmanResult", "Results", "Table", "WilcoxonRow", "as_matrix", "base_budget_of", "friedman_ranks",
     "friedman_test", "holm", "improvement_table", "mean_relative_error", "rank_matrix", "relative_error",
-    "summary_table", "variable_dimension_table", "wilcoxon_vs_best", "wins",
+    "summary_table", "variable_dimension_by_method", "variable_dimension_table", "wilcoxon_vs_best", "wins",
 ]

@@ -8,7 +8,8 @@ builders turn them into :class:`Table` objects (rendered as Markdown, CSV or LaT
 * :func:`improvement_table` - mean improvement (%) of the final cost when the budget grows,
   per method and threat density;
 * :func:`variable_dimension_table` - which DV gives the best path per instance; relative
-  error and wins per DV (over the best of all methods, or for one method).
+  error and wins per DV (over the best of all methods, or for one method);
+  :func:`variable_dimension_by_method` - the same per method, one row each.
 
 ``B`` is the record's ``base_budget``; for records without one (e.g. node requests),
 ``budget / (3 DV)`` when it is a whole number, else the raw budget.
@@ -30,7 +31,8 @@ import numpy as np
 from uavcore.records import RunRecord, read_runs
 from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
 
-__all__ = ["Table", "Results", "summary_table", "improvement_table", "variable_dimension_table", "base_budget_of"]
+__all__ = ["Table", "Results", "summary_table", "improvement_table", "variable_dimension_table",
+           "variable_dimension_by_method", "base_budget_of"]
 
 
 def base_budget_of(run: RunRecord) -> int:
@@ -321,3 +323,28 @@ def variable_dimension_table(res: Results, B: int, method: str | None = None, ag
                      ["instance", "best DV", "best cost"] + [f"rel. err DV{d}" for d in dims], inst_rows,
                      name=name + "_inst")
     return per_dv, per_inst
+
+
+def variable_dimension_by_method(res: Results, B: int, agg: str = "mean") -> Table:
+    """Per method: at which DV its own best path was found, over the instances.
+
+    For each method, the instances with runs at every DV; per DV the mean relative error of the
+    method's cost at that DV to its best over all DVs, and the wins (ties all win).
+    """
+    dims = res.dims
+    cols = ["method", "instances"] + [f"rel. err DV{d}" for d in dims] + [f"wins DV{d}" for d in dims]
+    rows: list[list[Any]] = []
+    for m in res.optimizers:
+        F = []
+        for i in res.instances:
+            row = [res.value(m, i, d, B, agg) for d in dims]
+            if not any(math.isnan(v) for v in row):
+                F.append(row)
+        if not F:
+            continue
+        A = np.array(F)
+        mre, w = mean_relative_error(A), wins(A)
+        rows.append([m, len(F), *[float(v) for v in mre], *[int(v) for v in w]])
+    return Table(f"Variable dimension per method, B = {B}", cols, rows,
+                 ["Each method's cost at a DV relative to its own best over all DVs, per instance."],
+                 name=f"vd_by_method_B{B}")
