@@ -130,3 +130,13 @@ def test_study_optimizers_run_through_ioh(name, tmp_path):
     assert 0 < res.nfev <= 600
     meta = json.loads(next((tmp_path / name).glob("IOHprofiler_*.json")).read_text())
     assert meta["scenarios"][0]["runs"][0]["evals"] == res.nfev
+
+
+def test_parallel_workers_keep_fixed_ids(tmp_path):
+    # each worker process registers its own problems: ids must still be 5600 + index
+    results = run_ioh("RS", [5, 4], 3, 200, runs=1, root=tmp_path, folder_name="par", workers=2)
+    assert [r.nfev for r in results] == [200, 200]
+    for idx in (4, 5):
+        meta = json.loads((tmp_path / f"par_i{idx:02d}" / f"IOHprofiler_f{5600 + idx}_UAV56v1_{idx:02d}_DV3.json")
+                          .read_text())
+        assert meta["function_id"] == 5600 + idx
