@@ -97,15 +97,20 @@ def test_tiny_sweep_on_dask_local_cluster(tmp_path: Path) -> None:
         f"    spec = SweepSpec(optimizers=({a!r}, {b!r}), instances=(0, 1), dims=(5,), base_budgets=(20,),"
         " seeds=2, master_seed=7)\n"
         "    s = run_sweep(spec, sys.argv[1], backend='dask', workers=2, progress=False)\n"
-        "    print('RAN', s.ran, s.failed)\n")
+        "    print('RAN', s.ran, s.failed)\n"
+        "    from dask.distributed import LocalCluster\n"
+        "    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as c:\n"
+        "        s = run_sweep(spec, sys.argv[2], scheduler=c.scheduler_address, progress=False)\n"
+        "    print('SCHEDULER', s.ran, s.failed)\n")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run([sys.executable, str(script), str(tmp_path / "dask")], capture_output=True, text=True,
-                         timeout=180, env=env)
+    out = subprocess.run([sys.executable, str(script), str(tmp_path / "dask"), str(tmp_path / "sched")],
+                         capture_output=True, text=True, timeout=240, env=env)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "RAN 8 0" in out.stdout
-    got = {r.run_id: r for r in read_runs(tmp_path / "dask")}
+    assert "RAN 8 0" in out.stdout and "SCHEDULER 8 0" in out.stdout
     ref = {t.run_id: run_task(t, spec.master_seed) for t in spec.tasks()}
-    assert set(got) == set(ref) and all(got[k].same_result(ref[k]) for k in ref)
+    for d in ("dask", "sched"):  # LocalCluster and an existing scheduler's address
+        got = {r.run_id: r for r in read_runs(tmp_path / d)}
+        assert set(got) == set(ref) and all(got[k].same_result(ref[k]) for k in ref)
     assert len({r.config["task_pid"] for r in got.values()}) >= 1
 
 
