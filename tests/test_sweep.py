@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import uavcore
-from uavcore.bench.sweep import SweepSpec, SweepTask, run_sweep, run_task, task_seed
+from uavcore.bench.sweep import DaskNotAvailable, SweepSpec, SweepTask, run_sweep, run_task, task_seed
 from uavcore.errors import InvalidOptionError, UnknownOptimizerError
 from uavcore.records import read_runs
 
@@ -147,3 +147,14 @@ def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
 
     with Reader(out) as rd:
         assert sum(1 for c, _, _ in rd.messages() if c.topic == "/uavcore/run") == 24
+
+
+def test_missing_dask_gives_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "dask", None)
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(5,))
+    with pytest.raises(DaskNotAvailable, match=r"uav-planner\[dask\]"):
+        run_sweep(spec, tmp_path / "x", backend="dask", progress=False)
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(InvalidOptionError, match="backend"):
+        run_sweep(spec, tmp_path / "x", backend="ray", progress=False)

@@ -264,6 +264,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     if workers is not None and workers < 1:
         msg = f"workers must be >= 1, got {workers}"
         raise InvalidOptionError(msg)
+    if backend == "dask":
+        _dask()  # fail before touching the output folder when Dask is missing
     out = Path(out_dir)
     t0 = time.perf_counter()
     tasks = spec.tasks()
