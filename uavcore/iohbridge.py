@@ -20,7 +20,6 @@ ioh problems and loggers are not picklable: build them inside each worker (as he
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Sequence
