@@ -73,7 +73,8 @@ class ResultsTable:
             f"Median best cost over {len(self.seeds)} seeds ({', '.join(map(str, self.seeds))}) of every "
             f"registered optimizer on {len(self.instances)} suite instances; lower is better, a value >= 10000 (J_pen) means "
             "the best path still crosses a threat. \"beats RS\" counts the instances on which the median is "
-            "below uniform random search's median with the same budget. Regenerate with "
+            "below uniform random search's median with the same budget; \"wall s\" sums the runs' wall "
+            "times on the generating machine. Regenerate with "
             "`uav-bench results` (see docs/optimizers-ii.md).",
             "",
             "| " + " | ".join(head) + " |",
@@ -141,6 +142,7 @@ def run_results_table(instances: Sequence[int] = DEFAULT_INSTANCES, *, n_waypoin
     t0 = time.perf_counter()
     seed_pos = {s: k for k, s in enumerate(table.seeds)}
     if workers == 1:
+        _one((names[0], table.instances[0], table.n_waypoints, 10, 0))  # JIT warm-up / instance cache, untimed
         results = map(_one, tasks)
         pool = None
     else:

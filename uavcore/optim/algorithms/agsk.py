@@ -79,7 +79,8 @@ class AGSK(Optimizer):
             U = gsk_trial(rng, X, f, KF_POOL[pair], KR_POOL[pair], dj, lo, hi)
             fu = ev(U)
             better = fu < f
-            gain = np.where(better, f - fu, 0.0)
+            with np.errstate(invalid="ignore"):
+                gain = np.where(better, f - fu, 0.0)
             gain[~np.isfinite(gain)] = 0.0
             if ev.nfev >= self.adapt_start * max_nfes:
                 kw = update_kw(kw, pair, gain)

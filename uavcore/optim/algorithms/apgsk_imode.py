@@ -196,7 +196,8 @@ class APGSKIMODE(Optimizer):
         U = gsk_trial(rng, X, f, KF, KR_POOL[pair], float(dj), lo, hi, senior_split=(0.1, 0.1))
         fu = ev(U)
         better = fu < f
-        gain = np.where(better, f - fu, 0.0)
+        with np.errstate(invalid="ignore"):
+            gain = np.where(better, f - fu, 0.0)
         gain[~np.isfinite(gain)] = 0.0
         if ev.nfev >= 0.1 * max_nfes:
             kw = update_kw(kw, pair, gain)

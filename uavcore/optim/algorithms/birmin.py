@@ -203,10 +203,12 @@ class BIRMIN(Optimizer):
             return idx[groups].tolist()
         a1, b1 = diam[i_min], val[i_min]
         a2, b2 = diam[jj], val[jj]
-        slope = (b2 - b1) / (a2 - a1)
-        const = b1 - slope * a1
+        with np.errstate(invalid="ignore"):
+            slope = (b2 - b1) / (a2 - a1)
+            const = b1 - slope * a1
         vg = val[groups]
-        ca = groups[(vg <= slope * diam[groups] + const + 1e-8) & np.isfinite(vg)]
+        with np.errstate(invalid="ignore"):
+            ca = groups[(vg <= slope * diam[groups] + const + 1e-8) & np.isfinite(vg)]
         if ca.size == 0:
             ca = nonempty[np.isfinite(val[nonempty])]
         h = hull_points(diam[ca], val[ca])

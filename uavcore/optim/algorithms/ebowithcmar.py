@@ -108,7 +108,7 @@ class _CMAR:
                repair_mean: object) -> None:
         n, mu = self.n, self.mu
         w = f_sorted[:mu].copy()
-        if not (np.sum(w) <= 1e25):
+        if not (0.0 < np.sum(w) <= 1e25):  # reference: > 1e25 (or inf); also guard 0 / negative sums
             w = np.full(mu, 1.0 / mu)
         w = (w / w.sum())[::-1]
         xold = self.mean
