@@ -150,7 +150,7 @@ def test_update_kw_floors_shares() -> None:
     kw = np.array([0.85, 0.05, 0.05, 0.05])
     new = update_kw(kw, np.array([0, 1, 1, 2]), np.array([0.0, 5.0, 5.0, 0.0]))
     assert np.isclose(new.sum(), 1.0) and new[1] > kw[1]
-    assert np.array_equal(update_kw(kw, np.array([0, 1]), np.zeros(2)), kw)
+    assert np.allclose(update_kw(kw, np.array([0, 1]), np.zeros(2)), 0.95 * kw + 0.05 * 0.25)
 
 
 def test_mirror_reflects_into_the_box() -> None:
@@ -168,3 +168,14 @@ def test_uav_dv5_same_seed_same_result_and_beats_rs(name: str) -> None:
     assert a.f == b.f and np.array_equal(a.x, b.x)
     rs = np.median([minimize(prob, "RS", budget=6000, seed=s).f for s in range(3)])
     assert a.f < rs
+
+
+def test_senior_partner_groups_use_matlab_rounding() -> None:
+    from uavcore.optim.algorithms._gsk import senior_partners
+
+    rng = np.random.default_rng(0)
+    f = np.arange(30.0)[::-1].copy()  # rank r is index 29 - r
+    R1, R2, R3 = senior_partners(rng, np.tile(f, 1), 0.05, 0.05)
+    rank = 29 - np.concatenate([R1, R2, R3]).reshape(3, -1)
+    # n = 30: top round(1.5) = 2 ranks, middle up to round(28.5) = 29, bottom 1 rank
+    assert set(rank[0]) <= {0, 1} and set(rank[1]) <= set(range(2, 29)) and set(rank[2]) == {29}

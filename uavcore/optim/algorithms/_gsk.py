@@ -43,16 +43,16 @@ def junior_partners(rng: np.random.Generator, f: np.ndarray) -> tuple[np.ndarray
 
 def senior_partners(rng: np.random.Generator, f: np.ndarray, p_top: float, p_bottom: float
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Senior-phase partners: ``R1`` from the best ``round(p_top·NP)``, ``R2`` from the
-    middle, ``R3`` from the worst ``round(p_bottom·NP)`` (each group at least 1)."""
+    """Senior-phase partners: ``R1`` from the best ``round(p_top·NP)`` ranks, ``R2`` from the
+    ranks up to ``round((1 - p_bottom)·NP)``, ``R3`` from the rest (each group at least 1)."""
     n = f.size
     order = np.argsort(f, kind="stable")
-    nt = max(int(round(p_top * n)), 1)
-    nb = max(int(round(p_bottom * n)), 1)
-    nm = max(n - nt - nb, 1)
+    # group boundaries with MATLAB rounding (halves away from zero), as in the reference
+    nt = min(max(int(np.floor(p_top * n + 0.5)), 1), n - 2)
+    mid_end = min(max(int(np.floor((1.0 - p_bottom) * n + 0.5)), nt + 1), n - 1)
     R1 = order[rng.integers(0, nt, n)]
-    R2 = order[np.minimum(nt + rng.integers(0, nm, n), n - 1)]
-    R3 = order[n - nb + rng.integers(0, nb, n)]
+    R2 = order[nt + rng.integers(0, mid_end - nt, n)]
+    R3 = order[mid_end + rng.integers(0, n - mid_end, n)]
     return R1, R2, R3
 
 
@@ -99,15 +99,16 @@ def draw_pairs(rng: np.random.Generator, kw: np.ndarray, n: int) -> np.ndarray:
 def update_kw(kw: np.ndarray, pair: np.ndarray, gain: np.ndarray) -> np.ndarray:
     """``KW = 0.95·KW + 0.05·Imp`` (normalised), with ``Imp`` each pair's share of the
     total improvement, all but the largest floored at 0.05 and the largest getting the
-    rest. Unchanged when nothing improved."""
+    rest; equal shares when nothing improved (as the reference)."""
     imp = np.array([gain[pair == k].sum() for k in range(kw.size)])
     tot = imp.sum()
     if not (tot > 0):
-        return kw
-    imp = imp / tot
-    top = int(np.argmax(imp))
-    imp = np.maximum(imp, 0.05)
-    imp[top] = 0.0
-    imp[top] = 1.0 - imp.sum()
+        imp = np.full(kw.size, 1.0 / kw.size)  # the reference's equal shares
+    else:
+        imp = imp / tot
+        top = int(kw.size - 1 - np.argmax(imp[::-1]))  # MATLAB's stable sort: the last maximum
+        imp = np.maximum(imp, 0.05)
+        imp[top] = 0.0
+        imp[top] = 1.0 - imp.sum()
     kw = 0.95 * kw + 0.05 * imp
     return kw / kw.sum()
