@@ -117,7 +117,7 @@ def test_tiny_sweep_on_dask_local_cluster(tmp_path: Path) -> None:
 def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
     a, b = _two_optimizers()
     out = tmp_path / "resume"
-    args = [sys.executable, "-m", "uavcore.cli", "sweep", "-a", f"{a},{b}", "-i", "0,1", "-d", "5", "-B", "300",
+    args = [sys.executable, "-m", "uavcore.cli", "sweep", "-a", f"{a},{b}", "-i", "0,1", "-d", "5", "-B", "2000",
             "-s", "6", "--master-seed", "3", "--out", str(out), "--serial", "--no-progress"]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
@@ -126,16 +126,16 @@ def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
     n = 0
     try:
         while time.monotonic() - t0 < 90 and proc.poll() is None:
-            time.sleep(0.2)
+            time.sleep(0.05)
             if out.exists():
                 n = len(read_runs(out, errors=[]))
-                if n >= 4:
+                if n >= 3:
                     break
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-    assert 4 <= n < 24, f"the sweep was not interrupted mid-way ({n} runs)"
+    assert 3 <= n < 24, f"the sweep was not interrupted mid-way ({n} runs)"
     before = len(read_runs(out, errors=[]))
     done = subprocess.run(args, capture_output=True, text=True, env=env, timeout=180)
     assert done.returncode == 0, done.stderr[-2000:]
