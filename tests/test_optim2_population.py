@@ -91,7 +91,7 @@ def test_agsk_population_rules() -> None:
 def test_population_sizes_of_the_hybrids() -> None:
     p = Recorder(dim=15)
     minimize(p, "APGSK-IMODE", budget=2000, seed=0)
-    assert [len(b) for b in p.batches[:2]] == [450 - 112, 112]  # NP = 30 D split 3/4 : 1/4
+    assert [len(b) for b in p.batches[:2]] == [337, 113]  # NP = 30 D = 450: MATLAB rows 1:337.5 and the rest
     q = Recorder(dim=15)
     minimize(q, "EBOwithCMAR", budget=2000, seed=0)
     assert len(q.batches[0]) == 18 * 15 + 4 + int(np.floor(3 * np.log(15)))
@@ -113,10 +113,11 @@ def test_han_boun_methods_and_upper_bug() -> None:
     P = np.array([[0.5, 0.5]])
     V = np.array([[1.5, -0.25]])
     assert np.allclose(han_boun(rng, V, P, lo, hi, 1), [[0.75, 0.25]])
-    assert np.allclose(han_boun(rng, V, P, lo, hi, 2), [[0.5, 0.25]])
-    assert np.allclose(han_boun(rng, V, P, lo, hi, 2, upper_bug=True), [[0.0, 0.25]])
-    R = han_boun(rng, np.array([[2.0, 0.3]]), P, lo, hi, 3)
-    assert 0 <= R[0, 0] <= 1 and R[0, 1] == 0.3
+    # method 2 reflects the parent at the violated bound and clips: here it lands on the bound
+    assert np.allclose(han_boun(rng, V, P, lo, hi, 2), [[1.0, 0.0]])
+    assert np.allclose(han_boun(rng, V, P, lo, hi, 2, upper_bug=True), [[0.0, 0.0]])
+    R = han_boun(rng, np.array([[2.0, 0.3, -1.0]]), np.full((1, 3), 0.5), np.zeros(3), np.ones(3), 3)
+    assert 0 <= R[0, 0] <= 1 and R[0, 1] == 0.3 and R[0, 2] == R[0, 0]  # one draw per call
     with pytest.raises(ValueError, match="method"):
         han_boun(rng, V, P, lo, hi, 4)
 
@@ -128,8 +129,8 @@ def test_exponential_crossover_takes_a_cyclic_run_from_the_mutant() -> None:
     U = exponential_crossover(rng, X, V, np.full(200, 0.6))
     assert np.all(U.sum(axis=1) >= 1)
     for row in U:
-        runs = np.flatnonzero(np.diff(np.concatenate([row, row[:1]])) != 0)
-        assert len(runs) in (0, 2)  # one cyclic block of ones
+        runs = np.flatnonzero(np.diff(np.concatenate([[0.0], row, [0.0]])) != 0)
+        assert len(runs) == 2  # one contiguous block of ones, not wrapping around (IMODE)
     assert np.all(exponential_crossover(rng, X, V, np.zeros(200)).sum(axis=1) == 1)
 
 

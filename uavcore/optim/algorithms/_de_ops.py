@@ -17,10 +17,11 @@ def han_boun(rng: np.random.Generator, V: np.ndarray, parents: np.ndarray, lower
         V: mutants; parents: their parents (method 1).
         lower, upper: the bounds the reference passes (true bounds, or ±100 with the
             ``cec_box`` bug of the wrappers).
-        method: 1 midpoint with the parent, 2 reflection clipped into the box, 3 uniform
-            reset; ``None`` draws one of the three per call, as IMODE does.
-        upper_bug: reproduce the reference's method-2 upper branch ``2·x_L - x`` (which
-            sends every upper violation to the lower bound) instead of ``2·x_U - x``.
+        method: 1 midpoint with the parent, 2 the parent reflected at the violated bound
+            and clipped into the box (``2·x_L - parent``), 3 reset to ``x_L + u·(x_U - x_L)``
+            with one ``u`` per call; ``None`` draws one of the three per call, as IMODE does.
+        upper_bug: reproduce the reference's method-2 upper branch ``2·x_L - parent`` (which
+            sends every upper violation to the lower bound) instead of ``2·x_U - parent``.
     """
     if method is None:
         method = int(rng.integers(1, 4))
@@ -33,11 +34,13 @@ def han_boun(rng: np.random.Generator, V: np.ndarray, parents: np.ndarray, lower
         V[below] = ((parents + lo) / 2.0)[below]
         V[above] = ((parents + hi) / 2.0)[above]
     elif method == 2:
-        V[below] = np.minimum(hi, np.maximum(lo, 2.0 * lo - V))[below]
-        refl = (2.0 * lo - V) if upper_bug else (2.0 * hi - V)
+        Pb = np.broadcast_to(parents, V.shape)
+        V[below] = np.minimum(hi, np.maximum(lo, 2.0 * lo - Pb))[below]
+        refl = (2.0 * lo - Pb) if upper_bug else (2.0 * hi - Pb)
         V[above] = np.maximum(lo, np.minimum(hi, refl))[above]
     elif method == 3:
-        R = lo + rng.random(V.shape) * (hi - lo)
+        u = rng.random()  # one scalar for the whole call, as the reference's ``rand``
+        R = lo + u * (hi - lo)
         out = below | above
         V[out] = R[out]
     else:
@@ -47,14 +50,15 @@ def han_boun(rng: np.random.Generator, V: np.ndarray, parents: np.ndarray, lower
 
 
 def exponential_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray) -> np.ndarray:
-    """Exponential crossover: from a random start, copy consecutive (cyclic) coordinates
-    of ``V`` while ``U < CR`` (at least one), the rest from ``X``."""
+    """IMODE's exponential crossover: from a random start ``l``, copy ``V[l..m]`` where the
+    run grows while ``U < CR`` and ``m < D`` (not cyclic: it stops at the last coordinate),
+    the rest from ``X``."""
     n, d = X.shape
     cont = rng.random((n, d - 1)) < np.asarray(CR, dtype=np.float64)[:, None]
     length = 1 + np.cumprod(cont, axis=1).sum(axis=1) if d > 1 else np.ones(n, dtype=np.int64)
     start = rng.integers(0, d, n)
-    pos = (np.arange(d)[None, :] - start[:, None]) % d
-    mask = pos < length[:, None]
+    pos = np.arange(d)[None, :] - start[:, None]
+    mask = (pos >= 0) & (pos < length[:, None])
     return np.where(mask, V, X)
 
 

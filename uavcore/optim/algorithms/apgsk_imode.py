@@ -2,17 +2,19 @@
 
 Follows Kůdela's ``alg_APGSK_IMODE.m`` for behaviour:
 
-* ``NP = 30·D`` split into IMODE (``PS1 = NP - floor(NP/4)``, min 4) and APGSK
-  (``PS2 = floor(NP/4)``, min 12), each with linear population-size reduction;
+* ``NP = 30·D`` split into IMODE (``PS1 = floor(3·NP/4)``, min 4: the rows the reference's
+  ``1:NP - NP/4`` selects) and APGSK (the rest, min 12), each with linear population-size
+  reduction;
 * cycles of ``CS = 50`` generations: both run for CS generations, then the one with the
-  better best (``P = clip(1 - q/Σq, 0.1, 0.9)``) runs alone for CS more; then they share
-  (IMODE better: its best overwrites APGSK's last row; otherwise APGSK's row 1 goes into
-  IMODE's worst if it lies inside the box) and the cycle restarts;
+  better best runs alone for CS - 1 more (a tie: each w.p. 0.5); then they share (IMODE
+  better: its best overwrites APGSK's last row, which is then sorted; otherwise APGSK's
+  row 1 goes into IMODE's worst if it lies inside the box) and the cycle restarts at 1;
 * IMODE: success-history memory (``H = 15·D``, 0.5; an unsuccessful generation writes
   0.2/0.2 without advancing), CRs sorted and given to the fitness-sorted population,
   three operators (current-to-φbest/1 with archive, φ = 25 %; the same without archive;
   ``F·x_r1 + F·(x_φ - x_r3)`` with φ = 50 %) with adaptive probabilities, binomial
-  crossover w.p. 0.3 else exponential, ``han_boun`` bound handling, strict selection;
+  crossover w.p. 0.3 else (non-cyclic) exponential, ``han_boun`` bound handling (method
+  drawn per call), strict selection, archive 1.4·PS1 (PS1 after a reduction);
 * APGSK: AGSK's (KF, KR) pairs and KW adaptation, one junior-dimension count per
   generation (``round(D(1-t)^0.5)`` if ``U > t`` else ``round(D(1-t)^2)``), senior split
   10/80/10, midpoint repair with the true bounds.
@@ -77,7 +79,7 @@ class APGSKIMODE(Optimizer):
         pop_factor: ``NP = pop_factor·D`` (30).
         cycle: generations per phase ``CS`` (50).
         memory_factor: IMODE memory size ``H = memory_factor·D`` (15).
-        archive_rate: IMODE archive capacity / PS1 (2.6).
+        archive_rate: initial IMODE archive capacity / PS1 (1.4; PS1 after the first reduction).
         faithful_bugs: ``False`` (true bounds, default), ``True`` (all of :data:`BUGS`) or a
             tuple of bug names.
     """
@@ -85,7 +87,7 @@ class APGSKIMODE(Optimizer):
     pop_factor: int = 30
     cycle: int = 50
     memory_factor: int = 15
-    archive_rate: float = 2.6
+    archive_rate: float = 1.4
     faithful_bugs: bool | tuple[str, ...] = False
 
     def _validate(self) -> None:
@@ -101,8 +103,8 @@ class APGSKIMODE(Optimizer):
         blo = np.full(D, -100.0) if "cec_box" in bugs else lo
         bhi = np.full(D, 100.0) if "cec_box" in bugs else hi
         NP = self.pop_factor * D
-        ps2 = max(NP // 4, 12)
-        ps1 = max(NP - NP // 4, 4)
+        ps1 = max(int(np.floor(0.75 * NP)), 4)  # MATLAB rows 1:NP-NP/4 of the initial population
+        ps2 = max(NP - ps1, 12)
         max_nfes = ev.budget
         X1 = uniform_population(rng, ps1, lo, hi)
         X2 = uniform_population(rng, ps2, lo, hi)
@@ -112,31 +114,34 @@ class APGSKIMODE(Optimizer):
         im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5),
                     Archive(D, round(self.archive_rate * ps1)), np.full(3, 1.0 / 3.0), ps1)
         kw = KW_INIT.copy()
-        cy = 0
-        runners = (True, True)
+        cy, better = 0, -1
+        probs = (1.0, 1.0)
         nit = 1
         while not ev.done:
             cy += 1
             if cy == self.cycle + 1:
-                imode_better = float(np.min(im.f)) <= float(np.min(f2))
-                runners = (imode_better, not imode_better)
-            if runners[0]:
-                self._imode_step(rng, im, ev, lo, hi, blo, bhi, bugs, max_nfes)
-            if runners[1] and not ev.done:
-                X2, f2, kw = self._apgsk_step(rng, X2, f2, kw, ev, lo, hi, bugs, max_nfes, ps2)
-            if cy == 2 * self.cycle:
-                if runners[0]:
+                q1, q2 = float(np.min(im.f)), float(np.min(f2))
+                better = 0 if q1 < q2 else (1 if q2 < q1 else -1)
+                probs = (1.0, 0.0) if better == 0 else ((0.0, 1.0) if better == 1 else (0.5, 0.5))
+            elif cy == 2 * self.cycle:
+                if better == 0:
                     X2[-1] = im.X[0]
                     f2[-1] = im.f[0]
-                else:
+                    o = np.argsort(f2, kind="stable")
+                    X2, f2 = X2[o], f2[o]
+                elif better == 1:
                     j = 0 if "share_row1" in bugs else int(np.argmin(f2))
-                    if np.all(X2[j] >= blo) and np.all(X2[j] <= bhi):
+                    inside = (np.all(X2[j] > blo) and np.all(X2[j] < bhi)) if "cec_box" in bugs else True
+                    if inside:
                         im.X[-1] = X2[j]
                         im.f[-1] = f2[j]
                         o = np.argsort(im.f, kind="stable")
                         im.X, im.f = im.X[o], im.f[o]
-                cy = 0
-                runners = (True, True)
+                cy, probs, better = 1, (1.0, 1.0), -1
+            if rng.random() <= probs[0]:
+                self._imode_step(rng, im, ev, lo, hi, blo, bhi, bugs, max_nfes)
+            if not ev.done and rng.random() < probs[1]:
+                X2, f2, kw = self._apgsk_step(rng, X2, f2, kw, ev, lo, hi, bugs, max_nfes, ps2)
             nit += 1
         return nit
 
@@ -152,8 +157,8 @@ class APGSKIMODE(Optimizer):
         PA = np.vstack([X, im.arch.X]) if use_arch else X
         R = distinct_indices(rng, n, (n, PA.shape[0], n))
         r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
-        phi25 = rng.integers(0, max(int(round(0.25 * n)), 1), n)
-        phi50 = rng.integers(0, max(int(round(0.5 * n)), 1), n)
+        phi25 = rng.integers(0, max(int(np.floor(0.25 * n + 0.5)), 1), n)
+        phi50 = rng.integers(0, max(int(np.floor(0.5 * n + 0.5)), 2), n)
         Fc = F[:, None]
         V = np.empty_like(X)
         m = ops == 0
@@ -180,7 +185,7 @@ class APGSKIMODE(Optimizer):
         o = np.argsort(f, kind="stable")[: min(plan, n)]
         im.X, im.f = X[o], f[o]
         if len(o) < n:
-            im.arch.resize(round(self.archive_rate * len(o)), rng)
+            im.arch.resize(len(o), rng)  # the reference sets archive.NP = PS1 after a reduction
 
     def _apgsk_step(self, rng: np.random.Generator, X: np.ndarray, f: np.ndarray, kw: np.ndarray, ev: Evaluator,
                     lo: np.ndarray, hi: np.ndarray, bugs: frozenset[str], max_nfes: int,
@@ -190,9 +195,8 @@ class APGSKIMODE(Optimizer):
         dj = round(D * (1.0 - t) ** 0.5) if rng.random() > t else round(D * (1.0 - t) ** 2)
         pair = draw_pairs(rng, kw, n)
         KF = KF_POOL[pair].copy()
-        if "kf_minus" in bugs and ev.nfev >= 0.1 * max_nfes:
-            keep = (rng.random(n) >= 0.1) & (ev.nfev > 0.5 * max_nfes)
-            KF[~keep] = -0.1
+        if "kf_minus" in bugs and ev.nfev >= 0.1 * max_nfes and not (rng.random() >= 0.1 and ev.nfev > 0.5 * max_nfes):
+            KF[:] = -0.1  # one draw per generation, as the reference's KF_poool branch
         U = gsk_trial(rng, X, f, KF, KR_POOL[pair], float(dj), lo, hi, senior_split=(0.1, 0.1))
         fu = ev(U)
         better = fu < f
