@@ -18,8 +18,10 @@ __all__ = ["Problem", "TERM_NAMES"]
 TERM_NAMES = ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")
 """Names of the four (unweighted) cost terms returned by :meth:`Problem.breakdown`."""
 
-# Below this batch size the serial kernel is used: thread start-up costs more than it saves.
-_PARALLEL_MIN_BATCH = 64
+# Below this batch size the serial kernel is used. Measured on the 2-core dev machine
+# (OpenMP layer): 100-200 rows ran 70x *slower* in parallel (thread hand-off dominates
+# and collapses when a core is busy), 500 rows 0.9-2x, 1000 rows 1.5-1.9x faster.
+_PARALLEL_MIN_BATCH = 1000
 
 
 class Problem:
@@ -34,7 +36,7 @@ class Problem:
         instance: the terrain, threats and endpoints.
         n_waypoints: number of free waypoints n (the study's DV: 5, 10, 15, 20).
         options: model options (default: the faithful benchmark cost).
-        parallel: evaluate batches of 64 rows or more on all Numba threads (``numba.set_num_threads``
+        parallel: evaluate batches of 1000 rows or more on all Numba threads (``numba.set_num_threads``
             limits them; with one thread the serial kernel is used). Results do not depend on it.
         device: ``"cpu"`` (the Numba kernels) or ``"cuda"``: :meth:`evaluate` and
             :meth:`breakdown` run on the GPU with ``numba.cuda`` (the same per-row code compiled

@@ -52,15 +52,23 @@ class Registry(Mapping[str, OptimizerInfo]):
         self._items: dict[str, OptimizerInfo] = {}
         self._package = package
         self._loaded = package is None
+        self._errors: list[str] = []
 
     def _load(self) -> None:
-        if self._loaded:
-            return
-        self._loaded = True
-        pkg = importlib.import_module(self._package)  # type: ignore[arg-type]
-        for mod in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
-            if not mod.name.startswith("_"):
-                importlib.import_module(f"{self._package}.{mod.name}")
+        if not self._loaded:
+            self._loaded = True
+            pkg = importlib.import_module(self._package)  # type: ignore[arg-type]
+            for mod in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
+                if mod.name.startswith("_"):
+                    continue
+                try:
+                    importlib.import_module(f"{self._package}.{mod.name}")
+                except Exception as exc:  # noqa: BLE001 - reported below, every time
+                    self._errors.append(f"{self._package}.{mod.name}: {type(exc).__name__}: {exc}")
+        if self._errors:
+            # never serve a silently partial registry
+            msg = "optimizer module(s) failed to import: " + "; ".join(self._errors)
+            raise ImportError(msg)
 
     def add(self, info: OptimizerInfo) -> None:
         """Register ``info``; a second optimizer under the same name is an error."""
