@@ -180,3 +180,27 @@ def test_senior_partner_groups_use_matlab_rounding() -> None:
     rank = 29 - np.concatenate([R1, R2, R3]).reshape(3, -1)
     # n = 30: top round(1.5) = 2 ranks, middle up to round(28.5) = 29, bottom 1 rank
     assert set(rank[0]) <= {0, 1} and set(rank[1]) <= set(range(2, 29)) and set(rank[2]) == {29}
+
+
+def test_kudela_zrcad_leaves_the_box_on_a_zero_bound() -> None:
+    from uavcore.optim.algorithms.ea4eig import zrcad_kudela
+
+    lo, hi = np.array([0.0, -1.0]), np.array([4.0, 1.0])
+    Y = zrcad_kudela(np.array([[-0.5, 1.2]]), lo, hi)
+    assert -1.0 <= Y[0, 0] < 0.0  # the 0 lower bound is treated as -1: outside the box
+    assert np.allclose(mirror(np.array([[-0.5, 1.2]]), lo, hi), [[0.5, 0.8]])
+
+
+def test_ea4eig_zrcad_flag_evaluates_outside_a_zero_bounded_box() -> None:
+    seen: list[np.ndarray] = []
+
+    def fun(X: np.ndarray) -> np.ndarray:
+        seen.append(X.copy())
+        return np.sum((X - 0.05) ** 2, axis=1)
+
+    prob = FunctionProblem(fun, np.zeros(4), np.full(4, 3.0))
+    minimize(prob, "EA4eig", budget=6000, seed=0)
+    assert np.vstack(seen).min() >= 0.0
+    seen.clear()
+    minimize(prob, "EA4eig", budget=6000, seed=0, faithful_bugs=("zrcad_modulo",))
+    assert np.vstack(seen).min() < 0.0

@@ -9,7 +9,7 @@ Follows Kůdela's ``alg_EA4eig.m`` (his modified copy) for behaviour:
 * eigen crossover w.p. 0.4 per generation (CoBiDE, IDE, jSO): binomial crossover in the
   eigenbasis of the covariance of the best 50 % of P, with CoBiDE's per-individual CR;
 * CoBiDE: DE/rand/1/bin, F ~ Cauchy(0.65 or 1, 0.1), CR ~ Cauchy(0.1 or 0.95, 0.1),
-  regenerated only for individuals that failed; mirror repair (Kůdela's modulo
+  regenerated only for individuals that failed; mirror repair (``zrcad``
   ``zrcad``) of mutant and trial; ties replace;
 * IDE: rank-dependent F and CR, superior set of ratio ``0.1 + 0.9·10^(5(g/gmax - 1))``,
   perturbation of r3 with probability ``0.1·ps``, two stages (switch when the success rate
@@ -26,7 +26,9 @@ Follows Kůdela's ``alg_EA4eig.m`` (his modified copy) for behaviour:
 The original's CMA-triggered termination (``PopFit(1) <= 1e-6 or cond(C) > 1e14``) is
 disabled as in the study's copy; ``early_stop=True`` enables it. Reference bug flag
 (``faithful_bugs``): ``"jso_eig_unbounded"`` - the jSO eigen-crossover branch applies no
-bound handling (the default repairs it with the midpoint rule, like the binomial branch).
+bound handling (the default mirrors it, like the binomial branch); ``"zrcad_modulo"`` -
+Kůdela's modulo rewrite of ``zrcad``, which on a box with a 0 bound returns points outside
+(the default is the original repeated reflection).
 """
 
 from __future__ import annotations
@@ -47,31 +49,83 @@ from uavcore.optim.common import (
     distinct_indices,
     draw_r1r2,
     lpsr_linear,
-    midpoint_repair,
-    pbest_indices,
     sample_cauchy_f,
     uniform_population,
 )
 from uavcore.optim.registry import register
 
-__all__ = ["EA4eig", "BUGS", "mirror"]
+__all__ = ["EA4eig", "BUGS", "mirror", "zrcad_kudela"]
 
 BUGS: dict[str, str] = {
     "jso_eig_unbounded": "the jSO eigen-crossover branch applies no bound handling",
+    "zrcad_modulo": "Kůdela's modulo zrcad (a 0 bound becomes -1 / 1 while reflecting: values outside the box)",
 }
 
 
 def mirror(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Repeated reflection into the box (Kůdela's modulo form of ``zrcad``)."""
+    """Repeated reflection into the box (the original ``zrcad``, computed in closed form)."""
     w = upper - lower
     t = np.mod(X - lower, 2.0 * w)
     return lower + np.where(t <= w, t, 2.0 * w - t)
 
 
+def _bin_one(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray) -> np.ndarray:
+    """EA4eig's binomial crossover: take ``V`` where ``U < CR``; only a row where nothing was
+    taken gets one random coordinate from ``V`` (no forced ``jrand`` otherwise)."""
+    n, d = X.shape
+    mask = rng.random((n, d)) < np.asarray(CR, dtype=np.float64)[:, None]
+    none = ~mask.any(axis=1)
+    if none.any():
+        mask[np.flatnonzero(none), rng.integers(0, d, int(none.sum()))] = True
+    return np.where(mask, V, X)
+
+
 def _eig_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray,
                    B: np.ndarray) -> np.ndarray:
-    """Binomial crossover in the eigenbasis ``B`` (columns): ``u = B · bin(B^T x, B^T v)``."""
-    return binomial_crossover(rng, X @ B, V @ B, CR) @ B.T
+    """Crossover in the eigenbasis ``B`` (columns): ``u = B · bin(B^T x, B^T v)``."""
+    return _bin_one(rng, X @ B, V @ B, CR) @ B.T
+
+
+def _normal_in(rng: np.random.Generator, mu: np.ndarray, sd: float, ok) -> np.ndarray:  # noqa: ANN001
+    """``N(mu, sd)`` draws, each redrawn until ``ok(value)`` (IDE's Fo and CR)."""
+    v = mu + sd * rng.standard_normal(mu.size)
+    for _ in range(10_000):
+        bad = ~ok(v)
+        if not bad.any():
+            break
+        v[bad] = mu[bad] + sd * rng.standard_normal(int(bad.sum()))
+    return v
+
+
+def zrcad_kudela(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Kůdela's modulo ``zrcad`` (the ``zrcad_modulo`` bug): a coordinate above ``b`` first
+    becomes ``mod(y, 1.5 b) + 1.5 b`` (below ``a``: ``mod(y, 1.5 a) + 1.5 a``), then it is
+    reflected repeatedly at bounds in which a zero bound is replaced by ``-1`` (lower) or
+    ``1`` (upper), so on a box with a 0 bound (the UAV r) it can return values outside."""
+    Y = np.array(X, dtype=np.float64, copy=True)
+    a = np.broadcast_to(lower, Y.shape)
+    b = np.broadcast_to(upper, Y.shape)
+    a2 = np.where(a == 0, -1.0, a)
+    b2 = np.where(b == 0, 1.0, b)
+    hi, lo = Y > b, Y < a
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mb = np.where(b != 0, np.mod(Y, 1.5 * b) + 1.5 * b, Y)
+        ma = np.where(a != 0, np.mod(Y, 1.5 * a) + 1.5 * a, Y)
+    Y[hi] = mb[hi]
+    Y[lo] = ma[lo]
+    touched = hi | lo
+    for _ in range(1000):
+        up = touched & (Y > b2)
+        dn = touched & (Y < a2)
+        if not (up.any() or dn.any()):
+            break
+        Y[up] = (2 * b2 - Y)[up]
+        Y[dn] = (2 * a2 - Y)[dn]
+    return Y
+
+
+def _zrcad(X: np.ndarray, lower: np.ndarray, upper: np.ndarray, bugs: frozenset[str]) -> np.ndarray:
+    return zrcad_kudela(X, lower, upper) if "zrcad_modulo" in bugs else mirror(X, lower, upper)
 
 
 def _cauchy_pos(rng: np.random.Generator, loc: np.ndarray, scale: float) -> np.ndarray:
@@ -135,7 +189,7 @@ class EA4eig(Optimizer):
         # IDE state
         gmax = max(round(max_nfes / n_max), 1)
         g_ide = 0
-        gt = gmax / 2.0
+        gt = gmax // 2
         low_sr = 0
         T = max(gmax / 10.0, 1.0)
         # CMA-ES state
@@ -169,50 +223,58 @@ class EA4eig(Optimizer):
             n_succ = 0
             if k == 0:  # CoBiDE
                 R = distinct_indices(rng, N, (N, N, N))
-                V = mirror(P[R[:, 0]] + CBF[:, None] * (P[R[:, 1]] - P[R[:, 2]]), lo, hi)
-                U = _eig_crossover(rng, P, V, CBCR, B) if eig else binomial_crossover(rng, P, V, CBCR)
-                U = mirror(U, lo, hi)
+                V = _zrcad(P[R[:, 0]] + CBF[:, None] * (P[R[:, 1]] - P[R[:, 2]]), lo, hi, bugs)
+                U = _eig_crossover(rng, P, V, CBCR, B) if eig else _bin_one(rng, P, V, CBCR)
+                U = _zrcad(U, lo, hi, bugs)
                 fU = ev(U)
                 ok = fU <= fP
                 n_succ = int(ok.sum())
                 P[ok], fP[ok] = U[ok], fU[ok]
                 if (~ok).any():
                     CBF[~ok], CBCR[~ok] = cobide_params(int((~ok).sum()))
-            elif k == 1:  # IDE
-                g_ide += 1
+            elif k == 1:  # IDE (on the sorted population; CoBiDE's parameters follow the sort)
+                o_ = np.argsort(fP, kind="stable")
+                P, fP, CBF, CBCR = P[o_], fP[o_], CBF[o_], CBCR[o_]
                 ps = 0.1 + 0.9 * 10.0 ** (5.0 * (g_ide / gmax - 1.0))
                 pd = 0.1 * ps
-                rank = np.empty(N, dtype=np.int64)
-                rank[order] = np.arange(N)
-                n_sup = min(max(int(round(ps * N)), 1), N)
-                stage2 = g_ide > gt
-                base = np.arange(N)
-                if stage2:
-                    rnd = rng.integers(0, N, N)
-                    base = np.where(rng.random(N) < 0.5, base, rnd)
-                R = distinct_indices(rng, N, (N, N, N))
-                r1 = np.where(rank[base] >= n_sup, order[rng.integers(0, n_sup, N)], R[:, 0])
-                Xr3 = P[R[:, 2]].copy()
+                high = int(np.floor(ps * N))  # superior: ranks 1..high (1-based)
+                R = distinct_indices(rng, N, (N, N, N, N))  # o, r1, r2, r3: distinct, != i
+                rows = np.arange(N)
+                o = R[:, 0] if g_ide > gt else rows
+                r1 = R[:, 1].copy()
+                inferior = (o + 1 > high) & (r1 + 1 > high)
+                if inferior.any():  # a superior r1 (the reference indexes 1..|candidates|)
+                    n_cand = max(high - 1, 0)
+                    r1[inferior] = rng.integers(0, n_cand, int(inferior.sum())) if n_cand > 0 else 0
+                Xr3 = P[R[:, 3]].copy()
                 pert = rng.random((N, D)) < pd
                 Xr3[pert] = (lo + rng.random((N, D)) * (hi - lo))[pert]
-                Fo = np.clip(rank[base] / N + 0.1 * rng.standard_normal(N), 1e-8, 1.0)[:, None]
-                CRi = np.clip(rank / N + 0.1 * rng.standard_normal(N), 0.0, 1.0)
-                V = P[base] + Fo * (P[r1] - P[base]) + Fo * (P[R[:, 1]] - Xr3)
+                Fo = _normal_in(rng, (o + 1) / N, 0.1, lambda v: (v > 0) & (v <= 1))[:, None]
+                base = P[o].copy()
+                if g_ide > gt:
+                    own = rng.random(N) < 0.5
+                    base[own] = P[own]
+                V = base + Fo * (P[r1] - P[o]) + Fo * (P[R[:, 2]] - Xr3)
                 if eig:
-                    U = mirror(_eig_crossover(rng, P, mirror(V, lo, hi), CBCR, B), lo, hi)
+                    U = _zrcad(_eig_crossover(rng, P, V, CBCR, B), lo, hi, bugs)
                 else:
+                    CRi = _normal_in(rng, (rows + 1) / N, 0.1, lambda v: (v >= 0) & (v <= 1))
                     U = binomial_crossover(rng, P, V, CRi)
                     out = (U < lo) | (U > hi)
                     U[out] = (lo + rng.random((N, D)) * (hi - lo))[out]
                 fU = ev(U)
                 ok = fU <= fP
                 n_succ = int(ok.sum())
+                if g_ide < gt:  # stage 1: switch after T generations without any success
+                    low_sr = low_sr + 1 if n_succ == 0 else 0
+                    if low_sr >= T:
+                        gt = g_ide
                 P[ok], fP[ok] = U[ok], fU[ok]
-                low_sr = low_sr + 1 if n_succ / N <= 0.1 else 0
-                if not stage2 and low_sr >= T:
-                    gt = g_ide
-            elif k == 2:  # CMA-ES
-                cma.mean = cma.weights @ P[order[: cma.mu]]
+                g_ide += 1
+            elif k == 2:  # CMA-ES (on the sorted population)
+                o_ = np.argsort(fP, kind="stable")
+                P, fP, CBF, CBCR = P[o_], fP[o_], CBF[o_], CBCR[o_]
+                cma.mean = cma.weights @ P[: cma.mu]
                 if not (1e-300 <= cma.sigma <= 1e300):
                     cma.sigma = sigma0
                 S = cma.sample(rng, N)
@@ -228,6 +290,7 @@ class EA4eig(Optimizer):
                         n_succ += 1
                 so = np.argsort(fS, kind="stable")
                 if np.isfinite(fS[so[: cma.mu]]).all():
+                    cma.counteval = ev.nfev - N  # the reference's schedules use the global FES
                     cma.update(S[so], n_evals=N)
                 if self.early_stop and (float(np.min(fP)) <= 1e-6 or (cma.D.max() > 1e7 * cma.D.min())):
                     ev.converged()
@@ -244,16 +307,17 @@ class EA4eig(Optimizer):
                     F = np.minimum(F, 0.7)
                 Fw = F * (0.7 if t < 0.2 else (0.8 if t < 0.4 else 1.2))
                 pbr = 0.25 - 0.125 * t
-                pb = pbest_indices(rng, order, pbr)
+                n_pb = min(max(2, int(math.ceil(pbr * N))), N)
+                pb = order[rng.integers(0, n_pb, N)]
                 PA = np.vstack([P, arch.X]) if len(arch) else P
                 r1, r2 = draw_r1r2(rng, N, len(arch))
                 V = P + Fw[:, None] * (P[pb] - P) + F[:, None] * (P[r1] - PA[r2])
                 if eig:
                     U = _eig_crossover(rng, P, V, CBCR, B)
                     if "jso_eig_unbounded" not in bugs:
-                        U = midpoint_repair(U, P, lo, hi)
+                        U = _zrcad(U, lo, hi, bugs)
                 else:
-                    U = binomial_crossover(rng, P, midpoint_repair(V, P, lo, hi), CR)
+                    U = _zrcad(_bin_one(rng, P, V, CR), lo, hi, bugs)
                 fU = ev(U)
                 better = fU < fP
                 ok = fU <= fP
