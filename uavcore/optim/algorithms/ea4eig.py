@@ -9,8 +9,8 @@ Follows Kůdela's ``alg_EA4eig.m`` (his modified copy) for behaviour:
 * eigen crossover w.p. 0.4 per generation (CoBiDE, IDE, jSO): binomial crossover in the
   eigenbasis of the covariance of the best 50 % of P, with CoBiDE's per-individual CR;
 * CoBiDE: DE/rand/1/bin, F ~ Cauchy(0.65 or 1, 0.1), CR ~ Cauchy(0.1 or 0.95, 0.1),
-  regenerated only for individuals that failed; mirror repair (``zrcad``
-  ``zrcad``) of mutant and trial; ties replace;
+  regenerated only for individuals that failed; mirror repair (``zrcad``) of mutant and
+  trial; ties replace;
 * IDE: rank-dependent F and CR, superior set of ratio ``0.1 + 0.9·10^(5(g/gmax - 1))``,
   perturbation of r3 with probability ``0.1·ps``, two stages (switch when the success rate
   stays <= 0.1 for ``gmax/10`` IDE generations, at the latest at ``gmax/2``), random
