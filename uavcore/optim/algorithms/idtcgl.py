@@ -106,10 +106,13 @@ class IDTCGL(Optimizer):
         while not ev.done:
             it += 1
             idx, val = group_argmin(F, G, n, n_groups, True)
-            sel = pareto_front_groups(idx, val)
+            s1 = pareto_front_groups(idx, val)
             idx2, val2 = group_argmin(dist, G, n, n_groups, True)
-            seen = set(sel)
-            sel += [i for i in pareto_front_groups(idx2, val2) if i not in seen]
+            seen = set(s1)
+            s2 = [i for i in pareto_front_groups(idx2, val2) if i not in seen]
+            # division order as DIRECTGO's POH = [S, D], each sorted by size ascending: it
+            # matters for the least-divided-coordinate counts of the tie-break
+            sel = s1[::-1] + s2[::-1]
             sel_a = np.asarray(sel, dtype=np.int64)
             sel_a = sel_a[L[sel_a].min(axis=1) < self.max_level]
             if sel_a.size == 0:
