@@ -159,10 +159,14 @@ def test_converges_on_rotated_ellipsoid15(name: str) -> None:
 
 
 # ------------------------------------------------------------------ UAV: better than RS
-# Local searches ("simplex" family: NM restarted with 1000 D evaluations per restart) are
-# not expected to beat uniform sampling on the penalised UAV landscape in a budget this
-# small (measured: NM mean ~ 4x RS); they are compared against their own first samples.
+# Budget: the study's smallest, B = 1e3 at DV 5 (3 * 5 * 1000 = 15 000 evaluations).
+# Local searches ("simplex" family: NM, whose first fminsearch run alone may use 1000 D =
+# 15 000 evaluations from one uniform start) do NOT beat uniform sampling on the penalised
+# UAV landscape at this budget (measured: NM mean ~3x RS on instance 20; scipy's
+# Nelder-Mead from the same starts behaves the same). That is a property of the faithful
+# algorithm, recorded in docs/optimizers.md; NM is checked for local improvement instead.
 _LOCAL_FAMILIES = {"simplex"}
+_RS_BUDGET = 3 * 5 * 1000
 
 
 @pytest.fixture(scope="module")
@@ -172,26 +176,12 @@ def uav_dv5() -> uavcore.Problem:
 
 @pytest.fixture(scope="module")
 def rs_mean(uav_dv5: uavcore.Problem) -> float:
-    return float(np.mean([minimize(uav_dv5, "RS", budget=3000, seed=s).f for s in range(5)]))
+    return float(np.mean([minimize(uav_dv5, "RS", budget=_RS_BUDGET, seed=s).f for s in range(5)]))
 
 
-def _rs_params() -> list:
-    out = []
-    for n in SEARCHERS:
-        if OPTIMIZERS[n].family in _LOCAL_FAMILIES:
-            continue
-        marks = []
-        if OPTIMIZERS[n].deterministic:
-            # space-partitioning methods spend a small budget on a coarse, deterministic
-            # grid of the 15-D box; measured below RS at 3000 evaluations on this instance
-            marks.append(pytest.mark.xfail(strict=False, reason="deterministic partitioning is slow at 200 D evaluations"))
-        out.append(pytest.param(n, marks=marks))
-    return out
-
-
-@pytest.mark.parametrize("name", _rs_params())
+@pytest.mark.parametrize("name", [n for n in SEARCHERS if OPTIMIZERS[n].family not in _LOCAL_FAMILIES])
 def test_beats_random_search_on_uav_dv5(name: str, uav_dv5: uavcore.Problem, rs_mean: float) -> None:
-    fs = [minimize(uav_dv5, name, budget=3000, seed=s).f for s in range(5)]
+    fs = [minimize(uav_dv5, name, budget=_RS_BUDGET, seed=s).f for s in range(5)]
     assert np.mean(fs) < rs_mean, f"{name}: mean {np.mean(fs):.1f} vs RS {rs_mean:.1f}"
 
 
