@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT, draw_pairs, gsk_trial, update_kw
+from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials
+from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import lpsr_agsk, uniform_population
 from uavcore.optim.registry import register
@@ -71,21 +72,17 @@ class AGSK(Optimizer):
         K = np.where(rng.random(NP) < 0.5, rng.random(NP), np.ceil(20.0 * rng.random(NP)))
         kw = KW_INIT.copy()
         max_nfes = ev.budget
+        adapt_from = self.adapt_start * max_nfes
+        lo = np.ascontiguousarray(lo, dtype=np.float64)
+        hi = np.ascontiguousarray(hi, dtype=np.float64)
         nit = 1
+        # one kernel call before and one after each evaluation (pairs, partners, trials,
+        # repair and masks; selection and KW adaptation), see _fast_ops
         while not ev.done:
-            t = ev.nfev / max_nfes
-            dj = np.ceil(D * (1.0 - t) ** K)
-            pair = draw_pairs(rng, kw, NP)
-            U = gsk_trial(rng, X, f, KF_POOL[pair], KR_POOL[pair], dj, lo, hi)
+            U, pair = gsk_trials(rng.random((NP, D + 5)), X, f, K, ev.nfev / max_nfes, -1.0, kw, KF_POOL, KR_POOL,
+                                 math.nan, lo, hi, 0.05, 0.05)
             fu = ev(U)
-            better = fu < f
-            with np.errstate(invalid="ignore"):
-                gain = np.where(better, f - fu, 0.0)
-            gain[~np.isfinite(gain)] = 0.0
-            if ev.nfev >= self.adapt_start * max_nfes:
-                kw = update_kw(kw, pair, gain)
-            X[better] = U[better]
-            f[better] = fu[better]
+            gsk_select(X, f, U, fu, pair, kw, ev.nfev >= adapt_from)
             nit += 1
             plan = lpsr_agsk(ev.nfev, max_nfes, max_np, self.min_pop_size)
             if NP > plan:
