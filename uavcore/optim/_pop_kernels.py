@@ -15,12 +15,18 @@ forced ``jrand``.
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["de_rand1_bin", "current_to_pbest_bin", "shade_parameters", "pso_move", "repair_crossover"]
+__all__ = ["de_rand1_bin", "current_to_pbest_bin", "shade_parameters", "pso_move", "repair_crossover",
+           "generator_handle", "handle_random", "memory_update", "archive_add", "archive_truncate",
+           "keep_best", "lshade_trials_h", "lshade_generation_h", "pso_step_h"]
 
 
 @nb.njit(cache=True, inline="always")
@@ -183,3 +189,322 @@ def pso_move(rng, pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fractio
             elif x > hi[k]:
                 x = hi[k] - reset_fraction * (hi[k] - lo[k]) * rng.random()
             pos[i, k] = x
+
+
+# --------------------------------------------------------------------------- Generator handle
+# Passing a numpy.random.Generator to a Numba function costs ~10 µs per call (the unboxing goes
+# through the bit generator's ``ctypes`` interface in Python each time), as much as a whole
+# generation of the cost kernel at population 100. :func:`generator_handle` reads that interface
+# once per run into a small ``uint64`` array; :func:`_handle_generator` turns it back into a Numba
+# ``Generator`` value inside compiled code. Draws then come from - and advance - the run's own bit
+# generator, exactly as ``rng.random()`` / ``rng.standard_normal()`` would in Python.
+
+_GENERATOR_T = nb.types.NumPyRandomGeneratorType("generator")
+_BITGEN_T = nb.types.NumPyRandomBitGeneratorType("bit_generator")
+
+
+def generator_handle(rng: np.random.Generator) -> np.ndarray:
+    """A cheap-to-pass handle on ``rng``'s bit generator for the ``*_h`` kernels.
+
+    The handle holds raw addresses (state, ``next_uint64/uint32/double``): it is valid only
+    while ``rng`` is alive and must not be stored beyond the run that owns ``rng``.
+
+    Args:
+        rng: the run's generator.
+
+    Returns:
+        ``uint64[6]``: state address, state pointer, the three ``next_*`` function pointers
+        and the bit generator pointer (the fields Numba's own unboxing reads).
+
+    Raises:
+        TypeError: ``rng`` is not a :class:`numpy.random.Generator`.
+    """
+    if not isinstance(rng, np.random.Generator):
+        msg = f"generator_handle needs a numpy.random.Generator, got {type(rng).__name__}"
+        raise TypeError(msg)
+    ct = rng.bit_generator.ctypes
+
+    def addr(fn: object) -> int:
+        return int(ctypes.cast(fn, ctypes.c_void_p).value or 0)
+
+    return np.array([ct.state_address, ct.state.value, addr(ct.next_uint64), addr(ct.next_uint32),
+                     addr(ct.next_double), ct.bit_generator.value], dtype=np.uint64)
+
+
+@intrinsic
+def _handle_generator(typingctx, handle):  # noqa: ANN001, ANN202, ARG001
+    """Numba ``Generator`` value from a :func:`generator_handle` array (no Python object)."""
+    if not (isinstance(handle, nb.types.Array) and handle.dtype == nb.types.uint64 and handle.ndim == 1):
+        return None
+    sig = _GENERATOR_T(handle)
+
+    def codegen(context, builder, sig, args):  # noqa: ANN001, ANN202
+        arr = context.make_array(sig.args[0])(context, builder, args[0])
+        uintp = context.get_value_type(nb.types.uintp)
+
+        def load(i):  # noqa: ANN001, ANN202
+            v = builder.load(builder.gep(arr.data, [ir.Constant(ir.IntType(64), i)]))
+            return v if v.type == uintp else builder.trunc(v, uintp)
+
+        bg = cgutils.create_struct_proxy(_BITGEN_T)(context, builder)
+        bg.parent = cgutils.get_null_value(bg.parent.type)
+        bg.state_address = load(0)
+        bg.state = load(1)
+        bg.fnptr_next_uint64 = load(2)
+        bg.fnptr_next_uint32 = load(3)
+        bg.fnptr_next_double = load(4)
+        bg.bit_generator = load(5)
+        gen = cgutils.create_struct_proxy(_GENERATOR_T)(context, builder)
+        gen.bit_generator = bg._getvalue()
+        gen.meminfo = cgutils.get_null_value(gen.meminfo.type)  # borrowed: no reference held
+        gen.parent = cgutils.get_null_value(gen.parent.type)
+        return gen._getvalue()
+
+    return sig, codegen
+
+
+@nb.njit(cache=True)
+def handle_random(h, n):  # noqa: ANN001, ANN201
+    """``n`` uniforms drawn through a handle (equal to ``rng.random(n)``; for tests)."""
+    rng = _handle_generator(h)
+    return rng.random(n)
+
+
+# --------------------------------------------------------------------------- SHADE bookkeeping
+@nb.njit(cache=True)
+def _lehmer(v, w, n):  # noqa: ANN001, ANN202
+    """:func:`uavcore.optim.common.weighted_lehmer_mean` of ``v[:n]`` with weights ``w[:n]``."""
+    any_inf = False
+    for i in range(n):
+        if math.isinf(w[i]):
+            any_inf = True
+    s = 0.0
+    for i in range(n):
+        s += (1.0 if math.isinf(w[i]) else 0.0) if any_inf else w[i]
+    num = 0.0
+    den = 0.0
+    for i in range(n):
+        if not (s > 0.0):
+            wi = 1.0 / n
+        elif any_inf:
+            wi = (1.0 if math.isinf(w[i]) else 0.0) / s
+        else:
+            wi = w[i] / s
+        den += wi * v[i]
+        num += wi * v[i] * v[i]
+    return 0.0 if den == 0.0 else num / den
+
+
+@nb.njit(cache=True)
+def memory_update(M_F, M_CR, k, S_F, S_CR, W, n):  # noqa: ANN001, ANN201
+    """In-place :meth:`uavcore.optim.common.SuccessMemory.update` (L-SHADE defaults: weighted
+    Lehmer means, terminal ``M_CR = -1``, all slots cycled) with the first ``n`` successes.
+
+    Returns the next slot (``k`` unchanged when ``n == 0``).
+    """
+    if n == 0:
+        return k
+    M_F[k] = _lehmer(S_F, W, n)
+    mx = S_CR[0]
+    for i in range(1, n):
+        mx = max(mx, S_CR[i])
+    if M_CR[k] == -1.0 or mx == 0.0:
+        M_CR[k] = -1.0
+    else:
+        M_CR[k] = _lehmer(S_CR, W, n)
+    return (k + 1) % M_F.shape[0]
+
+
+@nb.njit(cache=True, inline="always")
+def _row_hash(x):  # noqa: ANN001, ANN202
+    b = x.view(np.uint64)
+    hsh = np.uint64(0)
+    for j in range(b.shape[0]):
+        m = (np.uint64(j + 1) * np.uint64(0x9E3779B97F4A7C15)) | np.uint64(1)
+        hsh += b[j] * m
+    return hsh
+
+
+@nb.njit(cache=True)
+def archive_truncate(rng, A, hA, nA, cap):  # noqa: ANN001, ANN201
+    """Drop ``nA - cap`` uniformly chosen rows of the archive ``A[:nA]`` (order kept) -> new size.
+
+    The kept rows are a uniform random subset, as ``sort(permutation(nA)[:cap])`` in
+    :meth:`uavcore.optim.common.Archive.resize` (a partial Fisher-Yates over the removals).
+    """
+    if nA <= cap:
+        return nA
+    cap = max(cap, 0)
+    n_rm = nA - cap
+    idx = np.arange(nA)
+    for t in range(n_rm):
+        j = t + _index(rng.random(), nA - t)
+        idx[t], idx[j] = idx[j], idx[t]
+    drop = np.zeros(nA, dtype=np.bool_)
+    for t in range(n_rm):
+        drop[idx[t]] = True
+    m = 0
+    for i in range(nA):
+        if not drop[i]:
+            if m != i:
+                A[m] = A[i]
+                hA[m] = hA[i]
+            m += 1
+    return m
+
+
+@nb.njit(cache=True)
+def archive_add(rng, A, hA, nA, cap, X, sel, nsel):  # noqa: ANN001, ANN201, PLR0913
+    """Append rows ``X[sel[:nsel]]`` to the archive ``A[:nA]`` (hashes ``hA``), skipping exact
+    (bitwise) duplicates of rows already there or added before, then truncate at random to
+    ``cap`` -> new size. Same semantics as :meth:`uavcore.optim.common.Archive.add`.
+
+    ``A`` needs room for ``nA + nsel`` rows before the truncation.
+    """
+    D = A.shape[1]
+    tsize = 1
+    while tsize < 2 * (nA + nsel) + 2:
+        tsize *= 2
+    table = np.zeros(tsize, dtype=np.int64)  # row index + 1; 0 = empty
+    mask = np.uint64(tsize - 1)
+    for r in range(nA):
+        s = hA[r] & mask
+        while table[s] != 0:
+            s = (s + np.uint64(1)) & mask
+        table[s] = r + 1
+    for q in range(nsel):
+        x = X[sel[q]]
+        hx = _row_hash(x)
+        s = hx & mask
+        dup = False
+        while table[s] != 0:
+            r = table[s] - 1
+            if hA[r] == hx:
+                same = True
+                for j in range(D):
+                    if A[r, j] != x[j] or (A[r, j] == 0.0 and math.copysign(1.0, A[r, j]) != math.copysign(1.0, x[j])):
+                        same = False
+                        break
+                if same:
+                    dup = True
+                    break
+            s = (s + np.uint64(1)) & mask
+        if dup:
+            continue
+        A[nA] = x
+        hA[nA] = hx
+        table[s] = nA + 1
+        nA += 1
+    return archive_truncate(rng, A, hA, nA, cap)
+
+
+@nb.njit(cache=True)
+def keep_best(X, f, NP, new_np):  # noqa: ANN001, ANN201
+    """Population reduction in place: keep the ``new_np`` best of ``X[:NP], f[:NP]`` (stable
+    ranking, ties by index) in their original order -> ``new_np``."""
+    if new_np >= NP:
+        return NP
+    order = np.argsort(f[:NP], kind="mergesort")
+    keep = np.sort(order[:new_np])
+    for j in range(new_np):
+        i = keep[j]
+        if i != j:
+            X[j] = X[i]
+            f[j] = f[i]
+    return new_np
+
+
+# --------------------------------------------------------------------------- L-SHADE generation
+@nb.njit(cache=True)
+def _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR):  # noqa: ANN001, ANN202, PLR0913
+    _, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.0, 0.0)
+    order = np.argsort(f[:NP], kind="mergesort")
+    D = X.shape[1]
+    P = np.empty((NP, D))
+    P[:] = X[:NP]
+    popAll = np.empty((NP + nA, D))
+    popAll[:NP] = P
+    popAll[NP:] = A[:nA]
+    Ut = current_to_pbest_bin(rng, P, popAll, order, pnp, Fv, CRv, lo, hi, P, np.zeros(NP, dtype=np.bool_))
+    U[:NP] = Ut
+    F[:NP] = Fv
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def lshade_trials_h(h, X, f, st, A, M_F, M_CR, pnp, lo, hi, U, F, CR):  # noqa: ANN001, ANN201, PLR0913
+    """L-SHADE trial vectors of the current population into ``U[:NP]`` (``F``, ``CR`` too).
+
+    ``st = [NP, nA, k, cap]`` (population size, archive size, memory slot, archive capacity);
+    parameters from the memories (:func:`shade_parameters`), then current-to-pbest/1 over
+    P ∪ A with midpoint repair and binomial crossover (:func:`current_to_pbest_bin`).
+    """
+    rng = _handle_generator(h)
+    _lshade_trials(rng, X, f, st[0], A, st[1], M_F, M_CR, pnp, lo, hi, U, F, CR)
+
+
+@nb.njit(cache=True)
+def lshade_generation_h(h, X, f, U, fu, F, CR, st, A, hA, M_F, M_CR, lo, hi,  # noqa: ANN001, ANN201, PLR0913
+                        ties_replace, new_np, new_cap, pnp, make_trials):
+    """Everything of one L-SHADE generation after the evaluation of ``U[:NP]`` (costs ``fu``),
+    then the next generation's trials - one compiled call per generation.
+
+    In order: successes ``fu < f``; their parents go to the archive (duplicates dropped,
+    random truncation to the capacity); the memory slot is updated from the successful
+    ``F, CR`` weighted by ``|f - fu|``; replacement (``fu < f``, or ``fu <= f`` and finite
+    when ``ties_replace``); population reduction to ``new_np`` (the best, order kept) and
+    archive capacity ``new_cap``; then, when ``make_trials``, :func:`lshade_trials_h` with
+    p-best size ``pnp``. State ``st = [NP, nA, k, cap]`` is updated in place.
+    """
+    rng = _handle_generator(h)
+    NP, nA, k, cap = st[0], st[1], st[2], st[3]
+    sel = np.empty(NP, dtype=np.int64)
+    S_F = np.empty(NP)
+    S_CR = np.empty(NP)
+    W = np.empty(NP)
+    ns = 0
+    for i in range(NP):
+        if fu[i] < f[i]:
+            sel[ns] = i
+            S_F[ns] = F[i]
+            S_CR[ns] = CR[i]
+            W[ns] = abs(f[i] - fu[i])
+            ns += 1
+    if cap > 0 and ns > 0:
+        nA = archive_add(rng, A, hA, nA, cap, X, sel, ns)
+    k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
+    for i in range(NP):
+        if fu[i] < f[i] or (ties_replace and fu[i] <= f[i] and math.isfinite(fu[i])):
+            X[i] = U[i]
+            f[i] = fu[i]
+    if new_np < NP or new_cap != cap:
+        NP = keep_best(X, f, NP, new_np)
+        cap = new_cap
+        nA = archive_truncate(rng, A, hA, nA, cap)
+    st[0], st[1], st[2], st[3] = NP, nA, k, cap
+    if make_trials:
+        _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR)
+
+
+# --------------------------------------------------------------------------- PSO generation
+@nb.njit(cache=True)
+def pso_step_h(h, pos, vel, pbest, pbestval, gbest, e, w, c1, c2, vmax, lo, hi, reset_fraction):  # noqa: ANN001, ANN201, PLR0913
+    """Personal/global bests from the costs ``e`` of ``pos``, then one :func:`pso_move`.
+
+    pbest moves to the new position unless it is strictly better (``~(pbestval < e)``);
+    gbest is the first best pbest (synchronous). With ``e == pbestval`` and ``pbest == pos``
+    (the first call) the best update changes nothing.
+    """
+    NP, D = pos.shape
+    for i in range(NP):
+        if not (pbestval[i] < e[i]):
+            pbestval[i] = e[i]
+            for k in range(D):
+                pbest[i, k] = pos[i, k]
+    b = 0
+    for i in range(1, NP):
+        if pbestval[i] < pbestval[b]:
+            b = i
+    for k in range(D):
+        gbest[k] = pbest[b, k]
+    pso_move(_handle_generator(h), pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fraction)

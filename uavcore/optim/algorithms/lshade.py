@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim._pop_kernels import current_to_pbest_bin, shade_parameters
-from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
+from uavcore.optim._pop_kernels import generator_handle, lshade_generation_h, lshade_trials_h
+from uavcore.optim.common import lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 _PRESETS = {
@@ -72,36 +72,38 @@ class LSHADE(Optimizer):
                 ties if self.ties_replace is None else bool(self.ties_replace))
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        # The per-generation work (parameter sampling, index draws, mutation, repair,
+        # crossover, selection, archive, memory update, LPSR) is one compiled call per
+        # generation (uavcore.optim._pop_kernels.lshade_generation_h); Python only
+        # evaluates and computes the schedule (with Python's rounding, as before).
         lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         H, arc_rate, ties_replace = self._settings()
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
         min_np = int(self.min_pop_size)
         max_nfes = ev.budget
+        p_rate = float(self.p_best_rate)
         X = uniform_population(rng, NP, lo, hi)
         f = ev(X)
-        mem = SuccessMemory(H)
-        arch = Archive(D, round(arc_rate * NP))
+        M_F, M_CR = np.full(H, 0.5), np.full(H, 0.5)
+        cap = round(arc_rate * NP)
+        A = np.empty((cap + NP, D))  # archive rows, with room for one generation's additions
+        hA = np.empty(cap + NP, dtype=np.uint64)
+        st = np.array([NP, 0, 0, cap], dtype=np.int64)  # NP, archive size, memory slot, capacity
+        U, F, CR = np.empty((NP, D)), np.empty(NP), np.empty(NP)
+        h = generator_handle(rng)
         nit = 1
-        while not ev.done:
-            order = np.argsort(f, kind="stable")
-            _, F, CR = shade_parameters(rng, mem.M_F, mem.M_CR, NP, 0.0, 0.0)
-            popAll = np.vstack([X, arch.X]) if len(arch) else X
-            pnp = min(max(round(self.p_best_rate * NP), 2), NP)
-            U = current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, X, np.zeros(NP, dtype=np.bool_))
-            fu = ev(U)
-            success = fu < f
-            replace = (fu <= f) & np.isfinite(fu) if ties_replace else success
-            if arch.capacity > 0:
-                arch.add(X[success], f[success], rng)
-            mem.update(F[success], CR[success], np.abs(f[success] - fu[success]))
-            X[replace] = U[replace]
-            f[replace] = fu[replace]
+        if ev.done:
+            return nit
+        lshade_trials_h(h, X, f, st, A, M_F, M_CR, min(max(round(p_rate * NP), 2), NP), lo, hi, U, F, CR)
+        while True:
+            fu = ev(U[:NP])
             nit += 1
-            # linear population-size reduction
+            # linear population-size reduction (applied inside the kernel)
             plan = lpsr_linear(ev.nfev, max_nfes, max_np, min_np)
-            if NP > plan:
-                NP = max(plan, min_np)
-                keep = np.sort(np.argsort(f, kind="stable")[:NP])
-                X, f = X[keep], f[keep]
-                arch.resize(round(arc_rate * NP), rng)
-        return nit
+            new_np = max(plan, min_np) if NP > plan else NP
+            done = ev.done
+            lshade_generation_h(h, X, f, U, fu, F, CR, st, A, hA, M_F, M_CR, lo, hi, ties_replace, new_np,
+                                round(arc_rate * new_np), min(max(round(p_rate * new_np), 2), new_np), not done)
+            if done:
+                return nit
+            NP = new_np

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim._pop_kernels import pso_move
+from uavcore.optim._pop_kernels import generator_handle, pso_step_h
 from uavcore.optim.common import uniform_population
 from uavcore.optim.registry import register
 
@@ -63,16 +63,14 @@ class PSO(Optimizer):
         e = ev(pos)
         vel = -vmax + 2.0 * vmax * rng.random((NP, D))
         pbest, pbestval = pos.copy(), e.copy()
-        gbest = pbest[int(np.argmin(pbestval))].copy()
+        gbest = np.empty(D)
+        h = generator_handle(rng)
+        c1, c2, reset = float(self.c1), float(self.c2), float(self.reset_fraction)
         g = 1
         while not ev.done:
             g += 1
+            # bests from the last evaluation (a no-op the first time), then the move: one compiled call
             w = self.w_start - g * (self.w_start - self.w_end) / max_gen
-            pso_move(rng, pos, vel, pbest, gbest, w, float(self.c1), float(self.c2), vmax, lo, hi,
-                     float(self.reset_fraction))
+            pso_step_h(h, pos, vel, pbest, pbestval, gbest, e, float(w), c1, c2, vmax, lo, hi, reset)
             e = ev(pos)
-            move = ~(pbestval < e)  # pbest kept only when strictly better
-            pbest[move] = pos[move]
-            pbestval[move] = e[move]
-            gbest = pbest[int(np.argmin(pbestval))].copy()
         return g
