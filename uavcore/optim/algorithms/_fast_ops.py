@@ -26,7 +26,7 @@ __all__ = [
     "gsk_trials",
     "gsk_select",
     "imode_trials",
-    "imode_select",
+    "op_probs",
 ]
 
 
@@ -194,3 +194,144 @@ def gsk_select(X, f, U, fu, pair, kw, adapt):  # noqa: ANN001, ANN201
         for q in range(m):
             kw[q] /= s
     return nb_
+
+
+# --------------------------------------------------------------------------- IMODE
+@nb.njit(cache=True)
+def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN001, ANN201, PLR0912, PLR0913, C901
+    """IMODE's trial vectors of the (fitness-sorted) population, as
+    ``APGSKIMODE._imode_step`` of the reference: parameters, operators, ``han_boun`` and the
+    crossover in one pass.
+
+    * per row a uniform memory slot ``s``; ``F ~ Cauchy(M_F[s], 0.1)`` redrawn while
+      ``<= 0`` and capped at 1 (:func:`~uavcore.optim.common.sample_cauchy_f`); ``CR ~
+      N(M_CR[s], 0.1)`` clipped to [0, 1], 0 for a terminal slot (-1)
+      (:func:`~uavcore.optim.common.sample_normal_cr`); the CRs are sorted ascending and
+      given to the sorted rows;
+    * operator by :func:`._de_ops.assign_ops` on ``probs``: 0 current-to-φbest/1 with the
+      archive ``x + F (x_φ25 - x + x_r1 - a_r2)``, 1 the same without archive (``x_r3``),
+      2 ``F x_r1 + F (x_φ50 - x_r3)``; ``r1 != i`` from P, ``r2 != i, r1`` from ``PA`` (P
+      then the archive), ``r3 != i, r1, r2`` from P (redrawn until distinct); φ25 / φ50
+      uniform among the best ``max(round(0.25 NP), 1)`` / ``max(round(0.5 NP), 2)``;
+    * :func:`._de_ops.han_boun` against ``blo``, ``bhi`` with the method drawn once per call
+      (method 3: one uniform per call; ``upper_bug``: method 2 reflects upper violations
+      with ``2 x_L - x``);
+    * w.p. 0.3 binomial crossover (forced ``jrand``), else the non-cyclic exponential
+      crossover of :func:`._de_ops.exponential_crossover`.
+
+    Returns:
+        ``(U [NP, D], F [NP], CR [NP], ops [NP])``.
+    """
+    n, d = X.shape
+    na = PA.shape[0]
+    H = M_F.shape[0]
+    F = np.empty(n)
+    CR = np.empty(n)
+    ops = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        s = _index(rng.random(), H)
+        fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+        while fi <= 0.0:
+            fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+        F[i] = min(fi, 1.0)
+        mcr = M_CR[s]
+        CR[i] = 0.0 if mcr == -1.0 else min(max(mcr + 0.1 * rng.standard_normal(), 0.0), 1.0)
+    CR.sort()
+    n_ops = probs.shape[0]
+    for i in range(n):
+        u = rng.random()
+        c = 0.0
+        op = 0
+        for q in range(n_ops - 1):  # searchsorted(cumsum(probs[:-1]), u, side="left")
+            c += probs[q]
+            if c < u:
+                op = q + 1
+        ops[i] = op
+    n25 = max(int(math.floor(0.25 * n + 0.5)), 1)
+    n50 = max(int(math.floor(0.5 * n + 0.5)), 2)
+    method = 1 + _index(rng.random(), 3)
+    u3 = rng.random() if method == 3 else 0.0
+    binomial = rng.random() < 0.3
+    U = np.empty_like(X)
+    v = np.empty(d)
+    for i in range(n):
+        r1 = _index(rng.random(), n)
+        while r1 == i:
+            r1 = _index(rng.random(), n)
+        r2 = _index(rng.random(), na)
+        while r2 == i or r2 == r1:
+            r2 = _index(rng.random(), na)
+        r3 = _index(rng.random(), n)
+        while r3 == i or r3 == r1 or r3 == r2:
+            r3 = _index(rng.random(), n)
+        Fi = F[i]
+        op = ops[i]
+        if op == 0:
+            pb = _index(rng.random(), n25)
+            for k in range(d):
+                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - PA[r2, k])
+        elif op == 1:
+            pb = _index(rng.random(), n25)
+            for k in range(d):
+                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - X[r3, k])
+        else:
+            pb = _index(rng.random(), n50)
+            for k in range(d):
+                v[k] = Fi * X[r1, k] + Fi * (X[pb, k] - X[r3, k])
+        for k in range(d):  # han_boun
+            lo, hi, p = blo[k], bhi[k], X[i, k]
+            if v[k] < lo:
+                if method == 1:
+                    v[k] = 0.5 * (p + lo)
+                elif method == 2:
+                    v[k] = min(hi, max(lo, 2.0 * lo - p))
+                else:
+                    v[k] = lo + u3 * (hi - lo)
+            elif v[k] > hi:
+                if method == 1:
+                    v[k] = 0.5 * (p + hi)
+                elif method == 2:
+                    v[k] = max(lo, min(hi, (2.0 * lo - p) if upper_bug else (2.0 * hi - p)))
+                else:
+                    v[k] = lo + u3 * (hi - lo)
+        cr = CR[i]
+        if binomial:
+            jr = _index(rng.random(), d)
+            for k in range(d):
+                U[i, k] = v[k] if (k == jr or rng.random() < cr) else X[i, k]
+        else:
+            length = 1
+            while length < d and rng.random() < cr:
+                length += 1
+            start = _index(rng.random(), d)
+            for k in range(d):
+                U[i, k] = v[k] if start <= k < start + length else X[i, k]
+    return U, F, CR, ops
+
+
+@nb.njit(cache=True)
+def op_probs(probs, ops, f_old, f_new):  # noqa: ANN001, ANN201
+    """IMODE's operator-probability update (:func:`._de_ops.update_op_probs`): each
+    operator's mean relative improvement ``max(0, f - f') / |f|`` (non-finite -> 0),
+    shares clipped to [0.1, 0.9]; equal shares unless every operator improved something."""
+    k = probs.shape[0]
+    s = np.zeros(k)
+    cnt = np.zeros(k)
+    for i in range(ops.shape[0]):
+        gain = f_old[i] - f_new[i]
+        den = abs(f_old[i])
+        rel = gain / den if (gain > 0.0 and den > 0.0) else 0.0
+        if not math.isfinite(rel):
+            rel = 0.0
+        s[ops[i]] += rel
+        cnt[ops[i]] += 1.0
+    tot = 0.0
+    for j in range(k):
+        s[j] = s[j] / cnt[j] if cnt[j] > 0 else 0.0
+        if not s[j] > 0:
+            return np.full(k, 1.0 / k)
+        tot += s[j]
+    out = np.empty(k)
+    for j in range(k):
+        out[j] = min(max(s[j] / tot, 0.1), 0.9)
+    return out

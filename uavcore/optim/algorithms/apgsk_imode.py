@@ -27,27 +27,21 @@ rule, and the sharing of APGSK's row 1 instead of its best.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._de_ops import assign_ops, exponential_crossover, han_boun, update_op_probs
-from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT, draw_pairs, gsk_trial, update_kw
+from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_trials, op_probs
+from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import (
-    Archive,
-    SuccessMemory,
-    binomial_crossover,
-    distinct_indices,
-    lpsr_linear,
-    sample_cauchy_f,
-    sample_normal_cr,
-    uniform_population,
-)
+from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 __all__ = ["APGSKIMODE", "BUGS"]
+
+_NO_K = np.empty(0)  # APGSK passes one junior-dimension count, not AGSK's knowledge rates
 
 BUGS: dict[str, str] = {
     "cec_box": "han_boun and the sharing feasibility check use the CEC box [-100, 100]^D",
@@ -98,7 +92,9 @@ class APGSKIMODE(Optimizer):
         check_bugs(self.faithful_bugs, BUGS, "APGSK-IMODE")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
-        lo, hi, D = problem.lower, problem.upper, problem.dim
+        D = problem.dim
+        lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
+        hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
         bugs = resolve_bugs(self.faithful_bugs, BUGS)
         blo = np.full(D, -100.0) if "cec_box" in bugs else lo
         bhi = np.full(D, 100.0) if "cec_box" in bugs else hi
@@ -148,29 +144,14 @@ class APGSKIMODE(Optimizer):
     def _imode_step(self, rng: np.random.Generator, im: _Imode, ev: Evaluator, lo: np.ndarray, hi: np.ndarray,
                     blo: np.ndarray, bhi: np.ndarray, bugs: frozenset[str], max_nfes: int) -> None:
         X, f = im.X, im.f  # sorted by f
-        n, D = X.shape
-        slots = im.mem.sample_slots(rng, n)
-        F = sample_cauchy_f(rng, im.mem.M_F[slots])
-        CR = np.sort(sample_normal_cr(rng, im.mem.M_CR[slots]))
-        ops = assign_ops(rng, im.probs, n)
+        n = X.shape[0]
         use_arch = "empty_archive" not in bugs and len(im.arch) > 0
-        PA = np.vstack([X, im.arch.X]) if use_arch else X
-        R = distinct_indices(rng, n, (n, PA.shape[0], n))
-        r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
-        phi25 = rng.integers(0, max(int(np.floor(0.25 * n + 0.5)), 1), n)
-        phi50 = rng.integers(0, max(int(np.floor(0.5 * n + 0.5)), 2), n)
-        Fc = F[:, None]
-        V = np.empty_like(X)
-        m = ops == 0
-        V[m] = X[m] + Fc[m] * (X[phi25[m]] - X[m] + X[r1[m]] - PA[r2[m]])
-        m = ops == 1
-        V[m] = X[m] + Fc[m] * (X[phi25[m]] - X[m] + X[r1[m]] - X[r3[m]])
-        m = ops == 2
-        V[m] = Fc[m] * X[r1[m]] + Fc[m] * (X[phi50[m]] - X[r3[m]])
-        V = han_boun(rng, V, X, blo, bhi, upper_bug="han_boun_upper" in bugs)
-        U = binomial_crossover(rng, X, V, CR) if rng.random() < 0.3 else exponential_crossover(rng, X, V, CR)
+        PA = np.concatenate((X, im.arch.X)) if use_arch else X
+        # parameters, operators, han_boun and crossover in one kernel (see _fast_ops)
+        U, F, CR, ops = imode_trials(rng, X, PA, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
+                                     "han_boun_upper" in bugs)
         fu = ev(U)
-        im.probs = update_op_probs(im.probs, ops, f, fu)
+        im.probs = op_probs(im.probs, ops, f, fu)
         better = fu < f
         if better.any():
             if "empty_archive" not in bugs and im.arch.capacity > 0:
@@ -193,20 +174,14 @@ class APGSKIMODE(Optimizer):
         n, D = X.shape
         t = ev.nfev / max_nfes
         dj = round(D * (1.0 - t) ** 0.5) if rng.random() > t else round(D * (1.0 - t) ** 2)
-        pair = draw_pairs(rng, kw, n)
-        KF = KF_POOL[pair].copy()
+        kf = math.nan  # the pairs' KF
         if "kf_minus" in bugs and ev.nfev >= 0.1 * max_nfes and not (rng.random() >= 0.1 and ev.nfev > 0.5 * max_nfes):
-            KF[:] = -0.1  # one draw per generation, as the reference's KF_poool branch
-        U = gsk_trial(rng, X, f, KF, KR_POOL[pair], float(dj), lo, hi, senior_split=(0.1, 0.1))
+            kf = -0.1  # one draw per generation, as the reference's KF_poool branch
+        # pairs, partners, trials, repair and masks in one kernel; kw adapts in place
+        U, pair = gsk_trials(rng.random((n, D + 5)), X, f, _NO_K, t, float(dj), kw, KF_POOL, KR_POOL, kf,
+                             lo, hi, 0.1, 0.1)
         fu = ev(U)
-        better = fu < f
-        with np.errstate(invalid="ignore"):
-            gain = np.where(better, f - fu, 0.0)
-        gain[~np.isfinite(gain)] = 0.0
-        if ev.nfev >= 0.1 * max_nfes:
-            kw = update_kw(kw, pair, gain)
-        X[better] = U[better]
-        f[better] = fu[better]
+        gsk_select(X, f, U, fu, pair, kw, ev.nfev >= 0.1 * max_nfes)
         plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, 12), 12)
         if n > plan:
             keep = np.sort(np.argsort(f, kind="stable")[:plan])
