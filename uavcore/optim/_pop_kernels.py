@@ -26,7 +26,8 @@ from numba.extending import intrinsic
 
 __all__ = ["de_rand1_bin", "current_to_pbest_bin", "shade_parameters", "pso_move", "repair_crossover",
            "generator_handle", "handle_random", "memory_update", "archive_add", "archive_truncate",
-           "keep_best", "lshade_trials_h", "lshade_generation_h", "pso_step_h"]
+           "keep_best", "lshade_trials_h", "lshade_generation_h", "pso_step_h",
+           "cma_update", "spacma_trials_h", "spacma_generation_h", "eade_generation_h"]
 
 
 @nb.njit(cache=True, inline="always")
@@ -508,3 +509,225 @@ def pso_step_h(h, pos, vel, pbest, pbestval, gbest, e, w, c1, c2, vmax, lo, hi, 
     for k in range(D):
         gbest[k] = pbest[b, k]
     pso_move(_handle_generator(h), pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fraction)
+
+
+# --------------------------------------------------------------------------- ELSHADE-SPACMA
+@nb.njit(cache=True)
+def cma_update(X_sorted, lam, counteval, mean, pc, ps, C, B, Dv, invsqrtC, cm, consts):  # noqa: ANN001, ANN201, PLR0913
+    """In-place :meth:`uavcore.optim.common.CMAState.update` with ``hsig_rule="legacy"``, after
+    ``set_population_size(lam)``: ``μ = ⌊λ/2⌋`` log weights from ``X_sorted`` (best first).
+
+    ``cm = [sigma, counteval, eigeneval]`` (updated); ``consts = [cc, cs, c1, cmu, damps,
+    chiN]`` (the learning rates fixed at construction). Returns ``ok`` (False when the new
+    covariance is not finite / positive definite; the eigensystem is then left unchanged).
+    """
+    N = mean.shape[0]
+    cc, cs, c1, cmu, damps, chiN = consts[0], consts[1], consts[2], consts[3], consts[4], consts[5]
+    mu_real = lam / 2.0
+    mu = int(math.floor(mu_real))
+    w = np.empty(mu)
+    for i in range(mu):
+        w[i] = math.log(mu_real + 0.5) - math.log(i + 1.0)
+    w /= w.sum()
+    mueff = w.sum() ** 2 / np.sum(w * w)
+    sigma = cm[0]
+    cm[1] = counteval
+    xold = mean.copy()
+    for j in range(N):
+        s = 0.0
+        for i in range(mu):
+            s += w[i] * X_sorted[i, j]
+        mean[j] = s
+    y = (mean - xold) / sigma
+    a = math.sqrt(cs * (2.0 - cs) * mueff)
+    ps[:] = (1.0 - cs) * ps + a * (invsqrtC @ y)
+    den2 = max(1.0 - (1.0 - cs) ** (2.0 * counteval / lam), 1e-300)
+    hsig = 1.0 if np.sum(ps * ps) / den2 / N < 2.0 + 4.0 / (N + 1.0) else 0.0
+    pc[:] = (1.0 - cc) * pc + hsig * math.sqrt(cc * (2.0 - cc) * mueff) * y
+    art = np.empty((mu, N))
+    for i in range(mu):
+        for j in range(N):
+            art[i, j] = (X_sorted[i, j] - xold[j]) / sigma
+    wart = art * w.reshape(mu, 1)
+    rank_mu = wart.T @ art
+    old = (1.0 - c1 - cmu) + c1 * (1.0 - hsig) * cc * (2.0 - cc)
+    for i in range(N):
+        for j in range(N):
+            C[i, j] = old * C[i, j] + c1 * pc[i] * pc[j] + cmu * rank_mu[i, j]
+    sigma *= math.exp((cs / damps) * (math.sqrt(np.sum(ps * ps)) / chiN - 1.0))
+    cm[0] = sigma
+    ok = True
+    if counteval - cm[2] > lam / (c1 + cmu) / N / 10.0:
+        cm[2] = counteval
+        Cs = np.empty((N, N))
+        finite = math.isfinite(sigma)
+        for i in range(N):
+            for j in range(N):
+                Cs[i, j] = C[i, j] if j >= i else C[j, i]
+                if not math.isfinite(Cs[i, j]):
+                    finite = False
+        if not finite:
+            return False
+        ev, Bn = np.linalg.eigh(Cs)
+        for i in range(N):
+            if not (ev[i] > 0.0):
+                return False
+        C[:] = Cs
+        B[:] = Bn
+        for i in range(N):
+            Dv[i] = math.sqrt(ev[i])
+        invsqrtC[:] = (Bn / Dv.reshape(1, N)) @ Bn.T
+    return ok
+
+
+@nb.njit(cache=True)
+def _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, hybrid, f_hi, pnp, mean, sigma, B, Dv,  # noqa: ANN001, ANN202, PLR0913
+                   lo, hi, U, F, CR, class1):
+    D = X.shape[1]
+    slots, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
+    if hybrid:
+        uc = rng.random(NP)
+        for i in range(NP):
+            class1[i] = fcp[slots[i]] >= uc[i]
+    else:
+        class1[:NP] = True
+    order = np.argsort(f[:NP], kind="mergesort")
+    P = np.empty((NP, D))
+    P[:] = X[:NP]
+    popAll = np.empty((NP + nA, D))
+    popAll[:NP] = P
+    popAll[NP:] = A[:nA]
+    V = np.zeros((NP, D))
+    given = np.zeros(NP, dtype=np.bool_)
+    n2 = 0
+    for i in range(NP):
+        if not class1[i]:
+            given[i] = True
+            n2 += 1
+    if n2:
+        Z = rng.standard_normal((n2, D)) * Dv.reshape(1, D)
+        S = Z @ B.T
+        q = 0
+        for i in range(NP):
+            if given[i]:
+                for j in range(D):
+                    V[i, j] = mean[j] + sigma * S[q, j]
+                q += 1
+    U[:NP] = current_to_pbest_bin(rng, P, popAll, order, pnp, Fv, CRv, lo, hi, V, given)
+    F[:NP] = Fv
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR):  # noqa: ANN001, ANN202, PLR0913
+    D = X.shape[1]
+    _, sf, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
+    Fe = rng.random(NP)
+    order = np.argsort(f[:NP], kind="mergesort")
+    T = int(math.ceil(NP / 10))
+    nmid = NP - 2 * T
+    ib = rng.integers(0, T, NP)
+    iw = rng.integers(0, T, NP)
+    im = rng.integers(0, nmid, NP)
+    V = np.empty((NP, D))
+    for i in range(NP):
+        rb, rw, rm = order[ib[i]], order[NP - T + iw[i]], order[T + im[i]]
+        for j in range(D):
+            V[i, j] = X[rm, j] + Fe[i] * (X[rb, j] - X[rw, j])
+    P = np.empty((NP, D))
+    P[:] = X[:NP]
+    U[:NP] = repair_crossover(rng, P, V, CRv, lo, hi)
+    F[:NP] = sf
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, lr, class1, use_fcp):  # noqa: ANN001, ANN202, PLR0913
+    """ELSHADE-SPACMA selection (``fu <= f`` and finite: ties succeed), archive, memory (and the
+    FCP update when ``use_fcp``) -> ``(nA, k)``."""
+    sel = np.empty(NP, dtype=np.int64)
+    S_F = np.empty(NP)
+    S_CR = np.empty(NP)
+    W = np.empty(NP)
+    ns = 0
+    d1 = 0.0
+    d2 = 0.0
+    for i in range(NP):
+        if fu[i] <= f[i] and math.isfinite(fu[i]):
+            sel[ns] = i
+            S_F[ns] = F[i]
+            S_CR[ns] = CR[i]
+            W[ns] = abs(f[i] - fu[i])
+            if class1[i]:
+                d1 += W[ns]
+            else:
+                d2 += W[ns]
+            ns += 1
+    if cap > 0 and ns > 0:
+        nA = archive_add(rng, A, hA, nA, cap, X, sel, ns)
+    if ns > 0:
+        k_old = k
+        k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
+        if use_fcp and d1 + d2 > 0:
+            fcp[k_old] = min(max(fcp[k_old] * lr + (1.0 - lr) * d1 / (d1 + d2), 0.2), 0.8)
+    for q in range(ns):
+        i = sel[q]
+        X[i] = U[i]
+        f[i] = fu[i]
+    return nA, k
+
+
+@nb.njit(cache=True)
+def spacma_trials_h(h, X, f, st, A, M_F, M_CR, fcp, f_hi, pnp, mean, cm, B, Dv, lo, hi, U, F, CR, class1):  # noqa: ANN001, ANN201, PLR0913
+    """LSHADE-SPACMA trials of ELSHADE-SPACMA into ``U[:NP]`` (``F``, ``CR``, ``class1`` too).
+
+    ``st = [NP, nA, k, cap, hybrid]``. Parameters with ``F ~ U(0.45, f_hi)`` when ``f_hi >
+    0.45`` (first half of the budget), else Cauchy; individual ``i`` is class 1 with
+    probability ``fcp[slot]`` while hybrid, else a CMA sample ``mean + sigma B (Dv ∘ z)``
+    (``sigma = cm[0]``) taken as its mutant; then :func:`current_to_pbest_bin`.
+    """
+    rng = _handle_generator(h)
+    _spacma_trials(rng, X, f, st[0], A, st[1], M_F, M_CR, fcp, st[4] != 0, f_hi, pnp, mean, cm[0], B, Dv,
+                   lo, hi, U, F, CR, class1)
+
+
+@nb.njit(cache=True)
+def spacma_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, lr, counteval,  # noqa: ANN001, ANN201, PLR0913
+                        mean, pc, ps, C, B, Dv, invsqrtC, cm, consts, f_hi, lo, hi, make_trials):
+    """After the evaluation of an LSHADE-SPACMA step: selection, archive, memory, FCP, then (while
+    hybrid) the CMA update from the sorted population with ``counteval`` (hybridisation is
+    switched off when it fails, ``st[4] = 0``); then, when ``make_trials``, the EADE trials
+    (``F ~ U(0, 1)``, parameters sampled with ``f_hi`` as in :func:`spacma_trials_h`, the
+    sampled scale factors go to ``F``)."""
+    rng = _handle_generator(h)
+    NP, nA, k, cap, hybrid = st[0], st[1], st[2], st[3], st[4] != 0
+    nA, k = _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, lr, class1, hybrid)
+    if hybrid:
+        order = np.argsort(f[:NP], kind="mergesort")
+        Xs = np.empty((NP, X.shape[1]))
+        for i in range(NP):
+            Xs[i] = X[order[i]]
+        hybrid = cma_update(Xs, NP, counteval, mean, pc, ps, C, B, Dv, invsqrtC, cm, consts)
+    st[1], st[2], st[4] = nA, k, 1 if hybrid else 0
+    if make_trials:
+        _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR)
+        class1[:NP] = True
+
+
+@nb.njit(cache=True)
+def eade_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, new_np, new_cap,  # noqa: ANN001, ANN201, PLR0913
+                      f_hi, pnp, mean, cm, B, Dv, lo, hi, make_trials):
+    """After the evaluation of an EADE step: selection, archive, memory (no FCP update); the
+    population reduction to ``new_np`` with archive capacity ``new_cap``; then, when
+    ``make_trials``, the next LSHADE-SPACMA trials (:func:`spacma_trials_h`)."""
+    rng = _handle_generator(h)
+    NP, nA, k, cap = st[0], st[1], st[2], st[3]
+    nA, k = _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, 0.0, class1, False)
+    if new_np < NP or new_cap != cap:
+        NP = keep_best(X, f, NP, new_np)
+        cap = new_cap
+        nA = archive_truncate(rng, A, hA, nA, cap)
+    st[0], st[1], st[2], st[3] = NP, nA, k, cap
+    if make_trials:
+        _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, st[4] != 0, f_hi, pnp, mean, cm[0], B, Dv,
+                       lo, hi, U, F, CR, class1)

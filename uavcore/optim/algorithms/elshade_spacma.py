@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim._pop_kernels import current_to_pbest_bin, repair_crossover, shade_parameters
-from uavcore.optim.common import Archive, CMAState, SuccessMemory, lpsr_linear, uniform_population
+from uavcore.optim._pop_kernels import eade_generation_h, generator_handle, spacma_generation_h, spacma_trials_h
+from uavcore.optim.common import CMAState, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 _CMA_INIT = ("population", "unit_cube")
@@ -86,98 +86,66 @@ class ELSHADESPACMA(Optimizer):
                      f"{n}: fcp_learning_rate must be in [0, 1], got {self.fcp_learning_rate}")
         check_option(self.sigma0 > 0 and math.isfinite(self.sigma0), f"{n}: sigma0 must be > 0, got {self.sigma0}")
 
-    # ------------------------------------------------------------------ helpers
-    @staticmethod
-    def _parameters(rng: np.random.Generator, mem: SuccessMemory, NP: int, first_half: bool
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        # F ~ U(0.45, 0.55) in the first half of the budget, Cauchy(M_F, 0.1) after
-        slots, F, CR = shade_parameters(rng, mem.M_F, mem.M_CR, NP, 0.45, 0.55 if first_half else 0.0)
-        return slots, CR, F
-
-    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: PLR0915
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        # Each generation's work (parameters, class draw, CMA sampling, mutation, repair,
+        # crossover, selection, archive, memory, FCP, CMA update, LPSR) is one compiled call
+        # (uavcore.optim._pop_kernels.spacma_generation_h / eade_generation_h); Python
+        # evaluates and computes the schedules (with Python's rounding).
         lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
         min_np = int(self.min_pop_size)
         max_nfes = ev.budget
         X = uniform_population(rng, NP, lo, hi)
         f = ev(X)
-        mem = SuccessMemory(int(self.memory_size))
-        fcp = np.full(int(self.memory_size), float(self.fcp_init))
-        arch = Archive(D, int(math.floor(self.archive_rate * NP)))
+        H = int(self.memory_size)
+        M_F, M_CR = np.full(H, 0.5), np.full(H, 0.5)
+        fcp = np.full(H, float(self.fcp_init))
+        cap = int(math.floor(self.archive_rate * NP))
+        A = np.empty((max(cap, NP) + NP, D))  # archive rows, with room for one generation's additions
+        hA = np.empty(A.shape[0], dtype=np.uint64)
+        st = np.array([NP, 0, 0, cap, 1], dtype=np.int64)  # NP, archive size, memory slot, capacity, hybrid
         p_best = float(self.p_best_max)
         if self.cma_init == "unit_cube":
             mean0 = rng.random(D)
         else:
             tmp = CMAState(np.zeros(D), 1.0, NP)
             mean0 = tmp.weights @ X[np.argsort(f, kind="stable")[: tmp.mu]]
-        cma = CMAState(mean0, float(self.sigma0), NP, hsig_rule="legacy")
-        hybrid = True
+        cma = CMAState(mean0, float(self.sigma0), NP, hsig_rule="legacy")  # constants and initial state
+        mean, pc, ps, C, B, Dv, invsqrtC = cma.mean, cma.pc, cma.ps, cma.C, cma.B, cma.D, cma.invsqrtC
+        cm = np.array([cma.sigma, 0.0, 0.0])  # sigma, counteval, eigeneval
+        consts = np.array([cma.cc, cma.cs, cma.c1, cma.cmu, cma.damps, cma.chiN])
+        lr = float(self.fcp_learning_rate)
+        U, F, CR, class1 = np.empty((NP, D)), np.empty(NP), np.empty(NP), np.ones(NP, dtype=np.bool_)
+        h = generator_handle(rng)
         nit = 1
-        while not ev.done:
+        if ev.done:
+            return nit
+        c_nfes = ev.nfev
+        spacma_trials_h(h, X, f, st, A, M_F, M_CR, fcp, 0.55 if c_nfes <= max_nfes / 2 else 0.0,
+                        min(max(round(p_best * NP), 2), NP), mean, cm, B, Dv, lo, hi, U, F, CR, class1)
+        while True:
             # ---------------------------------------------------- LSHADE-SPACMA generation
-            c_nfes = ev.nfev
-            slots, CR, F = self._parameters(rng, mem, NP, c_nfes <= max_nfes / 2)
-            class1 = fcp[slots] >= rng.random(NP) if hybrid else np.ones(NP, dtype=bool)
-            order = np.argsort(f, kind="stable")
-            popAll = np.vstack([X, arch.X]) if len(arch) else X
-            V = X
-            n2 = int((~class1).sum())
-            if n2:
-                V = np.zeros_like(X)
-                V[~class1] = cma.sample(rng, n2)
-            pnp = min(max(round(p_best * NP), 2), NP)
-            U = current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, ~class1)
-            fu = ev(U)
-            succ = (fu <= f) & np.isfinite(fu)  # ties succeed; an unevaluated (+inf) row never does
-            dif = np.zeros(NP)
-            dif[succ] = np.abs(f[succ] - fu[succ])
-            if arch.capacity > 0:
-                arch.add(X[succ], f[succ], rng)
-            if succ.any():
-                k = mem.k
-                mem.update(F[succ], CR[succ], dif[succ])
-                if hybrid:
-                    d1 = float(dif[succ & class1].sum())
-                    d2 = float(dif[succ & ~class1].sum())
-                    if d1 + d2 > 0:
-                        lr = float(self.fcp_learning_rate)
-                        fcp[k] = min(max(fcp[k] * lr + (1 - lr) * d1 / (d1 + d2), 0.2), 0.8)
-            X[succ], f[succ] = U[succ], fu[succ]
+            fu = ev(U[:NP])
             nit += 1
-            if hybrid:
-                cma.set_population_size(NP)
-                hybrid = cma.update(X[np.argsort(f, kind="stable")], counteval=c_nfes)
-            if ev.done:
-                break
+            done = ev.done
+            spacma_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, lr, c_nfes,
+                                mean, pc, ps, C, B, Dv, invsqrtC, cm, consts,
+                                0.55 if ev.nfev <= max_nfes / 2 else 0.0, lo, hi, not done)
+            if done:
+                return nit
             # ---------------------------------------------------- EADE generation
-            c_nfes = ev.nfev
-            slots, CR, sf = self._parameters(rng, mem, NP, c_nfes <= max_nfes / 2)
-            Fe = rng.random(NP)
-            order = np.argsort(f, kind="stable")
-            T = math.ceil(NP / 10)
-            best, mid, worst = order[:T], order[T:NP - T], order[NP - T:]
-            rb = best[rng.integers(0, len(best), NP)]
-            rw = worst[rng.integers(0, len(worst), NP)]
-            rm = mid[rng.integers(0, len(mid), NP)]
-            V = X[rm] + Fe[:, None] * (X[rb] - X[rw])
-            U = repair_crossover(rng, X, V, CR, lo, hi)
-            fu = ev(U)
-            succ = (fu <= f) & np.isfinite(fu)
-            if arch.capacity > 0:
-                arch.add(X[succ], f[succ], rng)
-            if succ.any():
-                mem.update(sf[succ], CR[succ], np.abs(f[succ] - fu[succ]))
-            X[succ], f[succ] = U[succ], fu[succ]
+            fu = ev(U[:NP])
             nit += 1
-            if ev.done:
-                break
-            # ---------------------------------------------------- LPSR and p-best schedule
+            done = ev.done
+            # LPSR and p-best schedule (applied inside the kernel)
             nfes = ev.nfev
             plan = lpsr_linear(nfes, max_nfes, max_np, min_np)
             p_best = (self.p_best_min - self.p_best_max) / max_nfes * nfes + self.p_best_max
-            if NP > plan:
-                NP = max(plan, min_np)
-                keep = np.sort(np.argsort(f, kind="stable")[:NP])
-                X, f = X[keep], f[keep]
-                arch.resize(NP, rng)
-        return nit
+            new_np, new_cap = (max(plan, min_np), max(plan, min_np)) if NP > plan else (NP, int(st[3]))
+            c_nfes = nfes
+            eade_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, new_np, new_cap,
+                              0.55 if c_nfes <= max_nfes / 2 else 0.0, min(max(round(p_best * new_np), 2), new_np),
+                              mean, cm, B, Dv, lo, hi, not done)
+            if done:
+                return nit
+            NP = new_np
