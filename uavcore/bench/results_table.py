@@ -124,7 +124,7 @@ def run_results_table(instances: Sequence[int] = DEFAULT_INSTANCES, *, n_waypoin
     Raises:
         InvalidOptionError: empty instance/seed lists, bad DV/B, or unknown names.
     """
-    from uavcore.optim.registry import OPTIMIZERS
+    from uavcore.optim.registry import OPTIMIZERS, study_optimizers
 
     if not instances or not seeds:
         msg = "results table needs at least one instance and one seed"
@@ -132,7 +132,7 @@ def run_results_table(instances: Sequence[int] = DEFAULT_INSTANCES, *, n_waypoin
     if n_waypoints < 1 or base < 1 or workers < 1:
         msg = f"n_waypoints, base and workers must be >= 1, got {n_waypoints}, {base}, {workers}"
         raise InvalidOptionError(msg)
-    names = [OPTIMIZERS[n].name for n in optimizers] if optimizers else [n for n in OPTIMIZERS if n != BASELINE]
+    names = [OPTIMIZERS[n].name for n in optimizers] if optimizers else study_optimizers()
     names = [n for n in names if n != BASELINE] + [BASELINE]
     table = ResultsTable(tuple(int(i) for i in instances), int(n_waypoints), int(base), tuple(int(s) for s in seeds))
     for n in names:

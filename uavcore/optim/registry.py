@@ -18,7 +18,7 @@ from uavcore.errors import InvalidOptionError, UnknownOptimizerError
 from uavcore.optim.base import BoxProblem, OptimizeResult, Optimizer, ProgressCallback
 from uavcore.rng import SeedLike
 
-__all__ = ["OptimizerInfo", "Registry", "OPTIMIZERS", "register", "make_optimizer", "minimize"]
+__all__ = ["OptimizerInfo", "Registry", "OPTIMIZERS", "register", "make_optimizer", "minimize", "study_optimizers"]
 
 T = TypeVar("T", bound=type[Optimizer])
 
@@ -34,6 +34,8 @@ class OptimizerInfo:
         deterministic: uses no randomness (the seed does not change the result).
         reference: the paper / code the implementation follows.
         summary: one line for listings.
+        in_study: one of the twelve optimizers of the study (False for the random-search
+            baseline and for methods beyond the study); ``study_optimizers()`` lists them.
     """
 
     name: str
@@ -43,6 +45,7 @@ class OptimizerInfo:
     reference: str
     summary: str
     cls: type[Optimizer]
+    in_study: bool = True
 
 
 class Registry(Mapping[str, OptimizerInfo]):
@@ -107,17 +110,23 @@ OPTIMIZERS = Registry("uavcore.optim.algorithms")
 
 
 def register(name: str, *, family: str, batchable: bool, deterministic: bool = False,
-             reference: str = "", summary: str = "") -> Callable[[T], T]:
+             reference: str = "", summary: str = "", in_study: bool = True) -> Callable[[T], T]:
     """Class decorator registering an :class:`Optimizer` subclass under ``name``."""
 
     def deco(cls: T) -> T:
         cls.name = name
         OPTIMIZERS.add(OptimizerInfo(name=name, family=family, batchable=batchable,
                                      deterministic=deterministic, reference=reference,
-                                     summary=summary or (cls.__doc__ or "").strip().splitlines()[0], cls=cls))
+                                     summary=summary or (cls.__doc__ or "").strip().splitlines()[0], cls=cls,
+                                     in_study=in_study))
         return cls
 
     return deco
+
+
+def study_optimizers() -> list[str]:
+    """The twelve optimizers of the study (sorted), without baselines and extensions."""
+    return OPTIMIZERS.select(in_study=True)
 
 
 def make_optimizer(name: str | Optimizer, **options: Any) -> Optimizer:

@@ -11,7 +11,7 @@ from uavcore.optim.registry import register
 
 
 @register("RS", family="baseline", batchable=True, reference="uniform sampling of the box",
-          summary="uniform random search (baseline)")
+          summary="uniform random search (baseline)", in_study=False)
 @dataclass(frozen=True, kw_only=True)
 class RandomSearch(Optimizer):
     """Uniform random search over the box, in batches of ``batch_size``."""

@@ -1,0 +1,92 @@
+"""The variable-dimension optimizer (VD): stage schedule, exact step splitting, budget."""
+
+import numpy as np
+import pytest
+
+import uavcore
+from uavcore.errors import InvalidOptionError
+from uavcore.optim.algorithms.vardim import embed_steps, split_counts, stage_waypoints
+from uavcore.optim.problems import sphere
+
+
+@pytest.mark.parametrize(("n", "start", "growth", "want"), [
+    (10, 5, 2.0, [5, 10]), (20, 5, 2.0, [5, 10, 20]), (15, 5, 2.0, [5, 10, 15]),
+    (5, 5, 2.0, [5]), (3, 5, 2.0, [3]), (20, 4, 1.5, [4, 6, 9, 14, 20]), (6, 5, 1.01, [5, 6]),
+])
+def test_stage_schedule(n, start, growth, want):
+    assert stage_waypoints(n, start, growth) == want
+
+
+def test_split_counts_are_even_and_sum_to_n():
+    for m in range(1, 13):
+        for n in range(m, 25):
+            k = split_counts(m, n)
+            assert k.sum() == n and k.max() - k.min() <= 1
+    with pytest.raises(ValueError, match="m <= n"):
+        split_counts(6, 5)
+
+
+@pytest.fixture(scope="module")
+def inst():
+    return uavcore.load_instance(0)
+
+
+def test_split_path_passes_through_the_coarse_waypoints(inst):
+    coarse, fine = uavcore.Problem(inst, 4), uavcore.Problem(inst, 10)
+    Z = np.random.default_rng(3).uniform(coarse.lower, coarse.upper, (20, coarse.dim))
+    k = split_counts(4, 10)
+    X = embed_steps(Z, k)
+    assert X.shape == (20, fine.dim)
+    idx = np.concatenate(([0], np.cumsum(k), [11]))
+    for z, x in zip(Z, X):
+        pc, pf = coarse.decode(z), fine.decode(x)
+        np.testing.assert_allclose(pf[idx], pc, rtol=0, atol=1e-9 * 900)
+
+
+def test_split_keeps_a_threat_free_path_threat_free(inst):
+    coarse, fine = uavcore.Problem(inst, 5), uavcore.Problem(inst, 10)
+    res = uavcore.minimize(coarse, "DE", budget=6000, seed=1)
+    assert res.feasible
+    x = embed_steps(res.x[None, :], split_counts(5, 10))
+    assert fine.is_feasible(fine.evaluate(x))[0]
+
+
+def test_vd_budget_dimension_and_determinism(inst):
+    prob = uavcore.Problem(inst, 10)
+    a = uavcore.minimize(prob, "VD", budget=4001, seed=7)
+    b = uavcore.minimize(prob, "VD", budget=4001, seed=7)
+    c = uavcore.minimize(prob, "VD", budget=4001, seed=8)
+    assert a.nfev == 4001 and a.x.shape == (prob.dim,)
+    assert np.isclose(a.f, prob.cost(a.x))
+    assert np.array_equal(a.x, b.x) and a.f == b.f
+    assert not np.array_equal(a.x, c.x)
+    assert np.all((a.x >= prob.lower) & (a.x <= prob.upper))
+
+
+def test_vd_on_a_box_problem_is_its_inner_optimizer():
+    p = sphere(6)
+    a = uavcore.minimize(p, "VD", budget=3000, seed=2, inner="DE")
+    b = uavcore.minimize(p, "DE", budget=3000, seed=2)
+    assert np.array_equal(a.x, b.x) and a.nfev == b.nfev == 3000
+
+
+def test_vd_stops_on_cancellation(inst):
+    prob = uavcore.Problem(inst, 10)
+    calls = {"n": 0}
+
+    def stop() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 5
+
+    res = uavcore.minimize(prob, "VD", budget=30000, seed=0, should_stop=stop)
+    assert res.stop_reason.value == "cancelled" and res.nfev < 30000
+
+
+@pytest.mark.parametrize(("opt", "match"), [
+    ({"inner": "VD"}, "another optimizer"), ({"inner": "NOPE"}, "unknown inner"),
+    ({"growth": 1.0}, "growth"), ({"refine_width": 0.0}, "refine_width"),
+    ({"stage_budget": "x"}, "stage_budget"), ({"start_waypoints": 0}, "start_waypoints"),
+])
+def test_vd_rejects_bad_options(opt, match):
+    with pytest.raises(InvalidOptionError, match=match):
+        uavcore.make_optimizer("VD", **opt)

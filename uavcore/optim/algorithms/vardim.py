@@ -1,0 +1,155 @@
+"""Variable-dimension planning: coarse paths first, refined by inserting waypoints.
+
+Beyond the study (its open question on the "variable dimension" effect, SPEC §4): at
+small budgets paths with few waypoints are easier to optimise, but more waypoints can
+give shorter, smoother paths. ``VD`` runs a registered optimizer (``inner``) in stages of
+increasing waypoint count ``m1 < m2 < ... < n`` (``n`` = the problem's DV), all on the
+*target* problem:
+
+* A stage with ``m`` waypoints searches ``3 m`` variables. A candidate is embedded into
+  the target dimension by splitting each of its ``m`` spherical steps ``(r, psi, phi)``
+  into ``k`` equal steps ``(r / k, psi, phi)`` (the ``k`` of the ``m`` steps add up to
+  ``n``). The split path passes through the same waypoints with collinear points in
+  between, so every stage evaluates real target-problem paths: one evaluator counts every
+  evaluation and the result is a target-dimension vector.
+* The first stage searches the whole box (for a first, hopefully feasible, path). Each
+  later stage searches a box of half-width ``refine_width`` x range around the previous
+  stage's best, embedded into the new stage's waypoints (the previous path is inside it),
+  so the optimizer refines the path with the inserted waypoints free to move.
+* Stage ``i`` gets a share of the budget proportional to its dimension
+  (``stage_budget="dim"``) or an equal share (``"equal"``); the last stage gets whatever is
+  left.
+
+On problems that are not :class:`uavcore.Problem` (no waypoint structure) ``VD`` simply
+runs ``inner``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavcore.model.problem import Problem
+from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
+
+__all__ = ["VariableDimension", "stage_waypoints", "split_counts", "embed_steps"]
+
+
+def stage_waypoints(n: int, start: int, growth: float) -> list[int]:
+    """The stages' waypoint counts: ``start, ceil(start * growth), ...``, ending at ``n``."""
+    m = min(start, n)
+    out = []
+    while m < n:
+        out.append(m)
+        m = max(m + 1, math.ceil(m * growth))
+    out.append(n)
+    return out
+
+
+def split_counts(m: int, n: int) -> np.ndarray:
+    """How many target steps each of ``m`` steps becomes (as even as possible; sum ``n``)."""
+    if not 1 <= m <= n:
+        msg = f"need 1 <= m <= n, got m={m}, n={n}"
+        raise ValueError(msg)
+    k = np.full(m, n // m, dtype=np.int64)
+    k[: n % m] += 1
+    return k
+
+
+def embed_steps(Z: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Split each spherical step of ``Z[pop, 3m]`` into ``counts[j]`` equal steps -> ``[pop, 3 sum(counts)]``."""
+    pop = Z.shape[0]
+    m = counts.size
+    S = Z.reshape(pop, m, 3).copy()
+    S[:, :, 0] /= counts[None, :]
+    return np.repeat(S, counts, axis=1).reshape(pop, 3 * int(counts.sum()))
+
+
+class _Stage:
+    """The box problem of one stage: ``3 m`` variables, evaluated on the target problem."""
+
+    def __init__(self, ev: Evaluator, counts: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                 t_lower: np.ndarray, t_upper: np.ndarray, name: str) -> None:
+        self._ev = ev
+        self._counts = counts
+        self._tl, self._tu = t_lower, t_upper
+        self.lower, self.upper = lower, upper
+        self.dim = lower.size
+        self.name = name
+
+    def embed(self, Z: np.ndarray) -> np.ndarray:
+        # uneven splits can leave r / k above the target's r bound: clip (target box)
+        return np.clip(embed_steps(np.atleast_2d(Z), self._counts), self._tl, self._tu)
+
+    def evaluate(self, Z: np.ndarray) -> np.ndarray:
+        return self._ev(self.embed(Z))
+
+
+@register("VD", family="variable-dimension", batchable=True,
+          reference="beyond the study: staged waypoint insertion around a registered optimizer",
+          summary="variable-dimension planning: few waypoints first, then refine with more", in_study=False)
+@dataclass(frozen=True, kw_only=True)
+class VariableDimension(Optimizer):
+    """Staged waypoint insertion around ``inner`` (see the module docstring).
+
+    Attributes:
+        inner: registry name of the optimizer run in every stage (default ``"LSHADE"``).
+        start_waypoints: waypoints of the first stage (5).
+        growth: factor between stages' waypoint counts (2: e.g. 5 -> 10 -> 20).
+        refine_width: half-width of a refinement stage's box, as a fraction of each
+            variable's full range (0.1).
+        stage_budget: ``"dim"`` (share proportional to the stage's dimension) or ``"equal"``.
+    """
+
+    inner: str = "LSHADE"
+    start_waypoints: int = 5
+    growth: float = 2.0
+    refine_width: float = 0.1
+    stage_budget: str = "dim"
+
+    def _validate(self) -> None:
+        check_option(self.inner != "VD", "VD: inner must be another optimizer than VD")
+        check_option(self.inner in OPTIMIZERS, f"VD: unknown inner optimizer {self.inner!r}; valid: "
+                     f"{', '.join(n for n in OPTIMIZERS if n != 'VD')}")
+        check_option(self.start_waypoints >= 1, f"VD: start_waypoints must be >= 1, got {self.start_waypoints}")
+        check_option(self.growth > 1.0, f"VD: growth must be > 1, got {self.growth}")
+        check_option(0.0 < self.refine_width <= 1.0, f"VD: refine_width must be in (0, 1], got {self.refine_width}")
+        check_option(self.stage_budget in ("dim", "equal"),
+                     f"VD: stage_budget must be 'dim' or 'equal', got {self.stage_budget!r}")
+
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
+        inner = make_optimizer(self.inner)
+        if not isinstance(problem, Problem):
+            return inner._run(problem, ev, rng)  # no waypoint structure: plain inner optimizer
+        n = problem.n_waypoints
+        stages = stage_waypoints(n, self.start_waypoints, self.growth)
+        weights = np.array([3.0 * m if self.stage_budget == "dim" else 1.0 for m in stages])
+        shares = np.floor(ev.remaining * weights / weights.sum()).astype(np.int64)
+        r_max_n = float(problem.upper[0])
+        prev: np.ndarray | None = None  # previous stage's best, in its own coordinates
+        prev_m = 0
+        nit = 0
+        for i, m in enumerate(stages):
+            if ev.done:
+                break
+            lo = problem.lower[: 3 * m].copy()
+            hi = problem.upper[: 3 * m].copy()
+            hi[0::3] = r_max_n * n / m  # the m-waypoint problem's r bound: 2 |goal - start| / m
+            if prev is not None:
+                c = np.clip(embed_steps(prev[None, :], split_counts(prev_m, m))[0], lo, hi)
+                half = self.refine_width * (hi - lo)
+                lo, hi = np.maximum(lo, c - half), np.minimum(hi, c + half)
+            stage = _Stage(ev, split_counts(m, n), lo, hi, problem.lower, problem.upper,
+                           f"{problem.name}/stage{i}:DV{m}")
+            budget = ev.remaining if i == len(stages) - 1 else int(min(shares[i], ev.remaining))
+            if budget < 1:
+                continue
+            res = inner.minimize(stage, budget, np.random.SeedSequence(int(rng.integers(2**63))),
+                                 should_stop=lambda: ev.done)
+            nit += max(res.nit, 0)
+            if np.isfinite(res.f):
+                prev, prev_m = res.x, m
+        return nit
