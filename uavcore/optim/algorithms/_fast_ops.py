@@ -335,3 +335,311 @@ def op_probs(probs, ops, f_old, f_new):  # noqa: ANN001, ANN201
     for j in range(k):
         out[j] = min(max(s[j] / tot, 0.1), 0.9)
     return out
+
+
+# --------------------------------------------------------------------------- EA4eig
+@nb.njit(cache=True, inline="always")
+def _zrcad(y, a, b, modulo):  # noqa: ANN001, ANN202
+    """EA4eig's ``zrcad`` of one coordinate: the repeated reflection into ``[a, b]`` (closed
+    form, :func:`..ea4eig.mirror`; in-box values are returned unchanged), or with ``modulo``
+    Kůdela's modulo rewrite (:func:`..ea4eig.zrcad_kudela`, the ``zrcad_modulo`` bug)."""
+    if a <= y <= b:
+        return y
+    if not modulo:
+        w = b - a
+        t = (y - a) % (2.0 * w)
+        return a + (t if t <= w else 2.0 * w - t)
+    if y > b:
+        if b != 0.0:
+            y = y % (1.5 * b) + 1.5 * b
+    elif a != 0.0:
+        y = y % (1.5 * a) + 1.5 * a
+    a2 = -1.0 if a == 0.0 else a
+    b2 = 1.0 if b == 0.0 else b
+    for _ in range(1000):
+        if y > b2:
+            y = 2.0 * b2 - y
+        elif y < a2:
+            y = 2.0 * a2 - y
+        else:
+            break
+    return y
+
+
+@nb.njit(cache=True)
+def _bin_one_rows(rng, X, V, CR):  # noqa: ANN001, ANN202
+    """EA4eig's binomial crossover (:func:`..ea4eig._bin_one`): ``V`` where ``U < CR``;
+    a row where nothing was taken gets one random coordinate from ``V``."""
+    n, d = X.shape
+    U = np.empty_like(X)
+    for i in range(n):
+        took = False
+        for k in range(d):
+            if rng.random() < CR[i]:
+                U[i, k] = V[i, k]
+                took = True
+            else:
+                U[i, k] = X[i, k]
+        if not took:
+            k = _index(rng.random(), d)
+            U[i, k] = V[i, k]
+    return U
+
+
+@nb.njit(cache=True)
+def _ea_crossover(rng, P, V, CR, B):  # noqa: ANN001, ANN202
+    """:func:`_bin_one_rows` in the eigenbasis ``B`` (``u = B bin(B^T x, B^T v)``) when
+    ``B`` is not empty, else in the coordinates."""
+    if B.shape[0] == 0:
+        return _bin_one_rows(rng, P, V, CR)
+    return _bin_one_rows(rng, P @ B, V @ B, CR) @ B.T
+
+
+@nb.njit(cache=True)
+def _zrcad_rows(U, lo, hi, modulo):  # noqa: ANN001, ANN202
+    n, d = U.shape
+    for i in range(n):
+        for k in range(d):
+            U[i, k] = _zrcad(U[i, k], lo[k], hi[k], modulo)
+
+
+@nb.njit(cache=True, inline="always")
+def _distinct(rng, n, i, a, b, c):  # noqa: ANN001, ANN202
+    """Uniform on ``range(n)``, redrawn until it differs from ``i``, ``a``, ``b``, ``c``."""
+    r = _index(rng.random(), n)
+    while r == i or r == a or r == b or r == c:
+        r = _index(rng.random(), n)
+    return r
+
+
+@nb.njit(cache=True)
+def eig_basis(P, order, nb_):  # noqa: ANN001, ANN201
+    """EA4eig's eigenbasis: eigenvectors (columns) of the sample covariance (``ddof = 1``) of
+    the best ``nb_`` rows ``P[order[:nb_]]``, symmetrised; an empty ``(0, 0)`` array when the
+    covariance is not finite (the generation then uses the ordinary crossover)."""
+    d = P.shape[1]
+    if d == 1:
+        return np.ones((1, 1))
+    m = np.zeros(d)
+    for r in range(nb_):
+        for k in range(d):
+            m[k] += P[order[r], k]
+    m /= nb_
+    C = np.zeros((d, d))
+    for r in range(nb_):
+        x = P[order[r]]
+        for a in range(d):
+            da = x[a] - m[a]
+            for b in range(a, d):
+                C[a, b] += da * (x[b] - m[b])
+    for a in range(d):
+        for b in range(a, d):
+            C[a, b] /= nb_ - 1
+            C[b, a] = C[a, b]
+            if not math.isfinite(C[a, b]):
+                return np.empty((0, 0))
+    _, B = np.linalg.eigh(C)
+    return np.ascontiguousarray(B)
+
+
+@nb.njit(cache=True)
+def ea_cobide_trials(rng, P, CBF, CBCR, B, lo, hi, modulo):  # noqa: ANN001, ANN201
+    """CoBiDE's trials: DE/rand/1 with the individual ``F`` (``r1, r2, r3`` distinct and
+    ``!= i``), ``zrcad`` of the mutant, EA4eig's crossover with the individual CR (in the
+    eigenbasis ``B`` unless empty), ``zrcad`` of the trial."""
+    n, d = P.shape
+    V = np.empty_like(P)
+    for i in range(n):
+        r1 = _distinct(rng, n, i, -1, -1, -1)
+        r2 = _distinct(rng, n, i, r1, -1, -1)
+        r3 = _distinct(rng, n, i, r1, r2, -1)
+        for k in range(d):
+            V[i, k] = _zrcad(P[r1, k] + CBF[i] * (P[r2, k] - P[r3, k]), lo[k], hi[k], modulo)
+    U = _ea_crossover(rng, P, V, CBCR, B)
+    _zrcad_rows(U, lo, hi, modulo)
+    return U
+
+
+@nb.njit(cache=True)
+def ea_cobide_select(rng, P, fP, U, fU, CBF, CBCR):  # noqa: ANN001, ANN201
+    """CoBiDE's selection in place (ties replace) and new parameters for each failed
+    individual: ``F ~ Cauchy(0.65 or 1, 0.1)`` redrawn while negative, capped at 1, ``CR ~
+    Cauchy(0.1 or 0.95, 0.1)`` clipped to [0, 1] (each location w.p. 0.5). Returns the
+    number of successes."""
+    n, d = P.shape
+    ns = 0
+    for i in range(n):
+        if fU[i] <= fP[i]:
+            fP[i] = fU[i]
+            for k in range(d):
+                P[i, k] = U[i, k]
+            ns += 1
+        else:
+            fl = 0.65 if rng.random() < 0.5 else 1.0
+            crl = 0.1 if rng.random() < 0.5 else 0.95
+            fi = fl + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+            while fi < 0.0:
+                fi = fl + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+            CBF[i] = min(fi, 1.0)
+            CBCR[i] = min(max(crl + 0.1 * math.tan(math.pi * (rng.random() - 0.5)), 0.0), 1.0)
+    return ns
+
+
+@nb.njit(cache=True)
+def ea_ide_trials(rng, P, CBCR, B, lo, hi, modulo, ps, stage2):  # noqa: ANN001, ANN201, PLR0913
+    """IDE's trials on the fitness-sorted ``P`` (see the EA4eig module docstring): ``o, r1,
+    r2, r3`` distinct and ``!= i`` (``o = i`` in stage 1); an inferior ``r1`` (both ``o`` and
+    ``r1`` beyond the superior ranks ``floor(ps N)``) redrawn among the first
+    ``floor(ps N) - 1`` ranks; ``x_r3`` perturbed coordinate-wise w.p. ``0.1 ps``;
+    ``Fo ~ N((o+1)/N, 0.1)`` redrawn into (0, 1]; the base is ``x_o`` or, in stage 2 w.p.
+    0.5, the own vector; ``v = base + Fo (x_r1 - x_o) + Fo (x_r2 - x̃_r3)``. With an
+    eigenbasis: EA4eig's eigen crossover with CoBiDE's CR and ``zrcad``; otherwise binomial
+    crossover (forced ``jrand``) with ``CR ~ N((i+1)/N, 0.1)`` redrawn into [0, 1] and a
+    random reset of out-of-box coordinates."""
+    n, d = P.shape
+    high = int(math.floor(ps * n))
+    pd = 0.1 * ps
+    V = np.empty_like(P)
+    for i in range(n):
+        ro = _distinct(rng, n, i, -1, -1, -1)
+        r1 = _distinct(rng, n, i, ro, -1, -1)
+        r2 = _distinct(rng, n, i, ro, r1, -1)
+        r3 = _distinct(rng, n, i, ro, r1, r2)
+        o = ro if stage2 else i
+        if o + 1 > high and r1 + 1 > high:
+            r1 = _index(rng.random(), high - 1) if high - 1 > 0 else 0
+        mu = (o + 1) / n
+        fo = mu + 0.1 * rng.standard_normal()
+        while not (0.0 < fo <= 1.0):
+            fo = mu + 0.1 * rng.standard_normal()
+        base = i if (stage2 and rng.random() < 0.5) else o
+        for k in range(d):
+            x3 = P[r3, k]
+            if rng.random() < pd:
+                x3 = lo[k] + rng.random() * (hi[k] - lo[k])
+            V[i, k] = P[base, k] + fo * (P[r1, k] - P[o, k]) + fo * (P[r2, k] - x3)
+    if B.shape[0] != 0:
+        U = _ea_crossover(rng, P, V, CBCR, B)
+        _zrcad_rows(U, lo, hi, modulo)
+        return U
+    U = np.empty_like(P)
+    for i in range(n):
+        mu = (i + 1) / n
+        cr = mu + 0.1 * rng.standard_normal()
+        while not (0.0 <= cr <= 1.0):
+            cr = mu + 0.1 * rng.standard_normal()
+        jr = _index(rng.random(), d)
+        for k in range(d):
+            u = V[i, k] if (k == jr or rng.random() < cr) else P[i, k]
+            if u < lo[k] or u > hi[k]:
+                u = lo[k] + rng.random() * (hi[k] - lo[k])
+            U[i, k] = u
+    return U
+
+
+@nb.njit(cache=True)
+def ea_jso_trials(rng, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_unbounded):  # noqa: ANN001, ANN201, PLR0913
+    """jSO's trials (see the EA4eig module docstring): a uniform memory slot; ``CR ~
+    N(M_CR, √0.1)`` clipped to [0, 1] (0 for a terminal slot), floored at 0.7 before 25 % and
+    0.6 before 50 % of the budget; ``F ~ Cauchy(M_F, 0.1)`` redrawn while ``<= 0``, capped at
+    1, and at 0.7 before 60 %; weighted ``Fw = F·(0.7, 0.8 or 1.2)``; p-best among the best
+    ``max(2, ceil((0.25 - 0.125 t) N))``; ``r1 != i`` from P, ``r2 != i, r1`` from P then the
+    archive ``A``; ``v = x + Fw (x_pb - x) + F (x_r1 - a_r2)``; with an eigenbasis EA4eig's
+    eigen crossover with CoBiDE's CR (``zrcad`` unless ``eig_unbounded``), else the crossover
+    with CR and ``zrcad``. Returns ``(U, F, CR)``."""
+    n, d = P.shape
+    na = A.shape[0]
+    H = M_F.shape[0]
+    F = np.empty(n)
+    CR = np.empty(n)
+    sq = math.sqrt(0.1)
+    wf = 0.7 if t < 0.2 else (0.8 if t < 0.4 else 1.2)
+    n_pb = min(max(2, int(math.ceil((0.25 - 0.125 * t) * n))), n)
+    V = np.empty_like(P)
+    for i in range(n):
+        s = _index(rng.random(), H)
+        mcr = M_CR[s]
+        cr = 0.0 if mcr == -1.0 else min(max(mcr + sq * rng.standard_normal(), 0.0), 1.0)
+        if t < 0.25:
+            cr = max(cr, 0.7)
+        elif t < 0.5:
+            cr = max(cr, 0.6)
+        CR[i] = cr
+        fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+        while fi <= 0.0:
+            fi = M_F[s] + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+        fi = min(fi, 1.0)
+        if t < 0.6:
+            fi = min(fi, 0.7)
+        F[i] = fi
+        pb = order[_index(rng.random(), n_pb)]
+        r1 = _distinct(rng, n, i, -1, -1, -1)
+        r2 = _distinct(rng, n + na, i, r1, -1, -1)
+        for k in range(d):
+            a2 = P[r2, k] if r2 < n else A[r2 - n, k]
+            V[i, k] = P[i, k] + wf * fi * (P[pb, k] - P[i, k]) + fi * (P[r1, k] - a2)
+    if B.shape[0] != 0:
+        U = _ea_crossover(rng, P, V, CBCR, B)
+        if not eig_unbounded:
+            _zrcad_rows(U, lo, hi, modulo)
+    else:
+        U = _bin_one_rows(rng, P, V, CR)
+        _zrcad_rows(U, lo, hi, modulo)
+    return U, F, CR
+
+
+@nb.njit(cache=True)
+def select_leq(P, fP, U, fU):  # noqa: ANN001, ANN201
+    """Replace in place every row whose trial is not worse (``fU <= fP``, ties replace);
+    returns the number replaced."""
+    n, d = P.shape
+    ns = 0
+    for i in range(n):
+        if fU[i] <= fP[i]:
+            fP[i] = fU[i]
+            for k in range(d):
+                P[i, k] = U[i, k]
+            ns += 1
+    return ns
+
+
+@nb.njit(cache=True)
+def replace_worst(P, fP, S, fS):  # noqa: ANN001, ANN201
+    """EA4eig's CMA-ES replacement: for each sample in turn, if it beats the current worst
+    of ``P`` (the first worst in index order) it replaces it, in place. Returns the count."""
+    n, d = P.shape
+    ns = 0
+    for j in range(S.shape[0]):
+        w = 0
+        for i in range(1, n):
+            if fP[i] > fP[w]:
+                w = i
+        if fS[j] < fP[w]:
+            fP[w] = fS[j]
+            for k in range(d):
+                P[w, k] = S[j, k]
+            ns += 1
+    return ns
+
+
+@nb.njit(cache=True)
+def cma_sample_midpoint(rng, n, mean, sigma, B, Dv, old, lo, hi):  # noqa: ANN001, ANN201, PLR0913
+    """``n`` CMA-ES samples ``mean + sigma B (Dv ∘ z)``, ``z ~ N(0, I)``
+    (:meth:`~uavcore.optim.common.CMAState.sample`), each coordinate outside the box repaired
+    to the midpoint with the same coordinate of ``old[j]`` (EA4eig: the previous CMA
+    generation's j-th sample)."""
+    d = mean.shape[0]
+    Z = np.empty((n, d))
+    for j in range(n):
+        for k in range(d):
+            Z[j, k] = rng.standard_normal() * Dv[k]
+    S = Z @ B.T
+    for j in range(n):
+        for k in range(d):
+            v = mean[k] + sigma * S[j, k]
+            if v < lo[k]:
+                v = 0.5 * (old[j, k] + lo[k])
+            elif v > hi[k]:
+                v = 0.5 * (old[j, k] + hi[k])
+            S[j, k] = v
+    return S

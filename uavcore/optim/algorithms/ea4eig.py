@@ -40,6 +40,16 @@ import numpy as np
 import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
+from uavcore.optim.algorithms._fast_ops import (
+    cma_sample_midpoint,
+    ea_cobide_select,
+    ea_cobide_trials,
+    ea_ide_trials,
+    ea_jso_trials,
+    eig_basis,
+    replace_worst,
+    select_leq,
+)
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     Archive,
@@ -201,93 +211,56 @@ class EA4eig(Optimizer):
         mem = SuccessMemory(5, 0.3, 0.8, terminal_cr=True, n_cycled=4, blend_with_old=True)
         mem.M_F[-1] = mem.M_CR[-1] = 0.9
         arch = Archive(D, round(2.6 * N))
+        lo = np.ascontiguousarray(lo, dtype=np.float64)
+        hi = np.ascontiguousarray(hi, dtype=np.float64)
+        zmod = "zrcad_modulo" in bugs
+        jso_unbounded = "jso_eig_unbounded" in bugs
+        no_basis = np.empty((0, 0))
+        succ = [n0] * 4
         nit = 1
+        # per generation: one Numba kernel builds the chosen component's trials (operators,
+        # crossover in the coordinates or the eigenbasis, bound handling), one does the
+        # selection and bookkeeping; see _fast_ops
         while not ev.done:
             nit += 1
-            p = succ / succ.sum()
-            if p.min() < delta:
-                succ[:] = n0
-                p = succ / succ.sum()
-            k = int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), 3))
+            tot = succ[0] + succ[1] + succ[2] + succ[3]
+            if min(succ) / tot < delta:
+                succ = [n0] * 4
+                tot = 4 * n0
+            u, k, c = rng.random(), 0, 0.0
+            for j in range(3):  # searchsorted(cumsum(p), u, side="right"), at most 3
+                c += succ[j] / tot
+                if c <= u:
+                    k = j + 1
             order = np.argsort(fP, kind="stable")
-            eig = k != 2 and rng.random() < self.p_eig
-            B = None
-            if eig:
-                nb = max(int(round(self.eig_ratio * N)), 2)
-                C = np.cov(P[order[:nb]].T) if D > 1 else np.ones((1, 1))
-                C = np.atleast_2d(C)
-                if np.all(np.isfinite(C)):
-                    _, B = scipy.linalg.eigh((C + C.T) / 2.0)
-                else:
-                    eig = False
+            B = no_basis
+            if k != 2 and rng.random() < self.p_eig:
+                B = eig_basis(P, order, max(int(round(self.eig_ratio * N)), 2))
             n_succ = 0
             if k == 0:  # CoBiDE
-                R = distinct_indices(rng, N, (N, N, N))
-                V = _zrcad(P[R[:, 0]] + CBF[:, None] * (P[R[:, 1]] - P[R[:, 2]]), lo, hi, bugs)
-                U = _eig_crossover(rng, P, V, CBCR, B) if eig else _bin_one(rng, P, V, CBCR)
-                U = _zrcad(U, lo, hi, bugs)
+                U = ea_cobide_trials(rng, P, CBF, CBCR, B, lo, hi, zmod)
                 fU = ev(U)
-                ok = fU <= fP
-                n_succ = int(ok.sum())
-                P[ok], fP[ok] = U[ok], fU[ok]
-                if (~ok).any():
-                    CBF[~ok], CBCR[~ok] = cobide_params(int((~ok).sum()))
+                n_succ = ea_cobide_select(rng, P, fP, U, fU, CBF, CBCR)
             elif k == 1:  # IDE (on the sorted population; CoBiDE's parameters follow the sort)
-                o_ = np.argsort(fP, kind="stable")
-                P, fP, CBF, CBCR = P[o_], fP[o_], CBF[o_], CBCR[o_]
+                P, fP, CBF, CBCR = P[order], fP[order], CBF[order], CBCR[order]
                 ps = 0.1 + 0.9 * 10.0 ** (5.0 * (g_ide / gmax - 1.0))
-                pd = 0.1 * ps
-                high = int(np.floor(ps * N))  # superior: ranks 1..high (1-based)
-                R = distinct_indices(rng, N, (N, N, N, N))  # o, r1, r2, r3: distinct, != i
-                rows = np.arange(N)
-                o = R[:, 0] if g_ide > gt else rows
-                r1 = R[:, 1].copy()
-                inferior = (o + 1 > high) & (r1 + 1 > high)
-                if inferior.any():  # a superior r1 (the reference indexes 1..|candidates|)
-                    n_cand = max(high - 1, 0)
-                    r1[inferior] = rng.integers(0, n_cand, int(inferior.sum())) if n_cand > 0 else 0
-                Xr3 = P[R[:, 3]].copy()
-                pert = rng.random((N, D)) < pd
-                Xr3[pert] = (lo + rng.random((N, D)) * (hi - lo))[pert]
-                Fo = _normal_in(rng, (o + 1) / N, 0.1, lambda v: (v > 0) & (v <= 1))[:, None]
-                base = P[o].copy()
-                if g_ide > gt:
-                    own = rng.random(N) < 0.5
-                    base[own] = P[own]
-                V = base + Fo * (P[r1] - P[o]) + Fo * (P[R[:, 2]] - Xr3)
-                if eig:
-                    U = _zrcad(_eig_crossover(rng, P, V, CBCR, B), lo, hi, bugs)
-                else:
-                    CRi = _normal_in(rng, (rows + 1) / N, 0.1, lambda v: (v >= 0) & (v <= 1))
-                    U = binomial_crossover(rng, P, V, CRi)
-                    out = (U < lo) | (U > hi)
-                    U[out] = (lo + rng.random((N, D)) * (hi - lo))[out]
+                U = ea_ide_trials(rng, P, CBCR, B, lo, hi, zmod, ps, g_ide > gt)
                 fU = ev(U)
-                ok = fU <= fP
-                n_succ = int(ok.sum())
+                n_succ = select_leq(P, fP, U, fU)
                 if g_ide < gt:  # stage 1: switch after T generations without any success
                     low_sr = low_sr + 1 if n_succ == 0 else 0
                     if low_sr >= T:
                         gt = g_ide
-                P[ok], fP[ok] = U[ok], fU[ok]
                 g_ide += 1
             elif k == 2:  # CMA-ES (on the sorted population)
-                o_ = np.argsort(fP, kind="stable")
-                P, fP, CBF, CBCR = P[o_], fP[o_], CBF[o_], CBCR[o_]
+                P, fP, CBF, CBCR = P[order], fP[order], CBF[order], CBCR[order]
                 cma.mean = cma.weights @ P[: cma.mu]
                 if not (1e-300 <= cma.sigma <= 1e300):
                     cma.sigma = sigma0
-                S = cma.sample(rng, N)
-                below, above = S < lo, S > hi
-                S[below] = ((old_cma + lo) / 2.0)[below]
-                S[above] = ((old_cma + hi) / 2.0)[above]
+                S = cma_sample_midpoint(rng, N, cma.mean, cma.sigma, cma.B, cma.D, old_cma, lo, hi)
                 fS = ev(S)
-                old_cma = S.copy()
-                for j in range(N):
-                    w = int(np.argmax(fP))
-                    if fS[j] < fP[w]:
-                        P[w], fP[w] = S[j], fS[j]
-                        n_succ += 1
+                old_cma = S
+                n_succ = replace_worst(P, fP, S, fS)
                 so = np.argsort(fS, kind="stable")
                 if np.isfinite(fS[so[: cma.mu]]).all():
                     cma.counteval = ev.nfev - N  # the reference's schedules use the global FES
@@ -296,36 +269,14 @@ class EA4eig(Optimizer):
                     ev.converged()
                     break
             else:  # jSO
-                t = ev.nfev / max_nfes
-                slots = mem.sample_slots(rng, N)
-                mcr = mem.M_CR[slots]
-                CR = np.clip(mcr + math.sqrt(0.1) * rng.standard_normal(N), 0.0, 1.0)
-                CR[mcr == -1.0] = 0.0
-                CR = np.maximum(CR, 0.7) if t < 0.25 else (np.maximum(CR, 0.6) if t < 0.5 else CR)
-                F = sample_cauchy_f(rng, mem.M_F[slots])
-                if t < 0.6:
-                    F = np.minimum(F, 0.7)
-                Fw = F * (0.7 if t < 0.2 else (0.8 if t < 0.4 else 1.2))
-                pbr = 0.25 - 0.125 * t
-                n_pb = min(max(2, int(math.ceil(pbr * N))), N)
-                pb = order[rng.integers(0, n_pb, N)]
-                PA = np.vstack([P, arch.X]) if len(arch) else P
-                r1, r2 = draw_r1r2(rng, N, len(arch))
-                V = P + Fw[:, None] * (P[pb] - P) + F[:, None] * (P[r1] - PA[r2])
-                if eig:
-                    U = _eig_crossover(rng, P, V, CBCR, B)
-                    if "jso_eig_unbounded" not in bugs:
-                        U = _zrcad(U, lo, hi, bugs)
-                else:
-                    U = _zrcad(_bin_one(rng, P, V, CR), lo, hi, bugs)
+                U, F, CR = ea_jso_trials(rng, P, arch.X, order, mem.M_F, mem.M_CR, ev.nfev / max_nfes, CBCR, B,
+                                         lo, hi, zmod, jso_unbounded)
                 fU = ev(U)
                 better = fU < fP
-                ok = fU <= fP
-                n_succ = int(ok.sum())
                 if better.any():
                     arch.add(P[better], fP[better], rng, unique=False)
                     mem.update(F[better], CR[better], np.abs(fP[better] - fU[better]))
-                P[ok], fP[ok] = U[ok], fU[ok]
+                n_succ = select_leq(P, fP, U, fU)
             succ[k] += n_succ
             # linear population-size reduction
             plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, self.min_pop_size), self.min_pop_size)
