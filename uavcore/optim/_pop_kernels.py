@@ -87,9 +87,19 @@ def current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, given):  
     from P ∪ A (``popAll``), and pbest uniform among the ``pnp`` best (``order``).
     Uniforms are drawn in bulk as in :func:`de_rand1_bin`.
     """
-    NP, D = X.shape
-    NA = popAll.shape[0]
     U = np.empty_like(X)
+    _current_to_pbest_into(rng, X, X.shape[0], popAll, popAll.shape[0], popAll[popAll.shape[0]:], order, pnp, F, CR, lo, hi, V,
+                           given, U)
+    return U
+
+
+@nb.njit(cache=True)
+def _current_to_pbest_into(rng, X, NP, Q1, n1, Q2, order, pnp, F, CR, lo, hi, V, given, U):  # noqa: ANN001, ANN202, PLR0913
+    """:func:`current_to_pbest_bin` on ``X[:NP]`` into ``U[:NP]``, with P ∪ A given as two
+    buffers without concatenating them: row ``r`` of P ∪ A is ``Q1[r]`` for ``r < n1``, else
+    ``Q2[r - n1]``; its size is ``n1 + len(Q2)`` (pass a ``Q2[:nA]`` view)."""
+    D = X.shape[1]
+    NA = n1 + Q2.shape[0]
     v = np.empty(D)
     Uc = rng.random((NP, D))
     Ui = rng.random((NP, 4))
@@ -106,8 +116,12 @@ def current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, given):  
                 r2 = _index(rng.random(), NA)
             pb = order[_index(Ui[i, 2], pnp)]
             Fi = F[i]
-            for k in range(D):
-                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - popAll[r2, k])
+            if r2 < n1:
+                for k in range(D):
+                    v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - Q1[r2, k])
+            else:
+                for k in range(D):
+                    v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - Q2[r2 - n1, k])
         jr = _index(Ui[i, 3], D)
         cr = CR[i]
         for k in range(D):
@@ -115,7 +129,6 @@ def current_to_pbest_bin(rng, X, popAll, order, pnp, F, CR, lo, hi, V, given):  
                 U[i, k] = _repair(v[k], X[i, k], lo[k], hi[k])
             else:
                 U[i, k] = X[i, k]
-    return U
 
 
 @nb.njit(cache=True)
@@ -420,14 +433,7 @@ def keep_best(X, f, NP, new_np):  # noqa: ANN001, ANN201
 def _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR):  # noqa: ANN001, ANN202, PLR0913
     _, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.0, 0.0)
     order = np.argsort(f[:NP], kind="mergesort")
-    D = X.shape[1]
-    P = np.empty((NP, D))
-    P[:] = X[:NP]
-    popAll = np.empty((NP + nA, D))
-    popAll[:NP] = P
-    popAll[NP:] = A[:nA]
-    Ut = current_to_pbest_bin(rng, P, popAll, order, pnp, Fv, CRv, lo, hi, P, np.zeros(NP, dtype=np.bool_))
-    U[:NP] = Ut
+    _current_to_pbest_into(rng, X, NP, X, NP, A[:nA], order, pnp, Fv, CRv, lo, hi, X, np.zeros(NP, dtype=np.bool_), U)
     F[:NP] = Fv
     CR[:NP] = CRv
 
@@ -592,11 +598,6 @@ def _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, hybrid, f_hi, pnp, mean
     else:
         class1[:NP] = True
     order = np.argsort(f[:NP], kind="mergesort")
-    P = np.empty((NP, D))
-    P[:] = X[:NP]
-    popAll = np.empty((NP + nA, D))
-    popAll[:NP] = P
-    popAll[NP:] = A[:nA]
     V = np.zeros((NP, D))
     given = np.zeros(NP, dtype=np.bool_)
     n2 = 0
@@ -613,7 +614,7 @@ def _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, hybrid, f_hi, pnp, mean
                 for j in range(D):
                     V[i, j] = mean[j] + sigma * S[q, j]
                 q += 1
-    U[:NP] = current_to_pbest_bin(rng, P, popAll, order, pnp, Fv, CRv, lo, hi, V, given)
+    _current_to_pbest_into(rng, X, NP, X, NP, A[:nA], order, pnp, Fv, CRv, lo, hi, V, given, U)
     F[:NP] = Fv
     CR[:NP] = CRv
 
