@@ -191,6 +191,19 @@ def test_local_search_improves_on_uav_dv5(name: str, uav_dv5: uavcore.Problem) -
     assert res.history.shape[0] > 1 and res.f < res.history[0, 1]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in SEARCHERS if OPTIMIZERS[n].family in _LOCAL_FAMILIES])
+def test_local_search_beats_random_search_at_the_largest_budget(name: str) -> None:
+    # With the study's largest budget (B = 1e5: 1.5e6 evaluations at DV 5) NM's restarts make
+    # it competitive: measured mean 6289 vs RS 6383 on instance 0 over seeds 0-4 (a thin
+    # margin; on instances 2 and 20 it stays slightly behind RS). ~40 s, so marked slow.
+    prob = uavcore.Problem(uavcore.load_instance(0), 5)
+    budget = 3 * 5 * 100_000
+    fs = [minimize(prob, name, budget=budget, seed=s).f for s in range(5)]
+    rs = [minimize(prob, "RS", budget=budget, seed=s).f for s in range(5)]
+    assert np.mean(fs) < np.mean(rs), f"{name}: mean {np.mean(fs):.1f} vs RS {np.mean(rs):.1f}"
+
+
 # ------------------------------------------------------------------ errors
 def test_unknown_name_lists_valid_names() -> None:
     with pytest.raises(UnknownOptimizerError) as e:
