@@ -50,9 +50,14 @@ def test_default_never_evaluates_outside_the_box(name: str) -> None:
     ("EBOwithCMAR", ("cmar_unbounded",)),
 ])
 def test_bug_flags_reproduce_out_of_box_evaluations(name: str, bugs: tuple[str, ...]) -> None:
-    prob = Recorder()
-    minimize(prob, name, budget=6000, seed=3, faithful_bugs=bugs)
-    assert not prob.inside()
+    # whether a run leaves the box depends on the random stream (e.g. CMAR's mean near a
+    # bound), so look at a few seeds: the bug must show in at least one of them
+    outside = []
+    for seed in (3, 4, 5, 6):
+        prob = Recorder()
+        minimize(prob, name, budget=6000, seed=seed, faithful_bugs=bugs)
+        outside.append(not prob.inside())
+    assert any(outside)
 
 
 @pytest.mark.parametrize("name", ["APGSK-IMODE", "EA4eig", "EBOwithCMAR"])

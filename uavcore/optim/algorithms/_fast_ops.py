@@ -643,3 +643,132 @@ def cma_sample_midpoint(rng, n, mean, sigma, B, Dv, old, lo, hi):  # noqa: ANN00
                 v = 0.5 * (old[j, k] + hi[k])
             S[j, k] = v
     return S
+
+
+# --------------------------------------------------------------------------- EBOwithCMAR
+@nb.njit(cache=True, inline="always")
+def _asin1(rng):  # noqa: ANN001, ANN202
+    """One draw of EBOwithCMAR's noise ``√π (asin(-U) + asin(U'))``."""
+    return math.sqrt(math.pi) * (math.asin(-rng.random()) + math.asin(rng.random()))
+
+
+@nb.njit(cache=True, inline="always")
+def _cauchy_f(rng, mu):  # noqa: ANN001, ANN202
+    """``Cauchy(mu, 0.1)`` redrawn while ``<= 0``, capped at 1 (``sample_cauchy_f``)."""
+    v = mu + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+    while v <= 0.0:
+        v = mu + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+    return min(v, 1.0)
+
+
+@nb.njit(cache=True)
+def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, early, n_phi):  # noqa: ANN001, ANN201, PLR0913, PLR0915
+    """EBO's trials of the fitness-sorted population ``E`` (see the EBOwithCMAR module
+    docstring) in one pass: per row a uniform memory slot; ``cr = clip(M_CR + 0.1 η, 0, 1)``
+    (0 for a terminal slot) and ``T = clip(M_T + 0.05 η, 0, 0.5)`` with the asin noise η;
+    ``F`` and ``freq`` ``~ Cauchy(M, 0.1)`` (redrawn while ``<= 0``, capped at 1); the CR
+    profile ``cr·exp(-T/D·min(k, D-1-k))`` placed cyclically from a random start; while
+    ``early`` (the first half of the budget) F is replaced, w.p. 0.5 for the whole
+    population, by ``0.5 (tan(π it + π)(G_max - it)/G_max + 1)``, else by ``0.5 (tan(2π
+    freq it) it/G_max + 1)``; ``r1 != i`` and ``r3 != i, r1, r2`` from E, ``r2 != i, r1``
+    from E then the archive ``A``; operator 0 ``x + F (x_r1 - x + x_r3 - a_r2)``, 1 ``x + F
+    (x_φ - x + x_r1 - x_r3)`` with φ uniform among the best ``n_phi`` ranks when ``n_phi >
+    0``, else the best of D distinct random ranks; midpoint repair; binomial crossover with
+    the CR profile (``U <= CR``) and a forced ``jrand``.
+
+    Returns:
+        ``(U, F, cr, T, freq, ops)``.
+    """
+    NP, d = E.shape
+    na = A.shape[0]
+    H = m_f.shape[0]
+    F = np.empty(NP)
+    cr = np.empty(NP)
+    T = np.empty(NP)
+    freq = np.empty(NP)
+    start = np.empty(NP, dtype=np.int64)
+    for i in range(NP):
+        s = _index(rng.random(), H)
+        mcr = m_cr[s]
+        c = min(max(mcr + 0.1 * _asin1(rng), 0.0), 1.0)
+        cr[i] = 0.0 if mcr == -1.0 else c
+        F[i] = _cauchy_f(rng, m_f[s])
+        T[i] = min(max(m_t[s] + 0.05 * _asin1(rng), 0.0), 0.5)
+        start[i] = _index(rng.random(), d)
+        freq[i] = _cauchy_f(rng, m_freq[s])
+    if early:
+        if rng.random() < 0.5:
+            fc = 0.5 * (math.tan(2 * math.pi * 0.5 * it + math.pi) * ((g_max - it) / g_max) + 1)
+            for i in range(NP):
+                F[i] = fc
+        else:
+            for i in range(NP):
+                F[i] = 0.5 * (math.tan(2 * math.pi * freq[i] * it) * (it / g_max) + 1)
+    ops = np.empty(NP, dtype=np.int64)
+    for i in range(NP):
+        u = rng.random()
+        ops[i] = 1 if u > prob_de[0] else 0  # assign_ops with two operators
+    U = np.empty_like(E)
+    v = np.empty(d)
+    for i in range(NP):
+        r1 = _distinct(rng, NP, i, -1, -1, -1)
+        r2 = _distinct(rng, NP + na, i, r1, -1, -1)
+        r3 = _distinct(rng, NP, i, r1, r2, -1)
+        Fi = F[i]
+        if ops[i] == 0:
+            for k in range(d):
+                a2 = E[r2, k] if r2 < NP else A[r2 - NP, k]
+                v[k] = E[i, k] + Fi * (E[r1, k] - E[i, k] + E[r3, k] - a2)
+        else:
+            if n_phi > 0:
+                phi = _index(rng.random(), n_phi)
+            else:
+                # the smallest of d distinct uniform ranks: P(min = m | min >= m) = d / (NP - m)
+                phi = 0
+                while rng.random() * (NP - phi) >= d:
+                    phi += 1
+            for k in range(d):
+                v[k] = E[i, k] + Fi * (E[phi, k] - E[i, k] + E[r1, k] - E[r3, k])
+        jr = _index(rng.random(), d)
+        for k in range(d):
+            pos = k - start[i]
+            if pos < 0:
+                pos += d
+            crk = cr[i] * math.exp(-T[i] / d * min(pos, d - 1 - pos))
+            if k == jr or not (rng.random() > crk):
+                U[i, k] = _midpoint(v[k], E[i, k], lo[k], hi[k])
+            else:
+                U[i, k] = E[i, k]
+    return U, F, cr, T, freq, ops
+
+
+@nb.njit(cache=True)
+def cmar_samples(rng, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_pair):  # noqa: ANN001, ANN201, PLR0913
+    """CMAR's samples: ``arz`` is ``√π (asin(-U) + asin(U'))`` when ``asin_pair`` else
+    ``√π asin(2U - 1)``; ``arx = mean + sigma · arz BDᵀ``; when ``bounded``, ``han_boun``
+    method 2 against the current CMAR rows ``E2`` (``2 x_L - x`` / ``2 x_U - x`` clipped into
+    the box; ``upper_bug``: ``2 x_L - x`` for upper violations too). Returns ``(arz, arx,
+    arxv)``, ``arxv`` the evaluated (repaired) points."""
+    d = mean.shape[0]
+    arz = np.empty((ps2, d))
+    sp = math.sqrt(math.pi)
+    for j in range(ps2):
+        for k in range(d):
+            if asin_pair:
+                arz[j, k] = sp * (math.asin(-rng.random()) + math.asin(rng.random()))
+            else:
+                arz[j, k] = sp * math.asin(2.0 * rng.random() - 1.0)
+    arx = arz @ BD.T
+    for j in range(ps2):
+        for k in range(d):
+            arx[j, k] = mean[k] + sigma * arx[j, k]
+    arxv = arx.copy()
+    if bounded:
+        for j in range(ps2):
+            for k in range(d):
+                x, l, h, p = arxv[j, k], lo[k], hi[k], E2[j, k]
+                if x < l:
+                    arxv[j, k] = min(h, max(l, 2.0 * l - p))
+                elif x > h:
+                    arxv[j, k] = max(l, min(h, (2.0 * l - p) if upper_bug else (2.0 * h - p)))
+    return arz, arx, arxv

@@ -40,14 +40,11 @@ import numpy as np
 import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._de_ops import assign_ops
+from uavcore.optim.algorithms._fast_ops import cmar_samples, ebo_trials, op_probs
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     Archive,
-    distinct_indices,
     lpsr_linear,
-    midpoint_repair,
-    sample_cauchy_f,
     uniform_population,
     weighted_lehmer_mean,
 )
@@ -72,10 +69,6 @@ def cycle_params(dim: int) -> tuple[int, int]:
     if dim <= 50:
         return 150, 3022
     return 150, 3401
-
-
-def _asin_noise(rng: np.random.Generator, shape: tuple[int, ...] | int) -> np.ndarray:
-    return np.sqrt(np.pi) * (np.arcsin(-rng.random(shape)) + np.arcsin(rng.random(shape)))
 
 
 class _CMAR:
@@ -180,7 +173,9 @@ class EBOwithCMAR(Optimizer):
         check_bugs(self.faithful_bugs, BUGS, "EBOwithCMAR")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
-        lo, hi, n = problem.lower, problem.upper, problem.dim
+        n = problem.dim
+        lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
+        hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
         bugs = resolve_bugs(self.faithful_bugs, BUGS)
         flo = np.full(n, -100.0) if "cec_box" in bugs else lo
         fhi = np.full(n, 100.0) if "cec_box" in bugs else hi
@@ -251,47 +246,13 @@ class EBOwithCMAR(Optimizer):
                     E1, f1 = E1[:ps1], f1[:ps1]
                     arch.resize(round(self.archive_rate * ps1), rng)
                 NP = ps1
-                slot = rng.integers(0, H, NP)
-                mu_cr = m_cr[slot]
-                cr = np.clip(mu_cr + 0.1 * _asin_noise(rng, NP), 0.0, 1.0)
-                cr[mu_cr == -1] = 0.0
-                F = sample_cauchy_f(rng, m_f[slot])
-                T = np.clip(m_t[slot] + 0.05 * _asin_noise(rng, NP), 0.0, 0.5)
-                k = np.arange(n)
-                expo = np.minimum(k, n - 1 - k)
-                start = rng.integers(0, n, NP)
-                prof = cr[:, None] * np.exp(-T[:, None] / n * expo[None, :])
-                CRm = np.empty((NP, n))
-                CRm[np.arange(NP)[:, None], (start[:, None] + k[None, :]) % n] = prof
-                freq = sample_cauchy_f(rng, m_freq[slot])
-                if ev.nfev <= max_fes / 2:
-                    if rng.random() < 0.5:
-                        F = np.full(NP, 0.5 * (math.tan(2 * math.pi * 0.5 * it + math.pi) * ((G_max - it) / G_max) + 1))
-                    else:
-                        F = 0.5 * (np.tan(2 * np.pi * freq * it) * (it / G_max) + 1)
-                PA = np.vstack([E1, arch.X]) if len(arch) else E1
-                R = distinct_indices(rng, NP, (NP, PA.shape[0], NP))
-                r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
-                ops = assign_ops(rng, prob_de, NP)
-                if 2 * n > NP:
-                    phi = rng.integers(0, max(int(round(0.1 * NP)), 2), NP)
-                else:
-                    # the best of n distinct random ranks (E1 is sorted), one draw per individual
-                    phi = np.argpartition(rng.random((NP, NP)), n - 1, axis=1)[:, :n].min(axis=1)
-                Fc = F[:, None]
-                V = np.where((ops == 0)[:, None], E1 + Fc * (E1[r1] - E1 + E1[r3] - PA[r2]),
-                             E1 + Fc * (E1[phi] - E1 + E1[r1] - E1[r3]))
-                V = midpoint_repair(V, E1, lo, hi)
-                mask = rng.random((NP, n)) > CRm
-                mask[np.arange(NP), rng.integers(0, n, NP)] = False
-                U = np.where(mask, E1, V)
+                # parameters, CR profiles, operators, repair and crossover in one kernel (_fast_ops)
+                n_phi = max(int(round(0.1 * NP)), 2) if 2 * n > NP else 0
+                U, F, cr, T, freq, ops = ebo_trials(rng, E1, arch.X, m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
+                                                    float(it), float(G_max), ev.nfev <= max_fes / 2, n_phi)
                 fu = ev(U)
                 I = fu < f1
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    d2 = np.maximum(0.0, f1 - fu) / np.abs(f1)
-                d2[~np.isfinite(d2)] = 0.0
-                cs_ = np.array([max(0.0, d2[ops == j].mean()) if np.any(ops == j) else 0.0 for j in range(2)])
-                prob_de = np.clip(cs_ / cs_.sum(), 0.1, 0.9) if np.all(cs_ != 0) else np.full(2, 0.5)
+                prob_de = op_probs(prob_de, ops, f1, fu)
                 if I.any():
                     arch.add(E1[I], f1[I], rng)
                     w = np.abs(f1[I] - fu[I])
@@ -308,13 +269,9 @@ class EBOwithCMAR(Optimizer):
                     bestold, bestx = float(f1[0]), E1[0].copy()
             # ------------------------------------------------------------ CMAR
             if not ev.done and rng.random() < probs[1]:
-                if rng.random() < 0.5:
-                    arz = _asin_noise(rng, (ps2, n))
-                else:
-                    arz = np.sqrt(np.pi) * np.arcsin(2 * rng.random((ps2, n)) - 1)
-                arx = cma.mean + cma.sigma * arz @ cma.BD.T
                 bounded = "cmar_unbounded" not in bugs or ev.nfev >= 0.5 * max_fes
-                arxv = repair_cmar(arx, E2) if bounded else arx
+                arz, arx, arxv = cmar_samples(rng, ps2, cma.mean, cma.sigma, cma.BD, E2, lo, hi, bounded,
+                                              "han_boun_upper" in bugs, rng.random() < 0.5)
                 fs = ev(arxv)
                 o = np.argsort(fs, kind="stable")
                 fs, arxv, arx, arz = fs[o], arxv[o], arx[o], arz[o]
