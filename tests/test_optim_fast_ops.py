@@ -1,0 +1,177 @@
+"""The Numba kernels of AGSK, APGSK-IMODE, EA4eig and EBOwithCMAR against the NumPy
+reference implementations of the same operators (``_gsk``, ``_de_ops``, ``ea4eig``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uavcore.optim.algorithms import _fast_ops as fo
+from uavcore.optim.algorithms._de_ops import update_op_probs
+from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, update_kw
+from uavcore.optim.algorithms.ea4eig import mirror, zrcad_kudela
+
+
+def _junior_expected(X, f, W, kf, lo, hi):  # noqa: ANN001, ANN202
+    """Junior trials when every coordinate is junior and taken (reference formulas)."""
+    n, d = X.shape
+    order = np.argsort(f, kind="stable")
+    rank = np.empty(n, dtype=int)
+    rank[order] = np.arange(n)
+    U = np.empty_like(X)
+    for i in range(n):
+        r = rank[i]
+        a, b = (1, 2) if r == 0 else ((n - 3, n - 2) if r == n - 1 else (r - 1, r + 1))
+        r1, r2 = order[a], order[b]
+        allowed = sorted(set(range(n)) - {i, r1, r2})
+        r3 = allowed[min(int(W[i, 1] * (n - 3)), n - 4)]
+        x = X[i]
+        v = x + kf * (X[r1] - X[r2] + X[r3] - x) if f[i] > f[r3] else x + kf * (X[r1] - X[r2] + x - X[r3])
+        v = np.where(v < lo, (x + lo) / 2, v)
+        U[i] = np.where(v > hi, (x + hi) / 2, v)
+    return U
+
+
+def test_gsk_trials_junior_phase_matches_the_reference_formulas() -> None:
+    rng = np.random.default_rng(1)
+    n, d = 9, 5
+    lo, hi = np.zeros(d), np.ones(d)
+    X, f = rng.random((n, d)), rng.random(n)
+    W = rng.random((n, d + 5))
+    W[:, 0] = 0.0  # pair 0 for everybody (KW roulette)
+    W[:, 5:] = 0.0  # every coordinate junior and taken
+    kw = np.array([0.85, 0.05, 0.05, 0.05])
+    U, pair = fo.gsk_trials(W, X, f, np.empty(0), 0.0, float(d), kw, KF_POOL, KR_POOL, 3.0, lo, hi, 0.05, 0.05)
+    assert np.all(pair == 0)
+    assert np.allclose(U, _junior_expected(X, f, W, 3.0, lo, hi))
+    assert np.all((U >= lo) & (U <= hi))
+
+
+def test_gsk_trials_coordinate_shares_and_pairs() -> None:
+    """Junior / senior / parent shares per coordinate: (dj/D)·KR, (1 - dj/D)·KR, 1 - KR."""
+    rng = np.random.default_rng(2)
+    n, d = 400, 40
+    X, f = rng.random((n, d)), rng.random(n)
+    lo, hi = np.full(d, -10.0), np.full(d, 10.0)
+    kw = np.array([0.1, 0.2, 0.3, 0.4])
+    U, pair = fo.gsk_trials(rng.random((n, d + 5)), X, f, np.empty(0), 0.0, 10.0, kw, KF_POOL, KR_POOL,
+                            math.nan, lo, hi, 0.1, 0.1)
+    assert np.allclose(np.bincount(pair, minlength=4) / n, kw, atol=0.06)
+    changed = (U != X).mean(axis=1)
+    for p in range(4):
+        assert abs(changed[pair == p].mean() - KR_POOL[p]) < 0.05
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_gsk_select_equals_update_kw(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n, d = 30, 4
+    X, U = rng.random((n, d)), rng.random((n, d))
+    f, fu = rng.random(n), rng.random(n)
+    if seed == 2:
+        fu[:] = f + 1.0  # nothing improves: equal shares
+    f[0], fu[0] = math.inf, 1.0  # an infinite gain counts 0
+    pair = rng.integers(0, 4, n)
+    kw = np.array([0.7, 0.1, 0.1, 0.1])
+    better = fu < f
+    gain = np.where(better, f - fu, 0.0)
+    gain[~np.isfinite(gain)] = 0.0
+    want_kw = update_kw(kw.copy(), pair, gain)
+    want_X = np.where(better[:, None], U, X)
+    want_f = np.where(better, fu, f)
+    nb = fo.gsk_select(X, f, U, fu, pair, kw, True)
+    assert nb == better.sum()
+    assert np.allclose(kw, want_kw)
+    assert np.array_equal(X, want_X) and np.array_equal(f, want_f)
+
+
+def test_op_probs_equals_update_op_probs() -> None:
+    rng = np.random.default_rng(3)
+    probs = np.full(3, 1 / 3)
+    for _ in range(20):
+        n = 50
+        f_old, f_new = rng.normal(size=n), rng.normal(size=n)
+        f_old[:3] = [0.0, math.inf, 2.0]
+        f_new[:3] = [-1.0, math.inf, -math.inf]
+        ops = rng.integers(0, 3, n)
+        assert np.allclose(fo.op_probs(probs, ops, f_old, f_new), update_op_probs(probs, ops, f_old, f_new))
+    ops = np.zeros(10, dtype=np.int64)  # operators 1, 2 unused: equal shares
+    assert np.allclose(fo.op_probs(probs, ops, np.ones(10), np.zeros(10)), 1 / 3)
+
+
+def test_imode_trials_parameters_and_bounds() -> None:
+    rng = np.random.default_rng(4)
+    n, d = 300, 8
+    lo, hi = np.zeros(d), np.ones(d)
+    X = rng.random((n, d))
+    A = rng.random((50, d))
+    M_F, M_CR = np.full(6, 0.5), np.array([0.5, 0.5, 0.5, -1.0, 0.5, 0.5])
+    probs = np.array([0.2, 0.3, 0.5])
+    for bug in (False, True):
+        U, F, CR, ops = fo.imode_trials(rng, X, np.vstack([X, A]), M_F, M_CR, probs, lo, hi, bug)
+        assert np.all((U >= lo) & (U <= hi))
+        assert np.all((F > 0) & (F <= 1)) and np.all(np.diff(CR) >= 0) and np.all((CR >= 0) & (CR <= 1))
+        assert abs((CR == 0).mean() - 1 / 6) < 0.06  # the terminal slot
+        assert np.allclose(np.bincount(ops, minlength=3) / n, probs, atol=0.07)
+        assert np.all((U != X).sum(axis=1) >= 1)  # both crossovers take at least one mutant coordinate
+
+
+def test_zrcad_kernel_equals_the_numpy_versions() -> None:
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([0.0, -2.0, 1.0]), np.array([3.0, 0.0, 4.0])
+    Y = rng.uniform(-20, 20, (500, 3))
+    for modulo, ref in ((False, mirror(Y, lo, hi)), (True, zrcad_kudela(Y, lo, hi))):
+        got = np.array([[fo._zrcad(y[k], lo[k], hi[k], modulo) for k in range(3)] for y in Y])
+        assert np.allclose(got, ref)
+    assert np.all((mirror(Y, lo, hi) >= lo) & (mirror(Y, lo, hi) <= hi))
+
+
+def test_eig_basis_diagonalises_the_covariance_of_the_best() -> None:
+    rng = np.random.default_rng(6)
+    P = rng.normal(size=(40, 5)) @ rng.normal(size=(5, 5))
+    order = rng.permutation(40)
+    B = fo.eig_basis(P, order, 20)
+    C = np.cov(P[order[:20]].T)
+    assert np.allclose(B.T @ B, np.eye(5))
+    M = B.T @ C @ B
+    assert np.allclose(M, np.diag(np.diag(M)))
+    P[order[0], 0] = math.inf
+    assert fo.eig_basis(P, order, 20).shape == (0, 0)
+
+
+def test_replace_worst_and_select_leq() -> None:
+    rng = np.random.default_rng(7)
+    P, fP = rng.random((10, 3)), rng.random(10)
+    S, fS = rng.random((6, 3)), rng.random(6) * 0.9
+    P2, fP2 = P.copy(), fP.copy()
+    count = 0
+    for j in range(6):  # the reference loop
+        w = int(np.argmax(fP2))
+        if fS[j] < fP2[w]:
+            P2[w], fP2[w] = S[j], fS[j]
+            count += 1
+    assert fo.replace_worst(P, fP, S, fS) == count
+    assert np.array_equal(P, P2) and np.array_equal(fP, fP2)
+    U, fU = rng.random((10, 3)), fP.copy()
+    fU[::2] += 1.0  # odd rows tie (and replace), even rows are worse
+    assert fo.select_leq(P, fP, U, fU) == 5
+    assert np.array_equal(P[1::2], U[1::2])
+
+
+def test_ebo_trials_parameters_and_bounds() -> None:
+    rng = np.random.default_rng(8)
+    NP, d = 200, 6
+    lo, hi = np.zeros(d), np.ones(d)
+    E = rng.random((NP, d))
+    H = 6
+    m_f, m_cr, m_t, m_freq = np.full(H, 0.7), np.full(H, 0.5), np.full(H, 0.1), np.full(H, 0.5)
+    for early in (False, True):
+        U, F, cr, T, freq, ops = fo.ebo_trials(rng, E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
+                                               np.array([0.5, 0.5]), lo, hi, 7.0, 2163.0, early, 0)
+        assert np.all((U >= lo) & (U <= hi))
+        assert np.all((cr >= 0) & (cr <= 1)) and np.all((T >= 0) & (T <= 0.5)) and np.all(freq > 0)
+        assert np.all((U != E).sum(axis=1) >= 1)
+        if not early:
+            assert np.all((F > 0) & (F <= 1))
