@@ -175,3 +175,50 @@ def test_ebo_trials_parameters_and_bounds() -> None:
         assert np.all((U != E).sum(axis=1) >= 1)
         if not early:
             assert np.all((F > 0) & (F <= 1))
+
+
+def _cmar_update_numpy(st: dict, arx, arz, f_sorted, it, first, lo, hi):  # noqa: ANN001, ANN202
+    """The NumPy form of the CMAR update (EBOwithCMAR before the kernel), for comparison."""
+    n, mu = st["mean"].size, st["mu"]
+    w = f_sorted[:mu].copy()
+    if not (0.0 < np.sum(w) <= 1e25):
+        w = np.full(mu, 1.0 / mu)
+    w = (w / w.sum())[::-1]
+    xold = st["mean"]
+    mean = w @ arx[:mu]
+    below, above = mean < lo, mean > hi
+    mean = np.where(below, np.minimum(hi, np.maximum(lo, 2 * lo - first)), mean)
+    mean = np.where(above, np.maximum(lo, np.minimum(hi, 2 * hi - first)), mean)
+    zmean = w @ arz[:mu]
+    cs, cc, c1, cmu, me = st["cs"], st["cc"], st["c1"], st["cmu"], st["mueff"]
+    ps = (1 - cs) * st["ps"] + math.sqrt(cs * (2 - cs) * me) * (st["B"] @ zmean)
+    hsig = float(np.linalg.norm(ps) / math.sqrt(max(1 - (1 - cs) ** (2 * it), 1e-300)) / st["chiN"]
+                 < 1.4 + 2 / (n + 1))
+    pc = (1 - cc) * st["pc"] + hsig * (math.sqrt(cc * (2 - cc) * me) / st["sigma"]) * (mean - xold)
+    arpos = (arx[:mu] - xold) / st["sigma"]
+    C = (1 - c1 - cmu) * st["C"] + c1 * np.outer(pc, pc) + cmu * (arpos.T * w) @ arpos
+    sigma = st["sigma"] * math.exp(min(1.0, (np.linalg.norm(ps) / st["chiN"] - 1) * cs / st["damps"]))
+    C = np.triu(C) + np.triu(C, 1).T
+    d, _ = np.linalg.eigh(C)
+    return mean, sigma, ps, pc, C, d
+
+
+def test_cmar_update_equals_the_numpy_update() -> None:
+    from uavcore.optim.algorithms.ebowithcmar import _CMAR
+
+    rng = np.random.default_rng(9)
+    n, ps2 = 5, 8
+    lo, hi = np.zeros(n), np.ones(n)
+    cma = _CMAR(rng.random((ps2, n)), ps2)
+    cma.sigma = 0.7
+    arz = rng.normal(size=(ps2, n))
+    arx = cma.mean + cma.sigma * arz
+    f_sorted = np.sort(rng.random(ps2))
+    first = rng.random(n)
+    st = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in vars(cma).items()}
+    mean, sigma, ps, pc, C, d = _cmar_update_numpy(st, arx, arz, f_sorted, 3, first, lo, hi)
+    cma.update(arx, arz, f_sorted, 3, first, lo, hi, False)
+    assert np.allclose(cma.mean, mean) and math.isclose(cma.sigma, sigma)
+    assert np.allclose(cma.ps, ps) and np.allclose(cma.pc, pc) and np.allclose(cma.C, C)
+    assert np.allclose(cma.diagD ** 2, d)  # every generation decomposes at this size
+    assert np.allclose(cma.BD @ cma.BD.T, cma.C)

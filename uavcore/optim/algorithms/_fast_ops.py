@@ -772,3 +772,97 @@ def cmar_samples(rng, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin
                 elif x > h:
                     arxv[j, k] = max(l, min(h, (2.0 * l - p) if upper_bug else (2.0 * h - p)))
     return arz, arx, arxv
+
+
+@nb.njit(cache=True)
+def cmar_update(mean, ps, pc, C, B, diagD, BD, sigma, arx, arz, f_sorted, it, mu, mueff, cs, cc, c1, cmu,  # noqa: ANN001, ANN201, PLR0913, PLR0915
+                damps, chi_n, decompose, repair, first, lo, hi, upper_bug):
+    """One CMAR update (``_CMAR.update`` of EBOwithCMAR, the reference's scout CMA-ES).
+
+    Recombination weights are the ``mu`` best raw costs normalised and flipped (equal when
+    their sum is not in ``(0, 1e25]``); the new mean (``han_boun`` method 2 against ``first``
+    when ``repair``); ``ps``, ``hsig``, ``pc``, rank-one and rank-μ update of ``C``; ``σ ·=
+    exp(min(1, (|ps|/χ_N - 1) cs/damps))``; when ``decompose`` (the reference's ``fmod(it,
+    1/(c1 + cμ)/n/10) < 1``) the
+    eigendecomposition of the symmetrised ``C`` with the reference's eigenvalue floor and
+    condition-number cap (skipped when ``C`` is not finite). ``ps``, ``pc``, ``C``, ``B``,
+    ``diagD`` and ``BD`` are updated in place.
+
+    Returns:
+        ``(mean, sigma)``.
+    """
+    n = mean.shape[0]
+    w = f_sorted[:mu].copy()
+    s = w.sum()
+    if not (0.0 < s <= 1e25):
+        w[:] = 1.0 / mu
+    else:
+        w /= s
+    w = w[::-1].copy()
+    xold = mean
+    new = np.zeros(n)
+    zmean = np.zeros(n)
+    for j in range(mu):
+        for k in range(n):
+            new[k] += w[j] * arx[j, k]
+            zmean[k] += w[j] * arz[j, k]
+    if repair:
+        for k in range(n):
+            x, l, h, p = new[k], lo[k], hi[k], first[k]
+            if x < l:
+                new[k] = min(h, max(l, 2.0 * l - p))
+            elif x > h:
+                new[k] = max(l, min(h, (2.0 * l - p) if upper_bug else (2.0 * h - p)))
+    bz = B @ zmean
+    a = math.sqrt(cs * (2.0 - cs) * mueff)
+    nps = 0.0
+    for k in range(n):
+        ps[k] = (1.0 - cs) * ps[k] + a * bz[k]
+        nps += ps[k] * ps[k]
+    nps = math.sqrt(nps)
+    hsig = 1.0 if nps / math.sqrt(max(1.0 - (1.0 - cs) ** (2 * it), 1e-300)) / chi_n < 1.4 + 2.0 / (n + 1) else 0.0
+    b = hsig * (math.sqrt(cc * (2.0 - cc) * mueff) / sigma)
+    for k in range(n):
+        pc[k] = (1.0 - cc) * pc[k] + b * (new[k] - xold[k])
+    arpos = np.empty((mu, n))
+    for j in range(mu):
+        for k in range(n):
+            arpos[j, k] = (arx[j, k] - xold[k]) / sigma
+    wa = arpos.copy()
+    for j in range(mu):
+        for k in range(n):
+            wa[j, k] *= w[j]
+    R = wa.T @ arpos
+    for r in range(n):
+        for q in range(n):
+            C[r, q] = (1.0 - c1 - cmu) * C[r, q] + c1 * pc[r] * pc[q] + cmu * R[r, q]
+    sigma *= math.exp(min(1.0, (nps / chi_n - 1.0) * cs / damps))
+    if decompose:
+        S = C.copy()
+        for r in range(n):
+            for q in range(r):
+                S[r, q] = C[q, r]  # triu(C) + triu(C, 1)ᵀ
+        for r in range(n):
+            for q in range(n):
+                if not math.isfinite(S[r, q]):
+                    return new, sigma
+        d, V = np.linalg.eigh(S)
+        if d.min() <= 0.0:
+            d = np.maximum(d, 0.0)
+            t = d.max() / 1e14
+            for r in range(n):
+                S[r, r] += t
+            d = d + t
+        if d.max() > 1e14 * d.min():
+            t = d.max() / 1e14 - d.min()
+            for r in range(n):
+                S[r, r] += t
+            d = d + t
+        C[:, :] = S
+        B[:, :] = V
+        for k in range(n):
+            diagD[k] = math.sqrt(d[k])
+        for r in range(n):
+            for k in range(n):
+                BD[r, k] = V[r, k] * diagD[k]
+    return new, sigma

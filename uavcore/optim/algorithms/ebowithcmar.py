@@ -37,10 +37,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import cmar_samples, ebo_trials, op_probs
+from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_trials, op_probs
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     Archive,
@@ -98,44 +97,16 @@ class _CMAR:
         self.damps = 0.5 + 0.5 * min(1.0, (0.27 * n2 / me - 1) ** 2) + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1) + self.cs
 
     def update(self, arx: np.ndarray, arz: np.ndarray, f_sorted: np.ndarray, it: int,
-               repair_mean: object) -> None:
-        n, mu = self.n, self.mu
-        w = f_sorted[:mu].copy()
-        if not (0.0 < np.sum(w) <= 1e25):  # reference: > 1e25 (or inf); also guard 0 / negative sums
-            w = np.full(mu, 1.0 / mu)
-        w = (w / w.sum())[::-1]
-        xold = self.mean
-        self.mean = w @ arx[:mu]
-        if callable(repair_mean):
-            self.mean = repair_mean(self.mean)
-        zmean = w @ arz[:mu]
-        cs = self.cs
-        self.ps = (1 - cs) * self.ps + math.sqrt(cs * (2 - cs) * self.mueff) * (self.B @ zmean)
-        hsig = float(np.linalg.norm(self.ps) / math.sqrt(max(1 - (1 - cs) ** (2 * it), 1e-300)) / self.chiN
-                     < 1.4 + 2 / (n + 1))
-        self.pc = (1 - self.cc) * self.pc + hsig * (math.sqrt(self.cc * (2 - self.cc) * self.mueff)
-                                                    / self.sigma) * (self.mean - xold)
-        arpos = (arx[:mu] - xold) / self.sigma
-        self.C = ((1 - self.c1 - self.cmu) * self.C + self.c1 * np.outer(self.pc, self.pc)
-                  + self.cmu * (arpos.T * w) @ arpos)
-        self.sigma *= math.exp(min(1.0, (np.linalg.norm(self.ps) / self.chiN - 1) * cs / self.damps))
-        if math.fmod(it, 1 / (self.c1 + self.cmu) / n / 10) < 1:
-            C = np.triu(self.C) + np.triu(self.C, 1).T
-            if not np.all(np.isfinite(C)):
-                return
-            d, B = scipy.linalg.eigh(C)
-            if d.min() <= 0:
-                d = np.maximum(d, 0.0)
-                t = d.max() / 1e14
-                C = C + t * np.eye(n)
-                d = d + t
-            if d.max() > 1e14 * d.min():
-                t = d.max() / 1e14 - d.min()
-                C = C + t * np.eye(n)
-                d = d + t
-            self.C, self.B = C, B
-            self.diagD = np.sqrt(d)
-            self.BD = B * self.diagD
+               first: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, upper_bug: bool) -> None:
+        """One update from the sorted samples (``arx``, their ``arz`` and costs); the new
+        mean is repaired against ``first`` (the first current CMAR row) unless it is None.
+        See :func:`._fast_ops.cmar_update`."""
+        repair = first is not None
+        self.mean, self.sigma = cmar_update(
+            self.mean, self.ps, self.pc, self.C, self.B, self.diagD, self.BD, float(self.sigma),
+            np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted), int(it),
+            self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN,
+            math.fmod(it, 1 / (self.c1 + self.cmu) / self.n / 10) < 1, repair, first if repair else lo, lo, hi, upper_bug)
 
 
 @register("EBOwithCMAR", family="CMA-hybrid", batchable=True,
@@ -207,15 +178,6 @@ class EBOwithCMAR(Optimizer):
         probs = np.ones(2)
         it = 1
 
-        def repair_cmar(S: np.ndarray, X2: np.ndarray) -> np.ndarray:
-            S = S.copy()
-            below, above = S < lo, S > hi
-            low_ref = np.minimum(hi, np.maximum(lo, 2 * lo - X2))
-            up_ref = np.maximum(lo, np.minimum(hi, (2 * lo - X2) if "han_boun_upper" in bugs else (2 * hi - X2)))
-            S[below] = np.broadcast_to(low_ref, S.shape)[below]
-            S[above] = np.broadcast_to(up_ref, S.shape)[above]
-            return S
-
         while not ev.done:
             cy += 1
             if cy == CS + 1:
@@ -277,8 +239,7 @@ class EBOwithCMAR(Optimizer):
                 fs, arxv, arx, arz = fs[o], arxv[o], arx[o], arz[o]
                 if fs[0] < bestold and feasible(arxv[0]):
                     bestold, bestx = float(fs[0]), arxv[0].copy()
-                first = E2[0].copy()
-                cma.update(arx, arz, fs, it, (lambda m: repair_cmar(m[None, :], first[None, :])[0]) if bounded else None)
+                cma.update(arx, arz, fs, it, E2[0].copy() if bounded else None, lo, hi, "han_boun_upper" in bugs)
                 E2, f2 = arxv, fs
             # ------------------------------------------------------------ LS2
             if (self.local_search and not ev.done and ev.nfev > self.ls_start * max_fes
