@@ -110,7 +110,7 @@ def test_imode_trials_parameters_and_bounds() -> None:
     M_F, M_CR = np.full(6, 0.5), np.array([0.5, 0.5, 0.5, -1.0, 0.5, 0.5])
     probs = np.array([0.2, 0.3, 0.5])
     for bug in (False, True):
-        U, F, CR, ops = fo.imode_trials(rng, X, np.vstack([X, A]), M_F, M_CR, probs, lo, hi, bug)
+        U, F, CR, ops = fo.imode_trials(rng, X, A, M_F, M_CR, probs, lo, hi, bug)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((F > 0) & (F <= 1)) and np.all(np.diff(CR) >= 0) and np.all((CR >= 0) & (CR <= 1))
         assert abs((CR == 0).mean() - 1 / 6) < 0.06  # the terminal slot

@@ -27,6 +27,7 @@ __all__ = [
     "gsk_select",
     "imode_trials",
     "op_probs",
+    "select_lt",
 ]
 
 
@@ -198,7 +199,7 @@ def gsk_select(X, f, U, fu, pair, kw, adapt):  # noqa: ANN001, ANN201
 
 # --------------------------------------------------------------------------- IMODE
 @nb.njit(cache=True)
-def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN001, ANN201, PLR0912, PLR0913, C901
+def imode_trials(rng, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN001, ANN201, PLR0912, PLR0913, C901
     """IMODE's trial vectors of the (fitness-sorted) population, as
     ``APGSKIMODE._imode_step`` of the reference: parameters, operators, ``han_boun`` and the
     crossover in one pass.
@@ -210,8 +211,8 @@ def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: AN
       given to the sorted rows;
     * operator by :func:`._de_ops.assign_ops` on ``probs``: 0 current-to-φbest/1 with the
       archive ``x + F (x_φ25 - x + x_r1 - a_r2)``, 1 the same without archive (``x_r3``),
-      2 ``F x_r1 + F (x_φ50 - x_r3)``; ``r1 != i`` from P, ``r2 != i, r1`` from ``PA`` (P
-      then the archive), ``r3 != i, r1, r2`` from P (redrawn until distinct); φ25 / φ50
+      2 ``F x_r1 + F (x_φ50 - x_r3)``; ``r1 != i`` from P, ``r2 != i, r1`` from P then the
+      archive ``A``, ``r3 != i, r1, r2`` from P (redrawn until distinct); φ25 / φ50
       uniform among the best ``max(round(0.25 NP), 1)`` / ``max(round(0.5 NP), 2)``;
     * :func:`._de_ops.han_boun` against ``blo``, ``bhi`` with the method drawn once per call
       (method 3: one uniform per call; ``upper_bug``: method 2 reflects upper violations
@@ -223,7 +224,7 @@ def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: AN
         ``(U [NP, D], F [NP], CR [NP], ops [NP])``.
     """
     n, d = X.shape
-    na = PA.shape[0]
+    na = n + A.shape[0]
     H = M_F.shape[0]
     F = np.empty(n)
     CR = np.empty(n)
@@ -269,7 +270,8 @@ def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: AN
         if op == 0:
             pb = _index(rng.random(), n25)
             for k in range(d):
-                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - PA[r2, k])
+                a2 = X[r2, k] if r2 < n else A[r2 - n, k]
+                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - a2)
         elif op == 1:
             pb = _index(rng.random(), n25)
             for k in range(d):
@@ -307,6 +309,33 @@ def imode_trials(rng, X, PA, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: AN
             for k in range(d):
                 U[i, k] = v[k] if start <= k < start + length else X[i, k]
     return U, F, CR, ops
+
+
+@nb.njit(cache=True)
+def select_lt(X, f, U, fu, F, CR):  # noqa: ANN001, ANN201
+    """Strict-improvement selection in place (ties keep the parent) that also returns what
+    the archive and the success memory need: ``(parents, f_parents, F_s, CR_s, df)``, the
+    replaced parents, their costs, the successful F and CR and ``|f - f'|``."""
+    n, d = X.shape
+    m = 0
+    for i in range(n):
+        if fu[i] < f[i]:
+            m += 1
+    old = np.empty((m, d))
+    fo = np.empty(m)
+    Fs = np.empty(m)
+    CRs = np.empty(m)
+    df = np.empty(m)
+    j = 0
+    for i in range(n):
+        if fu[i] < f[i]:
+            for k in range(d):
+                old[j, k] = X[i, k]
+                X[i, k] = U[i, k]
+            fo[j], Fs[j], CRs[j], df[j] = f[i], F[i], CR[i], abs(f[i] - fu[i])
+            f[i] = fu[i]
+            j += 1
+    return old, fo, Fs, CRs, df
 
 
 @nb.njit(cache=True)

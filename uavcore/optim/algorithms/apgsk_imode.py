@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_trials, op_probs
+from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_trials, op_probs, select_lt
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
@@ -145,23 +145,20 @@ class APGSKIMODE(Optimizer):
                     blo: np.ndarray, bhi: np.ndarray, bugs: frozenset[str], max_nfes: int) -> None:
         X, f = im.X, im.f  # sorted by f
         n = X.shape[0]
-        use_arch = "empty_archive" not in bugs and len(im.arch) > 0
-        PA = np.concatenate((X, im.arch.X)) if use_arch else X
+        A = im.arch.X if "empty_archive" not in bugs else X[:0]
         # parameters, operators, han_boun and crossover in one kernel (see _fast_ops)
-        U, F, CR, ops = imode_trials(rng, X, PA, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
+        U, F, CR, ops = imode_trials(rng, X, A, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
                                      "han_boun_upper" in bugs)
         fu = ev(U)
         im.probs = op_probs(im.probs, ops, f, fu)
-        better = fu < f
-        if better.any():
+        old, f_old, F_s, CR_s, df = select_lt(X, f, U, fu, F, CR)  # X, f updated in place
+        if len(df):
             if "empty_archive" not in bugs and im.arch.capacity > 0:
-                im.arch.add(X[better], f[better], rng)
-            im.mem.update(F[better], CR[better], np.abs(f[better] - fu[better]))
+                im.arch.add(old, f_old, rng)
+            im.mem.update(F_s, CR_s, df)
         else:
             im.mem.M_F[im.mem.k] = 0.2
             im.mem.M_CR[im.mem.k] = 0.2
-        X[better] = U[better]
-        f[better] = fu[better]
         plan = max(lpsr_linear(ev.nfev, max_nfes, im.n_max, 4), 4)
         o = np.argsort(f, kind="stable")[: min(plan, n)]
         im.X, im.f = X[o], f[o]
