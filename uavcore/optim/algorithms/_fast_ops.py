@@ -132,21 +132,20 @@ def gsk_trials(W, X, f, K, t, dj_fixed, kw, kf_pool, kr_pool, kf_fixed, lo, hi, 
         # else the parent's - the reference's two independent masks, from one uniform
         dj = dj_fixed if dj_fixed >= 0.0 else math.ceil(d * (1.0 - t) ** K[i])
         pjk = dj / d * kr
+        # both trial values are computed and one is selected without branching on u (the
+        # branches were unpredictable and cost more than the arithmetic)
+        sj = 1.0 if j_worse else -1.0
+        ss = 1.0 if s_worse else -1.0
         for k in range(d):
             x = X[i, k]
             u = w[5 + k]
-            if u <= pjk:
-                if j_worse:
-                    v = x + kf * (X[r1, k] - X[r2, k] + X[r3, k] - x)
-                else:
-                    v = x + kf * (X[r1, k] - X[r2, k] + x - X[r3, k])
-                x = _midpoint(v, X[i, k], lo[k], hi[k])
-            elif u <= kr:
-                if s_worse:
-                    v = x + kf * (X[s1, k] - x + X[s2, k] - X[s3, k])
-                else:
-                    v = x + kf * (X[s1, k] - X[s2, k] + x - X[s3, k])
-                x = _midpoint(v, X[i, k], lo[k], hi[k])
+            # junior: x + KF (x_R1 - x_R2 + x_R3 - x) if f > f_R3, else x + KF (x_R1 - x_R2 + x - x_R3)
+            vj = x + kf * (X[r1, k] - X[r2, k] + sj * (X[r3, k] - x))
+            # senior: x + KF (x_S1 - x + x_S2 - x_S3) if f > f_S2, else x + KF (x_S1 - x_S2 + x - x_S3)
+            vs = x + kf * (X[s1, k] - X[s3, k] + ss * (X[s2, k] - x))
+            vj = _midpoint(vj, x, lo[k], hi[k])
+            vs = _midpoint(vs, x, lo[k], hi[k])
+            x = vj if u <= pjk else (vs if u <= kr else x)
             U[i, k] = x
     return U, pair
 
