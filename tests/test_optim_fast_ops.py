@@ -222,3 +222,30 @@ def test_cmar_update_equals_the_numpy_update() -> None:
     assert np.allclose(cma.ps, ps) and np.allclose(cma.pc, pc) and np.allclose(cma.C, C)
     assert np.allclose(cma.diagD ** 2, d)  # every generation decomposes at this size
     assert np.allclose(cma.BD @ cma.BD.T, cma.C)
+
+
+@pytest.mark.parametrize("decompose", [False, True])
+def test_purecmaes_update_equals_cmastate_update(decompose: bool) -> None:
+    from uavcore.optim.algorithms.ea4eig import _cma_update
+    from uavcore.optim.common import CMAState
+
+    rng = np.random.default_rng(10)
+    N, lam = 6, 20
+    a, b = CMAState(rng.random(N), 0.4, lam), CMAState(np.zeros(N), 0.4, lam)
+    for _ in range(3):  # a few updates, so that C, B, D and invsqrtC are not the identity
+        X = a.mean + a.sigma * rng.normal(size=(lam, N))
+        a.update(X, n_evals=lam)
+    for k in ("mean", "ps", "pc", "C", "B", "D", "invsqrtC"):
+        setattr(b, k, np.ascontiguousarray(getattr(a, k)).copy())
+    b.sigma, b.counteval, b.eigeneval = a.sigma, a.counteval, a.eigeneval
+    if not decompose:
+        a.eigeneval = b.eigeneval = a.counteval + 10**6  # the schedule says no
+    X = a.mean + a.sigma * rng.normal(size=(lam, N))
+    nfev = a.counteval + lam
+    a.update(X, n_evals=lam)
+    _cma_update(b, X[: b.mu], nfev)
+    assert a.counteval == b.counteval and a.eigeneval == b.eigeneval
+    assert np.allclose(a.mean, b.mean) and math.isclose(a.sigma, b.sigma)
+    assert np.allclose(a.ps, b.ps) and np.allclose(a.pc, b.pc) and np.allclose(a.C, b.C)
+    assert np.allclose(a.D, b.D) and np.allclose(a.invsqrtC, b.invsqrtC)
+    assert np.allclose(np.abs(a.B), np.abs(b.B))  # eigenvectors up to sign

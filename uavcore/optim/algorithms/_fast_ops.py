@@ -894,3 +894,77 @@ def cmar_update(mean, ps, pc, C, B, diagD, BD, sigma, arx, arz, f_sorted, it, mu
             for k in range(n):
                 BD[r, k] = V[r, k] * diagD[k]
     return new, sigma
+
+
+# --------------------------------------------------------------------------- purecmaes (EA4eig)
+@nb.njit(cache=True)
+def purecmaes_update(mean, ps, pc, C, B, Dv, invsqrtC, X_best, weights, sigma, cs, cc, c1, cmu, damps, mueff,  # noqa: ANN001, ANN201, PLR0913, PLR0915
+                     chi_n, counteval, lam, decompose):
+    """:meth:`uavcore.optim.common.CMAState.update` (``hsig_rule="purecmaes"``) as one kernel,
+    for EA4eig's per-generation CMA-ES step: the new mean from the ``mu = len(weights)``
+    best rows, ``ps`` via ``C^{-1/2}``, ``hsig``, ``pc``, the rank-one and rank-μ update of
+    ``C`` and the step size; when ``decompose`` the eigendecomposition of the symmetrised
+    ``C`` (refused, leaving ``B``, ``Dv``, ``invsqrtC`` and the unsymmetrised ``C`` as they
+    are, when ``C`` or σ is not finite or ``C`` not positive definite). ``ps``, ``pc``,
+    ``C``, ``B``, ``Dv`` and ``invsqrtC`` are updated in place.
+
+    Returns:
+        ``(mean, sigma, ok)``; ``ok`` is the outcome of the decomposition (True when none ran).
+    """
+    n = mean.shape[0]
+    mu = weights.shape[0]
+    xold = mean
+    new = np.zeros(n)
+    for j in range(mu):
+        for k in range(n):
+            new[k] += weights[j] * X_best[j, k]
+    y = (new - xold) / sigma
+    a = math.sqrt(cs * (2.0 - cs) * mueff)
+    iy = invsqrtC @ y
+    nps = 0.0
+    for k in range(n):
+        ps[k] = (1.0 - cs) * ps[k] + a * iy[k]
+        nps += ps[k] * ps[k]
+    nps = math.sqrt(nps)
+    den2 = max(1.0 - (1.0 - cs) ** (2.0 * counteval / lam), 1e-300)
+    hsig = 1.0 if nps / math.sqrt(den2) / chi_n < 1.4 + 2.0 / (n + 1.0) else 0.0
+    b = hsig * math.sqrt(cc * (2.0 - cc) * mueff)
+    for k in range(n):
+        pc[k] = (1.0 - cc) * pc[k] + b * y[k]
+    art = np.empty((mu, n))
+    wa = np.empty((mu, n))
+    for j in range(mu):
+        for k in range(n):
+            art[j, k] = (X_best[j, k] - xold[k]) / sigma
+            wa[j, k] = art[j, k] * weights[j]
+    R = wa.T @ art
+    keep = (1.0 - hsig) * cc * (2.0 - cc)
+    for r in range(n):
+        for q in range(n):
+            C[r, q] = ((1.0 - c1 - cmu) * C[r, q] + c1 * (pc[r] * pc[q] + keep * C[r, q]) + cmu * R[r, q])
+    sigma *= math.exp((cs / damps) * (nps / chi_n - 1.0))
+    if not decompose:
+        return new, sigma, True
+    S = C.copy()
+    for r in range(n):
+        for q in range(r):
+            S[r, q] = C[q, r]
+    for r in range(n):
+        for q in range(n):
+            if not math.isfinite(S[r, q]):
+                return new, sigma, False
+    if not math.isfinite(sigma):
+        return new, sigma, False
+    ev_, V = np.linalg.eigh(S)
+    if not np.all(ev_ > 0):
+        return new, sigma, False
+    C[:, :] = S
+    B[:, :] = V
+    for k in range(n):
+        Dv[k] = math.sqrt(ev_[k])
+    BV = np.empty((n, n))
+    for r in range(n):
+        for k in range(n):
+            BV[r, k] = V[r, k] / Dv[k]
+    invsqrtC[:, :] = BV @ V.T
+    return new, sigma, True

@@ -41,6 +41,7 @@ import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import (
+    purecmaes_update,
     cma_sample_midpoint,
     ea_cobide_select,
     ea_cobide_trials,
@@ -146,6 +147,22 @@ def _cauchy_pos(rng: np.random.Generator, loc: np.ndarray, scale: float) -> np.n
             break
         out[bad] = loc[bad] + scale * np.tan(np.pi * (rng.random(int(bad.sum())) - 0.5))
     return out
+
+
+def _cma_update(cma: CMAState, X_best: np.ndarray, nfev: int) -> None:
+    """``cma.update(X_best)`` with ``counteval = nfev`` (the reference's schedules use the
+    global FES), through :func:`._fast_ops.purecmaes_update` (the same update in one
+    kernel: :meth:`CMAState.update` costs ~0.3 ms of NumPy/LAPACK calls per generation)."""
+    cma.counteval = int(nfev)
+    decompose = cma.counteval - cma.eigeneval > cma.lam / (cma.c1 + cma.cmu) / cma.N / 10.0
+    if decompose:
+        cma.eigeneval = cma.counteval
+    cma.mean, cma.sigma, ok = purecmaes_update(
+        cma.mean, cma.ps, cma.pc, cma.C, cma.B, cma.D, cma.invsqrtC, np.ascontiguousarray(X_best), cma.weights,
+        float(cma.sigma), cma.cs, cma.cc, cma.c1, cma.cmu, cma.damps, cma.mueff, cma.chiN, float(cma.counteval),
+        float(cma.lam), decompose)
+    if decompose:
+        cma.ok = bool(ok)
 
 
 @register("EA4eig", family="CMA-hybrid", batchable=True,
@@ -263,8 +280,7 @@ class EA4eig(Optimizer):
                 n_succ = replace_worst(P, fP, S, fS)
                 so = np.argsort(fS, kind="stable")
                 if np.isfinite(fS[so[: cma.mu]]).all():
-                    cma.counteval = ev.nfev - N  # the reference's schedules use the global FES
-                    cma.update(S[so], n_evals=N)
+                    _cma_update(cma, S[so[: cma.mu]], ev.nfev)  # schedules on the global FES
                 if self.early_stop and (float(np.min(fP)) <= 1e-6 or (cma.D.max() > 1e7 * cma.D.min())):
                     ev.converged()
                     break
