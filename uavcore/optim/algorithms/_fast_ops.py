@@ -738,6 +738,8 @@ def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, ea
         ops[i] = 1 if u > prob_de[0] else 0  # assign_ops with two operators
     U = np.empty_like(E)
     v = np.empty(d)
+    half = (d + 1) // 2
+    prof = np.empty(half)
     for i in range(NP):
         r1 = _distinct(rng, NP, i, -1, -1, -1)
         r2 = _distinct(rng, NP + na, i, r1, -1, -1)
@@ -758,11 +760,13 @@ def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, ea
             for k in range(d):
                 v[k] = E[i, k] + Fi * (E[phi, k] - E[i, k] + E[r1, k] - E[r3, k])
         jr = _index(rng.random(), d)
+        for m in range(half):  # the profile takes (D + 1) // 2 distinct values
+            prof[m] = cr[i] * math.exp(-T[i] / d * m)
         for k in range(d):
             pos = k - start[i]
             if pos < 0:
                 pos += d
-            crk = cr[i] * math.exp(-T[i] / d * min(pos, d - 1 - pos))
+            crk = prof[min(pos, d - 1 - pos)]
             if k == jr or not (rng.random() > crk):
                 U[i, k] = _midpoint(v[k], E[i, k], lo[k], hi[k])
             else:
