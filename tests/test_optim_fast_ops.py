@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from uavcore.optim._pop_kernels import generator_handle
 from uavcore.optim.algorithms import _fast_ops as fo
 from uavcore.optim.algorithms._de_ops import update_op_probs
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, update_kw
@@ -110,7 +111,7 @@ def test_imode_trials_parameters_and_bounds() -> None:
     M_F, M_CR = np.full(6, 0.5), np.array([0.5, 0.5, 0.5, -1.0, 0.5, 0.5])
     probs = np.array([0.2, 0.3, 0.5])
     for bug in (False, True):
-        U, F, CR, ops = fo.imode_trials(rng, X, A, M_F, M_CR, probs, lo, hi, bug)
+        U, F, CR, ops = fo.imode_trials(generator_handle(rng), X, A, M_F, M_CR, probs, lo, hi, bug)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((F > 0) & (F <= 1)) and np.all(np.diff(CR) >= 0) and np.all((CR >= 0) & (CR <= 1))
         assert abs((CR == 0).mean() - 1 / 6) < 0.06  # the terminal slot
@@ -168,7 +169,7 @@ def test_ebo_trials_parameters_and_bounds() -> None:
     H = 6
     m_f, m_cr, m_t, m_freq = np.full(H, 0.7), np.full(H, 0.5), np.full(H, 0.1), np.full(H, 0.5)
     for early in (False, True):
-        U, F, cr, T, freq, ops = fo.ebo_trials(rng, E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
+        U, F, cr, T, freq, ops = fo.ebo_trials(generator_handle(rng), E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
                                                np.array([0.5, 0.5]), lo, hi, 7.0, 2163.0, early, 0)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((cr >= 0) & (cr <= 1)) and np.all((T >= 0) & (T <= 0.5)) and np.all(freq > 0)

@@ -11,8 +11,10 @@ The operators are those of the reference codes, written once in :mod:`._gsk` and
 :mod:`._de_ops` for behaviour (and documented there): the kernels reproduce their
 distributions exactly, drawing from the run's :class:`numpy.random.Generator` (Numba
 advances the same bit generator), so a seed still fixes a run, although the stream is
-consumed in a different order than by the NumPy versions. A Generator argument costs a few
-microseconds per call, so each kernel takes it once and draws everything it needs.
+consumed in a different order than by the NumPy versions. Handing a Generator to Numba costs
+several microseconds per call, so the kernels that draw take the run's
+:func:`~uavcore.optim._pop_kernels.generator_handle` ``h`` instead (read once per run; the
+draws advance the run's own bit generator), and the GSK kernel takes a block of uniforms.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import math
 
 import numba as nb
 import numpy as np
+
+from uavcore.optim._pop_kernels import _handle_generator
 
 __all__ = [
     "gsk_trials",
@@ -198,7 +202,7 @@ def gsk_select(X, f, U, fu, pair, kw, adapt):  # noqa: ANN001, ANN201
 
 # --------------------------------------------------------------------------- IMODE
 @nb.njit(cache=True)
-def imode_trials(rng, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN001, ANN201, PLR0912, PLR0913, C901
+def imode_trials(h, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN001, ANN201, PLR0912, PLR0913, C901
     """IMODE's trial vectors of the (fitness-sorted) population, as
     ``APGSKIMODE._imode_step`` of the reference: parameters, operators, ``han_boun`` and the
     crossover in one pass.
@@ -222,6 +226,7 @@ def imode_trials(rng, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN
     Returns:
         ``(U [NP, D], F [NP], CR [NP], ops [NP])``.
     """
+    rng = _handle_generator(h)
     n, d = X.shape
     na = n + A.shape[0]
     H = M_F.shape[0]
@@ -471,10 +476,11 @@ def eig_basis(P, order, nb_):  # noqa: ANN001, ANN201
 
 
 @nb.njit(cache=True)
-def ea_cobide_trials(rng, P, CBF, CBCR, B, lo, hi, modulo):  # noqa: ANN001, ANN201
+def ea_cobide_trials(h, P, CBF, CBCR, B, lo, hi, modulo):  # noqa: ANN001, ANN201
     """CoBiDE's trials: DE/rand/1 with the individual ``F`` (``r1, r2, r3`` distinct and
     ``!= i``), ``zrcad`` of the mutant, EA4eig's crossover with the individual CR (in the
     eigenbasis ``B`` unless empty), ``zrcad`` of the trial."""
+    rng = _handle_generator(h)
     n, d = P.shape
     V = np.empty_like(P)
     for i in range(n):
@@ -489,11 +495,12 @@ def ea_cobide_trials(rng, P, CBF, CBCR, B, lo, hi, modulo):  # noqa: ANN001, ANN
 
 
 @nb.njit(cache=True)
-def ea_cobide_select(rng, P, fP, U, fU, CBF, CBCR):  # noqa: ANN001, ANN201
+def ea_cobide_select(h, P, fP, U, fU, CBF, CBCR):  # noqa: ANN001, ANN201
     """CoBiDE's selection in place (ties replace) and new parameters for each failed
     individual: ``F ~ Cauchy(0.65 or 1, 0.1)`` redrawn while negative, capped at 1, ``CR ~
     Cauchy(0.1 or 0.95, 0.1)`` clipped to [0, 1] (each location w.p. 0.5). Returns the
     number of successes."""
+    rng = _handle_generator(h)
     n, d = P.shape
     ns = 0
     for i in range(n):
@@ -514,7 +521,7 @@ def ea_cobide_select(rng, P, fP, U, fU, CBF, CBCR):  # noqa: ANN001, ANN201
 
 
 @nb.njit(cache=True)
-def ea_ide_trials(rng, P, CBCR, B, lo, hi, modulo, ps, stage2):  # noqa: ANN001, ANN201, PLR0913
+def ea_ide_trials(h, P, CBCR, B, lo, hi, modulo, ps, stage2):  # noqa: ANN001, ANN201, PLR0913
     """IDE's trials on the fitness-sorted ``P`` (see the EA4eig module docstring): ``o, r1,
     r2, r3`` distinct and ``!= i`` (``o = i`` in stage 1); an inferior ``r1`` (both ``o`` and
     ``r1`` beyond the superior ranks ``floor(ps N)``) redrawn among the first
@@ -524,6 +531,7 @@ def ea_ide_trials(rng, P, CBCR, B, lo, hi, modulo, ps, stage2):  # noqa: ANN001,
     eigenbasis: EA4eig's eigen crossover with CoBiDE's CR and ``zrcad``; otherwise binomial
     crossover (forced ``jrand``) with ``CR ~ N((i+1)/N, 0.1)`` redrawn into [0, 1] and a
     random reset of out-of-box coordinates."""
+    rng = _handle_generator(h)
     n, d = P.shape
     high = int(math.floor(ps * n))
     pd = 0.1 * ps
@@ -566,7 +574,7 @@ def ea_ide_trials(rng, P, CBCR, B, lo, hi, modulo, ps, stage2):  # noqa: ANN001,
 
 
 @nb.njit(cache=True)
-def ea_jso_trials(rng, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_unbounded):  # noqa: ANN001, ANN201, PLR0913
+def ea_jso_trials(h, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_unbounded):  # noqa: ANN001, ANN201, PLR0913
     """jSO's trials (see the EA4eig module docstring): a uniform memory slot; ``CR ~
     N(M_CR, √0.1)`` clipped to [0, 1] (0 for a terminal slot), floored at 0.7 before 25 % and
     0.6 before 50 % of the budget; ``F ~ Cauchy(M_F, 0.1)`` redrawn while ``<= 0``, capped at
@@ -575,6 +583,7 @@ def ea_jso_trials(rng, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_u
     archive ``A``; ``v = x + Fw (x_pb - x) + F (x_r1 - a_r2)``; with an eigenbasis EA4eig's
     eigen crossover with CoBiDE's CR (``zrcad`` unless ``eig_unbounded``), else the crossover
     with CR and ``zrcad``. Returns ``(U, F, CR)``."""
+    rng = _handle_generator(h)
     n, d = P.shape
     na = A.shape[0]
     H = M_F.shape[0]
@@ -651,11 +660,12 @@ def replace_worst(P, fP, S, fS):  # noqa: ANN001, ANN201
 
 
 @nb.njit(cache=True)
-def cma_sample_midpoint(rng, n, mean, sigma, B, Dv, old, lo, hi):  # noqa: ANN001, ANN201, PLR0913
+def cma_sample_midpoint(h, n, mean, sigma, B, Dv, old, lo, hi):  # noqa: ANN001, ANN201, PLR0913
     """``n`` CMA-ES samples ``mean + sigma B (Dv ∘ z)``, ``z ~ N(0, I)``
     (:meth:`~uavcore.optim.common.CMAState.sample`), each coordinate outside the box repaired
     to the midpoint with the same coordinate of ``old[j]`` (EA4eig: the previous CMA
     generation's j-th sample)."""
+    rng = _handle_generator(h)
     d = mean.shape[0]
     Z = np.empty((n, d))
     for j in range(n):
@@ -690,7 +700,7 @@ def _cauchy_f(rng, mu):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, early, n_phi):  # noqa: ANN001, ANN201, PLR0913, PLR0915
+def ebo_trials(h, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, early, n_phi):  # noqa: ANN001, ANN201, PLR0913, PLR0915
     """EBO's trials of the fitness-sorted population ``E`` (see the EBOwithCMAR module
     docstring) in one pass: per row a uniform memory slot; ``cr = clip(M_CR + 0.1 η, 0, 1)``
     (0 for a terminal slot) and ``T = clip(M_T + 0.05 η, 0, 0.5)`` with the asin noise η;
@@ -707,6 +717,7 @@ def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, ea
     Returns:
         ``(U, F, cr, T, freq, ops)``.
     """
+    rng = _handle_generator(h)
     NP, d = E.shape
     na = A.shape[0]
     H = m_f.shape[0]
@@ -775,12 +786,13 @@ def ebo_trials(rng, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, ea
 
 
 @nb.njit(cache=True)
-def cmar_samples(rng, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_pair):  # noqa: ANN001, ANN201, PLR0913
+def cmar_samples(h, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_pair):  # noqa: ANN001, ANN201, PLR0913
     """CMAR's samples: ``arz`` is ``√π (asin(-U) + asin(U'))`` when ``asin_pair`` else
     ``√π asin(2U - 1)``; ``arx = mean + sigma · arz BDᵀ``; when ``bounded``, ``han_boun``
     method 2 against the current CMAR rows ``E2`` (``2 x_L - x`` / ``2 x_U - x`` clipped into
     the box; ``upper_bug``: ``2 x_L - x`` for upper violations too). Returns ``(arz, arx,
     arxv)``, ``arxv`` the evaluated (repaired) points."""
+    rng = _handle_generator(h)
     d = mean.shape[0]
     arz = np.empty((ps2, d))
     sp = math.sqrt(math.pi)

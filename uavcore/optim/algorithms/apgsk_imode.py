@@ -35,6 +35,7 @@ import numpy as np
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_trials, op_probs, select_lt
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
+from uavcore.optim._pop_kernels import generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
@@ -60,6 +61,7 @@ class _Imode:
     arch: Archive
     probs: np.ndarray
     n_max: int
+    h: np.ndarray  # generator_handle of the run's rng
 
 
 @register("APGSK-IMODE", family="GSK", batchable=True,
@@ -108,7 +110,7 @@ class APGSKIMODE(Optimizer):
         f2 = ev(X2)
         o = np.argsort(f1, kind="stable")
         im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5),
-                    Archive(D, round(self.archive_rate * ps1)), np.full(3, 1.0 / 3.0), ps1)
+                    Archive(D, round(self.archive_rate * ps1)), np.full(3, 1.0 / 3.0), ps1, generator_handle(rng))
         kw = KW_INIT.copy()
         cy, better = 0, -1
         probs = (1.0, 1.0)
@@ -147,7 +149,7 @@ class APGSKIMODE(Optimizer):
         n = X.shape[0]
         A = im.arch.X if "empty_archive" not in bugs else X[:0]
         # parameters, operators, han_boun and crossover in one kernel (see _fast_ops)
-        U, F, CR, ops = imode_trials(rng, X, A, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
+        U, F, CR, ops = imode_trials(im.h, X, A, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
                                      "han_boun_upper" in bugs)
         fu = ev(U)
         im.probs = op_probs(im.probs, ops, f, fu)

@@ -51,6 +51,7 @@ from uavcore.optim.algorithms._fast_ops import (
     replace_worst,
     select_leq,
 )
+from uavcore.optim._pop_kernels import generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     Archive,
@@ -233,6 +234,7 @@ class EA4eig(Optimizer):
         zmod = "zrcad_modulo" in bugs
         jso_unbounded = "jso_eig_unbounded" in bugs
         no_basis = np.empty((0, 0))
+        h = generator_handle(rng)  # the kernels draw from rng through this handle
         succ = [n0] * 4
         nit = 1
         # per generation: one Numba kernel builds the chosen component's trials (operators,
@@ -255,13 +257,13 @@ class EA4eig(Optimizer):
                 B = eig_basis(P, order, max(int(round(self.eig_ratio * N)), 2))
             n_succ = 0
             if k == 0:  # CoBiDE
-                U = ea_cobide_trials(rng, P, CBF, CBCR, B, lo, hi, zmod)
+                U = ea_cobide_trials(h, P, CBF, CBCR, B, lo, hi, zmod)
                 fU = ev(U)
-                n_succ = ea_cobide_select(rng, P, fP, U, fU, CBF, CBCR)
+                n_succ = ea_cobide_select(h, P, fP, U, fU, CBF, CBCR)
             elif k == 1:  # IDE (on the sorted population; CoBiDE's parameters follow the sort)
                 P, fP, CBF, CBCR = P[order], fP[order], CBF[order], CBCR[order]
                 ps = 0.1 + 0.9 * 10.0 ** (5.0 * (g_ide / gmax - 1.0))
-                U = ea_ide_trials(rng, P, CBCR, B, lo, hi, zmod, ps, g_ide > gt)
+                U = ea_ide_trials(h, P, CBCR, B, lo, hi, zmod, ps, g_ide > gt)
                 fU = ev(U)
                 n_succ = select_leq(P, fP, U, fU)
                 if g_ide < gt:  # stage 1: switch after T generations without any success
@@ -274,7 +276,7 @@ class EA4eig(Optimizer):
                 cma.mean = cma.weights @ P[: cma.mu]
                 if not (1e-300 <= cma.sigma <= 1e300):
                     cma.sigma = sigma0
-                S = cma_sample_midpoint(rng, N, cma.mean, cma.sigma, cma.B, cma.D, old_cma, lo, hi)
+                S = cma_sample_midpoint(h, N, cma.mean, cma.sigma, cma.B, cma.D, old_cma, lo, hi)
                 fS = ev(S)
                 old_cma = S
                 n_succ = replace_worst(P, fP, S, fS)
@@ -285,7 +287,7 @@ class EA4eig(Optimizer):
                     ev.converged()
                     break
             else:  # jSO
-                U, F, CR = ea_jso_trials(rng, P, arch.X, order, mem.M_F, mem.M_CR, ev.nfev / max_nfes, CBCR, B,
+                U, F, CR = ea_jso_trials(h, P, arch.X, order, mem.M_F, mem.M_CR, ev.nfev / max_nfes, CBCR, B,
                                          lo, hi, zmod, jso_unbounded)
                 fU = ev(U)
                 better = fU < fP

@@ -40,6 +40,7 @@ import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_trials, op_probs
+from uavcore.optim._pop_kernels import generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     Archive,
@@ -177,7 +178,7 @@ class EBOwithCMAR(Optimizer):
         cy, indx = 0, -1
         probs = np.ones(2)
         it = 1
-
+        h = generator_handle(rng)  # the kernels draw from rng through this handle
         while not ev.done:
             cy += 1
             if cy == CS + 1:
@@ -210,7 +211,7 @@ class EBOwithCMAR(Optimizer):
                 NP = ps1
                 # parameters, CR profiles, operators, repair and crossover in one kernel (_fast_ops)
                 n_phi = max(int(round(0.1 * NP)), 2) if 2 * n > NP else 0
-                U, F, cr, T, freq, ops = ebo_trials(rng, E1, arch.X, m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
+                U, F, cr, T, freq, ops = ebo_trials(h, E1, arch.X, m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
                                                     float(it), float(G_max), ev.nfev <= max_fes / 2, n_phi)
                 fu = ev(U)
                 I = fu < f1
@@ -232,7 +233,7 @@ class EBOwithCMAR(Optimizer):
             # ------------------------------------------------------------ CMAR
             if not ev.done and rng.random() < probs[1]:
                 bounded = "cmar_unbounded" not in bugs or ev.nfev >= 0.5 * max_fes
-                arz, arx, arxv = cmar_samples(rng, ps2, cma.mean, cma.sigma, cma.BD, E2, lo, hi, bounded,
+                arz, arx, arxv = cmar_samples(h, ps2, cma.mean, cma.sigma, cma.BD, E2, lo, hi, bounded,
                                               "han_boun_upper" in bugs, rng.random() < 0.5)
                 fs = ev(arxv)
                 o = np.argsort(fs, kind="stable")
