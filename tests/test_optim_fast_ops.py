@@ -250,3 +250,28 @@ def test_purecmaes_update_equals_cmastate_update(decompose: bool) -> None:
     assert np.allclose(a.ps, b.ps) and np.allclose(a.pc, b.pc) and np.allclose(a.C, b.C)
     assert np.allclose(a.D, b.D) and np.allclose(a.invsqrtC, b.invsqrtC)
     assert np.allclose(np.abs(a.B), np.abs(b.B))  # eigenvectors up to sign
+
+
+def test_imode_select_equals_archive_and_memory_updates() -> None:
+    from uavcore.optim.common import Archive, SuccessMemory
+
+    rng = np.random.default_rng(11)
+    n, d, cap = 40, 4, 100
+    X, U = rng.random((n, d)), rng.random((n, d))
+    f, fu = rng.random(n), rng.random(n)
+    F, CR = rng.random(n), rng.random(n)
+    better = fu < f
+    arch, mem = Archive(d, cap), SuccessMemory(5, 0.5, 0.5)
+    arch.add(X[better], f[better], rng)
+    mem.update(F[better], CR[better], np.abs(f - fu)[better])
+    A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
+    M_F, M_CR = np.full(5, 0.5), np.full(5, 0.5)
+    want_X = np.where(better[:, None], U, X)
+    nA, k = fo.imode_select(generator_handle(rng), X, f, U, fu, F, CR, A, hA, 0, cap, M_F, M_CR, 0, True)
+    assert (nA, k) == (len(arch), mem.k)
+    assert np.array_equal(A[:nA], arch.X)
+    assert np.allclose(M_F, mem.M_F) and np.allclose(M_CR, mem.M_CR)
+    assert np.array_equal(X, want_X) and np.array_equal(f, np.where(better, fu, f))
+    # nothing improves: the slot gets 0.2 / 0.2 and the pointer stays
+    nA2, k2 = fo.imode_select(generator_handle(rng), X, f, U, f + 1.0, F, CR, A, hA, nA, cap, M_F, M_CR, k, True)
+    assert (nA2, k2) == (nA, k) and M_F[k] == 0.2 and M_CR[k] == 0.2

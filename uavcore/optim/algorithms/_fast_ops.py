@@ -24,14 +24,14 @@ import math
 import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import _handle_generator
+from uavcore.optim._pop_kernels import _handle_generator, archive_add, memory_update
 
 __all__ = [
     "gsk_trials",
     "gsk_select",
     "imode_trials",
     "op_probs",
-    "select_lt",
+    "imode_select",
 ]
 
 
@@ -316,30 +316,38 @@ def imode_trials(h, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):  # noqa: ANN00
 
 
 @nb.njit(cache=True)
-def select_lt(X, f, U, fu, F, CR):  # noqa: ANN001, ANN201
-    """Strict-improvement selection in place (ties keep the parent) that also returns what
-    the archive and the success memory need: ``(parents, f_parents, F_s, CR_s, df)``, the
-    replaced parents, their costs, the successful F and CR and ``|f - f'|``."""
+def imode_select(h, X, f, U, fu, F, CR, A, hA, nA, cap, M_F, M_CR, k, use_archive):  # noqa: ANN001, ANN201, PLR0913
+    """IMODE's bookkeeping after the evaluation, in place: the parents replaced by strictly
+    better children go to the archive ``A[:nA]`` (hashes ``hA``; exact duplicates dropped,
+    random truncation to ``cap``, :func:`~uavcore.optim._pop_kernels.archive_add`) when
+    ``use_archive``; the memory slot ``k`` gets the weighted Lehmer means of the successful
+    F and CR (:func:`~uavcore.optim._pop_kernels.memory_update`, SHADE's terminal CR), or
+    0.2 / 0.2 without advancing when nothing improved; then the replacement (ties keep the
+    parent). Returns ``(nA, k)``."""
+    rng = _handle_generator(h)
     n, d = X.shape
+    sel = np.empty(n, dtype=np.int64)
+    S_F = np.empty(n)
+    S_CR = np.empty(n)
+    W = np.empty(n)
     m = 0
     for i in range(n):
         if fu[i] < f[i]:
+            sel[m], S_F[m], S_CR[m], W[m] = i, F[i], CR[i], abs(f[i] - fu[i])
             m += 1
-    old = np.empty((m, d))
-    fo = np.empty(m)
-    Fs = np.empty(m)
-    CRs = np.empty(m)
-    df = np.empty(m)
-    j = 0
-    for i in range(n):
-        if fu[i] < f[i]:
-            for k in range(d):
-                old[j, k] = X[i, k]
-                X[i, k] = U[i, k]
-            fo[j], Fs[j], CRs[j], df[j] = f[i], F[i], CR[i], abs(f[i] - fu[i])
-            f[i] = fu[i]
-            j += 1
-    return old, fo, Fs, CRs, df
+    if m > 0:
+        if use_archive and cap > 0:
+            nA = archive_add(rng, A, hA, nA, cap, X, sel, m)
+        k = memory_update(M_F, M_CR, k, S_F, S_CR, W, m)
+    else:
+        M_F[k] = 0.2
+        M_CR[k] = 0.2
+    for q in range(m):
+        i = sel[q]
+        f[i] = fu[i]
+        for j in range(d):
+            X[i, j] = U[i, j]
+    return nA, k
 
 
 @nb.njit(cache=True)

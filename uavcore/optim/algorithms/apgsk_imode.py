@@ -33,11 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_trials, op_probs, select_lt
+from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_select, imode_trials, op_probs
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
-from uavcore.optim._pop_kernels import generator_handle
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import Archive, SuccessMemory, lpsr_linear, uniform_population
+from uavcore.optim.common import SuccessMemory, lpsr_linear, uniform_population
 from uavcore.optim.registry import register
 
 __all__ = ["APGSKIMODE", "BUGS"]
@@ -55,13 +55,20 @@ BUGS: dict[str, str] = {
 
 @dataclass
 class _Imode:
+    """IMODE's state: population (sorted), memory, archive rows ``A[:nA]`` (row hashes ``hA``,
+    capacity ``cap``; the buffer has room for a generation's additions), operator
+    probabilities, the initial size and the run's generator handle."""
+
     X: np.ndarray
     f: np.ndarray
     mem: SuccessMemory
-    arch: Archive
+    A: np.ndarray
+    hA: np.ndarray
+    nA: int
+    cap: int
     probs: np.ndarray
     n_max: int
-    h: np.ndarray  # generator_handle of the run's rng
+    h: np.ndarray
 
 
 @register("APGSK-IMODE", family="GSK", batchable=True,
@@ -109,8 +116,9 @@ class APGSKIMODE(Optimizer):
         f1 = ev(X1)
         f2 = ev(X2)
         o = np.argsort(f1, kind="stable")
-        im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5),
-                    Archive(D, round(self.archive_rate * ps1)), np.full(3, 1.0 / 3.0), ps1, generator_handle(rng))
+        cap = round(self.archive_rate * ps1)
+        im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5), np.empty((cap + ps1, D)),
+                    np.empty(cap + ps1, dtype=np.uint64), 0, cap, np.full(3, 1.0 / 3.0), ps1, generator_handle(rng))
         kw = KW_INIT.copy()
         cy, better = 0, -1
         probs = (1.0, 1.0)
@@ -147,25 +155,21 @@ class APGSKIMODE(Optimizer):
                     blo: np.ndarray, bhi: np.ndarray, bugs: frozenset[str], max_nfes: int) -> None:
         X, f = im.X, im.f  # sorted by f
         n = X.shape[0]
-        A = im.arch.X if "empty_archive" not in bugs else X[:0]
+        use_arch = "empty_archive" not in bugs
         # parameters, operators, han_boun and crossover in one kernel (see _fast_ops)
-        U, F, CR, ops = imode_trials(im.h, X, A, im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
+        U, F, CR, ops = imode_trials(im.h, X, im.A[: im.nA], im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
                                      "han_boun_upper" in bugs)
         fu = ev(U)
         im.probs = op_probs(im.probs, ops, f, fu)
-        old, f_old, F_s, CR_s, df = select_lt(X, f, U, fu, F, CR)  # X, f updated in place
-        if len(df):
-            if "empty_archive" not in bugs and im.arch.capacity > 0:
-                im.arch.add(old, f_old, rng)
-            im.mem.update(F_s, CR_s, df)
-        else:
-            im.mem.M_F[im.mem.k] = 0.2
-            im.mem.M_CR[im.mem.k] = 0.2
+        # archive, memory and replacement (X, f in place)
+        im.nA, im.mem.k = imode_select(im.h, X, f, U, fu, F, CR, im.A, im.hA, im.nA, im.cap, im.mem.M_F,
+                                       im.mem.M_CR, im.mem.k, use_arch)
         plan = max(lpsr_linear(ev.nfev, max_nfes, im.n_max, 4), 4)
         o = np.argsort(f, kind="stable")[: min(plan, n)]
         im.X, im.f = X[o], f[o]
-        if len(o) < n:
-            im.arch.resize(len(o), rng)  # the reference sets archive.NP = PS1 after a reduction
+        if len(o) < n:  # the reference sets archive.NP = PS1 after a reduction
+            im.cap = len(o)
+            im.nA = archive_truncate(rng, im.A, im.hA, im.nA, im.cap)
 
     def _apgsk_step(self, rng: np.random.Generator, X: np.ndarray, f: np.ndarray, kw: np.ndarray, ev: Evaluator,
                     lo: np.ndarray, hi: np.ndarray, bugs: frozenset[str], max_nfes: int,
