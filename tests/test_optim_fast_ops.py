@@ -275,3 +275,33 @@ def test_imode_select_equals_archive_and_memory_updates() -> None:
     # nothing improves: the slot gets 0.2 / 0.2 and the pointer stays
     nA2, k2 = fo.imode_select(generator_handle(rng), X, f, U, f + 1.0, F, CR, A, hA, nA, cap, M_F, M_CR, k, True)
     assert (nA2, k2) == (nA, k) and M_F[k] == 0.2 and M_CR[k] == 0.2
+
+
+def test_ebo_select_equals_the_reference_bookkeeping() -> None:
+    from uavcore.optim.common import Archive, weighted_lehmer_mean
+
+    rng = np.random.default_rng(12)
+    n, d, H, cap = 30, 4, 6, 80
+    E, U = rng.random((n, d)), rng.random((n, d))
+    f, fu = rng.random(n), rng.random(n)
+    F, cr, T, freq = rng.random(n), rng.random(n), rng.random(n) * 0.5, rng.random(n)
+    m_f, m_cr, m_t, m_freq = (np.full(H, v) for v in (0.7, 0.5, 0.1, 0.5))
+    m_cr[2] = -1.0  # a terminal slot stays terminal
+    pos = 2
+    I = fu < f
+    w = np.abs(f[I] - fu[I])
+    want = [a.copy() for a in (m_f, m_cr, m_t, m_freq)]
+    want[0][pos] = weighted_lehmer_mean(F[I], w)
+    want[1][pos] = -1.0
+    want[2][pos + 1] = weighted_lehmer_mean(T[I], w)
+    want[3][pos + 1] = weighted_lehmer_mean(freq[I], w)
+    arch = Archive(d, cap)
+    arch.add(E[I], f[I], rng)
+    want_E = np.where(I[:, None], U, E)
+    A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
+    nA, pos2 = fo.ebo_select(generator_handle(rng), E, f, U, fu, F, cr, T, freq, A, hA, 0, cap,
+                             m_f, m_cr, m_t, m_freq, pos)
+    assert pos2 == pos + 1 and nA == len(arch) and np.array_equal(A[:nA], arch.X)
+    for got, exp in zip((m_f, m_cr, m_t, m_freq), want):
+        assert np.allclose(got, exp)
+    assert np.array_equal(E, want_E)

@@ -24,7 +24,7 @@ import math
 import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import _handle_generator, archive_add, memory_update
+from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, memory_update
 
 __all__ = [
     "gsk_trials",
@@ -32,6 +32,7 @@ __all__ = [
     "imode_trials",
     "op_probs",
     "imode_select",
+    "ebo_select",
 ]
 
 
@@ -791,6 +792,42 @@ def ebo_trials(h, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, earl
             else:
                 U[i, k] = E[i, k]
     return U, F, cr, T, freq, ops
+
+
+@nb.njit(cache=True)
+def ebo_select(h, E, f, U, fu, F, cr, T, freq, A, hA, nA, cap, m_f, m_cr, m_t, m_freq, pos):  # noqa: ANN001, ANN201, PLR0913
+    """EBO's bookkeeping after the evaluation, in place (see the EBOwithCMAR module
+    docstring): the parents replaced by strictly better children go to the archive
+    ``A[:nA]`` (duplicates dropped, random truncation to ``cap``); with ``w = |f - f'|``
+    the weighted Lehmer means of the successful F and cr go to slot ``pos`` (cr terminal
+    -1 when its maximum is 0 or the slot is terminal), the position advances, then T and
+    freq are written (freq terminal likewise), as the reference; then the replacement
+    (ties keep the parent). Returns ``(nA, pos)``."""
+    rng = _handle_generator(h)
+    n, d = E.shape
+    H = m_f.shape[0]
+    sel = np.empty(n, dtype=np.int64)
+    w = np.empty(n)
+    SF, SC, ST, SQ = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    m = 0
+    for i in range(n):
+        if fu[i] < f[i]:
+            sel[m], w[m] = i, abs(f[i] - fu[i])
+            SF[m], SC[m], ST[m], SQ[m] = F[i], cr[i], T[i], freq[i]
+            m += 1
+    if m > 0:
+        nA = archive_add(rng, A, hA, nA, cap, E, sel, m)
+        m_f[pos] = _lehmer(SF, w, m)
+        m_cr[pos] = -1.0 if (SC[:m].max() == 0.0 or m_cr[pos] == -1.0) else _lehmer(SC, w, m)
+        pos = (pos + 1) % H
+        m_t[pos] = _lehmer(ST, w, m)
+        m_freq[pos] = -1.0 if (SQ[:m].max() == 0.0 or m_freq[pos] == -1.0) else _lehmer(SQ, w, m)
+    for q in range(m):
+        i = sel[q]
+        f[i] = fu[i]
+        for j in range(d):
+            E[i, j] = U[i, j]
+    return nA, pos
 
 
 @nb.njit(cache=True)

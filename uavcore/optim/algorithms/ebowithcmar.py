@@ -39,15 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_trials, op_probs
-from uavcore.optim._pop_kernels import generator_handle
+from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_select, ebo_trials, op_probs
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.common import (
-    Archive,
-    lpsr_linear,
-    uniform_population,
-    weighted_lehmer_mean,
-)
+from uavcore.optim.common import lpsr_linear, uniform_population
 from uavcore.optim.local import capped_local_search
 from uavcore.optim.registry import register
 
@@ -169,7 +164,8 @@ class EBOwithCMAR(Optimizer):
         E2, f2 = X[ps1:].copy(), fx[ps1:].copy()
         cma = _CMAR(E2, ps2)
         prob_de = np.full(2, 0.5)
-        arch = Archive(n, round(self.archive_rate * ps1))
+        cap = round(self.archive_rate * ps1)  # archive rows A[:nA] (hashes hA), room for one generation
+        A, hA, nA = np.empty((cap + ps1, n)), np.empty(cap + ps1, dtype=np.uint64), 0
         H = self.memory_size
         m_f, m_cr = np.full(H, 0.7), np.full(H, 0.5)
         m_t, m_freq = np.full(H, 0.1), np.full(H, 0.5)
@@ -207,25 +203,17 @@ class EBOwithCMAR(Optimizer):
                 if ps1 > plan:
                     ps1 = plan
                     E1, f1 = E1[:ps1], f1[:ps1]
-                    arch.resize(round(self.archive_rate * ps1), rng)
+                    cap = round(self.archive_rate * ps1)
+                    nA = archive_truncate(rng, A, hA, nA, cap)
                 NP = ps1
                 # parameters, CR profiles, operators, repair and crossover in one kernel (_fast_ops)
                 n_phi = max(int(round(0.1 * NP)), 2) if 2 * n > NP else 0
-                U, F, cr, T, freq, ops = ebo_trials(h, E1, arch.X, m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
+                U, F, cr, T, freq, ops = ebo_trials(h, E1, A[:nA], m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
                                                     float(it), float(G_max), ev.nfev <= max_fes / 2, n_phi)
                 fu = ev(U)
-                I = fu < f1
                 prob_de = op_probs(prob_de, ops, f1, fu)
-                if I.any():
-                    arch.add(E1[I], f1[I], rng)
-                    w = np.abs(f1[I] - fu[I])
-                    m_f[pos] = weighted_lehmer_mean(F[I], w)
-                    m_cr[pos] = -1.0 if (cr[I].max() == 0 or m_cr[pos] == -1) else weighted_lehmer_mean(cr[I], w)
-                    pos = (pos + 1) % H
-                    m_t[pos] = weighted_lehmer_mean(T[I], w)
-                    m_freq[pos] = (-1.0 if (freq[I].max() == 0 or m_freq[pos] == -1)
-                                   else weighted_lehmer_mean(freq[I], w))
-                E1[I], f1[I] = U[I], fu[I]
+                # archive, memories and replacement (E1, f1 in place)
+                nA, pos = ebo_select(h, E1, f1, U, fu, F, cr, T, freq, A, hA, nA, cap, m_f, m_cr, m_t, m_freq, pos)
                 o = np.argsort(f1, kind="stable")
                 E1, f1 = E1[o], f1[o]
                 if f1[0] < bestold and feasible(E1[0]):
