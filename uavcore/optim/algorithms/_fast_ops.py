@@ -28,6 +28,7 @@ from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, 
 
 __all__ = [
     "gsk_trials",
+    "gsk_trials_h",
     "gsk_select",
     "imode_trials",
     "op_probs",
@@ -153,6 +154,15 @@ def gsk_trials(W, X, f, K, t, dj_fixed, kw, kf_pool, kr_pool, kf_fixed, lo, hi, 
             x = vj if u <= pjk else (vs if u <= kr else x)
             U[i, k] = x
     return U, pair
+
+
+@nb.njit(cache=True)
+def gsk_trials_h(h, X, f, K, t, dj_fixed, kw, kf_pool, kr_pool, kf_fixed, lo, hi, p_top, p_bottom):  # noqa: ANN001, ANN201, PLR0913
+    """:func:`gsk_trials` with the uniforms ``W`` drawn inside from the run's generator
+    handle ``h`` (saves a NumPy call per generation)."""
+    rng = _handle_generator(h)
+    W = rng.random((X.shape[0], X.shape[1] + 5))
+    return gsk_trials(W, X, f, K, t, dj_fixed, kw, kf_pool, kr_pool, kf_fixed, lo, hi, p_top, p_bottom)
 
 
 @nb.njit(cache=True)

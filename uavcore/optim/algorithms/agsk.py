@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials
+from uavcore.optim._pop_kernels import generator_handle
+from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials_h
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import lpsr_agsk, uniform_population
@@ -75,12 +76,13 @@ class AGSK(Optimizer):
         adapt_from = self.adapt_start * max_nfes
         lo = np.ascontiguousarray(lo, dtype=np.float64)
         hi = np.ascontiguousarray(hi, dtype=np.float64)
+        h = generator_handle(rng)  # the kernel draws from rng through this handle
         nit = 1
         # one kernel call before and one after each evaluation (pairs, partners, trials,
         # repair and masks; selection and KW adaptation), see _fast_ops
         while not ev.done:
-            U, pair = gsk_trials(rng.random((NP, D + 5)), X, f, K, ev.nfev / max_nfes, -1.0, kw, KF_POOL, KR_POOL,
-                                 math.nan, lo, hi, 0.05, 0.05)
+            U, pair = gsk_trials_h(h, X, f, K, ev.nfev / max_nfes, -1.0, kw, KF_POOL, KR_POOL, math.nan, lo, hi,
+                                   0.05, 0.05)
             fu = ev(U)
             gsk_select(X, f, U, fu, pair, kw, ev.nfev >= adapt_from)
             nit += 1
