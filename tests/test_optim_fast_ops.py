@@ -305,3 +305,30 @@ def test_ebo_select_equals_the_reference_bookkeeping() -> None:
     for got, exp in zip((m_f, m_cr, m_t, m_freq), want):
         assert np.allclose(got, exp)
     assert np.array_equal(E, want_E)
+
+
+def test_ea_jso_select_equals_archive_and_jso_memory() -> None:
+    from uavcore.optim.common import Archive, SuccessMemory
+
+    rng = np.random.default_rng(13)
+    n, d, cap = 25, 3, 200
+    P, U = rng.random((n, d)), rng.random((n, d))
+    fP, fU = rng.random(n), rng.random(n)
+    fU[:3] = fP[:3]  # ties replace but are no success
+    F, CR = rng.random(n), rng.random(n)
+    better, ok = fU < fP, fU <= fP
+    mem = SuccessMemory(5, 0.3, 0.8, terminal_cr=True, n_cycled=4, blend_with_old=True)
+    mem.M_F[-1] = mem.M_CR[-1] = 0.9
+    M_F, M_CR = mem.M_F.copy(), mem.M_CR.copy()
+    arch = Archive(d, cap)
+    arch.add(P[better], fP[better], rng, unique=False)
+    mem.update(F[better], CR[better], np.abs(fP - fU)[better])
+    want_P = np.where(ok[:, None], U, P)
+    A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
+    nA, k, ns = fo.ea_jso_select(generator_handle(rng), P, fP, U, fU, F, CR, A, hA, 0, cap, M_F, M_CR, 0, 4)
+    assert (nA, k, ns) == (len(arch), mem.k, ok.sum())
+    assert np.array_equal(A[:nA], arch.X)
+    assert np.allclose(M_F, mem.M_F) and np.allclose(M_CR, mem.M_CR)
+    assert np.array_equal(P, want_P)
+    nA2, _, _ = fo.ea_jso_select(generator_handle(rng), P, fP, U, fU - 10.0, F, CR, A, hA, nA, 10, M_F, M_CR, k, 4)
+    assert nA2 == 10  # random truncation to the capacity

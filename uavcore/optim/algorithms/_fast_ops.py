@@ -24,7 +24,7 @@ import math
 import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, memory_update
+from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, archive_truncate, memory_update
 
 __all__ = [
     "gsk_trials",
@@ -34,6 +34,7 @@ __all__ = [
     "op_probs",
     "imode_select",
     "ebo_select",
+    "ea_jso_select",
 ]
 
 
@@ -420,7 +421,7 @@ def _zrcad(y, a, b, modulo):  # noqa: ANN001, ANN202
 
 @nb.njit(cache=True)
 def _bin_one_rows(rng, X, V, CR):  # noqa: ANN001, ANN202
-    """EA4eig's binomial crossover (:func:`..ea4eig._bin_one`): ``V`` where ``U < CR``;
+    """EA4eig's binomial crossover (the reference's, no forced ``jrand``): ``V`` where ``U < CR``;
     a row where nothing was taken gets one random coordinate from ``V``."""
     n, d = X.shape
     U = np.empty_like(X)
@@ -642,6 +643,47 @@ def ea_jso_trials(h, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_unb
         U = _bin_one_rows(rng, P, V, CR)
         _zrcad_rows(U, lo, hi, modulo)
     return U, F, CR
+
+
+@nb.njit(cache=True)
+def ea_jso_select(h, P, fP, U, fU, F, CR, A, hA, nA, cap, M_F, M_CR, k, n_cycled):  # noqa: ANN001, ANN201, PLR0913
+    """jSO's bookkeeping in EA4eig, in place: the parents of strictly better children are
+    appended to the archive ``A[:nA]`` (no duplicate check, as ``Archive.add(...,
+    unique=False)``) and the archive is truncated at random to ``cap`` (order kept); the
+    memory slot ``k`` gets jSO's blended weighted Lehmer means (``(old + mean) / 2``; CR
+    terminal -1 when its maximum is 0 or the slot is terminal) and the pointer cycles over
+    the first ``n_cycled`` slots (:class:`~uavcore.optim.common.SuccessMemory` with
+    ``blend_with_old``); then every child that is not worse replaces its parent (ties
+    replace). ``hA`` is scratch of the archive's size. Returns ``(nA, k, successes)``."""
+    rng = _handle_generator(h)
+    n, d = P.shape
+    S_F = np.empty(n)
+    S_CR = np.empty(n)
+    W = np.empty(n)
+    m = 0
+    for i in range(n):
+        if fU[i] < fP[i]:
+            for j in range(d):
+                A[nA, j] = P[i, j]
+            nA += 1
+            S_F[m], S_CR[m], W[m] = F[i], CR[i], abs(fP[i] - fU[i])
+            m += 1
+    nA = archive_truncate(rng, A, hA, nA, cap)
+    if m > 0:
+        M_F[k] = 0.5 * (M_F[k] + _lehmer(S_F, W, m))
+        if M_CR[k] == -1.0 or S_CR[:m].max() == 0.0:
+            M_CR[k] = -1.0
+        else:
+            M_CR[k] = 0.5 * (M_CR[k] + _lehmer(S_CR, W, m))
+        k = (k + 1) % max(1, min(n_cycled, M_F.shape[0]))
+    ns = 0
+    for i in range(n):
+        if fU[i] <= fP[i]:
+            fP[i] = fU[i]
+            for j in range(d):
+                P[i, j] = U[i, j]
+            ns += 1
+    return nA, k, ns
 
 
 @nb.njit(cache=True)

@@ -43,6 +43,7 @@ from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import (
     purecmaes_update,
     cma_sample_midpoint,
+    ea_jso_select,
     ea_cobide_select,
     ea_cobide_trials,
     ea_ide_trials,
@@ -51,17 +52,12 @@ from uavcore.optim.algorithms._fast_ops import (
     replace_worst,
     select_leq,
 )
-from uavcore.optim._pop_kernels import generator_handle
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
-    Archive,
     CMAState,
     SuccessMemory,
-    binomial_crossover,
-    distinct_indices,
-    draw_r1r2,
     lpsr_linear,
-    sample_cauchy_f,
     uniform_population,
 )
 from uavcore.optim.registry import register
@@ -79,34 +75,6 @@ def mirror(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     w = upper - lower
     t = np.mod(X - lower, 2.0 * w)
     return lower + np.where(t <= w, t, 2.0 * w - t)
-
-
-def _bin_one(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray) -> np.ndarray:
-    """EA4eig's binomial crossover: take ``V`` where ``U < CR``; only a row where nothing was
-    taken gets one random coordinate from ``V`` (no forced ``jrand`` otherwise)."""
-    n, d = X.shape
-    mask = rng.random((n, d)) < np.asarray(CR, dtype=np.float64)[:, None]
-    none = ~mask.any(axis=1)
-    if none.any():
-        mask[np.flatnonzero(none), rng.integers(0, d, int(none.sum()))] = True
-    return np.where(mask, V, X)
-
-
-def _eig_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray,
-                   B: np.ndarray) -> np.ndarray:
-    """Crossover in the eigenbasis ``B`` (columns): ``u = B · bin(B^T x, B^T v)``."""
-    return _bin_one(rng, X @ B, V @ B, CR) @ B.T
-
-
-def _normal_in(rng: np.random.Generator, mu: np.ndarray, sd: float, ok) -> np.ndarray:  # noqa: ANN001
-    """``N(mu, sd)`` draws, each redrawn until ``ok(value)`` (IDE's Fo and CR)."""
-    v = mu + sd * rng.standard_normal(mu.size)
-    for _ in range(10_000):
-        bad = ~ok(v)
-        if not bad.any():
-            break
-        v[bad] = mu[bad] + sd * rng.standard_normal(int(bad.sum()))
-    return v
 
 
 def zrcad_kudela(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -134,10 +102,6 @@ def zrcad_kudela(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
         Y[up] = (2 * b2 - Y)[up]
         Y[dn] = (2 * a2 - Y)[dn]
     return Y
-
-
-def _zrcad(X: np.ndarray, lower: np.ndarray, upper: np.ndarray, bugs: frozenset[str]) -> np.ndarray:
-    return zrcad_kudela(X, lower, upper) if "zrcad_modulo" in bugs else mirror(X, lower, upper)
 
 
 def _cauchy_pos(rng: np.random.Generator, loc: np.ndarray, scale: float) -> np.ndarray:
@@ -228,7 +192,8 @@ class EA4eig(Optimizer):
         # jSO state
         mem = SuccessMemory(5, 0.3, 0.8, terminal_cr=True, n_cycled=4, blend_with_old=True)
         mem.M_F[-1] = mem.M_CR[-1] = 0.9
-        arch = Archive(D, round(2.6 * N))
+        cap = round(2.6 * N)  # jSO's archive rows A[:nA], room for one generation's additions
+        A, hA, nA = np.empty((cap + N, D)), np.empty(cap + N, dtype=np.uint64), 0
         lo = np.ascontiguousarray(lo, dtype=np.float64)
         hi = np.ascontiguousarray(hi, dtype=np.float64)
         zmod = "zrcad_modulo" in bugs
@@ -287,14 +252,12 @@ class EA4eig(Optimizer):
                     ev.converged()
                     break
             else:  # jSO
-                U, F, CR = ea_jso_trials(h, P, arch.X, order, mem.M_F, mem.M_CR, ev.nfev / max_nfes, CBCR, B,
+                U, F, CR = ea_jso_trials(h, P, A[:nA], order, mem.M_F, mem.M_CR, ev.nfev / max_nfes, CBCR, B,
                                          lo, hi, zmod, jso_unbounded)
                 fU = ev(U)
-                better = fU < fP
-                if better.any():
-                    arch.add(P[better], fP[better], rng, unique=False)
-                    mem.update(F[better], CR[better], np.abs(fP[better] - fU[better]))
-                n_succ = select_leq(P, fP, U, fU)
+                # archive (no duplicate check), memory and replacement (ties replace) in place
+                nA, mem.k, n_succ = ea_jso_select(h, P, fP, U, fU, F, CR, A, hA, nA, cap, mem.M_F, mem.M_CR, mem.k,
+                                                  mem.n_cycled)
             succ[k] += n_succ
             # linear population-size reduction
             plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, self.min_pop_size), self.min_pop_size)
@@ -302,6 +265,7 @@ class EA4eig(Optimizer):
                 keep = np.sort(np.argsort(fP, kind="stable")[:plan])
                 P, fP, CBF, CBCR, old_cma = P[keep], fP[keep], CBF[keep], CBCR[keep], old_cma[keep]
                 N = plan
-                arch.resize(round(2.6 * N), rng)
+                cap = round(2.6 * N)
+                nA = archive_truncate(rng, A, hA, nA, cap)
                 cma.set_population_size(N)
         return nit
