@@ -839,10 +839,9 @@ def ebo_trials(h, E, A, m_f, m_cr, m_t, m_freq, prob_de, lo, hi, it, g_max, earl
             if pos < 0:
                 pos += d
             crk = prof[min(pos, d - 1 - pos)]
-            if k == jr or not (rng.random() > crk):
-                U[i, k] = _midpoint(v[k], E[i, k], lo[k], hi[k])
-            else:
-                U[i, k] = E[i, k]
+            vm = _midpoint(v[k], E[i, k], lo[k], hi[k])
+            u = rng.random()
+            U[i, k] = vm if (k == jr or not (u > crk)) else E[i, k]  # a select, not a branch
     return U, F, cr, T, freq, ops
 
 
