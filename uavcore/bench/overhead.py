@@ -80,10 +80,10 @@ def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 
 
 def format_overhead(rows: Sequence[dict[str, Any]]) -> str:
     """A plain-text table of :func:`bench_overhead` rows."""
-    head = f"{'optimizer':<16}{'family':<12}{'batch':>6}{'nfev':>8}{'wall s':>9}{'kernel s':>10}{'ratio':>8}  best f"
+    head = f"{'optimizer':<16}{'family':<20}{'batch':>6}{'nfev':>8}{'wall s':>9}{'kernel s':>10}{'ratio':>8}  best f"
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['name']:<16}{r['family']:<12}{'yes' if r['batchable'] else 'no':>6}{r['nfev']:>8}"
+        lines.append(f"{r['name']:<16}{r['family']:<20}{'yes' if r['batchable'] else 'no':>6}{r['nfev']:>8}"
                      f"{r['wall_s']:>9.3f}{r['kernel_s']:>10.3f}{r['ratio']:>8.2f}  {r['f']:.6g}")
     ratios = [r["ratio"] for r in rows if r["batchable"] and np.isfinite(r["ratio"])]
     if ratios:
