@@ -90,3 +90,18 @@ def test_vd_stops_on_cancellation(inst):
 def test_vd_rejects_bad_options(opt, match):
     with pytest.raises(InvalidOptionError, match=match):
         uavcore.make_optimizer("VD", **opt)
+
+
+def test_optimizers_command_lists_the_registry(capsys):
+    import json
+
+    from uavcore.cli import main
+
+    assert main(["optimizers", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    names = {r["name"] for r in rows}
+    assert names == set(uavcore.OPTIMIZERS)
+    study = {r["name"] for r in rows if r["in_study"]}
+    assert len(study) == 12 and "RS" not in study and "VD" not in study
+    vd = next(r for r in rows if r["name"] == "VD")
+    assert vd["options"]["inner"] == "LSHADE"

@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "breakdown, and write a PNG of the path (top and 3-D views) and the convergence curve.")
     p.add_argument("instance", help="suite id ('uav56-v1/07'), index (7) or .npz instance file")
     p.add_argument("--waypoints", "-n", type=int, default=10, help="number of waypoints DV (default: %(default)s)")
-    p.add_argument("--optimizer", "-a", default="DE", help="registry name, see 'uav-bench solve --list' "
+    p.add_argument("--optimizer", "-a", default="DE", help="registry name, see 'uav-bench optimizers' "
                                                            "(default: %(default)s)")
     p.add_argument("--budget-base", "-B", type=int, default=1000,
                    help="B; the budget is 3 * n * B evaluations (default: %(default)s)")

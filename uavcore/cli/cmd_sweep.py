@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "and record each run to MCAP under --out. Re-running with the same --out resumes: runs "
                     "already recorded are skipped. Per-run seeds derive from --master-seed and the run's key.")
     p.add_argument("--optimizers", "-a", required=True,
-                   help="comma-separated registry names, 'study' (the study's twelve) or 'all' (every registered; see 'uav-bench' optimizer listing)")
+                   help="comma-separated registry names, 'study' (the study's twelve) or 'all' (every registered; see 'uav-bench optimizers')")
     p.add_argument("--instances", "-i", default="all", help="'all', indices/ranges like '0-3,7', or ids")
     p.add_argument("--dims", "-d", type=_ints, default=(5, 10, 15, 20), help="DVs, e.g. '5,10' (default 5,10,15,20)")
     p.add_argument("--budgets", "-B", type=_ints, default=(1000,), help="base budgets B, e.g. '1000,10000'")
