@@ -25,6 +25,7 @@ import numba as nb
 import numpy as np
 
 from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, archive_truncate, memory_update
+from uavcore.optim._pop_kernels import _repair as _midpoint  # midpoint repair, written once
 
 __all__ = [
     "gsk_trials",
@@ -42,15 +43,6 @@ __all__ = [
 def _index(u, n):  # noqa: ANN001, ANN202
     """Uniform integer on ``range(n)`` (``n >= 1``) from the uniform ``u``, guarded against ``u = 1``."""
     return min(int(math.floor(u * n)), n - 1)
-
-
-@nb.njit(cache=True, inline="always")
-def _midpoint(v, parent, lo, hi):  # noqa: ANN001, ANN202
-    if v < lo:
-        return 0.5 * (parent + lo)
-    if v > hi:
-        return 0.5 * (parent + hi)
-    return v
 
 
 # --------------------------------------------------------------------------- GSK
