@@ -26,7 +26,7 @@ from numba.extending import intrinsic
 
 __all__ = ["de_rand1_bin", "current_to_pbest_bin", "shade_parameters", "pso_move", "repair_crossover",
            "generator_handle", "handle_random", "memory_update", "archive_add", "archive_truncate",
-           "keep_best", "lshade_trials_h", "lshade_generation_h", "pso_step_h",
+           "keep_best", "replace_rows", "lshade_trials_h", "lshade_generation_h", "pso_step_h",
            "cma_update", "spacma_trials_h", "spacma_generation_h", "eade_generation_h"]
 
 
@@ -642,6 +642,15 @@ def _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR):  # noqa: ANN
     CR[:NP] = CRv
 
 
+@nb.njit(cache=True, inline="always")
+def replace_rows(X, f, U, fu, sel, m):  # noqa: ANN001, ANN201
+    """Survivor replacement: rows ``sel[:m]`` of ``X``/``f`` take the children ``U``/``fu``."""
+    for q in range(m):
+        i = sel[q]
+        X[i] = U[i]
+        f[i] = fu[i]
+
+
 @nb.njit(cache=True)
 def _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, lr, class1, use_fcp):  # noqa: ANN001, ANN202, PLR0913
     """ELSHADE-SPACMA selection (``fu <= f`` and finite: ties succeed), archive, memory (and the
@@ -671,10 +680,7 @@ def _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fc
         k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
         if use_fcp and d1 + d2 > 0:
             fcp[k_old] = min(max(fcp[k_old] * lr + (1.0 - lr) * d1 / (d1 + d2), 0.2), 0.8)
-    for q in range(ns):
-        i = sel[q]
-        X[i] = U[i]
-        f[i] = fu[i]
+    replace_rows(X, f, U, fu, sel, ns)
     return nA, k
 
 

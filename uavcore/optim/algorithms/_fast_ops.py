@@ -24,7 +24,14 @@ import math
 import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import _handle_generator, _lehmer, archive_add, archive_truncate, memory_update
+from uavcore.optim._pop_kernels import (
+    _handle_generator,
+    _lehmer,
+    archive_add,
+    archive_truncate,
+    memory_update,
+    replace_rows,
+)
 from uavcore.optim._pop_kernels import _repair as _midpoint  # midpoint repair, written once
 
 __all__ = [
@@ -346,11 +353,7 @@ def imode_select(h, X, f, U, fu, F, CR, A, hA, nA, cap, M_F, M_CR, k, use_archiv
     else:
         M_F[k] = 0.2
         M_CR[k] = 0.2
-    for q in range(m):
-        i = sel[q]
-        f[i] = fu[i]
-        for j in range(d):
-            X[i, j] = U[i, j]
+    replace_rows(X, f, U, fu, sel, m)
     return nA, k
 
 
@@ -865,11 +868,7 @@ def ebo_select(h, E, f, U, fu, F, cr, T, freq, A, hA, nA, cap, m_f, m_cr, m_t, m
         pos = (pos + 1) % H
         m_t[pos] = _lehmer(ST, w, m)
         m_freq[pos] = -1.0 if (SQ[:m].max() == 0.0 or m_freq[pos] == -1.0) else _lehmer(SQ, w, m)
-    for q in range(m):
-        i = sel[q]
-        f[i] = fu[i]
-        for j in range(d):
-            E[i, j] = U[i, j]
+    replace_rows(E, f, U, fu, sel, m)
     return nA, pos
 
 
