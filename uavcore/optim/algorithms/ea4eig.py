@@ -33,11 +33,9 @@ Kůdela's modulo rewrite of ``zrcad``, which on a box with a 0 bound returns poi
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import (
