@@ -58,6 +58,17 @@ def test_non_finite_heights(value):
         Instance(**_kw(H=H))
 
 
+def test_threat_centre_off_the_map_is_legal_and_kept(tmp_path):
+    # centre 5 cells left of the map, R = 35: the cylinder reaches 30 cells into the map
+    inst = Instance(**_kw(threats=[[-5.0, 50.0, 0.0, 35.0], [60.0, 101.0, 0.0, 5.0], [-100.0, 50.0, 0.0, 20.0]]))
+    assert inst.n_threats == 3
+    # the third one (distance 101 to the map >= R + D + S = 31) cannot influence any path
+    assert inst.unreachable_threats() == [2]
+    back = Instance.load(inst.save(tmp_path / "offmap.npz"))  # the same rule for instance files
+    assert back.threats.tolist() == inst.threats.tolist() and back.digest() == inst.digest()
+    _bad("start (5.0, 50.0) lies inside threats[0]", threats=[[-5.0, 50.0, 0.0, 35.0]], start=[5.0, 50.0, 150.0])
+
+
 def test_heightmap_shape():
     _bad("H (heightmap) must have shape", H=np.zeros(10))
     _bad("H (heightmap) must be at least 2x2", H=np.zeros((1, 5)))
@@ -69,8 +80,6 @@ def test_threat_rules():
     _bad("threats must have shape", threats=[[1.0, 2.0, 3.0, 4.0, 5.0]])
     _bad("threats[1] has a non-positive radius", threats=[[60, 50, 0, 20], [30, 80, 0, 0]])
     _bad("threats[0] has a non-positive radius", threats=[[60, 50, 0, -5]])
-    _bad("threats[0] centre (0.0, 50.0) is outside the map", threats=[[0, 50, 0, 5]])
-    _bad("threats[0] centre (60.0, 101.0) is outside the map", threats=[[60, 101, 0, 5]])
     _bad("threats[0] has a non-finite value", threats=[[60, 50, np.nan, 5]])
     _bad("threat_heights must have shape", threat_heights=[1.0])
     _bad("threat_heights must be positive", threat_heights=[1.0, 0.0])
@@ -192,8 +201,8 @@ def test_load_validates_edited_fields(tmp_path):
     with pytest.raises(InvalidInstanceError, match="'goal'"):
         Instance.load(p)
     p = Instance(**_kw()).save(tmp_path / "b.npz")
-    _rewrite(p, meta=lambda m: {**m, "threats": [[0, 0, 0, 5]], "threat_heights": [None], "digest": None})
-    with pytest.raises(InvalidInstanceError, match=r"b\.npz: threats\[0\] centre"):
+    _rewrite(p, meta=lambda m: {**m, "threats": [[0, 0, 0, -5]], "threat_heights": [None], "digest": None})
+    with pytest.raises(InvalidInstanceError, match=r"b\.npz: threats\[0\] has a non-positive radius"):
         Instance.load(p)
     p = Instance(**_kw()).save(tmp_path / "c.npz")
     _rewrite(p, meta=lambda m: {**m, "format_version": FORMAT_VERSION + 1})

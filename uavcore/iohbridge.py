@@ -146,6 +146,7 @@ class IOHBoxProblem:
             self.name = uav.name
             self.j_pen = uav.j_pen
             self.breakdown = uav.breakdown  # post-run breakdown of the best point, not an evaluation
+            self.collisions = uav.collisions  # post-run collision count of the best point (feasibility)
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X, each evaluated (and logged) by ioh."""

@@ -65,6 +65,7 @@ from uavcore.model.options import (
 )
 
 __all__ = [
+    "collisions_batch",
     "cost_batch_serial",
     "cost_batch_parallel",
     "cost_one",
@@ -418,6 +419,81 @@ def cost_one(x, H, start, goal, threats, heights, p):
     _row_terms(x, H, start, goal, T, p, math.cos(p[P_TURN_MAX] * DEG2RAD), math.cos(p[P_CLIMB_MAX] * DEG2RAD),
                sc, qbuf, t)
     return p[P_W1] * t[0] + p[P_W2] * t[1] + p[P_W3] * t[2] + p[P_W4] * t[3]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _row_collisions(x, H, start, goal, T, p, px, py, pz, za):
+    """Collision count of one decision vector (the feasibility fact; see :func:`collisions_batch`)."""
+    n = x.shape[0] // 3
+    N = n + 2
+    rows, cols = H.shape
+    if not decode_into(x, start, goal, p, px, py, pz):
+        return -1
+    for i in range(N):
+        za[i] = pz[i] + H[_mround_index(py[i], rows), _mround_index(px[i], cols)]
+    count = 0
+    K = T.shape[1]
+    for j in range(N - 1):
+        ax = px[j]
+        ay = py[j]
+        bx = px[j + 1]
+        by = py[j + 1]
+        abx = bx - ax
+        aby = by - ay
+        d2ab = abx * abx + aby * aby
+        d_ab = math.sqrt(d2ab)
+        d_div = d_ab if d2ab != 0.0 else 1.0
+        use_perp = d2ab != 0.0
+        seg_low = min(za[j], za[j + 1])
+        for k in range(K):
+            if not (seg_low < T[T_TOP, k]):  # finite-height mode: the segment passes above the top
+                continue
+            # DistP2S with the operations of the cost's second pass (same branch decisions)
+            axx = T[T_X, k] - ax
+            axy = T[T_Y, k] - ay
+            bxx = T[T_X, k] - bx
+            bxy = T[T_Y, k] - by
+            perp = ((-abx) * bxx + (-aby) * bxy) * (abx * axx + aby * axy) >= 0.0
+            if perp and use_perp:
+                dist = abs(abx * axy - aby * axx) / d_div
+            else:
+                dist = math.sqrt(min(axx * axx + axy * axy, bxx * bxx + bxy * bxy))
+            if dist < T[T_IN, k]:
+                count += 1
+    if p[P_CLEARANCE] != 0.0:
+        ns = int(p[P_CLEAR_SAMPLES])
+        margin = p[P_CLEAR_MARGIN]
+        for j in range(N - 1):
+            for s in range(1, ns + 1):
+                t = s / (ns + 1.0)
+                sx = px[j] + t * (px[j + 1] - px[j])
+                sy = py[j] + t * (py[j + 1] - py[j])
+                sz = za[j] + t * (za[j + 1] - za[j])
+                if sz < H[_mround_index(sy, rows), _mround_index(sx, cols)] + margin:
+                    count += 1
+                    break
+    return count
+
+
+@nb.njit(cache=True)
+def collisions_batch(X, H, start, goal, threats, heights, p, out):
+    """Number of collisions of every row of ``X`` into the int64 array ``out`` (one thread).
+
+    A collision is a (segment, threat) pair whose xy distance (``DistP2S``) is below
+    ``R + D`` - in finite-height mode only where the segment's lower end point is below the
+    threat's top - plus, with terrain clearance on, each segment that has a sample below the
+    terrain + margin. These are exactly the events the cost charges ``J_pen`` for in F2, so
+    ``count == 0`` is the feasibility fact, independent of the size of the other terms.
+    A row holding a NaN or an infinity gets ``-1`` (no meaningful path).
+    """
+    T = prepare_threats(threats, heights, p)
+    N = X.shape[1] // 3 + 2
+    px = np.empty(N)
+    py = np.empty(N)
+    pz = np.empty(N)
+    za = np.empty(N)
+    for r in range(X.shape[0]):
+        out[r] = _row_collisions(X[r], H, start, goal, T, p, px, py, pz, za)
 
 
 @nb.njit(cache=True)

@@ -138,6 +138,46 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
     return [J1, J2, J3, J4]
 
 
+def collisions(x: Sequence[float], instance, options: ModelOptions | None = None) -> int:  # noqa: ANN001
+    """Number of collisions of one decision vector: (segment, threat) pairs closer than
+    ``R + D`` (in finite-height mode only below the threat's top) plus, with terrain
+    clearance on, the segments with a sample below terrain + margin. ``-1`` for a vector
+    holding a NaN or an infinity. Written independently of :func:`terms`."""
+    opt = options or ModelOptions()
+    if not all(math.isfinite(float(v)) for v in x):
+        return -1
+    H = instance.H
+    rows, cols = H.shape
+    pts = decode(x, instance.start, instance.goal, (1.0, float(cols), 1.0, float(rows)), instance.zmin, instance.zmax)
+
+    def ground(px: float, py: float) -> float:
+        r = min(max(matlab_round(py), 1), rows)
+        c = min(max(matlab_round(px), 1), cols)
+        return float(H[r - 1, c - 1])
+
+    z_abs = [q[2] + ground(q[0], q[1]) for q in pts]
+    n = 0
+    for j in range(len(pts) - 1):
+        low = min(z_abs[j], z_abs[j + 1])
+        for k in range(instance.threats.shape[0]):
+            tx, ty, tz, R = (float(v) for v in instance.threats[k])
+            if opt.finite_height_threats and low >= tz + float(instance.threat_heights[k]):
+                continue
+            if dist_p2s((tx, ty), pts[j][:2], pts[j + 1][:2]) < R + instance.drone_size:
+                n += 1
+        if opt.terrain_clearance:
+            ns = opt.clearance_samples
+            for s in range(1, ns + 1):
+                t = s / (ns + 1.0)
+                sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
+                sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
+                sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
+                if sz < ground(sx, sy) + opt.clearance_margin:
+                    n += 1
+                    break
+    return n
+
+
 def cost(x: Sequence[float], instance, options: ModelOptions | None = None) -> float:  # noqa: ANN001
     """Weighted total ``b1 F1 + b2 F2 + b3 F3 + b4 F4``."""
     opt = options or ModelOptions()

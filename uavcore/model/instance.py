@@ -22,7 +22,7 @@ import numpy as np
 
 from uavcore.errors import InvalidInstanceError
 
-__all__ = ["Instance", "FORMAT_VERSION"]
+__all__ = ["Instance", "FORMAT_VERSION", "threat_reaches_box"]
 
 FORMAT_VERSION = 1
 """Version of the single-file instance format written by :meth:`Instance.save`."""
@@ -76,6 +76,20 @@ def _heightmap_hash(H: np.ndarray) -> Any:
     return h
 
 
+def threat_reaches_box(x: float, y: float, reach: float, limits: tuple[float, float, float, float]) -> bool:
+    """True when the disc of radius ``reach`` around ``(x, y)`` comes closer than ``reach`` to the box.
+
+    With ``reach = R + D + S`` this is the test of whether a threat can influence any path of
+    the map: paths are clipped to ``limits = (xmin, xmax, ymin, ymax)``, and a (segment,
+    threat) pair at a distance of ``R + D + S`` or more costs exactly 0. The centre itself may
+    lie anywhere (off the map is legal).
+    """
+    xmin, xmax, ymin, ymax = limits
+    dx = max(xmin - x, 0.0, x - xmax)
+    dy = max(ymin - y, 0.0, y - ymax)
+    return math.sqrt(dx * dx + dy * dy) < reach
+
+
 @dataclass(frozen=True, eq=False)
 class Instance:
     """One UAV path-planning instance.
@@ -84,6 +98,8 @@ class Instance:
         H: terrain elevation, ``H[row, col]`` (metres), float64, finite, at least 2x2.
         threats: ``(K, 4)`` rows ``[x, y, z_base, R]``: centre (cells), base altitude of the
             cylinder (absolute, used for display and finite-height threats) and radius (cells).
+            A centre off the map is legal (its cylinder may still reach into the map); every
+            threat is kept and costed, :meth:`unreachable_threats` lists those that cannot matter.
         start: ``[x, y, z_rel]`` start point; ``z_rel`` is relative to the terrain.
         goal: ``[x, y, z_rel]`` goal point.
         threat_heights: ``(K,)`` cylinder heights above ``z_base``; ``inf`` (the default)
@@ -171,9 +187,6 @@ class Instance:
             if tr <= 0:
                 msg = f"threats[{i}] has a non-positive radius R={tr} (degenerate threat)"
                 raise InvalidInstanceError(msg)
-            if not (1 <= tx <= cols and 1 <= ty <= rows):
-                msg = f"threats[{i}] centre ({tx}, {ty}) is outside the map [1, {cols}] x [1, {rows}]"
-                raise InvalidInstanceError(msg)
         if np.isnan(heights).any() or (heights <= 0).any():
             msg = "threat_heights must be positive (inf for unbounded cylinders)"
             raise InvalidInstanceError(msg)
@@ -226,6 +239,13 @@ class Instance:
     def limits(self) -> tuple[float, float, float, float]:
         """(xmin, xmax, ymin, ymax) in cells: (1, cols, 1, rows)."""
         return 1.0, float(self.cols), 1.0, float(self.rows)
+
+    def unreachable_threats(self) -> list[int]:
+        """Indices of the threats that cannot influence any path: their danger zone
+        (``R + D + S``) does not reach the map box (see :func:`threat_reaches_box`)."""
+        S = self.danger_dist
+        return [i for i, (tx, ty, _zb, tr) in enumerate(self.threats.tolist())
+                if not threat_reaches_box(tx, ty, tr + self.drone_size + S, self.limits)]
 
     def terrain_at(self, x: float, y: float) -> float:
         """Terrain elevation at a cell position with the reference's MATLAB rounding."""

@@ -196,8 +196,34 @@ class Problem:
         K.decode_batch(X, self._H, self._start, self._goal, self.params, out)
         return out[0] if np.asarray(x).ndim == 1 else out
 
+    def collisions(self, X: np.ndarray) -> np.ndarray:
+        """Number of collisions of each row of ``X[pop, dim]`` -> int64 ``[pop]``.
+
+        A collision is a (segment, threat) pair whose distance in the xy plane is below
+        ``R + D`` (in finite-height mode only where the segment's lower end point is below
+        the threat's top) and, with terrain clearance on, a segment with a sample below the
+        terrain + margin: exactly the events that F2 charges ``J_pen`` for. A row with a NaN
+        or an infinity gets ``-1``. Always computed on the CPU (one thread).
+
+        Raises:
+            ValueError: ``X`` is not ``(pop, dim)`` (or ``(dim,)``).
+        """
+        X = self._as_batch(X)
+        out = np.empty(X.shape[0], dtype=np.int64)
+        K.collisions_batch(X, self._H, self._start, self._goal, self._threats, self._heights, self.params, out)
+        return out
+
+    def feasible(self, X: np.ndarray) -> np.ndarray:
+        """``collisions(X) == 0`` per row: the path crosses no threat (and, in extended mode,
+        keeps its terrain clearance). The fact, whatever the cost's other terms add up to."""
+        return self.collisions(X) == 0
+
     def is_feasible(self, f: float | np.ndarray) -> bool | np.ndarray:
-        """A cost below J_pen means the path crosses no threat (SPEC §2)."""
+        """The old cost threshold ``f < J_pen`` (kept for comparisons; use :meth:`feasible`).
+
+        It is wrong whenever the collision-free terms alone reach ``J_pen`` (e.g. a long path:
+        ``5 F1 >= 1e4`` from about 2000 cells on) - :meth:`feasible` counts the collisions.
+        """
         return np.asarray(f) < self.j_pen
 
     def random(self, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -116,10 +116,16 @@ class OptimizeResult:
     problem: str = ""
     breakdown: np.ndarray | None = None
     j_pen: float = math.inf
+    collisions: int | None = None
 
     @property
     def feasible(self) -> bool:
-        """True when the best cost is below the collision penalty (no threat crossed)."""
+        """True when the best path has no collision (``collisions == 0``, counted by the problem).
+
+        Problems without a collision count (not UAV problems) fall back to ``f < j_pen``.
+        """
+        if self.collisions is not None:
+            return self.collisions == 0
         return bool(self.f < self.j_pen)
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,7 +135,7 @@ class OptimizeResult:
             "history": self.history.tolist(), "stop_reason": self.stop_reason.value, "message": self.message,
             "wall_time": self.wall_time, "kernel_time": self.kernel_time, "optimizer": self.optimizer,
             "options": self.options, "seed": self.seed, "nit": self.nit, "budget": self.budget,
-            "problem": self.problem, "feasible": self.feasible,
+            "problem": self.problem, "feasible": self.feasible, "collisions": self.collisions,
             "breakdown": None if self.breakdown is None else self.breakdown.tolist(),
         }
 
@@ -484,6 +490,8 @@ class Optimizer(ABC):
             seed=seed_repr(seed), nit=int(nit or 0), budget=ev.budget,
             problem=str(getattr(problem, "name", "")), breakdown=bd,
             j_pen=float(getattr(problem, "j_pen", math.inf)),
+            collisions=(int(np.asarray(problem.collisions(x[None, :]))[0])
+                        if hasattr(problem, "collisions") and ev.best_x is not None else None),
         )
 
 
