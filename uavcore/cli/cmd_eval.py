@@ -28,7 +28,9 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(msg)
     terms = prob.breakdown(x)[0]
     f = prob.cost(x)
-    print(f"{prob.name}: cost {f:.6f} ({'feasible' if prob.is_feasible(f) else 'crosses a threat'})")
+    n = int(prob.collisions(x)[0])
+    verdict = "feasible" if n == 0 else (f"{n} collision(s)" if n > 0 else "not a finite vector")
+    print(f"{prob.name}: cost {f:.6f} ({verdict})")
     print("\n".join(breakdown_lines(terms, prob.options.weights)))
     outside = (x < prob.lower) | (x > prob.upper)
     if outside.any():

@@ -98,6 +98,7 @@ def _run(args: argparse.Namespace) -> int:
     res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit, x0=x0)
     print(res)
     print(f"  options: {json.dumps(res.options)}")
+    print(f"  collisions: {res.collisions} (feasible means none: no threat within R + D of the path)")
     if res.breakdown is not None:
         print("cost breakdown (unweighted x weight):")
         print("\n".join(breakdown_lines(res.breakdown, prob.options.weights)))

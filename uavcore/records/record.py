@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import math
 import platform
 import time
@@ -112,8 +113,13 @@ class RunRecord:
         versions: package versions (:func:`package_versions`).
     Result:
         status: ``"ok"`` or ``"failed"`` (then ``error`` says why and the result fields are empty).
-        f, breakdown (``[F1, F2, F3, F4]`` unweighted), feasible, nfev, evals_at_best, nit,
-        stop_reason, wall_time, kernel_time: as in :class:`uavcore.OptimizeResult`.
+        f, breakdown (``[F1, F2, F3, F4]`` unweighted), feasible, collisions, nfev, evals_at_best,
+        nit, stop_reason, wall_time, kernel_time: as in :class:`uavcore.OptimizeResult`;
+        ``feasible`` is ``collisions == 0``.
+        feasible_basis: where ``feasible`` comes from: ``"count"`` (recorded), ``"recounted"`` (an
+            older record without the count, recounted on reading from ``x`` and the resolved suite
+            instance) or ``"threshold: <why>"`` (the old ``f < J_pen`` kept: the instance could not
+            be resolved).
         x: best decision vector; history: ``(k, 2)`` of ``(nfev, best f)``.
         path: ``(n + 2, 3)`` best path in model coordinates (cells, absolute altitude).
         resolution, origin: metres per cell and the map-frame position of cell coordinate
@@ -140,6 +146,8 @@ class RunRecord:
     f: float = math.inf
     breakdown: list[float] | None = None
     feasible: bool = False
+    collisions: int | None = None
+    feasible_basis: str = "count"
     nfev: int = 0
     evals_at_best: int = 0
     nit: int = 0
@@ -194,7 +202,9 @@ class RunRecord:
             time_limit=time_limit, model=problem.options.to_dict(), config=config,
             versions=package_versions(), status="ok", error=None, f=result.f,
             breakdown=None if result.breakdown is None else [float(b) for b in result.breakdown],
-            feasible=result.feasible, nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
+            feasible=result.feasible, collisions=result.collisions,
+            feasible_basis="count" if result.collisions is not None else "threshold: no collision count",
+            nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
             nit=int(result.nit), stop_reason=result.stop_reason.value, wall_time=float(result.wall_time),
             kernel_time=float(result.kernel_time), x=x, history=result.history, path=path,
             resolution=float(inst.resolution), origin=origin, created_ns=created,
@@ -256,12 +266,16 @@ class RunRecord:
             kw["time_limit"] = float(kw["time_limit"])
         if kw.get("origin") is not None:
             kw["origin"] = tuple(kw["origin"])
-        return cls(**kw)
+        rec = cls(**kw)
+        if "collisions" not in d and rec.ok:
+            _recount(rec)  # an older record: feasibility from the count, not the cost threshold
+        return rec
 
     def summary_keyvalues(self) -> list[tuple[str, str]]:
         """The ``(key, value)`` pairs of the ``/uavcore/run/cost`` DiagnosticStatus."""
         kv = [("run_id", self.run_id), ("status", self.status), ("total", repr(self.f)),
-              ("feasible", str(self.feasible).lower())]
+              ("feasible", str(self.feasible).lower()),
+              ("collisions", "" if self.collisions is None else str(self.collisions))]
         if self.breakdown is not None:
             kv += [(name, repr(v)) for name, v in zip(TERM_NAMES, self.breakdown)]
         kv += [("nfev", str(self.nfev)), ("budget", str(self.budget)), ("evals_at_best", str(self.evals_at_best)),
@@ -283,6 +297,61 @@ class RunRecord:
     def as_dict(self) -> dict[str, Any]:
         """Plain dict of the fields (arrays kept as numpy)."""
         return asdict(self)
+
+
+_log = logging.getLogger("uavcore.records")
+_RESOLVED: dict[str, tuple[Any, str]] = {}  # instance id -> (suite Instance or None, why not)
+_PROBLEMS: dict[tuple[str, int, str], Any] = {}
+_WARNED: set[str] = set()
+
+
+def _resolve(instance_id: str) -> tuple[Any, str]:
+    hit = _RESOLVED.get(instance_id)
+    if hit is None:
+        try:
+            from uavcore.suite import load_instance
+
+            hit = (load_instance(instance_id), "")
+        except Exception as exc:  # noqa: BLE001 - any failure means "not resolvable"
+            hit = (None, f"instance {instance_id!r} is not a suite instance ({type(exc).__name__})")
+        if len(_RESOLVED) >= 64:
+            _RESOLVED.clear()
+        _RESOLVED[instance_id] = hit
+    return hit
+
+
+def _recount(rec: RunRecord) -> None:
+    """Give an older record (written before the collision count) its count and ``feasible``.
+
+    The instance is resolved from the suite by id and accepted only if its digest is the
+    recorded one; otherwise the recorded threshold verdict stays and ``feasible_basis`` says why.
+    """
+    from uavcore.model.options import ModelOptions
+    from uavcore.model.problem import Problem
+
+    inst, why = _resolve(rec.instance_id)
+    if inst is not None and rec.instance_digest and inst.digest() != rec.instance_digest:
+        inst, why = None, f"instance {rec.instance_id!r} differs from the recorded one (digest)"
+    if inst is not None and rec.x.size != rec.dim:
+        inst, why = None, f"the recorded x has {rec.x.size} values, not {rec.dim}"
+    if inst is None:
+        rec.feasible_basis = f"threshold: {why}"
+        if rec.instance_id not in _WARNED:
+            _WARNED.add(rec.instance_id)
+            _log.warning("run %s (and others of %s): no collision count recorded and %s; feasible is the "
+                         "older cost threshold f < J_pen", rec.run_id, rec.instance_id, why)
+        return
+    key = (inst.digest(), rec.n_waypoints, json.dumps(rec.model, sort_keys=True))
+    prob = _PROBLEMS.get(key)
+    if prob is None:
+        prob = Problem(inst, rec.n_waypoints, ModelOptions.from_dict(rec.model) if rec.model else None,
+                       parallel=False)
+        if len(_PROBLEMS) >= 64:
+            _PROBLEMS.clear()
+        _PROBLEMS[key] = prob
+    rec.collisions = int(prob.collisions(rec.x)[0])
+    rec.feasible = rec.collisions == 0
+    rec.feasible_basis = "recounted"
 
 
 _DIGESTS: dict[int, tuple[Any, str]] = {}
