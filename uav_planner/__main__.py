@@ -1,4 +1,7 @@
-"""``python -m uav_planner [--ros-args ...]``: run the planner node until SIGINT (exit 0).
+"""``python -m uav_planner [--ros-args ...]``: run the planner node until SIGINT or SIGTERM (exit 0).
+
+On either signal rclpy shuts the context down; the node then cancels the running plan,
+records it as ``CANCELLED`` and closes its bag (nothing is published on the dead context).
 
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
@@ -61,12 +64,13 @@ def main(args: list[str] | None = None) -> int:
             print(f"[uav_planner] ERROR: {e}", file=sys.stderr)
         rclpy.init(args=argv)
 
-    from uav_planner.node import PlannerNode  # after init: imports uavcore and Numba
+    from uav_planner.node import EXECUTOR_THREADS, PlannerNode  # after init: imports uavcore and Numba
 
     node = None
     try:
         node = PlannerNode(startup_errors=startup_errors)
-        executor = MultiThreadedExecutor(num_threads=4)
+        # get_plan callbacks wait on their thread (bounded queue): EXECUTOR_THREADS leaves room for the rest
+        executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

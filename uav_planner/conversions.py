@@ -40,6 +40,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uavcore.model.instance import threat_reaches_box
 from uav_planner.errors import (
     FrameError,
     GoalOutsideMapError,
@@ -166,8 +167,11 @@ def pose_position(msg: PoseStamped | PoseWithCovarianceStamped, what: str = "pos
     Returns:
         ``(x, y, z)`` in metres.
 
+    An empty ``frame_id`` means ``map`` (the only frame the node knows; hand-written
+    messages often leave it empty), as does ``/map``.
+
     Raises:
-        FrameError: for a frame other than ``map`` (or empty).
+        FrameError: for any other frame.
         StartOutsideMapError / GoalOutsideMapError: for a non-finite position.
     """
     err = GoalOutsideMapError if what == "goal" else StartOutsideMapError
@@ -343,12 +347,15 @@ def threats_from_cells(threats: np.ndarray, heights: np.ndarray, geom: MapGeomet
     return out
 
 
-def threats_to_cells(threats: Mapping[tuple[str, int], Threat], geom: MapGeometry
+def threats_to_cells(threats: Mapping[tuple[str, int], Threat], geom: MapGeometry, margin_cells: float = 0.0
                      ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, int]], list[tuple[str, int]]]:
     """A :data:`ThreatSet` -> cell arrays for :class:`uavcore.Instance`.
 
-    Threats whose centre lies outside the map cannot be represented by the instance (the
-    model requires centres on the map) and are returned in ``dropped``.
+    Every threat that can influence a path over the map is kept, wherever its centre lies
+    (a centre off the map is legal): one whose disc of radius ``R + margin_cells`` (pass the
+    drone size plus the danger distance, ``D + S``, in cells) comes closer than that to the
+    plannable box ``[1, cols] x [1, rows]``. Only a threat that cannot matter (its whole danger
+    zone lies off the map, where it costs exactly 0) is left out and returned in ``dropped``.
 
     Returns:
         ``(threats[K, 4], heights[K], kept_keys, dropped_keys)`` with rows
@@ -361,7 +368,8 @@ def threats_to_cells(threats: Mapping[tuple[str, int], Threat], geom: MapGeometr
     for key in sorted(threats):
         t = threats[key]
         xc, yc = geom.to_cell(t.x, t.y)
-        if not geom.contains_cell(xc, yc):
+        r_cells = t.radius / geom.resolution
+        if not threat_reaches_box(xc, yc, r_cells + margin_cells, (1.0, float(geom.cols), 1.0, float(geom.rows))):
             dropped.append(key)
             continue
         rows.append([xc, yc, t.z_base, t.radius / geom.resolution])

@@ -37,6 +37,10 @@ __all__ = [
     "NoValidPathError",
     "PlanPreemptedError",
     "NotReadyError",
+    "GoalAltitudeError",
+    "StartAltitudeError",
+    "PlanCancelledError",
+    "QueueFullError",
     "status_of",
 ]
 
@@ -57,8 +61,12 @@ class PlanStatus(enum.IntEnum):
     INVALID_MAP = 220
     INVALID_THREATS = 221
     INVALID_CONFIG = 222
+    GOAL_ALTITUDE_OUT_OF_BAND = 223
+    START_ALTITUDE_OUT_OF_BAND = 224
     PREEMPTED = 230
     NOT_READY = 231
+    CANCELLED = 232
+    QUEUE_FULL = 233
 
 
 class PlannerError(Exception):
@@ -122,9 +130,33 @@ class NoValidPathError(PlannerError):
 
 
 class PlanPreemptedError(PlannerError):
-    """The request was cancelled because a newer request arrived (or the node shut down)."""
+    """The request was superseded: a newer ``goal_pose`` arrived before its plan was published."""
 
     status = PlanStatus.PREEMPTED
+
+
+class PlanCancelledError(PlannerError):
+    """The request was cancelled because the node shut down (SIGINT/SIGTERM) before it finished."""
+
+    status = PlanStatus.CANCELLED
+
+
+class QueueFullError(PlannerError):
+    """A ``get_plan`` call found the bounded service queue full (it is answered at once, empty)."""
+
+    status = PlanStatus.QUEUE_FULL
+
+
+class GoalAltitudeError(ValueError, PlannerError):
+    """The goal's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
+
+    status = PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND
+
+
+class StartAltitudeError(ValueError, PlannerError):
+    """The start's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
+
+    status = PlanStatus.START_ALTITUDE_OUT_OF_BAND
 
 
 class NotReadyError(PlannerError):

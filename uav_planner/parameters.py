@@ -123,7 +123,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "request's best path (one row of the initial population; never worse than it on the new scene); "
               "off: every request is planned from scratch, so equal inputs give equal paths"),
     ParamSpec("record", False, "record every request/response to MCAP (uavcore.records)"),
-    ParamSpec("record_dir", "out/node_bag", "folder (rosbag2 bag) that recordings are written to"),
+    ParamSpec("record_dir", "out/node_bag", "folder (rosbag2 bag) that recordings are written to; start-up only "
+              "(read-only at run time), normalised to an absolute path; never a .mcap file name", read_only=True),
     ParamSpec("warmup", True, "run a tiny planning call at start-up so the Numba kernels are loaded",
               read_only=True),
 )
@@ -216,6 +217,8 @@ def declare_parameters(node: Node) -> tuple[PlannerParams, list[str]]:
             if spec.name != "optimizer":  # an unknown optimizer is reported again on every request
                 value = spec.default
                 node.set_parameters([Parameter(spec.name, value=value)])
+        if spec.name == "optimizer" and reason is None:
+            value = canonical_optimizer(value)  # "lshade" -> "LSHADE": what is reported is the registry's name
         values[spec.name] = value
     reason = _cross_check(values)
     if reason is not None:
@@ -231,7 +234,13 @@ def declare_parameters(node: Node) -> tuple[PlannerParams, list[str]]:
 def validate_changes(changes: Iterable[Parameter], current: PlannerParams) -> str | None:
     """The on-set check: the reason the whole change set is rejected, or ``None`` to accept.
 
-    Unknown names (other than ``use_sim_time``) are accepted untouched.
+    The set is checked as a whole against ``current``: every value alone, then the
+    cross-parameter rules (``altitude_min < altitude_max``) on the values the set would
+    leave. rclpy hands the callback one set per ``set_parameters_atomically`` call, but one
+    set *per parameter* for ``set_parameters`` (``ros2 param set``): a change that is only
+    valid together (e.g. moving the whole band above the old ``altitude_max``) must be sent
+    atomically, or in an order where each step is valid. Unknown names (other than
+    ``use_sim_time``) are accepted untouched.
     """
     values = current.to_dict()
     for p in changes:
@@ -257,5 +266,7 @@ def apply_changes(changes: Iterable[Parameter], current: PlannerParams) -> Plann
         v = p.value
         if isinstance(spec.default, float):
             v = float(v)
+        if p.name == "optimizer":
+            v = canonical_optimizer(v)
         kw[p.name] = v
     return dataclasses.replace(current, **kw)

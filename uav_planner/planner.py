@@ -28,10 +28,12 @@ from uav_planner.conversions import (
     threats_to_cells,
 )
 from uav_planner.errors import (
+    GoalAltitudeError,
     GoalOccupiedError,
     NotReadyError,
     PlanPreemptedError,
     PlanStatus,
+    StartAltitudeError,
     StartOccupiedError,
     StartOutsideMapError,
     status_of,
@@ -77,14 +79,16 @@ class Environment:
                    constants={"drone_size": inst.drone_size, "danger_dist": inst.danger_dist, "j_pen": inst.j_pen})
 
     def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
-        """The scene with a new terrain; threats whose centre falls off the new map are dropped.
+        """The scene with a new terrain. Threats that cannot influence any path over the new map
+        (their danger zone lies wholly off it, see :func:`~uav_planner.conversions.threats_to_cells`)
+        are dropped; a threat centred off the map whose cylinder reaches into it is kept.
 
         Returns:
             ``(environment, dropped threat keys)``.
         """
         H = np.array(H, dtype=np.float64)
         H.setflags(write=False)
-        _, _, _, dropped = threats_to_cells(self.threats, geom)
+        _, _, _, dropped = threats_to_cells(self.threats, geom, self.reach_margin_cells)
         kept = {k: v for k, v in self.threats.items() if k not in set(dropped)}
         return Environment(H=H, geom=geom, threats=kept, start=self.start, source="heightmap topic",
                            constants=self.constants), dropped
@@ -98,6 +102,11 @@ class Environment:
         """The scene with another start position (map metres)."""
         return Environment(H=self.H, geom=self.geom, threats=self.threats, start=start, source=self.source,
                            constants=self.constants)
+
+    @property
+    def reach_margin_cells(self) -> float:
+        """``D + S`` in cells: how far beyond its radius a threat still costs something."""
+        return float(self.constants.get("drone_size", 1.0)) + float(self.constants.get("danger_dist", 10.0))
 
     @property
     def display_top(self) -> float:
@@ -149,7 +158,9 @@ class PlanOutcome:
         planning_time: seconds from the start of :func:`plan` to its end.
         seed: the seed actually used.
         config: the parameters and request, JSON-friendly.
-        dropped_threats: threat keys ignored because their centre is off the map.
+        dropped_threats: threat keys left out because they cannot influence any path over
+            the map (their whole danger zone lies off it).
+        n_threats: the number of threats the request was planned with.
     """
 
     status: PlanStatus
@@ -161,6 +172,7 @@ class PlanOutcome:
     seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
     dropped_threats: list[tuple[str, int]] = field(default_factory=list)
+    n_threats: int = 0
 
     @property
     def ok(self) -> bool:
@@ -186,7 +198,14 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
         raise StartOutsideMapError(msg)
     start = endpoint_to_cell(start_xyz, env.geom, env.H, params.default_altitude, "start")
     goal = endpoint_to_cell(req.goal, env.geom, env.H, params.default_altitude, "goal")
-    threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom)
+    for what, p, err in (("start", start, StartAltitudeError), ("goal", goal, GoalAltitudeError)):
+        if not (params.altitude_min <= p[2] <= params.altitude_max):
+            # the waypoints are clipped to the band: a path to an endpoint outside it has a segment
+            # that no optimizer can shape, and its verdict would mean nothing
+            msg = (f"{what} altitude {p[2]:.2f} m above the terrain is outside the altitude band "
+                   f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
+            raise err(msg)
+    threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
     drone = env.constants.get("drone_size", 1.0)
     _check_clear(start, threats, keys, drone, "start")
     _check_clear(goal, threats, keys, drone, "goal")
@@ -236,8 +255,9 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
             ``config["warm_start"]`` says whether it did).
 
     Returns:
-        The outcome: ``OK`` with a path, ``PREEMPTED`` when ``should_stop`` fired,
-        ``NO_VALID_PATH`` when the best path crosses a threat, or an error status.
+        The outcome: ``OK`` with a path, ``PREEMPTED`` when ``should_stop`` fired (the node
+        turns it into ``CANCELLED`` at shutdown), ``NO_VALID_PATH`` when the best path has a
+        collision (:meth:`uavcore.Problem.collisions` > 0, whatever its cost), or an error status.
     """
     t0 = time.perf_counter()
     seed = params.seed if params.seed >= 0 else int(np.random.SeedSequence().generate_state(1)[0])
@@ -270,16 +290,19 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
             msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
             raise PlanPreemptedError(msg)
         points = prob.decode(res.x)
+        n_thr = prob.instance.n_threats
         if not res.feasible:
             return PlanOutcome(PlanStatus.NO_VALID_PATH,
-                               f"best path still crosses a threat (f = {res.f:.6g} >= J_pen = {res.j_pen:g}) "
+                               f"best path still has {res.collisions} collision(s) (segment within R + D of a "
+                               f"threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
                                f"after {res.nfev} evaluations", res, points, prob, time.perf_counter() - t0,
-                               seed, config, dropped)
+                               seed, config, dropped, n_thr)
         return PlanOutcome(PlanStatus.OK, f"{optimizer}: f = {res.f:.6g} in {res.nfev} evaluations ({res.message})",
-                           res, points, prob, time.perf_counter() - t0, seed, config, dropped)
+                           res, points, prob, time.perf_counter() - t0, seed, config, dropped, n_thr)
     except Exception as exc:  # noqa: BLE001 - every failure becomes a status, the node keeps serving
         return PlanOutcome(status_of(exc), str(exc) or type(exc).__name__, None, None, prob,
-                           time.perf_counter() - t0, seed, config, dropped)
+                           time.perf_counter() - t0, seed, config, dropped,
+                           prob.instance.n_threats if prob is not None else 0)
 
 
 def warm_up(env: Environment | None, params: PlannerParams) -> float:
@@ -305,6 +328,7 @@ def warm_up(env: Environment | None, params: PlannerParams) -> float:
             X = prob.random(n, rng)
             prob.evaluate(X)
             prob.breakdown(X)
+            prob.collisions(X)
             prob.decode(X[0])
     except Exception:  # noqa: BLE001 - the first request reports configuration errors
         return time.perf_counter() - t0

@@ -1,10 +1,23 @@
 """Recording hook: every request/response of the node as a :mod:`uavcore.records` run record.
 
 :class:`Recorder` receives ``(request, config, OptimizeResult or error, Path message)`` for
-each finished request and appends one run (configuration, result, breakdown, convergence
-history, best path) to a rosbag2-style MCAP bag through :class:`uavcore.records.RecordWriter`
-- the same format the benchmark sweeps write, so the offline statistics read both.
-Failed requests are recorded too (``status = "failed"`` with the error).
+each finished request and appends one run (configuration, result, breakdown, collision
+count, convergence history, best path) to a rosbag2-style MCAP bag through
+:class:`uavcore.records.RecordWriter` - the same format the benchmark sweeps write, so the
+offline statistics read both. Failed, superseded and cancelled requests are recorded too
+(``status = "failed"`` with the status name in the error and the config).
+
+**The record folder** (:func:`check_record_dir`) is a bag directory, fixed at start-up
+(``record_dir`` is read-only at run time) and normalised to an absolute path. The node
+writes only files it creates: a new ``<folder>_<k>.mcap`` per node run (never an existing
+name), and the folder's ``metadata.yaml`` index, which it regenerates from the ``.mcap``
+files of the folder - allowed only when the folder has no ``metadata.yaml`` yet or the one
+there is a rosbag2 index of ``.mcap`` files (derived data: nothing is lost). A folder whose
+``metadata.yaml`` is anything else, a ``.mcap`` file name or an existing file is refused
+with a reason. On opening, truncated bags in the folder (a node killed mid-recording) are
+repaired with :func:`uavcore.records.seal_truncated` (their complete runs are copied to a
+new complete file, the truncated file is removed), so ``rosbags`` and the ``mcap`` reader
+read every complete run.
 
 If :mod:`uavcore.records` cannot be imported, constructing a :class:`Recorder` raises
 :class:`RecordingUnavailableError`; the node reports it on ``~/cost`` and keeps planning.
@@ -12,6 +25,7 @@ If :mod:`uavcore.records` cannot be imported, constructing a :class:`Recorder` r
 
 from __future__ import annotations
 
+import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -21,7 +35,47 @@ from nav_msgs.msg import Path as PathMsg
 from uav_planner.errors import PlannerError, PlanStatus
 from uav_planner.planner import PlanOutcome, PlanRequest
 
-__all__ = ["Recorder", "RecordingUnavailableError"]
+__all__ = ["Recorder", "RecordingUnavailableError", "check_record_dir"]
+
+
+def _is_bag_index(meta: Path) -> bool:
+    """True when ``meta`` is a rosbag2 ``metadata.yaml`` that lists only ``.mcap`` files."""
+    try:
+        import yaml
+
+        doc = yaml.safe_load(meta.read_text())
+        info = doc["rosbag2_bagfile_information"]
+        files = info.get("relative_file_paths", [])
+        return (info.get("storage_identifier") == "mcap" and isinstance(files, list)
+                and all(isinstance(f, str) and f.endswith(".mcap") and "/" not in f for f in files))
+    except Exception:  # noqa: BLE001 - unreadable or not a rosbag2 index
+        return False
+
+
+def check_record_dir(value: str | os.PathLike[str]) -> Path:
+    """The normalised absolute record folder for ``value``, or the reason it is refused.
+
+    Raises:
+        RecordingUnavailableError: a ``.mcap`` file name, an existing non-folder, or a folder whose
+            ``metadata.yaml`` is not a rosbag2 index of ``.mcap`` files (the node would replace it).
+    """
+    text = os.fspath(value)
+    if not text.strip():
+        msg = "record_dir is empty; give a folder (a rosbag2 bag directory)"
+        raise RecordingUnavailableError(msg)
+    folder = Path(os.path.abspath(os.path.expanduser(text)))  # normalises "..", ".", "//"
+    if folder.suffix == ".mcap":
+        msg = f"record_dir {text!r} names an .mcap file; it must be a folder (a rosbag2 bag directory)"
+        raise RecordingUnavailableError(msg)
+    if folder.exists() and not folder.is_dir():
+        msg = f"record_dir {folder} exists and is not a folder"
+        raise RecordingUnavailableError(msg)
+    meta = folder / "metadata.yaml"
+    if meta.exists() and not _is_bag_index(meta):
+        msg = (f"record_dir {folder} holds a metadata.yaml that is not a rosbag2 index of .mcap files; the node "
+               "would have to replace it and never overwrites a file it did not create: choose another folder")
+        raise RecordingUnavailableError(msg)
+    return folder
 
 
 class RecordingUnavailableError(PlannerError):
@@ -34,11 +88,14 @@ class Recorder:
     """Append the node's requests to one MCAP file in the bag folder ``directory``.
 
     Args:
-        directory: the bag folder; each node run writes a new ``<folder>_<k>.mcap`` in it.
+        directory: the bag folder (checked by :func:`check_record_dir`); each node run writes a
+            new ``<folder>_<k>.mcap`` in it, after repairing truncated files already there
+            (``repaired`` lists them).
         metadata: string key/values stored in the file (node name, start-up instance).
 
     Raises:
-        RecordingUnavailableError: :mod:`uavcore.records` is missing or the folder cannot be created.
+        RecordingUnavailableError: :mod:`uavcore.records` is missing, the folder is refused by
+            :func:`check_record_dir` or cannot be created.
     """
 
     def __init__(self, directory: str | Path, metadata: dict[str, Any] | None = None) -> None:
@@ -47,14 +104,20 @@ class Recorder:
         except ImportError as exc:  # pragma: no cover - depends on the build
             msg = f"recording unavailable: uavcore.records cannot be imported ({exc})"
             raise RecordingUnavailableError(msg) from None
+        from uavcore.records import seal_truncated
+
         self._RunRecord = RunRecord
-        self.directory = Path(directory)
+        self.directory = check_record_dir(directory)
+        self.repaired: list[tuple[Path, Path | None, int]] = []
         try:
+            # a node killed mid-recording left a file without summary: make it complete first
+            self.repaired = seal_truncated(self.directory)
             self._writer = RecordWriter(self.directory, metadata={"producer": "uav_planner", **(metadata or {})})
         except OSError as exc:
             msg = f"recording unavailable: cannot write to {self.directory} ({exc})"
             raise RecordingUnavailableError(msg) from None
         self._lock = threading.Lock()
+        self._closed = False
         self.count = 0
 
     @property
@@ -97,10 +160,15 @@ class Recorder:
                                               3 * int(params.get("waypoints", 0)) * int(params.get("budget_base", 0))),
                                    optimizer=str(params.get("optimizer", "")), config=cfg)
         with self._lock:
+            if self._closed:
+                msg = f"the recording {self.path} is already closed"
+                raise RecordingUnavailableError(msg)
             self._writer.write_run(run)
             self.count += 1
 
     def close(self) -> None:
-        """Finish the file (summary and ``metadata.yaml``)."""
+        """Finish the file (summary and ``metadata.yaml``); a second call does nothing."""
         with self._lock:
-            self._writer.close()
+            if not self._closed:
+                self._closed = True
+                self._writer.close()
