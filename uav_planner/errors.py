@@ -38,7 +38,6 @@ __all__ = [
     "PlanPreemptedError",
     "NotReadyError",
     "GoalAltitudeError",
-    "StartAltitudeError",
     "PlanCancelledError",
     "QueueFullError",
     "status_of",
@@ -62,7 +61,6 @@ class PlanStatus(enum.IntEnum):
     INVALID_THREATS = 221
     INVALID_CONFIG = 222
     GOAL_ALTITUDE_OUT_OF_BAND = 223
-    START_ALTITUDE_OUT_OF_BAND = 224
     PREEMPTED = 230
     NOT_READY = 231
     CANCELLED = 232
@@ -151,12 +149,6 @@ class GoalAltitudeError(ValueError, PlannerError):
     """The goal's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
 
     status = PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND
-
-
-class StartAltitudeError(ValueError, PlannerError):
-    """The start's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
-
-    status = PlanStatus.START_ALTITUDE_OUT_OF_BAND
 
 
 class NotReadyError(PlannerError):

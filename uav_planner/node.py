@@ -100,6 +100,28 @@ class _Job:
         return self.request.request_id
 
 
+class _StderrLogger:
+    """Logger used after shutdown: same line shape as rcutils' console output, no ``/rosout``."""
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def _emit(self, level: str, msg: str) -> None:
+        import sys
+        import time
+
+        print(f"[{level}] [{time.time():.9f}] [{self._name}]: {msg}", file=sys.stderr, flush=True)
+
+    def info(self, msg: str) -> None:
+        self._emit("INFO", msg)
+
+    def warning(self, msg: str) -> None:
+        self._emit("WARN", msg)
+
+    def error(self, msg: str) -> None:
+        self._emit("ERROR", msg)
+
+
 class PlannerNode(Node):
     """The planner node.
 
@@ -161,7 +183,7 @@ class PlannerNode(Node):
         self.ready = threading.Event()
 
         for p in problems:
-            self.get_logger().error(p)
+            self._log().error(p)
         if problems:
             self._publish_status(DiagnosticStatus.ERROR, "start-up configuration problems: " + " | ".join(problems),
                                  {"status": "INVALID_CONFIG", "error_code": int(PlanStatus.INVALID_CONFIG),
@@ -186,7 +208,7 @@ class PlannerNode(Node):
         with self._params_lock:
             reason = validate_changes(changes, self._params)
             if reason is not None:
-                self.get_logger().warning(f"parameter change rejected: {reason}")
+                self._log().warning(f"parameter change rejected: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
             self._params = apply_changes(changes, self._params)
         if any(c.name == "record" for c in changes):
@@ -217,7 +239,7 @@ class PlannerNode(Node):
 
     def _reject_input(self, what: str, exc: Exception) -> None:
         status = exc.status if isinstance(exc, PlannerError) else PlanStatus.UNKNOWN
-        self.get_logger().error(f"{what} rejected: {exc}")
+        self._log().error(f"{what} rejected: {exc}")
         self._publish_status(DiagnosticStatus.ERROR, f"{what} rejected: {exc}",
                              {"status": status.name, "error_code": int(status), "error_msg": str(exc),
                               "input": what})
@@ -233,7 +255,7 @@ class PlannerNode(Node):
             self._start_hint = xyz
             if self._env is not None:
                 self._env = self._env.with_start(xyz)
-        self.get_logger().info(f"start set to ({xyz[0]:.2f}, {xyz[1]:.2f}, {xyz[2]:.2f})")
+        self._log().info(f"start set to ({xyz[0]:.2f}, {xyz[1]:.2f}, {xyz[2]:.2f})")
 
     def _on_heightmap(self, msg: Image) -> None:
         p = self.params
@@ -251,9 +273,9 @@ class PlannerNode(Node):
                                    constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
             self._env, dropped = base.with_heightmap(H, geom)
         if dropped:
-            self.get_logger().warning(f"{len(dropped)} threat(s) lie off the new map and were dropped: "
+            self._log().warning(f"{len(dropped)} threat(s) lie off the new map and were dropped: "
                                       + ", ".join(f"{ns}/{i}" for ns, i in dropped))
-        self.get_logger().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
+        self._log().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
         self._publish_scene()
 
     def _on_threats(self, msg: MarkerArray) -> None:
@@ -268,10 +290,15 @@ class PlannerNode(Node):
                 self._reject_input("threats", exc)
                 return
             self._env = env.with_threats(threats)
-        self.get_logger().info(f"threats updated: {len(threats)} cylinder(s)")
+        self._log().info(f"threats updated: {len(threats)} cylinder(s)")
         self._publish_scene()
 
     # ------------------------------------------------------------------ publishing guards
+    def _log(self) -> Any:
+        """The node's logger, or a stderr logger once the context is shut down (rcl would fail to
+        publish the line on ``/rosout`` then)."""
+        return self.get_logger() if self._live() else _StderrLogger(self.get_name())
+
     def _live(self) -> bool:
         """False once the ROS context is shut down (SIGINT/SIGTERM): publishing would raise."""
         try:
@@ -340,7 +367,7 @@ class PlannerNode(Node):
             job.outcome = PlanOutcome(exc.status, str(exc))
             self._submit_goal(job)  # a bad newer goal still supersedes the older ones
             return
-        self.get_logger().info(f"goal {rid}: ({goal[0]:.2f}, {goal[1]:.2f}, {goal[2]:.2f})")
+        self._log().info(f"goal {rid}: ({goal[0]:.2f}, {goal[1]:.2f}, {goal[2]:.2f})")
         self._submit_goal(_Job(PlanRequest(goal=goal, source="goal_pose", request_id=rid), params))
 
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
@@ -397,7 +424,7 @@ class PlannerNode(Node):
     def _work(self) -> None:
         if self.params.warmup:
             dt = warm_up(self._env, self.params)
-            self.get_logger().info(f"warm-up done in {dt:.2f} s")
+            self._log().info(f"warm-up done in {dt:.2f} s")
         self.ready.set()
         env = self._env
         self._safe(self._publish_status, DiagnosticStatus.OK, "ready",
@@ -417,7 +444,7 @@ class PlannerNode(Node):
             try:
                 self._run(job)
             except Exception as exc:  # noqa: BLE001 - the worker must survive any request
-                self.get_logger().error(f"request {job.rid} crashed the planning step: {exc!r}")
+                self._log().error(f"request {job.rid} crashed the planning step: {exc!r}")
             finally:
                 with self._cv:
                     self._current = None
@@ -440,13 +467,13 @@ class PlannerNode(Node):
             self._recorder = Recorder(self._record_dir, metadata={"instance": self.params.instance})
             self._recorder_error = None
             for old, new, n in self._recorder.repaired:
-                self.get_logger().warning(f"repaired the truncated recording {old.name}: {n} complete run(s) "
+                self._log().warning(f"repaired the truncated recording {old.name}: {n} complete run(s) "
                                           f"copied to {new.name if new else '(none)'}")
-            self.get_logger().info(f"recording to {self._recorder.path}")
+            self._log().info(f"recording to {self._recorder.path}")
         except PlannerError as exc:
             self._recorder = None
             self._recorder_error = str(exc)
-            self.get_logger().error(str(exc))
+            self._log().error(str(exc))
 
     def _run(self, job: _Job) -> None:
         with self._env_lock:
@@ -500,7 +527,7 @@ class PlannerNode(Node):
         try:
             self._recorder.record(job.request, config, job.outcome, job.path)
         except Exception as exc:  # noqa: BLE001 - a recording failure never fails the plan
-            self.get_logger().error(f"recording failed: {exc}")
+            self._log().error(f"recording failed: {exc}")
 
     def _publish_outcome(self, job: _Job, env: Environment | None = None) -> None:
         out = job.outcome
@@ -550,7 +577,7 @@ class PlannerNode(Node):
         if out.dropped_threats:
             values["dropped_threats"] = ",".join(f"{ns}/{i}" for ns, i in out.dropped_threats)
             values["dropped_threat_count"] = len(out.dropped_threats)
-            self.get_logger().warning(
+            self._log().warning(
                 f"request {req.request_id}: {len(out.dropped_threats)} threat(s) cannot reach the map (danger zone "
                 "wholly off it) and were left out: " + values["dropped_threats"])
         if p.record:
@@ -560,12 +587,12 @@ class PlannerNode(Node):
         level = DiagnosticStatus.OK if out.ok else (DiagnosticStatus.WARN if out.status in quiet
                                                     else DiagnosticStatus.ERROR)
         if out.ok:
-            self.get_logger().info(f"request {req.request_id} ({req.source}): {out.message}, "
+            self._log().info(f"request {req.request_id} ({req.source}): {out.message}, "
                                    f"{out.planning_time:.3f} s")
         elif out.status in quiet:
-            self.get_logger().warning(f"request {req.request_id} ({req.source}): {out.status.name}: {out.message}")
+            self._log().warning(f"request {req.request_id} ({req.source}): {out.status.name}: {out.message}")
         else:
-            self.get_logger().error(f"request {req.request_id} ({req.source}) failed: {out.status.name}: "
+            self._log().error(f"request {req.request_id} ({req.source}) failed: {out.status.name}: "
                                     f"{out.message}")
         self._safe(self._publish_status, level, out.message, values)
 
@@ -587,7 +614,7 @@ class PlannerNode(Node):
             try:
                 rec.close()
             except Exception as exc:  # noqa: BLE001
-                self.get_logger().error(f"closing the recording failed: {exc}")
+                self._log().error(f"closing the recording failed: {exc}")
 
     def destroy_node(self) -> None:
         """Stop the worker, then destroy the ROS entities."""

@@ -33,7 +33,6 @@ from uav_planner.errors import (
     NotReadyError,
     PlanPreemptedError,
     PlanStatus,
-    StartAltitudeError,
     StartOccupiedError,
     StartOutsideMapError,
     status_of,
@@ -198,13 +197,12 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
         raise StartOutsideMapError(msg)
     start = endpoint_to_cell(start_xyz, env.geom, env.H, params.default_altitude, "start")
     goal = endpoint_to_cell(req.goal, env.geom, env.H, params.default_altitude, "goal")
-    for what, p, err in (("start", start, StartAltitudeError), ("goal", goal, GoalAltitudeError)):
-        if not (params.altitude_min <= p[2] <= params.altitude_max):
-            # the waypoints are clipped to the band: a path to an endpoint outside it has a segment
-            # that no optimizer can shape, and its verdict would mean nothing
-            msg = (f"{what} altitude {p[2]:.2f} m above the terrain is outside the altitude band "
-                   f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
-            raise err(msg)
+    if not (params.altitude_min <= goal[2] <= params.altitude_max):
+        # the waypoints are clipped to the band: the last segment to a goal outside it is one no
+        # optimizer can shape, and a verdict on such a path would mean nothing
+        msg = (f"goal altitude {goal[2]:.2f} m above the terrain is outside the altitude band "
+               f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
+        raise GoalAltitudeError(msg)
     threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
     drone = env.constants.get("drone_size", 1.0)
     _check_clear(start, threats, keys, drone, "start")
