@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import signal
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -265,7 +266,7 @@ def test_sigkill_then_restart_repairs_the_bag_and_sigterm_records_the_cancelled_
     finally:
         close_node(node)
     (killed,) = list(bag.glob("*.mcap"))
-    node.client.wait_for(lambda: False, 2.5)  # older than seal_truncated's live-writer guard (2 s)
+    time.sleep(2.5)  # the killed file must be older than seal_truncated's live-writer guard (2 s)
 
     node = start_node(tmp_path, *args)
     try:
