@@ -181,7 +181,7 @@ def init_context(domain_id: int | None = None) -> Context:
 
 _ORDER = ("status", "error_msg", "optimizer", "seed", "instance", "waypoints", "total", "F1_length",
           "F1_length_weighted", "F2_threat", "F2_threat_weighted", "F3_altitude", "F3_altitude_weighted",
-          "F4_smoothness", "F4_smoothness_weighted", "feasible", "nfev", "budget", "evals_at_best", "stop_reason",
+          "F4_smoothness", "F4_smoothness_weighted", "feasible", "collisions", "nfev", "budget", "evals_at_best", "stop_reason",
           "planning_time", "recording")
 
 

@@ -273,8 +273,8 @@ class PlannerNode(Node):
                                    constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
             self._env, dropped = base.with_heightmap(H, geom)
         if dropped:
-            self._log().warning(f"{len(dropped)} threat(s) lie off the new map and were dropped: "
-                                      + ", ".join(f"{ns}/{i}" for ns, i in dropped))
+            self._log().warning(f"{len(dropped)} threat(s) cannot reach the new map (danger zone wholly off it) "
+                                "and were dropped: " + ", ".join(f"{ns}/{i}" for ns, i in dropped))
         self._log().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
         self._publish_scene()
 
