@@ -308,3 +308,23 @@ def test_record_dir_never_replaces_a_users_file(tmp_path: Path) -> None:
         finally:
             assert close_node(node) == 0
         assert meta.read_text() == "my: own file\n" and not list(mine.glob("*.mcap"))
+
+
+def test_sigint_during_a_plan_records_it_as_cancelled_and_closes_the_bag(tmp_path: Path) -> None:
+    from uavcore.records import read_runs
+
+    bag = tmp_path / "bag"
+    node = start_node(tmp_path, *QUICK, "-p", "record:=true", "-p", f"record_dir:={bag}",
+                      "-p", "budget_evaluations:=500000000")
+    try:
+        n = len(node.client.costs)
+        node.client.goal_pub.publish(make_pose(800.0, 800.0))
+        node.client.wait_for(lambda: False, 1.0)
+        assert len(node.client.costs) == n  # still planning
+    finally:
+        assert close_node(node) == 0  # SIGINT
+    log = node.log.read_text()
+    assert "RCLError" not in log and "context is invalid" not in log, log
+    (run,) = read_runs(bag)
+    assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"]
+    assert _read_everything(bag) == (1, 1)  # the file was closed: both standard readers read it
