@@ -5,7 +5,13 @@ For each registered optimizer, :func:`bench_overhead` runs it on one suite insta
 take a ``pop_size`` option) and reports the wall time, the time inside the cost
 (:attr:`uavcore.OptimizeResult.kernel_time`) and their ratio. A ratio of 1.0 means the
 algorithm itself costs nothing next to the cost evaluations; SPEC §7's target for the
-population-based optimizers is <= 1.5.
+population-based optimizers (those that evaluate whole batches) is <= 1.5, and <= 2.0 for
+every optimizer.
+
+BIRMIN and EBOwithCMAR run their local searches compiled by default
+(``ls_backend="compiled"``); for them the scipy path (``ls_backend="scipy"``, the
+reference) is timed too, in the same run, and shown beside it. The compiled local search
+counts as kernel time as a whole (cost plus its own arithmetic, like NM below).
 
 For the per-point optimizers that run compiled on the cost kernel (NM, exact SPSO) the
 "kernel" time is the time of the whole compiled loop (cost plus the algorithm's own
@@ -24,12 +30,18 @@ from uavcore.model.problem import Problem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer
 from uavcore.suite import load_instance
 
-__all__ = ["bench_overhead", "format_overhead"]
+__all__ = ["TARGET_ALL", "TARGET_BATCHABLE", "bench_overhead", "format_overhead"]
+
+TARGET_ALL = 2.0
+"""Target ratio wall / kernel for every optimizer (DV 10, B = 1e3, pop 100, one thread)."""
+TARGET_BATCHABLE = 1.5
+"""Target ratio for the optimizers that evaluate whole populations as batches."""
 
 
 def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 0, waypoints: int = 10,
                    budget_base: int = 1000, pop_size: int = 100, seed: int = 1, repeats: int = 1,
-                   warmup: bool = True, parallel: bool = True) -> list[dict[str, Any]]:
+                   warmup: bool = True, parallel: bool = True,
+                   scipy_path: bool = True) -> list[dict[str, Any]]:
     """Measure wall / kernel time for each optimizer.
 
     Args:
@@ -42,10 +54,12 @@ def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 
         repeats: runs per optimizer; the fastest (by wall time) is reported.
         warmup: first do a short run of each optimizer (Numba compilation, caches).
         parallel: evaluate batches on all Numba threads (the ``Problem`` default).
+        scipy_path: for optimizers with an ``ls_backend`` option, also time the scipy path.
 
     Returns:
         One dict per optimizer: ``name, family, batchable, options, budget, nfev, wall_s,
-        kernel_s, overhead_s, ratio, f``.
+        kernel_s, overhead_s, ratio, f``; with the scipy path also ``scipy_wall_s,
+        scipy_kernel_s, scipy_ratio, scipy_f, scipy_nfev``.
     """
     if repeats < 1:
         msg = f"repeats must be >= 1, got {repeats}"
@@ -58,24 +72,37 @@ def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 
         info = OPTIMIZERS[name]
         opts = {"pop_size": pop_size} if "pop_size" in info.cls.option_names() else {}
         opt = make_optimizer(name, **opts)
-        if warmup:
-            opt.minimize(prob, min(budget, 2 * max(pop_size, 18 * prob.dim) + 7), seed)
-        best = None
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            res = opt.minimize(prob, budget, seed)
-            wall = time.perf_counter() - t0
-            if best is None or wall < best[0]:
-                best = (wall, res)
-        assert best is not None
-        wall, res = best
-        rows.append({
+        wall, res = _time_runs(opt, prob, budget, seed, repeats, warmup, pop_size)
+        row = {
             "name": name, "family": info.family, "batchable": info.batchable, "options": opt.options(),
             "budget": budget, "nfev": res.nfev, "wall_s": wall, "kernel_s": res.kernel_time,
             "overhead_s": wall - res.kernel_time,
             "ratio": wall / res.kernel_time if res.kernel_time > 0 else float("inf"), "f": res.f,
-        })
+        }
+        if scipy_path and "ls_backend" in info.cls.option_names():
+            opt_s = make_optimizer(name, **opts, ls_backend="scipy")
+            wall_s, res_s = _time_runs(opt_s, prob, budget, seed, repeats, warmup, pop_size)
+            row.update({"scipy_wall_s": wall_s, "scipy_kernel_s": res_s.kernel_time, "scipy_nfev": res_s.nfev,
+                        "scipy_ratio": wall_s / res_s.kernel_time if res_s.kernel_time > 0 else float("inf"),
+                        "scipy_f": res_s.f})
+        rows.append(row)
     return rows
+
+
+def _time_runs(opt: Any, prob: Problem, budget: int, seed: int, repeats: int, warmup: bool,
+               pop_size: int) -> tuple[float, Any]:
+    """The fastest of ``repeats`` timed runs (after an optional short warm-up run)."""
+    if warmup:
+        opt.minimize(prob, min(budget, 2 * max(pop_size, 18 * prob.dim) + 7), seed)
+    best = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = opt.minimize(prob, budget, seed)
+        wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, res)
+    assert best is not None
+    return best
 
 
 def format_overhead(rows: Sequence[dict[str, Any]]) -> str:
@@ -85,7 +112,18 @@ def format_overhead(rows: Sequence[dict[str, Any]]) -> str:
     for r in rows:
         lines.append(f"{r['name']:<16}{r['family']:<20}{'yes' if r['batchable'] else 'no':>6}{r['nfev']:>8}"
                      f"{r['wall_s']:>9.3f}{r['kernel_s']:>10.3f}{r['ratio']:>8.2f}  {r['f']:.6g}")
+    for r in rows:
+        if "scipy_ratio" in r:
+            lines.append(f"{r['name'] + ' [scipy LS]':<36}{'':>6}{r['scipy_nfev']:>8}{r['scipy_wall_s']:>9.3f}"
+                         f"{r['scipy_kernel_s']:>10.3f}{r['scipy_ratio']:>8.2f}  {r['scipy_f']:.6g}"
+                         f"   (compiled LS: {r['scipy_wall_s'] / r['wall_s']:.1f}x faster)")
     ratios = [r["ratio"] for r in rows if r["batchable"] and np.isfinite(r["ratio"])]
     if ratios:
-        lines.append(f"batchable optimizers: median ratio {np.median(ratios):.2f}, max {max(ratios):.2f}")
+        lines.append(f"batchable optimizers: median ratio {np.median(ratios):.2f}, max {max(ratios):.2f} "
+                     f"(target <= {TARGET_BATCHABLE})")
+    if rows:
+        worst = max(rows, key=lambda r: r["ratio"])
+        n_ok = sum(r["ratio"] <= TARGET_ALL for r in rows)
+        lines.append(f"all optimizers: {n_ok}/{len(rows)} at ratio <= {TARGET_ALL}; max {worst['ratio']:.2f} "
+                     f"({worst['name']})")
     return "\n".join(lines)

@@ -114,11 +114,14 @@ def _run(args: argparse.Namespace) -> int:
         else:
             names = None if args.overhead_optimizers is None else \
                 [n.strip() for n in args.overhead_optimizers.split(",") if n.strip()]
-            rows = mod.bench_overhead(names, waypoints=args.waypoints, budget_base=args.overhead_budget_base)
+            rows = mod.bench_overhead(names, waypoints=args.waypoints, budget_base=args.overhead_budget_base,
+                                      parallel=False)
             report["overhead"] = rows
-            print(f"Optimizer overhead (wall / time in the cost kernel), DV {args.waypoints}, "
-                  f"budget 3 x {args.waypoints} x {args.overhead_budget_base}; target (SPEC §7) <= 1.5 "
-                  "for the population-based optimizers")
+            print(f"Optimizer overhead (wall / time in the cost kernel, one thread), DV {args.waypoints}, "
+                  f"budget 3 x {args.waypoints} x {args.overhead_budget_base}; targets <= "
+                  f"{getattr(mod, 'TARGET_BATCHABLE', 1.5)} for the batchable population methods, <= "
+                  f"{getattr(mod, 'TARGET_ALL', 2.0)} for every optimizer; the scipy local-search path "
+                  "is timed beside the compiled one")
             print(mod.format_overhead(rows))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

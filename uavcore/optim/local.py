@@ -31,6 +31,7 @@ true value.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -40,7 +41,8 @@ from scipy.optimize import Bounds, minimize
 from uavcore.errors import InvalidOptionError
 from uavcore.optim.base import BudgetExhausted, Evaluator
 
-__all__ = ["FD_TYPES", "LOCAL_METHODS", "LocalResult", "capped_local_search"]
+__all__ = ["FD_TYPES", "LOCAL_METHODS", "LS_BACKENDS", "LocalResult", "capped_local_search", "compiled_local_search",
+           "local_search"]
 
 LOCAL_METHODS = ("trust-constr", "SLSQP")
 """The bounded scipy methods supported by :func:`capped_local_search`."""
@@ -204,3 +206,111 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
     except BudgetExhausted:
         stopped = "budget"
     return LocalResult(x=state["x"], f=float(state["f"]), nfev=int(state["n"]), stopped=stopped)
+
+
+LS_BACKENDS = ("compiled", "scipy")
+"""Local-search backends: the compiled projected quasi-Newton search of
+:mod:`uavcore.optim.local_kernels` (default) or the scipy stand-in above (test oracle)."""
+
+
+def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
+                          max_evals: int = 3000, max_iter: int = 1000, tol: float = 1e-6,
+                          step_tol: float = 1e-10, fd: str = "forward", relative_tol: bool = True,
+                          use_numba: bool = True, method: str | None = None) -> LocalResult:
+    """Bounded projected-BFGS local search from ``x0`` with every evaluation counted by ``ev``.
+
+    Same semantics as :func:`capped_local_search` (per-search cap ``max_evals``, finite
+    differences as one batch with the same steps and one-sided rules, points clipped into
+    the box, the best point returned, ``tol`` / ``step_tol`` relative as there), with one
+    method for both scipy methods (``method`` is accepted and ignored): the projected
+    quasi-Newton search of :mod:`uavcore.optim.local_kernels`. Stops on the projected
+    gradient (``<= tol·max(1, ||g(x0)||_inf)``), an absolute change of ``f`` ``<= tol``
+    (SLSQP's ``ftol``), a step ``<= step_tol·(1 + ||x0||)``, ``max_iter`` iterations, the cap,
+    or the run's stop criteria.
+
+    On a :class:`uavcore.Problem` the whole search runs compiled on the cost kernel (the
+    gradient batch through the serial batch kernel) and its points are handed to the
+    evaluator afterwards (:meth:`Evaluator.tell_external`: counted, best and history
+    updated exactly as if evaluated one by one); the time of the compiled call is counted as
+    kernel time, as for NM. The wall-time limit and ``should_stop`` are checked before the
+    search, a target at every evaluation. Other problems run the same code as Python
+    through the evaluator.
+
+    Raises:
+        InvalidOptionError: unknown ``fd`` or non-positive ``max_evals``.
+    """
+    from uavcore.optim._scalar import scalar_objective
+    from uavcore.optim.local_kernels import ST_OUT, ST_TARGET, bounded_qn_jit, bounded_qn_py
+
+    del method
+    if fd not in FD_TYPES:
+        msg = f"finite-difference type must be one of {FD_TYPES}, got {fd!r}"
+        raise InvalidOptionError(msg)
+    if max_evals < 1:
+        msg = f"max_evals must be >= 1, got {max_evals}"
+        raise InvalidOptionError(msg)
+    lo = np.ascontiguousarray(lower, dtype=np.float64)
+    hi = np.ascontiguousarray(upper, dtype=np.float64)
+    x_start = np.clip(np.asarray(x0, dtype=np.float64), lo, hi)
+    if ev.done:
+        return LocalResult(x=x_start, f=math.inf, nfev=0, stopped="budget")
+    cap = min(int(max_evals), ev.remaining)
+    target = -math.inf if ev.target is None else float(ev.target)
+    obj = scalar_objective(ev.problem, ev, use_numba)
+    central = fd == "central"
+    d = x_start.size
+    if obj.jit:
+        Xrec, frec = np.empty((cap, d)), np.empty(cap)
+        t = time.perf_counter()
+        cnt, _, status, bx, bf = bounded_qn_jit(obj.args, x_start, lo, hi, central, int(max_iter), float(tol),
+                                                float(tol), float(step_tol), bool(relative_tol), cap, target,
+                                                Xrec, frec, True)
+        ev.kernel_time += time.perf_counter() - t
+        ev.tell_external(Xrec[:cnt], frec[:cnt])
+    else:
+        n0 = ev.nfev
+
+        def one(x: np.ndarray, args: object) -> float:
+            if ev.done:
+                raise BudgetExhausted
+            return float(ev(x[None, :])[0])
+
+        def batch(X: np.ndarray, args: object, out: np.ndarray) -> None:
+            if ev.done:
+                raise BudgetExhausted
+            out[:] = ev(X)
+
+        empty = np.empty((0, d))
+        try:
+            cnt, _, status, bx, bf = bounded_qn_py(one, batch, None, x_start, lo, hi, central, int(max_iter),
+                                                   float(tol), float(tol), float(step_tol), bool(relative_tol),
+                                                   cap, target, empty, np.empty(0), False)
+        except BudgetExhausted:
+            # the run stopped (time limit, cancellation) inside the search: the evaluator
+            # already holds the best point
+            nf = ev.nfev - n0
+            return LocalResult(x=ev.best_x.copy() if ev.best_x is not None else x_start, f=float(ev.best_f),
+                               nfev=nf, stopped="budget")
+    if status == ST_OUT:
+        stopped = "budget" if cap < max_evals else "cap"
+    elif status == ST_TARGET:
+        stopped = "budget"
+    else:
+        stopped = "converged"
+    return LocalResult(x=np.asarray(bx, dtype=np.float64), f=float(bf), nfev=int(cnt), stopped=stopped)
+
+
+def local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
+                 backend: str = "compiled", **kw: object) -> LocalResult:
+    """Dispatch to :func:`compiled_local_search` (``backend="compiled"``) or
+    :func:`capped_local_search` (``"scipy"``) with the same keyword arguments.
+
+    Raises:
+        InvalidOptionError: unknown ``backend``.
+    """
+    if backend == "compiled":
+        return compiled_local_search(ev, x0, lower, upper, **kw)  # type: ignore[arg-type]
+    if backend == "scipy":
+        return capped_local_search(ev, x0, lower, upper, **kw)  # type: ignore[arg-type]
+    msg = f"local-search backend must be one of {LS_BACKENDS}, got {backend!r}"
+    raise InvalidOptionError(msg)

@@ -32,6 +32,9 @@ differences and ``StepTolerance = 1e-20`` (scipy ``SLSQP`` here; its ``Objective
 at the known optimum never triggers on UAV problems, whose optimum is unknown).
 ``"directgo"`` is DIRECTGO's own default, ``fmincon`` interior point with
 ``MaxFunctionEvaluations = 3000`` and forward differences (scipy ``trust-constr`` here).
+Those scipy methods run with ``ls_backend="scipy"``; the default ``"compiled"`` backend
+runs both presets' caps, steps and tolerances through one compiled projected-BFGS search
+(:mod:`uavcore.optim.local_kernels`), about 100 times faster, with different iterates.
 
 Deviation: the reference stops only after the iteration that exceeds ``maxevals``; here
 the evaluator truncates the last batch (or local search) at the budget exactly.
@@ -46,7 +49,7 @@ import numpy as np
 
 from uavcore.optim.algorithms._direct import bisect, group_argmin, grow, hull_mask
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
-from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, capped_local_search
+from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
 from uavcore.optim.registry import register
 
 __all__ = ["BIRMIN", "LS_PRESETS", "hull_points"]
@@ -99,6 +102,9 @@ class BIRMIN(Optimizer):
         ls_max_iter: iteration cap per local search; ``None``: from the preset.
         ls_fd: ``"forward"`` or ``"central"`` finite differences; ``None``: from the preset.
         local_search: run the local phase at all (False gives globally-biased BIRECT).
+        ls_backend: ``"compiled"`` (default: the Numba projected-BFGS search of
+            :mod:`uavcore.optim.local_kernels`, one method for both presets) or ``"scipy"``
+            (the scipy stand-in, ``ls_method``; slower, kept as the reference).
         max_level: deepest bisection count of one rectangle (guard; rectangles that deep are
             not divided again).
     """
@@ -110,6 +116,7 @@ class BIRMIN(Optimizer):
     ls_max_iter: int | None = None
     ls_fd: str | None = None
     local_search: bool = True
+    ls_backend: str = "compiled"
     max_level: int = 2000
 
     def _validate(self) -> None:
@@ -124,6 +131,8 @@ class BIRMIN(Optimizer):
                      f"ls_max_evals must be >= 1, got {self.ls_max_evals}")
         check_option(self.ls_max_iter is None or self.ls_max_iter >= 1,
                      f"ls_max_iter must be >= 1, got {self.ls_max_iter}")
+        check_option(self.ls_backend in LS_BACKENDS,
+                     f"ls_backend must be one of {LS_BACKENDS}, got {self.ls_backend!r}")
         check_option(self.max_level >= 1, f"max_level must be >= 1, got {self.max_level}")
 
     def local_settings(self, dim: int) -> dict[str, object]:
@@ -223,7 +232,7 @@ class BIRMIN(Optimizer):
             if (self.local_search and not ev.done and not_impr > 0
                     and abs(f_gen - f_loc) > 0.01 * abs(f_gen)):
                 pmin = P1[ib] if F1[ib] < F2[ib] else P2[ib]
-                res = capped_local_search(ev, lo + pmin * span, lo, hi, **ls_kw)  # type: ignore[arg-type]
+                res = local_search(ev, lo + pmin * span, lo, hi, backend=self.ls_backend, **ls_kw)  # type: ignore[arg-type]
                 n_local += 1
                 local_evals += res.nfev
                 f_loc = res.f

@@ -20,8 +20,9 @@ Follows Kůdela's ``alg_EBOwithCMAR.m`` for behaviour:
   ``σ0 = 0.3``, recombination weights = the μ best raw costs normalised and flipped,
   ``han_boun`` method 2 (reflection of the current CMAR rows) after 50 % of the budget;
 * LS2: after 75 % of the budget, w.p. ``p_ls`` (0.1; 0.1 after a success, 0.01 after a
-  failure) a bounded SQP (scipy ``SLSQP``, capped at ``ceil(0.02·MaxFES)`` evaluations,
-  finite differences counted) from the best point; on success it replaces EBO's worst
+  failure) a bounded SQP (the compiled projected-BFGS search by default, scipy ``SLSQP`` with
+  ``ls_backend="scipy"``; capped at ``ceil(0.02·MaxFES)`` evaluations, finite differences
+  counted) from the best point; on success it replaces EBO's worst
   and CMAR restarts around the best with ``σ = 1e-5``.
 
 Reference bugs (``faithful_bugs``, see :data:`BUGS`): the ±100 feasibility checks of the
@@ -44,7 +45,7 @@ from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_se
 from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import initial_population, lpsr_linear
-from uavcore.optim.local import capped_local_search
+from uavcore.optim.local import LS_BACKENDS, local_search
 from uavcore.optim.registry import register
 
 __all__ = ["EBOwithCMAR", "BUGS", "cycle_params"]
@@ -119,6 +120,9 @@ class EBOwithCMAR(Optimizer):
         ls_start: fraction of the budget after which LS2 may run (0.75).
         ls_budget: LS2 cap as a fraction of the budget (0.02).
         local_search: run LS2 at all.
+        ls_backend: LS2's implementation, ``"compiled"`` (default: the Numba projected-BFGS
+            search of :mod:`uavcore.optim.local_kernels`) or ``"scipy"`` (scipy ``SLSQP``,
+            the reference stand-in).
         faithful_bugs: ``False``, ``True`` or a tuple of :data:`BUGS` names.
     """
 
@@ -131,6 +135,7 @@ class EBOwithCMAR(Optimizer):
     ls_start: float = 0.75
     ls_budget: float = 0.02
     local_search: bool = True
+    ls_backend: str = "compiled"
     faithful_bugs: bool | tuple[str, ...] = False
 
     def _validate(self) -> None:
@@ -140,6 +145,8 @@ class EBOwithCMAR(Optimizer):
         check_option(self.archive_rate >= 0, f"EBOwithCMAR: archive_rate must be >= 0, got {self.archive_rate}")
         check_option(0.0 <= self.ls_start <= 1.0, f"EBOwithCMAR: ls_start must be in [0, 1], got {self.ls_start}")
         check_option(0.0 < self.ls_budget <= 1.0, f"EBOwithCMAR: ls_budget must be in (0, 1], got {self.ls_budget}")
+        check_option(self.ls_backend in LS_BACKENDS,
+                     f"EBOwithCMAR: ls_backend must be one of {LS_BACKENDS}, got {self.ls_backend!r}")
         check_bugs(self.faithful_bugs, BUGS, "EBOwithCMAR")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
@@ -237,8 +244,8 @@ class EBOwithCMAR(Optimizer):
             if (self.local_search and not ev.done and ev.nfev > self.ls_start * max_fes
                     and rng.random() < prob_ls):
                 # fmincon 'sqp' with MaxFunEvals = ceil(0.02 MaxFES) and its default MaxIterations (400)
-                res = capped_local_search(ev, bestx, lo, hi, method="SLSQP",
-                                          max_evals=int(math.ceil(self.ls_budget * max_fes)), max_iter=400, tol=1e-6)
+                res = local_search(ev, bestx, lo, hi, backend=self.ls_backend, method="SLSQP",
+                                   max_evals=int(math.ceil(self.ls_budget * max_fes)), max_iter=400, tol=1e-6)
                 if bestold - res.f > 0:
                     bestold, bestx = res.f, res.x.copy()
                     E1[-1], f1[-1] = bestx, bestold

@@ -1,0 +1,253 @@
+"""The compiled bounded local search (uavcore.optim.local_kernels) against the scipy stand-in."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+import pytest
+
+from uavcore.errors import InvalidOptionError
+from uavcore.model.problem import Problem
+from uavcore.optim import Evaluator, FunctionProblem, make_optimizer
+from uavcore.optim.local import capped_local_search, compiled_local_search, local_search
+from uavcore.optim.local_kernels import ST_CONVERGED, ST_OUT, compile_bounded_qn
+from uavcore.suite import load_instance
+
+# ---------------------------------------------------------------- smooth test functions (numpy)
+DIM = 6
+_rng = np.random.default_rng(7)
+_Q, _ = np.linalg.qr(_rng.standard_normal((DIM, DIM)))
+_SCALES = np.logspace(0, 3, DIM)
+_A = _Q @ np.diag(_SCALES) @ _Q.T  # rotated ellipsoid, condition number 1e3
+_SHIFT = np.linspace(-0.8, 0.9, DIM)
+
+
+def sphere(X: np.ndarray) -> np.ndarray:
+    return np.sum((X - _SHIFT) ** 2, axis=1)
+
+
+def ellipsoid(X: np.ndarray) -> np.ndarray:
+    Z = X - _SHIFT
+    return np.einsum("ij,jk,ik->i", Z, _A, Z)
+
+
+def rosenbrock(X: np.ndarray) -> np.ndarray:
+    return np.sum(100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2, axis=1)
+
+
+def sphere_box(X: np.ndarray) -> np.ndarray:
+    """Sphere whose unconstrained optimum (2.0 in every coordinate) lies outside [-1, 1]."""
+    return np.sum((X - 2.0) ** 2, axis=1) + np.sum(X[:, ::2] ** 2, axis=1)
+
+
+CASES = {  # name: (function, lower, upper, optimum x*)
+    "sphere": (sphere, -2.0, 2.0, _SHIFT),
+    "ellipsoid": (ellipsoid, -2.0, 2.0, _SHIFT),
+    "rosenbrock": (rosenbrock, 0.0, 2.0, np.ones(DIM)),  # (the box excludes the local minimum near x1 = -1)
+    "sphere_box": (sphere_box, -1.0, 1.0, np.ones(DIM)),  # every coordinate at its upper bound
+}
+
+
+def _problem(name: str) -> tuple[FunctionProblem, np.ndarray]:
+    fun, lo, hi, xs = CASES[name]
+    return FunctionProblem(fun, np.full(DIM, lo), np.full(DIM, hi)), np.asarray(xs, dtype=float)
+
+
+def _starts(n: int, lo: float, hi: float, seed: int = 3) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(lo, hi, (n, DIM))
+
+
+@pytest.mark.parametrize("fd", ["forward", "central"])
+@pytest.mark.parametrize("name", list(CASES))
+def test_same_optimum_as_scipy(name: str, fd: str) -> None:
+    prob, xs = _problem(name)
+    fstar = float(prob.evaluate(xs[None, :])[0])
+    for x0 in _starts(3, float(prob.lower[0]), float(prob.upper[0])):
+        ev_c = Evaluator(prob, 100_000)
+        rc = compiled_local_search(ev_c, x0, prob.lower, prob.upper, max_evals=20_000, max_iter=1000,
+                                   tol=1e-10, step_tol=1e-14, fd=fd)
+        ev_s = Evaluator(prob, 100_000)
+        rs = capped_local_search(ev_s, x0, prob.lower, prob.upper, method="SLSQP", max_evals=20_000,
+                                 max_iter=1000, tol=1e-10, step_tol=1e-14, fd=fd)
+        assert rc.stopped == "converged"
+        assert rc.nfev == ev_c.nfev and rc.f == ev_c.best_f
+        tol_f = 1e-6 * max(1.0, abs(fstar))
+        assert rc.f <= rs.f + tol_f, (name, fd, rc, rs)
+        assert abs(rc.f - fstar) <= 1e-5 * max(1.0, abs(fstar)) + 1e-6
+        assert np.allclose(rc.x, xs, atol=2e-3)
+        assert np.all(rc.x >= prob.lower) and np.all(rc.x <= prob.upper)
+
+
+# ---------------------------------------------------------------- the same code compiled
+@nb.njit(cache=False)
+def _nb_rosen(x, args):  # noqa: ANN001, ANN202
+    s = 0.0
+    for i in range(x.shape[0] - 1):
+        s += 100.0 * (x[i + 1] - x[i] ** 2) ** 2 + (1.0 - x[i]) ** 2
+    return s
+
+
+@nb.njit(cache=False)
+def _nb_rosen_batch(X, args, out):  # noqa: ANN001, ANN202
+    for r in range(X.shape[0]):
+        out[r] = _nb_rosen(X[r], args)
+
+
+def test_compiled_core_equals_python_core_on_rosenbrock() -> None:
+    """The Numba-compiled core and the Python run of the same code take the same iterates."""
+    jit = compile_bounded_qn(_nb_rosen, _nb_rosen_batch)
+    prob, _ = _problem("rosenbrock")
+    lo, hi = prob.lower.astype(float), prob.upper.astype(float)
+    x0 = _starts(1, -2.0, 2.0)[0]
+    cap = 5000
+    Xrec, frec = np.empty((cap, DIM)), np.empty(cap)
+    cnt, it, st, bx, bf = jit((0.0,), x0, lo, hi, True, 1000, 1e-10, 1e-10, 1e-14, True, cap, -math.inf,
+                              Xrec, frec, True)
+    ev = Evaluator(prob, 100_000)
+    r = compiled_local_search(ev, x0, lo, hi, max_evals=cap, max_iter=1000, tol=1e-10, step_tol=1e-14,
+                              fd="central")
+    assert st == ST_CONVERGED and cnt == r.nfev == ev.nfev
+    assert bf == pytest.approx(r.f, rel=1e-9, abs=1e-12)
+    np.testing.assert_allclose(ev.history[:, 1], np.minimum.accumulate(frec[:cnt])[
+        np.r_[True, np.diff(np.minimum.accumulate(frec[:cnt])) < 0]], rtol=1e-9)
+    assert np.all(frec[:cnt] == frec[:cnt])  # no NaN recorded
+    assert bf < 1e-8 and it > 5
+
+
+# ---------------------------------------------------------------- caps and counting
+class Counter:
+    def __init__(self, fun):  # noqa: ANN001
+        self.fun = fun
+        self.rows = 0
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        self.rows += X.shape[0]
+        return self.fun(X)
+
+
+@pytest.mark.parametrize("fd", ["forward", "central"])
+@pytest.mark.parametrize("cap", [1, 7, 13, 40, 333])
+def test_cap_never_exceeded_and_counted(fd: str, cap: int) -> None:
+    c = Counter(ellipsoid)
+    prob = FunctionProblem(c, np.full(DIM, -2.0), np.full(DIM, 2.0))
+    ev = Evaluator(prob, 100_000)
+    r = compiled_local_search(ev, np.full(DIM, 1.9), prob.lower, prob.upper, max_evals=cap, tol=1e-14,
+                              step_tol=1e-16, fd=fd)
+    assert r.nfev == ev.nfev == c.rows <= cap
+    if cap <= 40:  # far too few to converge
+        assert r.stopped == "cap"
+    if r.stopped == "cap":
+        assert r.nfev > cap - (2 * DIM + 1)  # only a gradient batch that does not fit is left out
+    else:
+        assert r.stopped == "converged" and r.f < 1e-8
+    assert r.f == ev.best_f
+
+
+@pytest.mark.parametrize("budget", [1, 5, 23, 101])
+def test_run_budget_is_never_exceeded(budget: int) -> None:
+    c = Counter(rosenbrock)
+    prob = FunctionProblem(c, np.full(DIM, -2.0), np.full(DIM, 2.0))
+    ev = Evaluator(prob, budget)
+    r = compiled_local_search(ev, np.zeros(DIM), prob.lower, prob.upper, max_evals=3000, fd="central")
+    assert r.nfev == ev.nfev == c.rows <= budget
+    assert r.stopped == "budget"
+
+
+def test_uav_cap_and_budget_exact_and_history() -> None:
+    prob = Problem(load_instance(2), 5, parallel=False)
+    lo, hi = np.asarray(prob.lower), np.asarray(prob.upper)
+    x0 = lo + 0.3 * (hi - lo)
+    for cap, budget in [(97, 10_000), (5000, 211), (1, 10)]:
+        ev = Evaluator(prob, budget)
+        r = compiled_local_search(ev, x0, lo, hi, max_evals=cap, fd="central", step_tol=1e-20)
+        assert r.nfev == ev.nfev <= min(cap, budget)
+        assert r.f == ev.best_f
+        assert float(prob.evaluate(r.x[None, :])[0]) == r.f  # the recorded value is the true cost
+        h = ev.history
+        assert h.shape[0] >= 1 and np.all(np.diff(h[:, 1]) < 0) and h[-1, 1] == r.f
+        assert np.all(r.x >= lo) and np.all(r.x <= hi)
+
+
+def test_target_stops_at_once() -> None:
+    prob, _ = _problem("sphere")
+    ev = Evaluator(prob, 100_000, target=0.5)
+    r = compiled_local_search(ev, np.full(DIM, 1.9), prob.lower, prob.upper, max_evals=5000)
+    assert r.f <= 0.5 and ev.done and r.nfev == ev.nfev
+
+
+def test_at_the_upper_bound_steps_go_backwards() -> None:
+    seen: list[np.ndarray] = []
+
+    def fun(X: np.ndarray) -> np.ndarray:
+        seen.append(X.copy())
+        return -np.sum(X, axis=1)
+
+    prob = FunctionProblem(fun, np.zeros(3), np.ones(3))
+    ev = Evaluator(prob, 1000)
+    r = compiled_local_search(ev, np.ones(3), prob.lower, prob.upper, max_evals=100, fd="central")
+    allx = np.vstack(seen)
+    assert np.all(allx <= 1.0) and np.all(allx >= 0.0)
+    assert r.f == -3.0 and r.stopped == "converged"
+
+
+def test_bad_arguments() -> None:
+    prob, _ = _problem("sphere")
+    ev = Evaluator(prob, 100)
+    with pytest.raises(InvalidOptionError, match="finite-difference"):
+        compiled_local_search(ev, np.zeros(DIM), prob.lower, prob.upper, fd="backward")
+    with pytest.raises(InvalidOptionError, match="max_evals"):
+        compiled_local_search(ev, np.zeros(DIM), prob.lower, prob.upper, max_evals=0)
+    with pytest.raises(InvalidOptionError, match="backend"):
+        local_search(ev, np.zeros(DIM), prob.lower, prob.upper, backend="fortran")
+    with pytest.raises(InvalidOptionError, match="ls_backend"):
+        make_optimizer("BIRMIN", ls_backend="fortran")
+    with pytest.raises(InvalidOptionError, match="ls_backend"):
+        make_optimizer("EBOwithCMAR", ls_backend="fortran")
+
+
+def test_status_codes_exported() -> None:
+    assert ST_OUT != ST_CONVERGED
+
+
+# ---------------------------------------------------------------- UAV instances
+def _uav_starts(prob: Problem, n: int) -> np.ndarray:
+    lo, hi = np.asarray(prob.lower), np.asarray(prob.upper)
+    return lo + (hi - lo) * np.random.default_rng(11).random((n, prob.dim))
+
+
+@pytest.mark.parametrize("inst", [2, 20])
+def test_uav_not_worse_than_scipy_in_median(inst: int) -> None:
+    """From the same random starts, the compiled search's median result is no worse."""
+    prob = Problem(load_instance(inst), 5, parallel=False)
+    lo, hi = np.asarray(prob.lower), np.asarray(prob.upper)
+    fc, fs = [], []
+    for x0 in _uav_starts(prob, 9):
+        ev = Evaluator(prob, 100_000)
+        fc.append(compiled_local_search(ev, x0, lo, hi, max_evals=1000 * prob.dim, max_iter=400,
+                                        fd="central", step_tol=1e-20).f)
+        ev = Evaluator(prob, 100_000)
+        fs.append(capped_local_search(ev, x0, lo, hi, method="SLSQP", max_evals=1000 * prob.dim, max_iter=400,
+                                      fd="central", step_tol=1e-20).f)
+    assert np.median(fc) <= np.median(fs) * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["BIRMIN", "EBOwithCMAR"])
+def test_optimizers_not_worse_than_scipy_backend_in_median(name: str) -> None:
+    prob = Problem(load_instance(2), 5, parallel=False)
+    budget = 3 * 5 * 200
+    seeds = range(1, 6) if name == "EBOwithCMAR" else range(1, 2)  # BIRMIN is deterministic
+    fc = [make_optimizer(name).minimize(prob, budget, s).f for s in seeds]
+    fs = [make_optimizer(name, ls_backend="scipy").minimize(prob, budget, s).f for s in seeds]
+    assert np.median(fc) <= np.median(fs) * (1 + 1e-3)
+
+
+@pytest.mark.parametrize("name", ["BIRMIN", "EBOwithCMAR"])
+def test_optimizers_deterministic_and_exact_budget(name: str) -> None:
+    prob = Problem(load_instance(10), 5, parallel=False)
+    budget = 3 * 5 * 150
+    a = make_optimizer(name).minimize(prob, budget, 4)
+    b = make_optimizer(name).minimize(prob, budget, 4)
+    assert a.f == b.f and np.array_equal(a.x, b.x) and a.nfev == b.nfev <= budget
+    assert np.array_equal(a.history, b.history)

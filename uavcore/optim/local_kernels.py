@@ -1,0 +1,419 @@
+"""A compiled bounded local search: projected quasi-Newton (BFGS) in a box, in Numba.
+
+This is the default local search of BIRMIN and EBOwithCMAR (the stand-in for MATLAB's
+``fmincon`` on a box-constrained problem). It replaces the scipy path of
+:func:`uavcore.optim.local.capped_local_search` (kept as the test oracle), whose cost was
+almost all Python: scipy's solver loop and one evaluator call per point.
+
+Written once, as plain Python calling two module-level names, ``_objective(x, args)``
+(one point) and ``_objective_batch(X, args, out)`` (rows of ``X`` into ``out``), like
+:mod:`uavcore.optim.algorithms._nm_core`:
+
+* :func:`bounded_qn_jit` is that code compiled (and cached) with the UAV cost kernel
+  (:func:`uavcore.optim._scalar.uav_cost` and the serial batch kernel);
+* :func:`bounded_qn_py` runs the *same code object* as Python with both names rebound to
+  any callables (generic problems; they evaluate through the run's evaluator);
+* :func:`compile_bounded_qn` compiles the same code on other Numba objectives (tests).
+
+The method (one iteration):
+
+1. free set: the coordinates not held at a bound by the gradient (``x_i = lo_i`` with
+   ``g_i > 0`` or ``x_i = hi_i`` with ``g_i < 0`` are fixed);
+2. stop with ``"converged"`` when the projected gradient's max-norm is ``<= gtol``;
+3. direction ``d = τ p`` with ``B_FF p_F = -g_F`` (Cholesky of the free block of the dense
+   BFGS Hessian approximation ``B``, ``B = I`` at the start as in SLSQP; ``p = 0`` on the
+   fixed coordinates) and ``τ <= 1`` the longest step along ``p`` inside the box (a
+   blocking coordinate lands on its bound and is fixed at the next iteration if the
+   gradient keeps pushing it out: an active-set method, which adds bounds one at a time
+   instead of projecting a long step onto a corner); if ``B_FF`` is not positive definite
+   or ``d`` is not a descent direction, ``B`` is reset to a scaled identity and ``d`` is
+   the projected-gradient step;
+4. backtracking line search on the segment ``x + t d`` (inside the box) from ``t = 1``,
+   Armijo ``f(y) <= f + 1e-4 g·(y - x)``, safeguarded quadratic interpolation (factor in
+   [0.1, 0.5]), at most 40 trials; when every trial fails, or the step is ``<= xtol``, the
+   search stops (converged);
+5. new gradient at the accepted point; damped BFGS update of ``B`` (Powell's damping, as
+   in SLSQP);
+6. stop when ``|f_old - f_new| <= ftol`` (absolute, SLSQP's ``ftol``), ``||s|| <= xtol``,
+   or after ``max_iter`` iterations.
+
+The gradient is estimated by finite differences exactly as the scipy path documents:
+forward (step ``sqrt(eps)·max(|x_i|, 1)``, backwards where it would leave the box, ``D``
+new points) or central (step ``eps^(1/3)·max(|x_i|, 1)``, one-sided where a central pair
+would leave the box, up to ``2·D`` new points), the perturbed points evaluated as ONE batch;
+non-finite costs enter the algorithm as ``1e300`` (the recorded value stays the true one).
+The value at the current point is reused, never re-evaluated.
+
+Evaluations: never more than ``cap`` (the hard limit: the per-search cap ``max_evals``
+and the run's remaining budget); a gradient batch that does not fit is not started. Every
+evaluated point (clipped into the box) and its cost are written to ``Xrec`` / ``frec``
+when ``record``, in evaluation order, for the evaluator to account for afterwards. A value
+``<= target`` ends the search at once.
+
+Status codes returned: 0 converged (tolerance, line search, ``max_iter``), 1 out of
+evaluations (``cap``), 2 target reached.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+from collections.abc import Callable
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from uavcore.model._kernels import cost_batch_serial
+from uavcore.optim._scalar import uav_cost as _objective
+
+__all__ = ["ST_CONVERGED", "ST_OUT", "ST_TARGET", "bounded_qn_jit", "bounded_qn_py", "compile_bounded_qn",
+           "uav_cost_batch"]
+
+ST_CONVERGED = 0
+ST_OUT = 1
+ST_TARGET = 2
+
+_BIG = 1e300
+_SQRT_EPS = math.sqrt(2.220446049250313e-16)
+_CBRT_EPS = 2.220446049250313e-16 ** (1.0 / 3.0)
+
+
+@nb.njit(cache=True)
+def uav_cost_batch(X, args, out):  # noqa: ANN001, ANN201 - Numba kernel
+    """UAV cost of every row of ``X`` into ``out`` (one thread); ``args = Problem.kernel_args``."""
+    H, start, goal, threats, heights, p = args
+    cost_batch_serial(X, H, start, goal, threats, heights, p, out, np.empty((0, 4)))
+
+
+_objective_batch = uav_cost_batch
+
+
+@nb.njit(cache=True)
+def _fin(v):  # noqa: ANN001, ANN202
+    """The value the algorithm works with: non-finite costs become ``1e300``."""
+    return v if math.isfinite(v) else _BIG
+
+
+@nb.njit(cache=True)
+def _chol_solve(B, free, g, d):  # noqa: ANN001, ANN202
+    """Solve ``B_FF d_F = -g_F`` by Cholesky; ``d`` is 0 elsewhere. False if not positive definite."""
+    m = free.shape[0]
+    L = np.zeros((m, m))
+    for j in range(m):
+        s = B[free[j], free[j]]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 0.0) or not math.isfinite(s):
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, m):
+            t = B[free[i], free[j]]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    z = np.empty(m)
+    for i in range(m):
+        t = -g[free[i]]
+        for k in range(i):
+            t -= L[i, k] * z[k]
+        z[i] = t / L[i, i]
+    for i in range(m - 1, -1, -1):
+        t = z[i]
+        for k in range(i + 1, m):
+            t -= L[k, i] * z[k]
+        z[i] = t / L[i, i]
+    d[:] = 0.0
+    for i in range(m):
+        d[free[i]] = z[i]
+    return True
+
+
+def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, relative_tol, cap, target,  # noqa: ANN001, ANN201, PLR0912, PLR0913, PLR0915
+                Xrec, frec, record):
+    """Projected BFGS on ``_objective(clip(x, lo, hi), args)`` (see the module docstring).
+
+    Args:
+        central: central (True) or forward (False) differences.
+        max_iter: iteration cap; ftol: absolute function-change tolerance;
+        gtol_rel: optimality tolerance (times ``max(1, ||g(x0)||_inf)`` when ``relative_tol``);
+        step_tol: step tolerance (times ``1 + ||x0||`` when ``relative_tol``);
+        cap: most evaluations; target: stop at a value ``<= target``.
+
+    Returns:
+        ``(n_evals, n_iter, status, best_x, best_f)``.
+    """
+    n = x0.shape[0]
+    x = np.minimum(np.maximum(x0, lo), hi)
+    cnt = 0
+    best_f = math.inf
+    best_x = x.copy()
+    status = ST_CONVERGED
+    hit = False
+    if cap < 1:
+        return 0, 0, ST_OUT, best_x, best_f
+    # ---------------------------------------------------------------- start point
+    fx = _objective(x, args)
+    if math.isnan(fx):
+        fx = math.inf
+    if record:
+        Xrec[0] = x
+        frec[0] = fx
+    cnt = 1
+    best_f = fx
+    if fx <= target:
+        return cnt, 0, ST_TARGET, best_x, best_f
+    f = _fin(fx)
+    step_h = _CBRT_EPS if central else _SQRT_EPS
+    Xg = np.empty((2 * n, n))
+    fg = np.empty(2 * n)
+    hstep = np.empty(n)
+    pair = np.empty(n, dtype=np.int64)
+    g = np.empty(n)
+    g_new = np.empty(n)
+    B = np.eye(n)
+    x_new = np.empty(n)
+    d = np.empty(n)
+    s = np.empty(n)
+    yv = np.empty(n)
+    Bs = np.empty(n)
+    gtol = gtol_rel
+    xtol = step_tol
+    if relative_tol:
+        nx = 0.0
+        for i in range(n):
+            nx += x[i] * x[i]
+        xtol = step_tol * (1.0 + math.sqrt(nx))
+    it = 0
+    first = True
+    xg = x  # the point whose gradient is wanted
+    f_at = f
+    while True:
+        # ---- gradient at xg (value f_at known): one batch of n or up to 2n rows
+        npair = 0
+        for i in range(n):
+            h = step_h * max(abs(xg[i]), 1.0)
+            if xg[i] + h <= hi[i]:
+                hstep[i] = h
+                if central and xg[i] - h >= lo[i]:
+                    pair[npair] = i
+                    npair += 1
+            else:
+                hstep[i] = -h
+        npts = n + npair
+        if cnt + npts > cap:
+            status = ST_OUT
+            break
+        for r in range(npts):
+            for k in range(n):
+                Xg[r, k] = xg[k]
+        for i in range(n):
+            Xg[i, i] += hstep[i]
+        for j in range(npair):
+            i = pair[j]
+            Xg[n + j, i] -= hstep[i]
+        _objective_batch(Xg[:npts], args, fg[:npts])
+        hit = False
+        for r in range(npts):
+            v = fg[r]
+            if math.isnan(v):
+                v = math.inf
+                fg[r] = v
+            if record:
+                Xrec[cnt] = Xg[r]
+                frec[cnt] = v
+            cnt += 1
+            if v < best_f:
+                best_f = v
+                best_x = Xg[r].copy()
+            if v <= target:
+                hit = True
+                break
+        if hit:
+            status = ST_TARGET
+            break
+        gg = g if first else g_new
+        for i in range(n):
+            gg[i] = (_fin(fg[i]) - f_at) / hstep[i]
+        for j in range(npair):
+            i = pair[j]
+            gg[i] = (_fin(fg[i]) - _fin(fg[n + j])) / (2.0 * hstep[i])
+        if first:
+            if relative_tol:
+                gmax = 0.0
+                for i in range(n):
+                    gmax = max(gmax, abs(g[i]))
+                gtol = gtol_rel * max(1.0, gmax)
+        else:
+            # ---- damped BFGS update with s = x_new - x, y = g_new - g; then move to x_new
+            sy = 0.0
+            yy = 0.0
+            for i in range(n):
+                yv[i] = g_new[i] - g[i]
+                sy += s[i] * yv[i]
+                yy += yv[i] * yv[i]
+            sBs = 0.0
+            for i in range(n):
+                t = 0.0
+                for k in range(n):
+                    t += B[i, k] * s[k]
+                Bs[i] = t
+                sBs += s[i] * t
+            if sBs > 0.0 and math.isfinite(sBs) and math.isfinite(sy):
+                theta = 1.0
+                if sy < 0.2 * sBs:
+                    theta = 0.8 * sBs / (sBs - sy)
+                sr = 0.0
+                for i in range(n):
+                    yv[i] = theta * yv[i] + (1.0 - theta) * Bs[i]
+                    sr += s[i] * yv[i]
+                if sr > 0.0 and math.isfinite(sr):
+                    for i in range(n):
+                        for k in range(n):
+                            B[i, k] += yv[i] * yv[k] / sr - Bs[i] * Bs[k] / sBs
+            for i in range(n):
+                x[i] = x_new[i]
+                g[i] = g_new[i]
+            f_old = f
+            f = f_at
+            it += 1
+            if abs(f_old - f) <= ftol or it >= max_iter:
+                break
+            ns = 0.0
+            for i in range(n):
+                ns += s[i] * s[i]
+            if math.sqrt(ns) <= xtol:
+                break
+        # ---- projected gradient, free set
+        pg = 0.0
+        m = 0
+        free = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            if (x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0):
+                continue
+            free[m] = i
+            m += 1
+            pg = max(pg, abs(g[i]))
+        if pg <= gtol:
+            break
+        # ---- direction: the quasi-Newton step on the free set, projected into the box
+        ok = _chol_solve(B, free[:m], g, d)
+        gd = 0.0
+        if ok:
+            # the longest step along p that stays in the box (at most the full step)
+            tmax = 1.0
+            for i in range(n):
+                if d[i] > 0.0 and x[i] + tmax * d[i] > hi[i]:
+                    tmax = (hi[i] - x[i]) / d[i]
+                elif d[i] < 0.0 and x[i] + tmax * d[i] < lo[i]:
+                    tmax = (lo[i] - x[i]) / d[i]
+            for i in range(n):
+                d[i] = tmax * d[i]
+            for i in range(n):
+                gd += g[i] * d[i]
+        if not ok or not (gd < 0.0) or not math.isfinite(gd):
+            # reset B to a scaled identity: the projected-gradient step
+            sc = 0.0
+            for i in range(n):
+                sc = max(sc, B[i, i])
+            if not (sc > 0.0) or not math.isfinite(sc):
+                sc = 1.0
+            for i in range(n):
+                for k in range(n):
+                    B[i, k] = sc if i == k else 0.0
+            d[:] = 0.0
+            gd = 0.0
+            for j in range(m):
+                i = free[j]
+                d[i] = min(max(x[i] - g[i] / sc, lo[i]), hi[i]) - x[i]
+                gd += g[i] * d[i]
+            if not (gd < 0.0):
+                break
+        # ---- backtracking line search on the segment x + t d (inside the box) from t = 1
+        t = 1.0
+        accepted = False
+        out = False
+        f_try = math.inf
+        for _ in range(40):
+            gs = 0.0
+            ns = 0.0
+            for i in range(n):
+                v = min(max(x[i] + t * d[i], lo[i]), hi[i])  # (the clip only guards rounding)
+                x_new[i] = v
+                s[i] = v - x[i]
+                gs += g[i] * s[i]
+                ns += s[i] * s[i]
+            if math.sqrt(ns) <= xtol:
+                break
+            if cnt >= cap:
+                out = True
+                break
+            fv = _objective(x_new, args)
+            if math.isnan(fv):
+                fv = math.inf
+            if record:
+                Xrec[cnt] = x_new
+                frec[cnt] = fv
+            cnt += 1
+            if fv < best_f:
+                best_f = fv
+                best_x = x_new.copy()
+            if fv <= target:
+                hit = True
+                break
+            f_try = _fin(fv)
+            if f_try <= f + 1e-4 * gs:
+                accepted = True
+                break
+            # safeguarded quadratic interpolation of phi(t) = f(P(x + t d))
+            den = 2.0 * (f_try - f - gs)
+            r = 0.5
+            if den > 0.0 and gs < 0.0:
+                r = min(0.5, max(0.1, -gs / den))
+            t *= r
+        if hit:
+            status = ST_TARGET
+            break
+        if out:
+            status = ST_OUT
+            break
+        if not accepted:
+            break
+        first = False
+        xg = x_new
+        f_at = f_try
+    return cnt, it, status, best_x.copy(), best_f
+
+
+bounded_qn_jit = nb.njit(cache=True)(_bounded_qn)
+"""The bounded quasi-Newton search compiled on the UAV cost kernel (``args = Problem.kernel_args``)."""
+
+
+def _rebound(objective: Callable[..., float], objective_batch: Callable[..., None],
+             helpers_py: bool) -> types.FunctionType:
+    g = dict(_bounded_qn.__globals__)
+    g["_objective"] = objective
+    g["_objective_batch"] = objective_batch
+    if helpers_py:
+        g["_fin"] = _fin.py_func
+        g["_chol_solve"] = _chol_solve.py_func
+    return types.FunctionType(_bounded_qn.__code__, g, "bounded_qn_rebound")
+
+
+def bounded_qn_py(objective: Callable[..., float], objective_batch: Callable[..., None], args: Any, x0: np.ndarray,
+                  lo: np.ndarray, hi: np.ndarray, central: bool, max_iter: int, ftol: float, gtol: float,
+                  step_tol: float, relative_tol: bool, cap: int, target: float, Xrec: np.ndarray,
+                  frec: np.ndarray, record: bool) -> tuple[int, int, int, np.ndarray, float]:
+    """The same search run as Python with ``objective(x, args)`` and ``objective_batch(X, args, out)``.
+
+    Arguments and result as in the compiled version (see ``_bounded_qn``).
+    """
+    run = _rebound(objective, objective_batch, True)
+    return run(args, x0, lo, hi, central, max_iter, ftol, gtol, step_tol, relative_tol, cap, target,
+               Xrec, frec, record)
+
+
+def compile_bounded_qn(objective: Any, objective_batch: Any) -> Any:
+    """The same search compiled with other Numba objectives (``@njit`` functions ``f(x, args)``
+    and ``f_batch(X, args, out)``); used by the tests on smooth test functions. Not cached."""
+    return nb.njit(cache=False)(_rebound(objective, objective_batch, False))
