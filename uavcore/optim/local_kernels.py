@@ -75,6 +75,7 @@ ST_OUT = 1
 ST_TARGET = 2
 
 _BIG = 1e300
+_C1 = 1e-4  # Armijo constant (SLSQP uses 0.1, which stopped far too early here)
 _SQRT_EPS = math.sqrt(2.220446049250313e-16)
 _CBRT_EPS = 2.220446049250313e-16 ** (1.0 / 3.0)
 
@@ -362,7 +363,7 @@ def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, r
                 hit = True
                 break
             f_try = _fin(fv)
-            if f_try <= f + 1e-4 * gs:
+            if f_try <= f + _C1 * gs:
                 accepted = True
                 break
             # safeguarded quadratic interpolation of phi(t) = f(P(x + t d))
