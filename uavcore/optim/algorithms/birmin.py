@@ -47,7 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._direct import bisect, group_argmin, grow, hull_mask
+from uavcore.optim.algorithms._birmin_select import find_po
+from uavcore.optim.algorithms._direct import bisect, grow, hull_mask
 from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
 from uavcore.optim.registry import register
@@ -197,9 +198,8 @@ class BIRMIN(Optimizer):
             it += 1
             while len(diam) < n_groups:
                 diam.append(diameter(len(diam)))
-            idx, val = group_argmin(FM, G, n, n_groups, False)
-            sel = self._select(idx, val, np.asarray(diam[:n_groups]), f_gen, not_impr, d)
-            rows = np.asarray(sel, dtype=np.int64)
+            # Find_po compiled (the same result as ``self._select`` on ``group_argmin``)
+            rows = find_po(FM, G, n, n_groups, np.asarray(diam[:n_groups]), f_gen, not_impr, d, float(self.ep))
             rows = rows[G[rows] < self.max_level]
             if rows.size == 0:
                 ev.converged()
