@@ -240,3 +240,58 @@ def test_optimizers_deterministic_and_exact_budget(name: str) -> None:
     b = make_optimizer(name).minimize(prob, budget, 4)
     assert a.f == b.f and np.array_equal(a.x, b.x) and a.nfev == b.nfev <= budget
     assert np.array_equal(a.history, b.history)
+
+
+# ---------------------------------------------------------------- BIRMIN's compiled Find_po
+def _select_reference(FM: np.ndarray, G: np.ndarray, n: int, n_groups: int, diam: np.ndarray, f_gen: float,
+                      not_impr: int, d: int) -> np.ndarray:
+    from uavcore.optim.algorithms._direct import group_argmin
+
+    idx, val = group_argmin(FM, G, n, n_groups, False)
+    return np.asarray(make_optimizer("BIRMIN")._select(idx, val, diam, f_gen, not_impr, d), dtype=np.int64)
+
+
+def _diam(n_groups: int, d: int) -> np.ndarray:
+    out = []
+    for t in range(n_groups):
+        k, m = divmod(t, d)
+        out.append(round((2.0 / 3.0) * math.sqrt((d - m) * 4.0 ** -k + m * 4.0 ** -(k + 1)), 12))
+    return np.asarray(out)
+
+
+def test_find_po_equals_numpy_select_on_random_partitions() -> None:
+    from uavcore.optim.algorithms._birmin_select import find_po
+
+    rng = np.random.default_rng(0)
+    d = 4
+    for trial in range(400):
+        n = int(rng.integers(1, 300))
+        n_groups = int(rng.integers(1, 40))
+        G = rng.integers(0, n_groups, n).astype(np.int64)
+        FM = np.round(rng.gamma(2.0, 50.0, n), int(rng.integers(0, 3)))  # ties and duplicates
+        if trial % 7 == 0:
+            FM[rng.random(n) < 0.3] = np.inf
+        if trial % 29 == 0:
+            FM[:] = np.inf
+        finite = FM[np.isfinite(FM)]
+        f_gen = float(finite.min()) if finite.size else math.inf
+        not_impr = int(rng.integers(0, 60))
+        diam = _diam(n_groups, d)
+        ref = _select_reference(FM, G, n, n_groups, diam, f_gen, not_impr, d)
+        got = find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, 1e-4)
+        assert np.array_equal(ref, got), trial
+
+
+def test_find_po_equals_numpy_select_on_a_real_partition() -> None:
+    from uavcore.optim.algorithms._birmin_select import find_po
+
+    prob = Problem(load_instance(5), 3, parallel=False)
+    _, part = make_optimizer("BIRMIN", local_search=False).partition(prob, Evaluator(prob, 4000))
+    FM = np.minimum(part["F1"], part["F2"])
+    G = part["G"]
+    n_groups = int(G.max()) + 1
+    diam = _diam(n_groups, prob.dim)
+    for not_impr in (0, 1, 5, 46, 47, 50):
+        ref = _select_reference(FM, G, FM.size, n_groups, diam, float(FM.min()), not_impr, prob.dim)
+        got = find_po(FM, G, FM.size, n_groups, diam, float(FM.min()), not_impr, prob.dim, 1e-4)
+        assert np.array_equal(ref, got) and got.size >= 1
