@@ -132,7 +132,7 @@ def _chol_solve(B, free, g, d):  # noqa: ANN001, ANN202
 
 def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, relative_tol, cap, target,  # noqa: ANN001, ANN201, PLR0912, PLR0913, PLR0915
                 Xrec, frec, record):
-    """Projected BFGS on ``_objective(clip(x, lo, hi), args)`` (see the module docstring).
+    """Bounded active-set BFGS on ``_objective(clip(x, lo, hi), args)`` (see the module docstring).
 
     Args:
         central: central (True) or forward (False) differences.
