@@ -295,3 +295,15 @@ def test_find_po_equals_numpy_select_on_a_real_partition() -> None:
         ref = _select_reference(FM, G, FM.size, n_groups, diam, float(FM.min()), not_impr, prob.dim)
         got = find_po(FM, G, FM.size, n_groups, diam, float(FM.min()), not_impr, prob.dim, 1e-4)
         assert np.array_equal(ref, got) and got.size >= 1
+
+
+def test_overhead_bench_times_the_scipy_path_beside() -> None:
+    from uavcore.bench.overhead import TARGET_ALL, TARGET_BATCHABLE, bench_overhead, format_overhead
+
+    rows = bench_overhead(["BIRMIN", "DE"], instance=2, waypoints=2, budget_base=40, pop_size=10, parallel=False)
+    by = {r["name"]: r for r in rows}
+    assert "scipy_ratio" in by["BIRMIN"] and "scipy_ratio" not in by["DE"]
+    assert by["BIRMIN"]["nfev"] == by["BIRMIN"]["scipy_nfev"] == 3 * 2 * 40
+    assert by["BIRMIN"]["options"]["ls_backend"] == "compiled"
+    text = format_overhead(rows)
+    assert "BIRMIN [scipy LS]" in text and f"<= {TARGET_BATCHABLE}" in text and f"<= {TARGET_ALL}" in text
