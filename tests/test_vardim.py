@@ -112,7 +112,7 @@ def test_optimizers_command_lists_the_registry(capsys):
 
 @pytest.mark.parametrize("seed_stages", [True, False])
 def test_vd_warm_starts_refinement_stages_from_the_previous_best(inst, monkeypatch, seed_stages):
-    from uavcore.optim.base import Optimizer
+    from uavcore.optim.optimizer import Optimizer
 
     calls = []
     real = Optimizer.minimize

@@ -1,16 +1,10 @@
 """Optimizers: framework, registry and the algorithms."""
 
-from uavcore.optim.base import (
-    STOP_MESSAGES,
-    BoxProblem,
-    BudgetExhausted,
-    Evaluator,
-    OptimizeResult,
-    Optimizer,
-    StopReason,
-)
-from uavcore.optim.problems import FunctionProblem
+from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.optimizer import Optimizer
+from uavcore.optim.problems import BoxProblem, FunctionProblem
 from uavcore.optim.registry import OPTIMIZERS, OptimizerInfo, make_optimizer, minimize, register
+from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
 
 __all__ = [
     "BoxProblem", "BudgetExhausted", "Evaluator", "FunctionProblem", "OPTIMIZERS", "OptimizeResult",

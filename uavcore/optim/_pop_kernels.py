@@ -1,7 +1,7 @@
 """Numba kernels of the population-based optimizers' per-generation steps.
 
 The orchestration (selection, memories, archives, LPSR, evaluation through the
-:class:`~uavcore.optim.base.Evaluator`) stays in Python; these kernels fuse the parts that
+:class:`~uavcore.optim.evaluator.Evaluator`) stays in Python; these kernels fuse the parts that
 touch every coordinate of every individual (index draws, mutation, midpoint repair,
 crossover, PSO moves), so that the Python overhead per generation does not depend on the
 population size. Random numbers come from the run's :class:`numpy.random.Generator`

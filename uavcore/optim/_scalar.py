@@ -6,9 +6,9 @@ Per-point algorithms are written once, as plain Python functions taking an objec
 * for a :class:`uavcore.Problem` the function is compiled with Numba and ``fun`` is
   :func:`uav_cost`, which calls the model's Numba kernel
   :func:`uavcore.model._kernels.cost_one` directly (no Python per evaluation); the
-  evaluated points are recorded and handed to the :class:`~uavcore.optim.base.Evaluator`
+  evaluated points are recorded and handed to the :class:`~uavcore.optim.evaluator.Evaluator`
   afterwards with ``tell_external``;
-* for any other :class:`~uavcore.optim.base.BoxProblem` (test functions) the same
+* for any other :class:`~uavcore.optim.problems.BoxProblem` (test functions) the same
   function runs as ordinary Python and ``fun`` evaluates through the evaluator.
 """
 
@@ -21,7 +21,8 @@ import numba as nb
 import numpy as np
 
 from uavcore.model._kernels import cost_one
-from uavcore.optim.base import BoxProblem, Evaluator
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.problems import BoxProblem
 
 __all__ = ["uav_cost", "scalar_objective", "ScalarObjective"]
 

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.linalg
 
 from uavcore.errors import InvalidOptionError
-from uavcore.optim.base import Evaluator
+from uavcore.optim.evaluator import Evaluator
 
 __all__ = [
     "midpoint_repair",

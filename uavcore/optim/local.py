@@ -6,8 +6,8 @@ scipy's ``trust-constr`` and ``SLSQP`` have no evaluation cap and report ``nfev`
 the finite-difference calls when a numerical gradient is used, so :func:`capped_local_search`
 wraps the objective itself:
 
-* every call goes through :meth:`uavcore.optim.base.Evaluator.scalar`, i.e. it is counted
-  in the run's ``nfev`` and raises :class:`~uavcore.optim.base.BudgetExhausted` once the
+* every call goes through :meth:`uavcore.optim.evaluator.Evaluator.scalar`, i.e. it is counted
+  in the run's ``nfev`` and raises :class:`~uavcore.optim.evaluator.BudgetExhausted` once the
   run's budget (or another stop criterion) is spent;
 * a per-search cap ``max_evals`` (``fmincon``'s ``MaxFunctionEvaluations``) is enforced by
   the wrapper, which stops scipy by raising a private exception;
@@ -38,7 +38,7 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from uavcore.errors import InvalidOptionError
-from uavcore.optim.base import BudgetExhausted, Evaluator
+from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 
 __all__ = ["FD_TYPES", "LOCAL_METHODS", "LocalResult", "capped_local_search"]
 

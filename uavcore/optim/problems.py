@@ -1,12 +1,27 @@
-"""Generic box-constrained test problems (sphere, ellipsoid, ...) for optimizer tests."""
+"""What an optimizer sees of a problem (:class:`BoxProblem`) and generic box problems
+(sphere, ellipsoid, ...) for optimizer tests."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["FunctionProblem", "sphere", "rotated_ellipsoid"]
+__all__ = ["BoxProblem", "FunctionProblem", "sphere", "rotated_ellipsoid"]
+
+
+@runtime_checkable
+class BoxProblem(Protocol):
+    """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    dim: int
+
+    def evaluate(self, X: np.ndarray) -> np.ndarray:
+        """Objective values of the rows of X."""
+        ...
 
 
 class FunctionProblem:

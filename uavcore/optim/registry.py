@@ -15,7 +15,10 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from uavcore.errors import InvalidOptionError, UnknownOptimizerError
-from uavcore.optim.base import BoxProblem, OptimizeResult, Optimizer, ProgressCallback
+from uavcore.optim.evaluator import ProgressCallback
+from uavcore.optim.optimizer import Optimizer
+from uavcore.optim.problems import BoxProblem
+from uavcore.optim.result import OptimizeResult
 from uavcore.rng import SeedLike
 
 __all__ = ["OptimizerInfo", "Registry", "OPTIMIZERS", "register", "make_optimizer", "minimize", "study_optimizers"]
@@ -152,7 +155,7 @@ def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, se
     """Run a registered optimizer on ``problem``.
 
     ``x0`` warm-starts the run from one point or ``(k, dim)`` points inside the box (see
-    :meth:`uavcore.optim.base.Optimizer.minimize`); the other keywords are the optimizer's
+    :meth:`uavcore.optim.optimizer.Optimizer.minimize`); the other keywords are the optimizer's
     options.
 
     Example:

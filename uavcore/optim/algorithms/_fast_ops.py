@@ -4,7 +4,7 @@ The cost kernel takes about a microsecond per evaluation, so a generation of a f
 rows leaves only some tens of microseconds for the algorithm (SPEC §7). These kernels fuse
 what the algorithms do to every row of a generation into one call before and one call after
 the evaluation; the Python loops of the algorithm modules keep the orchestration
-(evaluation through the :class:`~uavcore.optim.base.Evaluator`, schedules, archives,
+(evaluation through the :class:`~uavcore.optim.evaluator.Evaluator`, schedules, archives,
 CMA-ES updates).
 
 The operators are those of the reference codes, written once in :mod:`._gsk` and

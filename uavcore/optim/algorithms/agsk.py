@@ -25,8 +25,10 @@ import numpy as np
 from uavcore.optim._pop_kernels import generator_handle
 from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials_h
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import initial_population, lpsr_agsk
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["AGSK"]

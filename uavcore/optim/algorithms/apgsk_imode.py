@@ -33,12 +33,14 @@ from typing import ClassVar
 
 import numpy as np
 
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_select, imode_trials, op_probs
 from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import SuccessMemory, initial_population, lpsr_linear, uniform_population
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["APGSKIMODE", "BUGS"]

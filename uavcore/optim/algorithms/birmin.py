@@ -45,8 +45,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._direct import bisect, group_argmin, grow, hull_mask
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, capped_local_search
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["BIRMIN", "LS_PRESETS", "hull_points"]

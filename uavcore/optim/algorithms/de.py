@@ -7,9 +7,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim._pop_kernels import de_rand1_bin
 from uavcore.optim.common import initial_population
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 

@@ -38,27 +38,29 @@ from typing import ClassVar
 
 import numpy as np
 
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import (
-    purecmaes_update,
     cma_sample_midpoint,
-    ea_jso_select,
     ea_cobide_select,
     ea_cobide_trials,
     ea_ide_trials,
+    ea_jso_select,
     ea_jso_trials,
     eig_basis,
+    purecmaes_update,
     replace_worst,
     select_leq,
 )
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import (
     CMAState,
     SuccessMemory,
     initial_population,
     lpsr_linear,
 )
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["EA4eig", "BUGS", "mirror", "zrcad_kudela"]

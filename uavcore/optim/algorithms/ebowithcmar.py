@@ -39,12 +39,14 @@ from typing import ClassVar
 
 import numpy as np
 
+from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_select, ebo_trials, op_probs
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim.common import initial_population, lpsr_linear
+from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import capped_local_search
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["EBOwithCMAR", "BUGS", "cycle_params"]

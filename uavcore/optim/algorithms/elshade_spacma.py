@@ -8,9 +8,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim._pop_kernels import eade_generation_h, generator_handle, spacma_generation_h, spacma_trials_h
 from uavcore.optim.common import CMAState, initial_population, lpsr_linear
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 _CMA_INIT = ("population", "unit_cube")

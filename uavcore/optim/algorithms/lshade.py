@@ -7,9 +7,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim._pop_kernels import generator_handle, lshade_generation_h, lshade_trials_h
 from uavcore.optim.common import initial_population, lpsr_linear
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 _PRESETS = {

@@ -11,7 +11,9 @@ import numpy as np
 
 from uavcore.optim._scalar import scalar_objective
 from uavcore.optim.algorithms._nm_core import fminsearch, fminsearch_jit
-from uavcore.optim.base import BoxProblem, BudgetExhausted, Evaluator, Optimizer, check_option
+from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 

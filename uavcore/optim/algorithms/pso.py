@@ -8,9 +8,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
 from uavcore.optim._pop_kernels import generator_handle, pso_step_h
 from uavcore.optim.common import initial_population
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 

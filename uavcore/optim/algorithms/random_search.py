@@ -6,7 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 

@@ -35,7 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.model.problem import Problem
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
 
 __all__ = ["VariableDimension", "stage_waypoints", "split_counts", "embed_steps"]
