@@ -342,9 +342,8 @@ def test_environment_from_instance_and_new_heightmap() -> None:
 
 
 def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> None:
-    from uavcore.errors import InvalidInstanceError
-
     from uav_planner.planner import load_environment
+    from uavcore.errors import InvalidInstanceError
 
     inst = uavcore.Instance.from_heightmap(np.ones((20, 30)), [[10, 10, 5]], [2, 2, 150], [28, 18, 150], id="mine")
     env = load_environment(str(inst.save(tmp_path / "mine.npz")))

@@ -3,9 +3,13 @@
 import math
 
 import numpy as np
+import optim_oracles as C
 import pytest
 
-from uavcore.optim import common as C
+from uavcore.optim.algorithms.pso import pso_move
+from uavcore.optim.ops.mutation import current_to_pbest_bin, de_rand1_bin
+from uavcore.optim.ops.parameters import shade_parameters
+from uavcore.optim.ops.schedules import lpsr_agsk, lpsr_linear
 
 
 def test_midpoint_repair_uses_parent_and_bound():
@@ -68,13 +72,13 @@ def test_archive_dedup_truncation_resize():
 
 
 def test_lpsr_schedules():
-    assert C.lpsr_linear(0, 1000, 180, 4) == 180
-    assert C.lpsr_linear(1000, 1000, 180, 4) == 4
-    assert C.lpsr_linear(500, 1000, 180, 4) == 92
-    assert C.lpsr_agsk(0, 1000, 100, 12) == 100
-    assert C.lpsr_agsk(1000, 1000, 100, 12) == 12
+    assert lpsr_linear(0, 1000, 180, 4) == 180
+    assert lpsr_linear(1000, 1000, 180, 4) == 4
+    assert lpsr_linear(500, 1000, 180, 4) == 92
+    assert lpsr_agsk(0, 1000, 100, 12) == 100
+    assert lpsr_agsk(1000, 1000, 100, 12) == 12
     t = 0.3
-    assert C.lpsr_agsk(300, 1000, 100, 12) == round((12 - 100) * t ** (1 - t) + 100)
+    assert lpsr_agsk(300, 1000, 100, 12) == round((12 - 100) * t ** (1 - t) + 100)
 
 
 def test_weighted_lehmer_mean():
@@ -130,32 +134,30 @@ def test_cma_state_constants_and_convergence_on_sphere():
 
 
 def test_pop_kernels_repair_crossover_and_bounds():
-    from uavcore.optim import _pop_kernels as PK
 
     rng = np.random.default_rng(6)
     lo, hi = np.array([0.0, -1.0, 10.0]), np.array([1.0, 1.0, 20.0])
     X = lo + rng.random((40, 3)) * (hi - lo)
-    U = PK.de_rand1_bin(rng, X, 2.0, 1.0, lo, hi)  # large F: many repairs
+    U = de_rand1_bin(rng, X, 2.0, 1.0, lo, hi)  # large F: many repairs
     assert np.all(U >= lo) and np.all(U <= hi)
     # CR = 0: exactly one coordinate (jrand) changes per row
-    U0 = PK.de_rand1_bin(rng, X, 0.5, 0.0, lo, hi)
+    U0 = de_rand1_bin(rng, X, 0.5, 0.0, lo, hi)
     assert np.all((U0 != X).sum(axis=1) <= 1)
     # given mutants are repaired against the parent: far below -> (parent + lo) / 2
     V = np.full_like(X, -1e9)
-    Ug = PK.current_to_pbest_bin(rng, X, X, np.argsort(X[:, 0]), 4, np.full(40, 0.5), np.ones(40), lo, hi,
+    Ug = current_to_pbest_bin(rng, X, X, np.argsort(X[:, 0]), 4, np.full(40, 0.5), np.ones(40), lo, hi,
                                  V, np.ones(40, dtype=np.bool_))
     np.testing.assert_allclose(Ug, (X + lo) / 2)
-    slots, F, CR = PK.shade_parameters(rng, np.full(5, 0.5), np.array([0.5, -1.0, 0.5, 0.5, 0.5]), 2000, 0.0, 0.0)
+    slots, F, CR = shade_parameters(rng, np.full(5, 0.5), np.array([0.5, -1.0, 0.5, 0.5, 0.5]), 2000, 0.0, 0.0)
     assert np.all(F > 0) and np.all(F <= 1) and np.all((CR >= 0) & (CR <= 1))
     assert np.all(CR[slots == 1] == 0) and set(np.unique(slots)) == set(range(5))
 
 
 def test_pso_move_resets_inside_band():
-    from uavcore.optim import _pop_kernels as PK
 
     rng = np.random.default_rng(7)
     lo, hi = np.zeros(4), np.full(4, 10.0)
     pos = np.full((50, 4), 9.9)
     vel = np.full((50, 4), 5.0)
-    PK.pso_move(rng, pos, vel, pos.copy(), np.full(4, 9.9), 1.0, 0.0, 0.0, np.full(4, 5.0), lo, hi, 0.25)
+    pso_move(rng, pos, vel, pos.copy(), np.full(4, 9.9), 1.0, 0.0, 0.0, np.full(4, 5.0), lo, hi, 0.25)
     assert np.all(pos <= 10.0) and np.all(pos >= 10.0 - 2.5)  # reset into ub - 0.25 range U

@@ -7,15 +7,19 @@ import math
 
 import numpy as np
 import pytest
+from optim_oracles import mirror, update_kw, update_op_probs, zrcad_kudela
 
-from uavcore.optim._pop_kernels import generator_handle
-from uavcore.optim.algorithms import _fast_ops as fo
-from uavcore.optim.algorithms._de_ops import update_op_probs
-from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, update_kw
-from uavcore.optim.algorithms.ea4eig import mirror, zrcad_kudela
+from uavcore.optim.algorithms._ebo_kernels import ebo_select, ebo_trials
+from uavcore.optim.algorithms.apgsk_imode import imode_select, imode_trials
+from uavcore.optim.algorithms.ea4eig import ea_jso_select, eig_basis
+from uavcore.optim.ops.bounds import zrcad
+from uavcore.optim.ops.gsk import KF_POOL, KR_POOL, gsk_select, gsk_trials
+from uavcore.optim.ops.parameters import op_probs
+from uavcore.optim.ops.rng import generator_handle
+from uavcore.optim.ops.selection import replace_worst, select_leq
 
 
-def _junior_expected(X, f, W, kf, lo, hi):  # noqa: ANN001, ANN202
+def _junior_expected(X, f, W, kf, lo, hi):
     """Junior trials when every coordinate is junior and taken (reference formulas)."""
     n, d = X.shape
     order = np.argsort(f, kind="stable")
@@ -44,7 +48,7 @@ def test_gsk_trials_junior_phase_matches_the_reference_formulas() -> None:
     W[:, 0] = 0.0  # pair 0 for everybody (KW roulette)
     W[:, 5:] = 0.0  # every coordinate junior and taken
     kw = np.array([0.85, 0.05, 0.05, 0.05])
-    U, pair = fo.gsk_trials(W, X, f, np.empty(0), 0.0, float(d), kw, KF_POOL, KR_POOL, 3.0, lo, hi, 0.05, 0.05)
+    U, pair = gsk_trials(W, X, f, np.empty(0), 0.0, float(d), kw, KF_POOL, KR_POOL, 3.0, lo, hi, 0.05, 0.05)
     assert np.all(pair == 0)
     assert np.allclose(U, _junior_expected(X, f, W, 3.0, lo, hi))
     assert np.all((U >= lo) & (U <= hi))
@@ -57,7 +61,7 @@ def test_gsk_trials_coordinate_shares_and_pairs() -> None:
     X, f = rng.random((n, d)), rng.random(n)
     lo, hi = np.full(d, -10.0), np.full(d, 10.0)
     kw = np.array([0.1, 0.2, 0.3, 0.4])
-    U, pair = fo.gsk_trials(rng.random((n, d + 5)), X, f, np.empty(0), 0.0, 10.0, kw, KF_POOL, KR_POOL,
+    U, pair = gsk_trials(rng.random((n, d + 5)), X, f, np.empty(0), 0.0, 10.0, kw, KF_POOL, KR_POOL,
                             math.nan, lo, hi, 0.1, 0.1)
     assert np.allclose(np.bincount(pair, minlength=4) / n, kw, atol=0.06)
     changed = (U != X).mean(axis=1)
@@ -82,7 +86,7 @@ def test_gsk_select_equals_update_kw(seed: int) -> None:
     want_kw = update_kw(kw.copy(), pair, gain)
     want_X = np.where(better[:, None], U, X)
     want_f = np.where(better, fu, f)
-    nb = fo.gsk_select(X, f, U, fu, pair, kw, True)
+    nb = gsk_select(X, f, U, fu, pair, kw, True)
     assert nb == better.sum()
     assert np.allclose(kw, want_kw)
     assert np.array_equal(X, want_X) and np.array_equal(f, want_f)
@@ -97,9 +101,9 @@ def test_op_probs_equals_update_op_probs() -> None:
         f_old[:3] = [0.0, math.inf, 2.0]
         f_new[:3] = [-1.0, math.inf, -math.inf]
         ops = rng.integers(0, 3, n)
-        assert np.allclose(fo.op_probs(probs, ops, f_old, f_new), update_op_probs(probs, ops, f_old, f_new))
+        assert np.allclose(op_probs(probs, ops, f_old, f_new), update_op_probs(probs, ops, f_old, f_new))
     ops = np.zeros(10, dtype=np.int64)  # operators 1, 2 unused: equal shares
-    assert np.allclose(fo.op_probs(probs, ops, np.ones(10), np.zeros(10)), 1 / 3)
+    assert np.allclose(op_probs(probs, ops, np.ones(10), np.zeros(10)), 1 / 3)
 
 
 def test_imode_trials_parameters_and_bounds() -> None:
@@ -111,7 +115,7 @@ def test_imode_trials_parameters_and_bounds() -> None:
     M_F, M_CR = np.full(6, 0.5), np.array([0.5, 0.5, 0.5, -1.0, 0.5, 0.5])
     probs = np.array([0.2, 0.3, 0.5])
     for bug in (False, True):
-        U, F, CR, ops = fo.imode_trials(generator_handle(rng), X, A, M_F, M_CR, probs, lo, hi, bug)
+        U, F, CR, ops = imode_trials(generator_handle(rng), X, A, M_F, M_CR, probs, lo, hi, bug)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((F > 0) & (F <= 1)) and np.all(np.diff(CR) >= 0) and np.all((CR >= 0) & (CR <= 1))
         assert abs((CR == 0).mean() - 1 / 6) < 0.06  # the terminal slot
@@ -124,7 +128,7 @@ def test_zrcad_kernel_equals_the_numpy_versions() -> None:
     lo, hi = np.array([0.0, -2.0, 1.0]), np.array([3.0, 0.0, 4.0])
     Y = rng.uniform(-20, 20, (500, 3))
     for modulo, ref in ((False, mirror(Y, lo, hi)), (True, zrcad_kudela(Y, lo, hi))):
-        got = np.array([[fo._zrcad(y[k], lo[k], hi[k], modulo) for k in range(3)] for y in Y])
+        got = np.array([[zrcad(y[k], lo[k], hi[k], modulo) for k in range(3)] for y in Y])
         assert np.allclose(got, ref)
     assert np.all((mirror(Y, lo, hi) >= lo) & (mirror(Y, lo, hi) <= hi))
 
@@ -133,13 +137,13 @@ def test_eig_basis_diagonalises_the_covariance_of_the_best() -> None:
     rng = np.random.default_rng(6)
     P = rng.normal(size=(40, 5)) @ rng.normal(size=(5, 5))
     order = rng.permutation(40)
-    B = fo.eig_basis(P, order, 20)
+    B = eig_basis(P, order, 20)
     C = np.cov(P[order[:20]].T)
     assert np.allclose(B.T @ B, np.eye(5))
     M = B.T @ C @ B
     assert np.allclose(M, np.diag(np.diag(M)))
     P[order[0], 0] = math.inf
-    assert fo.eig_basis(P, order, 20).shape == (0, 0)
+    assert eig_basis(P, order, 20).shape == (0, 0)
 
 
 def test_replace_worst_and_select_leq() -> None:
@@ -153,11 +157,11 @@ def test_replace_worst_and_select_leq() -> None:
         if fS[j] < fP2[w]:
             P2[w], fP2[w] = S[j], fS[j]
             count += 1
-    assert fo.replace_worst(P, fP, S, fS) == count
+    assert replace_worst(P, fP, S, fS) == count
     assert np.array_equal(P, P2) and np.array_equal(fP, fP2)
     U, fU = rng.random((10, 3)), fP.copy()
     fU[::2] += 1.0  # odd rows tie (and replace), even rows are worse
-    assert fo.select_leq(P, fP, U, fU) == 5
+    assert select_leq(P, fP, U, fU) == 5
     assert np.array_equal(P[1::2], U[1::2])
 
 
@@ -169,7 +173,7 @@ def test_ebo_trials_parameters_and_bounds() -> None:
     H = 6
     m_f, m_cr, m_t, m_freq = np.full(H, 0.7), np.full(H, 0.5), np.full(H, 0.1), np.full(H, 0.5)
     for early in (False, True):
-        U, F, cr, T, freq, ops = fo.ebo_trials(generator_handle(rng), E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
+        U, F, cr, T, freq, ops = ebo_trials(generator_handle(rng), E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
                                                np.array([0.5, 0.5]), lo, hi, 7.0, 2163.0, early, 0)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((cr >= 0) & (cr <= 1)) and np.all((T >= 0) & (T <= 0.5)) and np.all(freq > 0)
@@ -178,7 +182,7 @@ def test_ebo_trials_parameters_and_bounds() -> None:
             assert np.all((F > 0) & (F <= 1))
 
 
-def _cmar_update_numpy(st: dict, arx, arz, f_sorted, it, first, lo, hi):  # noqa: ANN001, ANN202
+def _cmar_update_numpy(st: dict, arx, arz, f_sorted, it, first, lo, hi):
     """The NumPy form of the CMAR update (EBOwithCMAR before the kernel), for comparison."""
     n, mu = st["mean"].size, st["mu"]
     w = f_sorted[:mu].copy()
@@ -227,8 +231,9 @@ def test_cmar_update_equals_the_numpy_update() -> None:
 
 @pytest.mark.parametrize("decompose", [False, True])
 def test_purecmaes_update_equals_cmastate_update(decompose: bool) -> None:
+    from optim_oracles import CMAState
+
     from uavcore.optim.algorithms.ea4eig import _cma_update
-    from uavcore.optim.common import CMAState
 
     rng = np.random.default_rng(10)
     N, lam = 6, 20
@@ -253,7 +258,7 @@ def test_purecmaes_update_equals_cmastate_update(decompose: bool) -> None:
 
 
 def test_imode_select_equals_archive_and_memory_updates() -> None:
-    from uavcore.optim.common import Archive, SuccessMemory
+    from optim_oracles import Archive, SuccessMemory
 
     rng = np.random.default_rng(11)
     n, d, cap = 40, 4, 100
@@ -267,18 +272,18 @@ def test_imode_select_equals_archive_and_memory_updates() -> None:
     A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
     M_F, M_CR = np.full(5, 0.5), np.full(5, 0.5)
     want_X = np.where(better[:, None], U, X)
-    nA, k = fo.imode_select(generator_handle(rng), X, f, U, fu, F, CR, A, hA, 0, cap, M_F, M_CR, 0, True)
+    nA, k = imode_select(generator_handle(rng), X, f, U, fu, F, CR, A, hA, 0, cap, M_F, M_CR, 0, True)
     assert (nA, k) == (len(arch), mem.k)
     assert np.array_equal(A[:nA], arch.X)
     assert np.allclose(M_F, mem.M_F) and np.allclose(M_CR, mem.M_CR)
     assert np.array_equal(X, want_X) and np.array_equal(f, np.where(better, fu, f))
     # nothing improves: the slot gets 0.2 / 0.2 and the pointer stays
-    nA2, k2 = fo.imode_select(generator_handle(rng), X, f, U, f + 1.0, F, CR, A, hA, nA, cap, M_F, M_CR, k, True)
+    nA2, k2 = imode_select(generator_handle(rng), X, f, U, f + 1.0, F, CR, A, hA, nA, cap, M_F, M_CR, k, True)
     assert (nA2, k2) == (nA, k) and M_F[k] == 0.2 and M_CR[k] == 0.2
 
 
 def test_ebo_select_equals_the_reference_bookkeeping() -> None:
-    from uavcore.optim.common import Archive, weighted_lehmer_mean
+    from optim_oracles import Archive, weighted_lehmer_mean
 
     rng = np.random.default_rng(12)
     n, d, H, cap = 30, 4, 6, 80
@@ -299,7 +304,7 @@ def test_ebo_select_equals_the_reference_bookkeeping() -> None:
     arch.add(E[I], f[I], rng)
     want_E = np.where(I[:, None], U, E)
     A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
-    nA, pos2 = fo.ebo_select(generator_handle(rng), E, f, U, fu, F, cr, T, freq, A, hA, 0, cap,
+    nA, pos2 = ebo_select(generator_handle(rng), E, f, U, fu, F, cr, T, freq, A, hA, 0, cap,
                              m_f, m_cr, m_t, m_freq, pos)
     assert pos2 == pos + 1 and nA == len(arch) and np.array_equal(A[:nA], arch.X)
     for got, exp in zip((m_f, m_cr, m_t, m_freq), want):
@@ -308,7 +313,7 @@ def test_ebo_select_equals_the_reference_bookkeeping() -> None:
 
 
 def test_ea_jso_select_equals_archive_and_jso_memory() -> None:
-    from uavcore.optim.common import Archive, SuccessMemory
+    from optim_oracles import Archive, SuccessMemory
 
     rng = np.random.default_rng(13)
     n, d, cap = 25, 3, 200
@@ -325,10 +330,10 @@ def test_ea_jso_select_equals_archive_and_jso_memory() -> None:
     mem.update(F[better], CR[better], np.abs(fP - fU)[better])
     want_P = np.where(ok[:, None], U, P)
     A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
-    nA, k, ns = fo.ea_jso_select(generator_handle(rng), P, fP, U, fU, F, CR, A, hA, 0, cap, M_F, M_CR, 0, 4)
+    nA, k, ns = ea_jso_select(generator_handle(rng), P, fP, U, fU, F, CR, A, hA, 0, cap, M_F, M_CR, 0, 4)
     assert (nA, k, ns) == (len(arch), mem.k, ok.sum())
     assert np.array_equal(A[:nA], arch.X)
     assert np.allclose(M_F, mem.M_F) and np.allclose(M_CR, mem.M_CR)
     assert np.array_equal(P, want_P)
-    nA2, _, _ = fo.ea_jso_select(generator_handle(rng), P, fP, U, fU - 10.0, F, CR, A, hA, nA, 10, M_F, M_CR, k, 4)
+    nA2, _, _ = ea_jso_select(generator_handle(rng), P, fP, U, fU - 10.0, F, CR, A, hA, nA, 10, M_F, M_CR, k, 4)
     assert nA2 == 10  # random truncation to the capacity

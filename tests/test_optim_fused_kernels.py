@@ -8,22 +8,26 @@ contract (same seed => same result, exact budget, points inside the box).
 from __future__ import annotations
 
 import numpy as np
+import optim_oracles as C
 import pytest
 
-from uavcore.optim import _pop_kernels as PK
-from uavcore.optim import common as C
+from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.cma import CMAArrays, cma_update
+from uavcore.optim.ops.memory import memory_update
+from uavcore.optim.ops.rng import generator_handle, handle_random
+from uavcore.optim.ops.selection import keep_best
 from uavcore.optim.registry import make_optimizer
 
 
 def test_generator_handle_draws_from_the_run_generator():
     a, b = np.random.default_rng(11), np.random.default_rng(11)
-    h = PK.generator_handle(a)
-    np.testing.assert_array_equal(PK.handle_random(h, 17), b.random(17))
+    h = generator_handle(a)
+    np.testing.assert_array_equal(handle_random(h, 17), b.random(17))
     # the handle advanced a's own state: both continue identically
     assert a.random() == b.random()
-    np.testing.assert_array_equal(PK.handle_random(h, 3), b.random(3))
+    np.testing.assert_array_equal(handle_random(h, 3), b.random(3))
     with pytest.raises(TypeError, match="Generator"):
-        PK.generator_handle(np.random.RandomState(1))  # type: ignore[arg-type]
+        generator_handle(np.random.RandomState(1))  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("case", ["plain", "inf_weight", "zero_weights", "zero_cr", "terminal_slot"])
@@ -46,11 +50,11 @@ def test_memory_update_matches_success_memory(case):
     M_F, M_CR = ref.M_F.copy(), ref.M_CR.copy()
     ref.update(S_F, S_CR, W)
     # padding beyond n must be ignored
-    k = PK.memory_update(M_F, M_CR, 3, np.r_[S_F, 7.0], np.r_[S_CR, 7.0], np.r_[W, 7.0], n)
+    k = memory_update(M_F, M_CR, 3, np.r_[S_F, 7.0], np.r_[S_CR, 7.0], np.r_[W, 7.0], n)
     assert k == ref.k == 0
     np.testing.assert_allclose(M_F, ref.M_F, rtol=1e-12)
     np.testing.assert_allclose(M_CR, ref.M_CR, rtol=1e-12)
-    assert PK.memory_update(M_F, M_CR, 1, S_F, S_CR, W, 0) == 1  # no successes: nothing changes
+    assert memory_update(M_F, M_CR, 1, S_F, S_CR, W, 0) == 1  # no successes: nothing changes
     np.testing.assert_allclose(M_F, ref.M_F, rtol=1e-12)
 
 
@@ -67,12 +71,12 @@ def test_archive_add_drops_duplicates_keeps_order_and_truncates():
     hA = np.empty(40, dtype=np.uint64)
     ref = C.Archive(D, 40)
     # first batch: rows 0..3 (unique)
-    nA = PK.archive_add(rng, A, hA, 0, 40, X, np.arange(4), 4)
+    nA = archive_add(rng, A, hA, 0, 40, X, np.arange(4), 4)
     ref.add(X[:4], None, rng)
     assert nA == 4 and _rows(A[:nA]) == _rows(ref.X)
     # second batch repeats base[1] and base[0] (already stored) and has a -0.0 / 0.0 pair (distinct bits)
     sel = np.arange(4, X.shape[0])
-    nA = PK.archive_add(rng, A, hA, nA, 40, X, sel, sel.size)
+    nA = archive_add(rng, A, hA, nA, 40, X, sel, sel.size)
     ref.add(X[sel], None, rng)
     assert nA == len(ref) == 8
     assert _rows(A[:nA]) == _rows(ref.X)
@@ -81,14 +85,14 @@ def test_archive_add_drops_duplicates_keeps_order_and_truncates():
     kept_counts = np.zeros(nA)
     for _ in range(400):
         A2, h2 = A.copy(), hA.copy()
-        m = PK.archive_truncate(rng, A2, h2, nA, 3)
+        m = archive_truncate(rng, A2, h2, nA, 3)
         assert m == 3
         idx = [before.index(r) for r in _rows(A2[:m])]
         assert idx == sorted(idx) and len(set(idx)) == 3
         kept_counts[idx] += 1
         np.testing.assert_array_equal(h2[:m], hA[idx])
     np.testing.assert_allclose(kept_counts / 400, 3 / nA, atol=0.1)
-    assert PK.archive_truncate(rng, A, hA, nA, 100) == nA
+    assert archive_truncate(rng, A, hA, nA, 100) == nA
 
 
 def test_keep_best_is_a_stable_ranking_in_original_order():
@@ -97,10 +101,10 @@ def test_keep_best_is_a_stable_ranking_in_original_order():
     X = rng.random((30, 2))
     keep = np.sort(np.argsort(f, kind="stable")[:11])
     X2, f2 = X.copy(), f.copy()
-    assert PK.keep_best(X2, f2, 30, 11) == 11
+    assert keep_best(X2, f2, 30, 11) == 11
     np.testing.assert_array_equal(X2[:11], X[keep])
     np.testing.assert_array_equal(f2[:11], f[keep])
-    assert PK.keep_best(X2, f2, 11, 20) == 11
+    assert keep_best(X2, f2, 11, 20) == 11
 
 
 @pytest.mark.parametrize("lam", [40, 17])
@@ -117,7 +121,7 @@ def test_cma_update_matches_cmastate_legacy(lam):
         Xs = ref.mean + 0.3 * rng.standard_normal((lam, N)) * np.arange(1, N + 1)
         ref.set_population_size(lam)
         ok_ref = ref.update(Xs, counteval=counteval)
-        ok = PK.cma_update(Xs, lam, counteval, mean, pc, ps, Cm, B, Dv, inv, cm, consts)
+        ok = cma_update(Xs, lam, counteval, CMAArrays(mean, pc, ps, Cm, B, Dv, inv, cm, consts))
         assert ok == ok_ref
         np.testing.assert_allclose(mean, ref.mean, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(ps, ref.ps, rtol=1e-9, atol=1e-12)
@@ -132,7 +136,7 @@ def test_cma_update_matches_cmastate_legacy(lam):
     # a non-finite covariance switches the state off (like CMAState.decompose)
     Cm[0, 0] = np.nan
     cm[2] = -1e9
-    assert not PK.cma_update(Xs, lam, counteval, mean, pc, ps, Cm, B, Dv, inv, cm, consts)
+    assert not cma_update(Xs, lam, counteval, CMAArrays(mean, pc, ps, Cm, B, Dv, inv, cm, consts))
 
 
 class _Recorder:

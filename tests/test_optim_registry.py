@@ -245,8 +245,11 @@ def test_options_round_trip(name: str) -> None:
     opt = make_optimizer(name)
     again = make_optimizer(name, **opt.options())
     assert again == opt
-    assert all(isinstance(k, str) for k in opt.options())
-    assert math.isfinite(len(OPTIMIZERS[name].reference))
+    assert list(opt.options()) == type(opt).option_names()
+    info = OPTIMIZERS[name]
+    # every optimizer names what it follows and says in one line what it is
+    assert isinstance(info.reference, str) and len(info.reference.strip()) >= 10, info.reference
+    assert info.summary.strip() and "\n" not in info.summary
 
 
 @pytest.mark.parametrize("name", ALL)

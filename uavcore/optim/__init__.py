@@ -7,6 +7,17 @@ from uavcore.optim.registry import OPTIMIZERS, OptimizerInfo, make_optimizer, mi
 from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
 
 __all__ = [
-    "BoxProblem", "BudgetExhausted", "Evaluator", "FunctionProblem", "OPTIMIZERS", "OptimizeResult",
-    "Optimizer", "OptimizerInfo", "STOP_MESSAGES", "StopReason", "make_optimizer", "minimize", "register",
+    "OPTIMIZERS",
+    "STOP_MESSAGES",
+    "BoxProblem",
+    "BudgetExhausted",
+    "Evaluator",
+    "FunctionProblem",
+    "OptimizeResult",
+    "Optimizer",
+    "OptimizerInfo",
+    "StopReason",
+    "make_optimizer",
+    "minimize",
+    "register",
 ]

@@ -24,11 +24,11 @@ from uavcore.model._kernels import cost_one
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.problems import BoxProblem
 
-__all__ = ["uav_cost", "scalar_objective", "ScalarObjective"]
+__all__ = ["ScalarObjective", "scalar_objective", "uav_cost"]
 
 
 @nb.njit(cache=True)
-def uav_cost(x, args):  # noqa: ANN001, ANN201 - Numba kernel
+def uav_cost(x, args):
     """UAV cost of one point; ``args = Problem.kernel_args``."""
     H, start, goal, threats, heights, p = args
     return cost_one(x, H, start, goal, threats, heights, p)

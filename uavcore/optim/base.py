@@ -13,6 +13,14 @@ from uavcore.optim.problems import BoxProblem
 from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
 
 __all__ = [
-    "BoxProblem", "StopReason", "STOP_MESSAGES", "OptimizeResult", "Evaluator", "BudgetExhausted", "Optimizer",
-    "ProgressCallback", "check_option", "check_start_points",
+    "STOP_MESSAGES",
+    "BoxProblem",
+    "BudgetExhausted",
+    "Evaluator",
+    "OptimizeResult",
+    "Optimizer",
+    "ProgressCallback",
+    "StopReason",
+    "check_option",
+    "check_start_points",
 ]

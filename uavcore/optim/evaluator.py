@@ -19,13 +19,13 @@ from uavcore.errors import BudgetError, InvalidOptionError
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.result import StopReason
 
-__all__ = ["Evaluator", "BudgetExhausted", "ProgressCallback", "check_start_points"]
+__all__ = ["BudgetExhausted", "Evaluator", "ProgressCallback", "check_start_points"]
 
 ProgressCallback = Callable[[np.ndarray, float, int], None]
 """``callback(best_x, best_f, nfev)``, called at a bounded rate during a run."""
 
 
-class BudgetExhausted(Exception):  # noqa: N818 - control flow, not an error
+class BudgetExhausted(Exception):
     """Raised by :meth:`Evaluator.scalar` when no budget is left (caught by ``minimize``)."""
 
 

@@ -51,7 +51,7 @@ FD_TYPES = ("forward", "central")
 _BIG = 1e300
 
 
-class _CapReached(Exception):  # noqa: N818 - control flow
+class _CapReached(Exception):
     """Raised inside the wrapped objective when the per-search cap is reached."""
 
 

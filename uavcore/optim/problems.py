@@ -8,7 +8,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["BoxProblem", "FunctionProblem", "sphere", "rotated_ellipsoid"]
+__all__ = ["BoxProblem", "FunctionProblem", "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable

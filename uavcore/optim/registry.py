@@ -21,7 +21,7 @@ from uavcore.optim.problems import BoxProblem
 from uavcore.optim.result import OptimizeResult
 from uavcore.rng import SeedLike
 
-__all__ = ["OptimizerInfo", "Registry", "OPTIMIZERS", "register", "make_optimizer", "minimize", "study_optimizers"]
+__all__ = ["OPTIMIZERS", "OptimizerInfo", "Registry", "make_optimizer", "minimize", "register", "study_optimizers"]
 
 T = TypeVar("T", bound=type[Optimizer])
 
@@ -69,7 +69,7 @@ class Registry(Mapping[str, OptimizerInfo]):
                     continue
                 try:
                     importlib.import_module(f"{self._package}.{mod.name}")
-                except Exception as exc:  # noqa: BLE001 - reported below, every time
+                except Exception as exc:
                     self._errors.append(f"{self._package}.{mod.name}: {type(exc).__name__}: {exc}")
         if self._errors:
             # never serve a silently partial registry

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["StopReason", "STOP_MESSAGES", "OptimizeResult"]
+__all__ = ["STOP_MESSAGES", "OptimizeResult", "StopReason"]
 
 
 class StopReason(str, enum.Enum):

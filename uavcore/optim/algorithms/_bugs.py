@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 from uavcore.errors import InvalidOptionError
 
-__all__ = ["resolve_bugs", "check_bugs"]
+__all__ = ["check_bugs", "resolve_bugs"]
 
 
 def check_bugs(value: object, known: Mapping[str, str], owner: str) -> None:

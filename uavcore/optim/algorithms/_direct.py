@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["group_argmin", "sq_dist_rows", "grow"]
+__all__ = ["group_argmin", "grow", "sq_dist_rows"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -61,7 +61,7 @@ def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:
     if need <= a.shape[0]:
         return a
     new = min(max(need, 2 * a.shape[0]), max(cap_max, need))
-    out = np.empty((new,) + a.shape[1:], dtype=a.dtype)
+    out = np.empty((new, *a.shape[1:]), dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 

@@ -24,7 +24,7 @@ _EPS = 2.220446049250313e-16
 
 
 @nb.njit(cache=True)
-def _eps_of(v):  # noqa: ANN001, ANN202
+def _eps_of(v):
     """MATLAB ``eps(v)``: the spacing of doubles at ``|v|``."""
     a = abs(v)
     if a == 0.0 or not math.isfinite(a):
@@ -34,7 +34,7 @@ def _eps_of(v):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True, inline="always")
-def _seen(yc, fy, cnt, best_f, best_x, Xrec, frec, record):  # noqa: ANN001, ANN202, PLR0913
+def _seen(yc, fy, cnt, best_f, best_x, Xrec, frec, record):
     """Book-keeping of one evaluated (clamped) point: record it, count it, keep the best."""
     if record:
         Xrec[cnt] = yc
@@ -44,7 +44,7 @@ def _seen(yc, fy, cnt, best_f, best_x, Xrec, frec, record):  # noqa: ANN001, ANN
     return cnt + 1, best_f, best_x
 
 
-def _fminsearch(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):  # noqa: ANN001, ANN201, PLR0913, PLR0912, PLR0915
+def _fminsearch(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):
     """Nelder–Mead as in MATLAB ``fminsearch`` on ``_objective(clip(x, lo, hi), args)``.
 
     Initial simplex: ``x0`` plus 5 % of each coordinate (0.00025 for a zero coordinate);
@@ -182,7 +182,7 @@ fminsearch_jit = nb.njit(cache=True)(_fminsearch)
 """``fminsearch`` compiled on the UAV cost kernel: ``fminsearch_jit(Problem.kernel_args, x0, ...)``."""
 
 
-def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):  # noqa: ANN001, ANN201, PLR0913
+def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):
     """The same fminsearch code run as Python with the objective ``fun(x, args)``.
 
     Arguments and result as in the compiled version (see ``_fminsearch``).

@@ -16,7 +16,7 @@ from uavcore.optim._scalar import uav_cost as _objective
 __all__ = ["spso_async_iteration", "spso_async_iteration_jit"]
 
 
-def _spso_async_iteration(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,  # noqa: ANN001, ANN201, PLR0913
+def _spso_async_iteration(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,
                          R1, R2, cap, Xrec, frec, record):
     """Move, evaluate and update the particles one after the other (in place).
 
@@ -60,7 +60,7 @@ spso_async_iteration_jit = nb.njit(cache=True)(_spso_async_iteration)
 """Compiled on the UAV cost kernel: ``spso_async_iteration_jit(Problem.kernel_args, pos, ...)``."""
 
 
-def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,  # noqa: ANN001, ANN201, PLR0913
+def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,
                          R1, R2, cap, Xrec, frec, record):
     """The same iteration run as Python with the objective ``fun(x, args)``."""
     g = dict(_spso_async_iteration.__globals__)

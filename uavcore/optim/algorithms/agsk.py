@@ -22,11 +22,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim._pop_kernels import generator_handle
-from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials_h
-from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
-from uavcore.optim.common import initial_population, lpsr_agsk
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.gsk import KF_POOL, KR_POOL, KW_INIT, gsk_select, gsk_trials_h
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_handle
+from uavcore.optim.ops.schedules import lpsr_agsk
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
@@ -84,7 +84,7 @@ class AGSK(Optimizer):
         h = generator_handle(rng)  # the kernel draws from rng through this handle
         nit = 1
         # one kernel call before and one after each evaluation (pairs, partners, trials,
-        # repair and masks; selection and KW adaptation), see _fast_ops
+        # repair and masks; selection and KW adaptation) (ops/gsk.py)
         while not ev.done:
             U, pair = gsk_trials_h(h, X, f, K, ev.nfev / max_nfes, -1.0, kw, KF_POOL, KR_POOL, math.nan, lo, hi,
                                    0.05, 0.05)

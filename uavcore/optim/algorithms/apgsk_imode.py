@@ -31,19 +31,154 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import gsk_select, gsk_trials, imode_select, imode_trials, op_probs
-from uavcore.optim.algorithms._gsk import KF_POOL, KR_POOL, KW_INIT
-from uavcore.optim.common import SuccessMemory, initial_population, lpsr_linear, uniform_population
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.bounds import han_boun
+from uavcore.optim.ops.gsk import KF_POOL, KR_POOL, KW_INIT, gsk_select, gsk_trials
+from uavcore.optim.ops.indices import uniform_index
+from uavcore.optim.ops.memory import SuccessMemory, memory_update
+from uavcore.optim.ops.parameters import cauchy_f, op_probs
+from uavcore.optim.ops.population import initial_population, uniform_population
+from uavcore.optim.ops.rng import generator_from_handle, generator_handle
+from uavcore.optim.ops.schedules import lpsr_linear
+from uavcore.optim.ops.selection import replace_rows
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
 __all__ = ["APGSKIMODE", "BUGS"]
+
+@nb.njit(cache=True)
+def imode_trials(h, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):
+    """IMODE's trial vectors of the (fitness-sorted) population, as
+    ``APGSKIMODE._imode_step`` of the reference: parameters, operators, ``han_boun`` and the
+    crossover in one pass.
+
+    * per row a uniform memory slot ``s``; ``F ~ Cauchy(M_F[s], 0.1)`` redrawn while
+      ``<= 0`` and capped at 1 (:func:`~uavcore.optim.ops.parameters.cauchy_f`); ``CR ~
+      N(M_CR[s], 0.1)`` clipped to [0, 1], 0 for a terminal slot (-1)
+      (as the oracle ``sample_normal_cr``); the CRs are sorted ascending and
+      given to the sorted rows;
+    * operator by IMODE's roulette on ``probs``: 0 current-to-φbest/1 with the
+      archive ``x + F (x_φ25 - x + x_r1 - a_r2)``, 1 the same without archive (``x_r3``),
+      2 ``F x_r1 + F (x_φ50 - x_r3)``; ``r1 != i`` from P, ``r2 != i, r1`` from P then the
+      archive ``A``, ``r3 != i, r1, r2`` from P (redrawn until distinct); φ25 / φ50
+      uniform among the best ``max(round(0.25 NP), 1)`` / ``max(round(0.5 NP), 2)``;
+    * :func:`~uavcore.optim.ops.bounds.han_boun` against ``blo``, ``bhi`` with the method drawn once per call
+      (method 3: one uniform per call; ``upper_bug``: method 2 reflects upper violations
+      with ``2 x_L - x``);
+    * w.p. 0.3 binomial crossover (forced ``jrand``), else the non-cyclic exponential
+      crossover (``exponential_crossover`` of the references).
+
+    Returns:
+        ``(U [NP, D], F [NP], CR [NP], ops [NP])``.
+    """
+    rng = generator_from_handle(h)
+    n, d = X.shape
+    na = n + A.shape[0]
+    H = M_F.shape[0]
+    F = np.empty(n)
+    CR = np.empty(n)
+    ops = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        s = uniform_index(rng.random(), H)
+        F[i] = cauchy_f(rng, M_F[s], False)
+        mcr = M_CR[s]
+        CR[i] = 0.0 if mcr == -1.0 else min(max(mcr + 0.1 * rng.standard_normal(), 0.0), 1.0)
+    CR.sort()
+    n_ops = probs.shape[0]
+    for i in range(n):
+        u = rng.random()
+        c = 0.0
+        op = 0
+        for q in range(n_ops - 1):  # searchsorted(cumsum(probs[:-1]), u, side="left")
+            c += probs[q]
+            if c < u:
+                op = q + 1
+        ops[i] = op
+    n25 = max(int(math.floor(0.25 * n + 0.5)), 1)
+    n50 = max(int(math.floor(0.5 * n + 0.5)), 2)
+    method = 1 + uniform_index(rng.random(), 3)
+    u3 = rng.random() if method == 3 else 0.0
+    binomial = rng.random() < 0.3
+    U = np.empty_like(X)
+    v = np.empty(d)
+    for i in range(n):
+        r1 = uniform_index(rng.random(), n)
+        while r1 == i:
+            r1 = uniform_index(rng.random(), n)
+        r2 = uniform_index(rng.random(), na)
+        while r2 == i or r2 == r1:
+            r2 = uniform_index(rng.random(), na)
+        r3 = uniform_index(rng.random(), n)
+        while r3 == i or r3 == r1 or r3 == r2:
+            r3 = uniform_index(rng.random(), n)
+        Fi = F[i]
+        op = ops[i]
+        if op == 0:
+            pb = uniform_index(rng.random(), n25)
+            for k in range(d):
+                a2 = X[r2, k] if r2 < n else A[r2 - n, k]
+                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - a2)
+        elif op == 1:
+            pb = uniform_index(rng.random(), n25)
+            for k in range(d):
+                v[k] = X[i, k] + Fi * (X[pb, k] - X[i, k] + X[r1, k] - X[r3, k])
+        else:
+            pb = uniform_index(rng.random(), n50)
+            for k in range(d):
+                v[k] = Fi * X[r1, k] + Fi * (X[pb, k] - X[r3, k])
+        for k in range(d):
+            v[k] = han_boun(v[k], X[i, k], blo[k], bhi[k], method, u3, upper_bug)
+        cr = CR[i]
+        if binomial:
+            jr = uniform_index(rng.random(), d)
+            for k in range(d):
+                U[i, k] = v[k] if (k == jr or rng.random() < cr) else X[i, k]
+        else:
+            length = 1
+            while length < d and rng.random() < cr:
+                length += 1
+            start = uniform_index(rng.random(), d)
+            for k in range(d):
+                U[i, k] = v[k] if start <= k < start + length else X[i, k]
+    return U, F, CR, ops
+
+
+@nb.njit(cache=True)
+def imode_select(h, X, f, U, fu, F, CR, A, hA, nA, cap, M_F, M_CR, k, use_archive):
+    """IMODE's bookkeeping after the evaluation, in place: the parents replaced by strictly
+    better children go to the archive ``A[:nA]`` (hashes ``hA``; exact duplicates dropped,
+    random truncation to ``cap``, :func:`~uavcore.optim.ops.archive.archive_add`) when
+    ``use_archive``; the memory slot ``k`` gets the weighted Lehmer means of the successful
+    F and CR (:func:`~uavcore.optim.ops.memory.memory_update`, SHADE's terminal CR), or
+    0.2 / 0.2 without advancing when nothing improved; then the replacement (ties keep the
+    parent). Returns ``(nA, k)``."""
+    rng = generator_from_handle(h)
+    n = X.shape[0]
+    sel = np.empty(n, dtype=np.int64)
+    S_F = np.empty(n)
+    S_CR = np.empty(n)
+    W = np.empty(n)
+    m = 0
+    for i in range(n):
+        if fu[i] < f[i]:
+            sel[m], S_F[m], S_CR[m], W[m] = i, F[i], CR[i], abs(f[i] - fu[i])
+            m += 1
+    if m > 0:
+        if use_archive and cap > 0:
+            nA = archive_add(rng, A, hA, nA, cap, X, sel, m)
+        k = memory_update(M_F, M_CR, k, S_F, S_CR, W, m)
+    else:
+        M_F[k] = 0.2
+        M_CR[k] = 0.2
+    replace_rows(X, f, U, fu, sel, m)
+    return nA, k
+
 
 _NO_K = np.empty(0)  # APGSK passes one junior-dimension count, not AGSK's knowledge rates
 
@@ -161,7 +296,7 @@ class APGSKIMODE(Optimizer):
         X, f = im.X, im.f  # sorted by f
         n = X.shape[0]
         use_arch = "empty_archive" not in bugs
-        # parameters, operators, han_boun and crossover in one kernel (see _fast_ops)
+        # parameters, operators, han_boun and crossover in one kernel (imode_trials above)
         U, F, CR, ops = imode_trials(im.h, X, im.A[: im.nA], im.mem.M_F, im.mem.M_CR, im.probs, blo, bhi,
                                      "han_boun_upper" in bugs)
         fu = ev(U)

@@ -7,9 +7,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim._pop_kernels import de_rand1_bin
-from uavcore.optim.common import initial_population
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.mutation import de_rand1_bin
+from uavcore.optim.ops.population import initial_population
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
@@ -46,7 +46,8 @@ class DE(Optimizer):
         check_option(0.0 <= self.CR <= 1.0, f"DE: CR must be in [0, 1], got {self.CR!r}")
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
-        lo, hi, NP = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), int(self.pop_size)
+        lo, hi = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64)
+        NP = int(self.pop_size)
         X = initial_population(ev, rng, NP, lo, hi)
         f = ev(X)
         nit = 1

@@ -33,37 +33,239 @@ Kůdela's modulo rewrite of ``zrcad``, which on a box with a 0 bound returns poi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import (
-    cma_sample_midpoint,
-    ea_cobide_select,
-    ea_cobide_trials,
-    ea_ide_trials,
-    ea_jso_select,
-    ea_jso_trials,
-    eig_basis,
-    purecmaes_update,
-    replace_worst,
-    select_leq,
-)
-from uavcore.optim.common import (
-    CMAState,
-    SuccessMemory,
-    initial_population,
-    lpsr_linear,
-)
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.archive import archive_truncate
+from uavcore.optim.ops.bounds import zrcad, zrcad_rows
+from uavcore.optim.ops.cma import CMAPaths, CMAState, cma_consts, cma_sample_midpoint, eigen_due, purecmaes_update
+from uavcore.optim.ops.crossover import binomial_rows, eig_crossover
+from uavcore.optim.ops.indices import distinct_from, uniform_index
+from uavcore.optim.ops.memory import SuccessMemory, lehmer_mean
+from uavcore.optim.ops.parameters import cauchy, cauchy_f, cauchy_rows
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_from_handle, generator_handle
+from uavcore.optim.ops.schedules import lpsr_linear
+from uavcore.optim.ops.selection import replace_worst, select_leq
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
-__all__ = ["EA4eig", "BUGS", "mirror", "zrcad_kudela"]
+__all__ = ["BUGS", "EA4eig"]
+
+@nb.njit(cache=True)
+def eig_basis(P, order, nb_):
+    """EA4eig's eigenbasis: eigenvectors (columns) of the sample covariance (``ddof = 1``) of
+    the best ``nb_`` rows ``P[order[:nb_]]``, symmetrised; an empty ``(0, 0)`` array when the
+    covariance is not finite (the generation then uses the ordinary crossover)."""
+    d = P.shape[1]
+    if d == 1:
+        return np.ones((1, 1))
+    m = np.zeros(d)
+    for r in range(nb_):
+        for k in range(d):
+            m[k] += P[order[r], k]
+    m /= nb_
+    C = np.zeros((d, d))
+    for r in range(nb_):
+        x = P[order[r]]
+        for a in range(d):
+            da = x[a] - m[a]
+            for b in range(a, d):
+                C[a, b] += da * (x[b] - m[b])
+    for a in range(d):
+        for b in range(a, d):
+            C[a, b] /= nb_ - 1
+            C[b, a] = C[a, b]
+            if not math.isfinite(C[a, b]):
+                return np.empty((0, 0))
+    _, B = np.linalg.eigh(C)
+    return np.ascontiguousarray(B)
+
+
+@nb.njit(cache=True)
+def ea_cobide_trials(h, P, CBF, CBCR, B, lo, hi, modulo):
+    """CoBiDE's trials: DE/rand/1 with the individual ``F`` (``r1, r2, r3`` distinct and
+    ``!= i``), ``zrcad`` of the mutant, EA4eig's crossover with the individual CR (in the
+    eigenbasis ``B`` unless empty), ``zrcad`` of the trial."""
+    rng = generator_from_handle(h)
+    n, d = P.shape
+    V = np.empty_like(P)
+    for i in range(n):
+        r1 = distinct_from(rng, n, i, -1, -1, -1)
+        r2 = distinct_from(rng, n, i, r1, -1, -1)
+        r3 = distinct_from(rng, n, i, r1, r2, -1)
+        for k in range(d):
+            V[i, k] = zrcad(P[r1, k] + CBF[i] * (P[r2, k] - P[r3, k]), lo[k], hi[k], modulo)
+    U = eig_crossover(rng, P, V, CBCR, B)
+    zrcad_rows(U, lo, hi, modulo)
+    return U
+
+
+@nb.njit(cache=True)
+def ea_cobide_select(h, P, fP, U, fU, CBF, CBCR):
+    """CoBiDE's selection in place (ties replace) and new parameters for each failed
+    individual: ``F ~ Cauchy(0.65 or 1, 0.1)`` redrawn while negative, capped at 1, ``CR ~
+    Cauchy(0.1 or 0.95, 0.1)`` clipped to [0, 1] (each location w.p. 0.5). Returns the
+    number of successes."""
+    rng = generator_from_handle(h)
+    n, d = P.shape
+    ns = 0
+    for i in range(n):
+        if fU[i] <= fP[i]:
+            fP[i] = fU[i]
+            for k in range(d):
+                P[i, k] = U[i, k]
+            ns += 1
+        else:
+            fl = 0.65 if rng.random() < 0.5 else 1.0
+            crl = 0.1 if rng.random() < 0.5 else 0.95
+            CBF[i] = cauchy_f(rng, fl, True)
+            CBCR[i] = min(max(cauchy(rng.random(), crl), 0.0), 1.0)
+    return ns
+
+
+@nb.njit(cache=True)
+def ea_ide_trials(h, P, CBCR, B, lo, hi, modulo, ps, stage2):
+    """IDE's trials on the fitness-sorted ``P`` (see the EA4eig module docstring): ``o, r1,
+    r2, r3`` distinct and ``!= i`` (``o = i`` in stage 1); an inferior ``r1`` (both ``o`` and
+    ``r1`` beyond the superior ranks ``floor(ps N)``) redrawn among the first
+    ``floor(ps N) - 1`` ranks; ``x_r3`` perturbed coordinate-wise w.p. ``0.1 ps``;
+    ``Fo ~ N((o+1)/N, 0.1)`` redrawn into (0, 1]; the base is ``x_o`` or, in stage 2 w.p.
+    0.5, the own vector; ``v = base + Fo (x_r1 - x_o) + Fo (x_r2 - x̃_r3)``. With an
+    eigenbasis: EA4eig's eigen crossover with CoBiDE's CR and ``zrcad``; otherwise binomial
+    crossover (forced ``jrand``) with ``CR ~ N((i+1)/N, 0.1)`` redrawn into [0, 1] and a
+    random reset of out-of-box coordinates."""
+    rng = generator_from_handle(h)
+    n, d = P.shape
+    high = int(math.floor(ps * n))
+    pd = 0.1 * ps
+    V = np.empty_like(P)
+    for i in range(n):
+        ro = distinct_from(rng, n, i, -1, -1, -1)
+        r1 = distinct_from(rng, n, i, ro, -1, -1)
+        r2 = distinct_from(rng, n, i, ro, r1, -1)
+        r3 = distinct_from(rng, n, i, ro, r1, r2)
+        o = ro if stage2 else i
+        if o + 1 > high and r1 + 1 > high:
+            r1 = uniform_index(rng.random(), high - 1) if high - 1 > 0 else 0
+        mu = (o + 1) / n
+        fo = mu + 0.1 * rng.standard_normal()
+        while not (0.0 < fo <= 1.0):
+            fo = mu + 0.1 * rng.standard_normal()
+        base = i if (stage2 and rng.random() < 0.5) else o
+        for k in range(d):
+            x3 = P[r3, k]
+            if rng.random() < pd:
+                x3 = lo[k] + rng.random() * (hi[k] - lo[k])
+            V[i, k] = P[base, k] + fo * (P[r1, k] - P[o, k]) + fo * (P[r2, k] - x3)
+    if B.shape[0] != 0:
+        U = eig_crossover(rng, P, V, CBCR, B)
+        zrcad_rows(U, lo, hi, modulo)
+        return U
+    U = np.empty_like(P)
+    for i in range(n):
+        mu = (i + 1) / n
+        cr = mu + 0.1 * rng.standard_normal()
+        while not (0.0 <= cr <= 1.0):
+            cr = mu + 0.1 * rng.standard_normal()
+        jr = uniform_index(rng.random(), d)
+        for k in range(d):
+            u = V[i, k] if (k == jr or rng.random() < cr) else P[i, k]
+            if u < lo[k] or u > hi[k]:
+                u = lo[k] + rng.random() * (hi[k] - lo[k])
+            U[i, k] = u
+    return U
+
+
+@nb.njit(cache=True)
+def ea_jso_trials(h, P, A, order, M_F, M_CR, t, CBCR, B, lo, hi, modulo, eig_unbounded):
+    """jSO's trials (see the EA4eig module docstring): a uniform memory slot; ``CR ~
+    N(M_CR, √0.1)`` clipped to [0, 1] (0 for a terminal slot), floored at 0.7 before 25 % and
+    0.6 before 50 % of the budget; ``F ~ Cauchy(M_F, 0.1)`` redrawn while ``<= 0``, capped at
+    1, and at 0.7 before 60 %; weighted ``Fw = F·(0.7, 0.8 or 1.2)``; p-best among the best
+    ``max(2, ceil((0.25 - 0.125 t) N))``; ``r1 != i`` from P, ``r2 != i, r1`` from P then the
+    archive ``A``; ``v = x + Fw (x_pb - x) + F (x_r1 - a_r2)``; with an eigenbasis EA4eig's
+    eigen crossover with CoBiDE's CR (``zrcad`` unless ``eig_unbounded``), else the crossover
+    with CR and ``zrcad``. Returns ``(U, F, CR)``."""
+    rng = generator_from_handle(h)
+    n, d = P.shape
+    na = A.shape[0]
+    H = M_F.shape[0]
+    F = np.empty(n)
+    CR = np.empty(n)
+    sq = math.sqrt(0.1)
+    wf = 0.7 if t < 0.2 else (0.8 if t < 0.4 else 1.2)
+    n_pb = min(max(2, int(math.ceil((0.25 - 0.125 * t) * n))), n)
+    V = np.empty_like(P)
+    for i in range(n):
+        s = uniform_index(rng.random(), H)
+        mcr = M_CR[s]
+        cr = 0.0 if mcr == -1.0 else min(max(mcr + sq * rng.standard_normal(), 0.0), 1.0)
+        if t < 0.25:
+            cr = max(cr, 0.7)
+        elif t < 0.5:
+            cr = max(cr, 0.6)
+        CR[i] = cr
+        fi = cauchy_f(rng, M_F[s], False)
+        if t < 0.6:
+            fi = min(fi, 0.7)
+        F[i] = fi
+        pb = order[uniform_index(rng.random(), n_pb)]
+        r1 = distinct_from(rng, n, i, -1, -1, -1)
+        r2 = distinct_from(rng, n + na, i, r1, -1, -1)
+        for k in range(d):
+            a2 = P[r2, k] if r2 < n else A[r2 - n, k]
+            V[i, k] = P[i, k] + wf * fi * (P[pb, k] - P[i, k]) + fi * (P[r1, k] - a2)
+    if B.shape[0] != 0:
+        U = eig_crossover(rng, P, V, CBCR, B)
+        if not eig_unbounded:
+            zrcad_rows(U, lo, hi, modulo)
+    else:
+        U = binomial_rows(rng, P, V, CR)
+        zrcad_rows(U, lo, hi, modulo)
+    return U, F, CR
+
+
+@nb.njit(cache=True)
+def ea_jso_select(h, P, fP, U, fU, F, CR, A, hA, nA, cap, M_F, M_CR, k, n_cycled):
+    """jSO's bookkeeping in EA4eig, in place: the parents of strictly better children are
+    appended to the archive ``A[:nA]`` (no duplicate check, as ``Archive.add(...,
+    unique=False)``) and the archive is truncated at random to ``cap`` (order kept); the
+    memory slot ``k`` gets jSO's blended weighted Lehmer means (``(old + mean) / 2``; CR
+    terminal -1 when its maximum is 0 or the slot is terminal) and the pointer cycles over
+    the first ``n_cycled`` slots (:class:`~uavcore.optim.ops.memory.SuccessMemory` with
+    ``blend_with_old``); then every child that is not worse replaces its parent (ties
+    replace). ``hA`` is scratch of the archive's size. Returns ``(nA, k, successes)``."""
+    rng = generator_from_handle(h)
+    n, d = P.shape
+    S_F = np.empty(n)
+    S_CR = np.empty(n)
+    W = np.empty(n)
+    m = 0
+    for i in range(n):
+        if fU[i] < fP[i]:
+            for j in range(d):
+                A[nA, j] = P[i, j]
+            nA += 1
+            S_F[m], S_CR[m], W[m] = F[i], CR[i], abs(fP[i] - fU[i])
+            m += 1
+    nA = archive_truncate(rng, A, hA, nA, cap)
+    if m > 0:
+        M_F[k] = 0.5 * (M_F[k] + lehmer_mean(S_F, W, m))
+        if M_CR[k] == -1.0 or S_CR[:m].max() == 0.0:
+            M_CR[k] = -1.0
+        else:
+            M_CR[k] = 0.5 * (M_CR[k] + lehmer_mean(S_CR, W, m))
+        k = (k + 1) % max(1, min(n_cycled, M_F.shape[0]))
+    return nA, k, select_leq(P, fP, U, fU)
+
 
 BUGS: dict[str, str] = {
     "jso_eig_unbounded": "the jSO eigen-crossover branch applies no bound handling",
@@ -71,62 +273,17 @@ BUGS: dict[str, str] = {
 }
 
 
-def mirror(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Repeated reflection into the box (the original ``zrcad``, computed in closed form)."""
-    w = upper - lower
-    t = np.mod(X - lower, 2.0 * w)
-    return lower + np.where(t <= w, t, 2.0 * w - t)
-
-
-def zrcad_kudela(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Kůdela's modulo ``zrcad`` (the ``zrcad_modulo`` bug): a coordinate above ``b`` first
-    becomes ``mod(y, 1.5 b) + 1.5 b`` (below ``a``: ``mod(y, 1.5 a) + 1.5 a``), then it is
-    reflected repeatedly at bounds in which a zero bound is replaced by ``-1`` (lower) or
-    ``1`` (upper), so on a box with a 0 bound (the UAV r) it can return values outside."""
-    Y = np.array(X, dtype=np.float64, copy=True)
-    a = np.broadcast_to(lower, Y.shape)
-    b = np.broadcast_to(upper, Y.shape)
-    a2 = np.where(a == 0, -1.0, a)
-    b2 = np.where(b == 0, 1.0, b)
-    hi, lo = Y > b, Y < a
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mb = np.where(b != 0, np.mod(Y, 1.5 * b) + 1.5 * b, Y)
-        ma = np.where(a != 0, np.mod(Y, 1.5 * a) + 1.5 * a, Y)
-    Y[hi] = mb[hi]
-    Y[lo] = ma[lo]
-    touched = hi | lo
-    for _ in range(1000):
-        up = touched & (Y > b2)
-        dn = touched & (Y < a2)
-        if not (up.any() or dn.any()):
-            break
-        Y[up] = (2 * b2 - Y)[up]
-        Y[dn] = (2 * a2 - Y)[dn]
-    return Y
-
-
-def _cauchy_pos(rng: np.random.Generator, loc: np.ndarray, scale: float) -> np.ndarray:
-    out = loc + scale * np.tan(np.pi * (rng.random(loc.size) - 0.5))
-    for _ in range(10_000):
-        bad = out < 0
-        if not bad.any():
-            break
-        out[bad] = loc[bad] + scale * np.tan(np.pi * (rng.random(int(bad.sum())) - 0.5))
-    return out
-
-
 def _cma_update(cma: CMAState, X_best: np.ndarray, nfev: int) -> None:
     """``cma.update(X_best)`` with ``counteval = nfev`` (the reference's schedules use the
-    global FES), through :func:`._fast_ops.purecmaes_update` (the same update in one
+    global FES), through :func:`uavcore.optim.ops.cma.purecmaes_update` (the same update in one
     kernel: :meth:`CMAState.update` costs ~0.3 ms of NumPy/LAPACK calls per generation)."""
     cma.counteval = int(nfev)
-    decompose = cma.counteval - cma.eigeneval > cma.lam / (cma.c1 + cma.cmu) / cma.N / 10.0
+    decompose = eigen_due(cma.counteval, cma.eigeneval, cma.lam, cma.c1, cma.cmu, cma.N)
     if decompose:
         cma.eigeneval = cma.counteval
     cma.mean, cma.sigma, ok = purecmaes_update(
-        cma.mean, cma.ps, cma.pc, cma.C, cma.B, cma.D, cma.invsqrtC, np.ascontiguousarray(X_best), cma.weights,
-        float(cma.sigma), cma.cs, cma.cc, cma.c1, cma.cmu, cma.damps, cma.mueff, cma.chiN, float(cma.counteval),
-        float(cma.lam), decompose)
+        cma.mean, float(cma.sigma), CMAPaths(cma.ps, cma.pc, cma.C, cma.B, cma.D, cma.invsqrtC), cma_consts(cma),
+        np.ascontiguousarray(X_best), cma.weights, cma.mueff, float(cma.counteval), float(cma.lam), decompose)
     if decompose:
         cma.ok = bool(ok)
 
@@ -163,7 +320,7 @@ class EA4eig(Optimizer):
         check_option(0.0 < self.eig_ratio <= 1.0, f"EA4eig: eig_ratio must be in (0, 1], got {self.eig_ratio}")
         check_bugs(self.faithful_bugs, BUGS, "EA4eig")
 
-    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         lo, hi, D = problem.lower, problem.upper, problem.dim
         bugs = resolve_bugs(self.faithful_bugs, BUGS)
         N = n_max = int(self.pop_size)
@@ -177,7 +334,7 @@ class EA4eig(Optimizer):
         def cobide_params(k: int) -> tuple[np.ndarray, np.ndarray]:
             Fl = np.where(rng.random(k) < 0.5, 0.65, 1.0)
             CRl = np.where(rng.random(k) < 0.5, 0.1, 0.95)
-            F = np.minimum(_cauchy_pos(rng, Fl, 0.1), 1.0)
+            F = np.minimum(cauchy_rows(rng, Fl), 1.0)
             CR = np.clip(CRl + 0.1 * np.tan(np.pi * (rng.random(k) - 0.5)), 0.0, 1.0)
             return F, CR
         CBF, CBCR = cobide_params(N)
@@ -193,7 +350,7 @@ class EA4eig(Optimizer):
         cma = CMAState(np.mean(P[order[: max(N // 2, 1)]], axis=0), sigma0, N)
         old_cma = np.repeat(cma.mean[None, :], N, axis=0)
         # jSO state
-        mem = SuccessMemory(5, 0.3, 0.8, terminal_cr=True, n_cycled=4, blend_with_old=True)
+        mem = SuccessMemory(5, 0.3, 0.8, n_cycled=4)
         mem.M_F[-1] = mem.M_CR[-1] = 0.9
         cap = round(2.6 * N)  # jSO's archive rows A[:nA], room for one generation's additions
         A, hA, nA = np.empty((cap + N, D)), np.empty(cap + N, dtype=np.uint64), 0
@@ -207,7 +364,7 @@ class EA4eig(Optimizer):
         nit = 1
         # per generation: one Numba kernel builds the chosen component's trials (operators,
         # crossover in the coordinates or the eigenbasis, bound handling), one does the
-        # selection and bookkeeping; see _fast_ops
+        # selection and bookkeeping (kernels above)
         while not ev.done:
             nit += 1
             tot = succ[0] + succ[1] + succ[2] + succ[3]

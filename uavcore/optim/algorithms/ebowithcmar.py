@@ -39,17 +39,28 @@ from typing import ClassVar
 
 import numpy as np
 
-from uavcore.optim._pop_kernels import archive_truncate, generator_handle
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._fast_ops import cmar_samples, cmar_update, ebo_select, ebo_trials, op_probs
-from uavcore.optim.common import initial_population, lpsr_linear
+from uavcore.optim.algorithms._ebo_kernels import (
+    CMARArrays,
+    CMARConsts,
+    CMARSamples,
+    cmar_samples,
+    cmar_update,
+    ebo_select,
+    ebo_trials,
+)
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import capped_local_search
+from uavcore.optim.ops.archive import archive_truncate
+from uavcore.optim.ops.parameters import op_probs
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_handle
+from uavcore.optim.ops.schedules import lpsr_linear
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
-__all__ = ["EBOwithCMAR", "BUGS", "cycle_params"]
+__all__ = ["BUGS", "EBOwithCMAR", "cycle_params"]
 
 BUGS: dict[str, str] = {
     "cec_box": "the best point and the shared CMAR row are accepted only inside [-100, 100]^D",
@@ -93,19 +104,21 @@ class _CMAR:
         self.cs = (me + 2) / (n + me + 3)
         self.c1 = 2 / ((n + 1.3) ** 2 + me)
         self.cmu = 2 * (me - 2 + 1 / me) / ((n + 2) ** 2 + me)
-        self.damps = 0.5 + 0.5 * min(1.0, (0.27 * n2 / me - 1) ** 2) + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1) + self.cs
+        self.damps = (0.5 + 0.5 * min(1.0, (0.27 * n2 / me - 1) ** 2) + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1)
+                      + self.cs)
 
     def update(self, arx: np.ndarray, arz: np.ndarray, f_sorted: np.ndarray, it: int,
                first: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, upper_bug: bool) -> None:
         """One update from the sorted samples (``arx``, their ``arz`` and costs); the new
         mean is repaired against ``first`` (the first current CMAR row) unless it is None.
-        See :func:`._fast_ops.cmar_update`."""
+        See :func:`._ebo_kernels.cmar_update`."""
         repair = first is not None
         self.mean, self.sigma = cmar_update(
-            self.mean, self.ps, self.pc, self.C, self.B, self.diagD, self.BD, float(self.sigma),
-            np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted), int(it),
-            self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN,
-            math.fmod(it, 1 / (self.c1 + self.cmu) / self.n / 10) < 1, repair, first if repair else lo, lo, hi, upper_bug)
+            self.mean, float(self.sigma), CMARArrays(self.ps, self.pc, self.C, self.B, self.diagD, self.BD),
+            CMARConsts(self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN),
+            CMARSamples(np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted)),
+            int(it), math.fmod(it, 1 / (self.c1 + self.cmu) / self.n / 10) < 1, repair, first if repair else lo, lo, hi,
+            upper_bug)
 
 
 @register("EBOwithCMAR", family="CMA-hybrid", batchable=True,
@@ -144,7 +157,7 @@ class EBOwithCMAR(Optimizer):
         check_option(0.0 < self.ls_budget <= 1.0, f"EBOwithCMAR: ls_budget must be in (0, 1], got {self.ls_budget}")
         check_bugs(self.faithful_bugs, BUGS, "EBOwithCMAR")
 
-    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:  # noqa: C901
+    def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         n = problem.dim
         lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
         hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
@@ -211,7 +224,7 @@ class EBOwithCMAR(Optimizer):
                     cap = round(self.archive_rate * ps1)
                     nA = archive_truncate(rng, A, hA, nA, cap)
                 NP = ps1
-                # parameters, CR profiles, operators, repair and crossover in one kernel (_fast_ops)
+                # parameters, CR profiles, operators, repair and crossover in one kernel (_ebo_kernels)
                 n_phi = max(int(round(0.1 * NP)), 2) if 2 * n > NP else 0
                 U, F, cr, T, freq, ops = ebo_trials(h, E1, A[:nA], m_f, m_cr, m_t, m_freq, prob_de, lo, hi,
                                                     float(it), float(G_max), ev.nfev <= max_fes / 2, n_phi)

@@ -6,14 +6,174 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import eade_generation_h, generator_handle, spacma_generation_h, spacma_trials_h
-from uavcore.optim.common import CMAState, initial_population, lpsr_linear
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.cma import CM_SIGMA, CMAState, cma_arrays, cma_update
+from uavcore.optim.ops.crossover import repair_crossover
+from uavcore.optim.ops.memory import memory_update
+from uavcore.optim.ops.mutation import current_to_pbest_into
+from uavcore.optim.ops.parameters import shade_parameters
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_from_handle, generator_handle
+from uavcore.optim.ops.schedules import lpsr_linear
+from uavcore.optim.ops.selection import keep_best, replace_rows
+from uavcore.optim.ops.state import ST_CAP, ST_HYBRID, ST_K, ST_NA, ST_NP, Population, Shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
+
+
+@nb.njit(cache=True)
+def _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, hybrid, f_hi, pnp, mean, sigma, B, Dv,
+                   lo, hi, U, F, CR, class1):
+    D = X.shape[1]
+    slots, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
+    if hybrid:
+        uc = rng.random(NP)
+        for i in range(NP):
+            class1[i] = fcp[slots[i]] >= uc[i]
+    else:
+        class1[:NP] = True
+    order = np.argsort(f[:NP], kind="mergesort")
+    V = np.zeros((NP, D))
+    given = np.zeros(NP, dtype=np.bool_)
+    n2 = 0
+    for i in range(NP):
+        if not class1[i]:
+            given[i] = True
+            n2 += 1
+    if n2:
+        Z = rng.standard_normal((n2, D)) * Dv.reshape(1, D)
+        S = Z @ B.T
+        q = 0
+        for i in range(NP):
+            if given[i]:
+                for j in range(D):
+                    V[i, j] = mean[j] + sigma * S[q, j]
+                q += 1
+    current_to_pbest_into(rng, X, NP, X, NP, A[:nA], order, pnp, Fv, CRv, lo, hi, V, given, U)
+    F[:NP] = Fv
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR):
+    D = X.shape[1]
+    _, sf, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
+    Fe = rng.random(NP)
+    order = np.argsort(f[:NP], kind="mergesort")
+    T = int(math.ceil(NP / 10))
+    nmid = NP - 2 * T
+    ib = rng.integers(0, T, NP)
+    iw = rng.integers(0, T, NP)
+    im = rng.integers(0, nmid, NP)
+    V = np.empty((NP, D))
+    for i in range(NP):
+        rb, rw, rm = order[ib[i]], order[NP - T + iw[i]], order[T + im[i]]
+        for j in range(D):
+            V[i, j] = X[rm, j] + Fe[i] * (X[rb, j] - X[rw, j])
+    P = np.empty((NP, D))
+    P[:] = X[:NP]
+    U[:NP] = repair_crossover(rng, P, V, CRv, lo, hi)
+    F[:NP] = sf
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, lr, class1, use_fcp):
+    """ELSHADE-SPACMA selection (``fu <= f`` and finite: ties succeed), archive, memory (and the
+    FCP update when ``use_fcp``) -> ``(nA, k)``."""
+    sel = np.empty(NP, dtype=np.int64)
+    S_F = np.empty(NP)
+    S_CR = np.empty(NP)
+    W = np.empty(NP)
+    ns = 0
+    d1 = 0.0
+    d2 = 0.0
+    for i in range(NP):
+        if fu[i] <= f[i] and math.isfinite(fu[i]):
+            sel[ns] = i
+            S_F[ns] = F[i]
+            S_CR[ns] = CR[i]
+            W[ns] = abs(f[i] - fu[i])
+            if class1[i]:
+                d1 += W[ns]
+            else:
+                d2 += W[ns]
+            ns += 1
+    if cap > 0 and ns > 0:
+        nA = archive_add(rng, A, hA, nA, cap, X, sel, ns)
+    if ns > 0:
+        k_old = k
+        k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
+        if use_fcp and d1 + d2 > 0:
+            fcp[k_old] = min(max(fcp[k_old] * lr + (1.0 - lr) * d1 / (d1 + d2), 0.2), 0.8)
+    replace_rows(X, f, U, fu, sel, ns)
+    return nA, k
+
+
+@nb.njit(cache=True)
+def spacma_trials_h(h, pop, sh, cma, f_hi, pnp, lo, hi):
+    """LSHADE-SPACMA trials of ELSHADE-SPACMA into ``pop.U[:NP]`` (``F``, ``CR``, ``class1`` too).
+
+    ``pop``: :class:`~uavcore.optim.ops.state.Population`; ``sh``:
+    :class:`~uavcore.optim.ops.state.Shade`; ``cma``: :class:`~uavcore.optim.ops.cma.CMAArrays`.
+    Parameters with ``F ~ U(0.45, f_hi)`` when ``f_hi > 0.45`` (first half of the budget), else
+    Cauchy; individual ``i`` is class 1 with probability ``fcp[slot]`` while hybrid, else a CMA
+    sample ``mean + sigma B (D ∘ z)`` taken as its mutant; then :func:`current_to_pbest_bin`.
+    """
+    rng = generator_from_handle(h)
+    st = sh.st
+    _spacma_trials(rng, pop.X, pop.f, st[ST_NP], sh.A, st[ST_NA], sh.M_F, sh.M_CR, sh.fcp, st[ST_HYBRID] != 0, f_hi,
+                   pnp, cma.mean, cma.counters[CM_SIGMA], cma.B, cma.D, lo, hi, pop.U, pop.F, pop.CR, pop.class1)
+
+
+@nb.njit(cache=True)
+def spacma_generation_h(h, pop, fu, sh, cma, lr, counteval, f_hi, lo, hi, make_trials):
+    """After the evaluation ``fu`` of an LSHADE-SPACMA step: selection, archive, memory, FCP, then
+    (while hybrid) the CMA update from the sorted population with ``counteval`` (hybridisation
+    is switched off when it fails, ``st[ST_HYBRID] = 0``); then, when ``make_trials``, the EADE
+    trials (``F ~ U(0, 1)``, parameters sampled with ``f_hi`` as in :func:`spacma_trials_h`, the
+    sampled scale factors go to ``F``)."""
+    rng = generator_from_handle(h)
+    X, f, st = pop.X, pop.f, sh.st
+    NP, nA, k, cap, hybrid = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP], st[ST_HYBRID] != 0
+    nA, k = _spacma_select(rng, X, f, pop.U, fu, pop.F, pop.CR, NP, sh.A, sh.hA, nA, cap, sh.M_F, sh.M_CR, k, sh.fcp,
+                           lr, pop.class1, hybrid)
+    if hybrid:
+        order = np.argsort(f[:NP], kind="mergesort")
+        Xs = np.empty((NP, X.shape[1]))
+        for i in range(NP):
+            Xs[i] = X[order[i]]
+        hybrid = cma_update(Xs, NP, counteval, cma)
+    st[ST_NA], st[ST_K], st[ST_HYBRID] = nA, k, 1 if hybrid else 0
+    if make_trials:
+        _eade_trials(rng, X, f, NP, sh.M_F, sh.M_CR, f_hi, lo, hi, pop.U, pop.F, pop.CR)
+        pop.class1[:NP] = True
+
+
+@nb.njit(cache=True)
+def eade_generation_h(h, pop, fu, sh, cma, new_np, new_cap, f_hi, pnp, lo, hi, make_trials):
+    """After the evaluation ``fu`` of an EADE step: selection, archive, memory (no FCP update);
+    the population reduction to ``new_np`` with archive capacity ``new_cap``; then, when
+    ``make_trials``, the next LSHADE-SPACMA trials (:func:`spacma_trials_h`)."""
+    rng = generator_from_handle(h)
+    X, f, st = pop.X, pop.f, sh.st
+    NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
+    nA, k = _spacma_select(rng, X, f, pop.U, fu, pop.F, pop.CR, NP, sh.A, sh.hA, nA, cap, sh.M_F, sh.M_CR, k, sh.fcp,
+                           0.0, pop.class1, False)
+    if new_np < NP or new_cap != cap:
+        NP = keep_best(X, f, NP, new_np)
+        cap = new_cap
+        nA = archive_truncate(rng, sh.A, sh.hA, nA, cap)
+    st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
+    if make_trials:
+        _spacma_trials(rng, X, f, NP, sh.A, nA, sh.M_F, sh.M_CR, sh.fcp, st[ST_HYBRID] != 0, f_hi, pnp, cma.mean,
+                       cma.counters[CM_SIGMA], cma.B, cma.D, lo, hi, pop.U, pop.F, pop.CR, pop.class1)
+
 
 _CMA_INIT = ("population", "unit_cube")
 
@@ -94,7 +254,7 @@ class ELSHADESPACMA(Optimizer):
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         # Each generation's work (parameters, class draw, CMA sampling, mutation, repair,
         # crossover, selection, archive, memory, FCP, CMA update, LPSR) is one compiled call
-        # (uavcore.optim._pop_kernels.spacma_generation_h / eade_generation_h); Python
+        # (spacma_generation_h / eade_generation_h above); Python
         # evaluates and computes the schedules (with Python's rounding).
         lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))
@@ -108,7 +268,9 @@ class ELSHADESPACMA(Optimizer):
         cap = int(math.floor(self.archive_rate * NP))
         A = np.empty((max(cap, NP) + NP, D))  # archive rows, with room for one generation's additions
         hA = np.empty(A.shape[0], dtype=np.uint64)
-        st = np.array([NP, 0, 0, cap, 1], dtype=np.int64)  # NP, archive size, memory slot, capacity, hybrid
+        st = np.zeros(5, dtype=np.int64)
+        st[ST_NP], st[ST_CAP], st[ST_HYBRID] = NP, cap, 1
+        sh = Shade(st, A, hA, M_F, M_CR, fcp)
         p_best = float(self.p_best_max)
         if self.cma_init == "unit_cube":
             mean0 = rng.random(D)
@@ -116,41 +278,37 @@ class ELSHADESPACMA(Optimizer):
             tmp = CMAState(np.zeros(D), 1.0, NP)
             mean0 = tmp.weights @ X[np.argsort(f, kind="stable")[: tmp.mu]]
         cma = CMAState(mean0, float(self.sigma0), NP, hsig_rule="legacy")  # constants and initial state
-        mean, pc, ps, C, B, Dv, invsqrtC = cma.mean, cma.pc, cma.ps, cma.C, cma.B, cma.D, cma.invsqrtC
-        cm = np.array([cma.sigma, 0.0, 0.0])  # sigma, counteval, eigeneval
-        consts = np.array([cma.cc, cma.cs, cma.c1, cma.cmu, cma.damps, cma.chiN])
+        cm = cma_arrays(cma)
         lr = float(self.fcp_learning_rate)
-        U, F, CR, class1 = np.empty((NP, D)), np.empty(NP), np.empty(NP), np.ones(NP, dtype=np.bool_)
+        pop = Population(X, f, np.empty((NP, D)), np.empty(NP), np.empty(NP), np.ones(NP, dtype=np.bool_))
         h = generator_handle(rng)
         nit = 1
         if ev.done:
             return nit
         c_nfes = ev.nfev
-        spacma_trials_h(h, X, f, st, A, M_F, M_CR, fcp, 0.55 if c_nfes <= max_nfes / 2 else 0.0,
-                        min(max(round(p_best * NP), 2), NP), mean, cm, B, Dv, lo, hi, U, F, CR, class1)
+        spacma_trials_h(h, pop, sh, cm, 0.55 if c_nfes <= max_nfes / 2 else 0.0,
+                        min(max(round(p_best * NP), 2), NP), lo, hi)
         while True:
             # ---------------------------------------------------- LSHADE-SPACMA generation
-            fu = ev(U[:NP])
+            fu = ev(pop.U[:NP])
             nit += 1
             done = ev.done
-            spacma_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, lr, c_nfes,
-                                mean, pc, ps, C, B, Dv, invsqrtC, cm, consts,
-                                0.55 if ev.nfev <= max_nfes / 2 else 0.0, lo, hi, not done)
+            spacma_generation_h(h, pop, fu, sh, cm, lr, c_nfes, 0.55 if ev.nfev <= max_nfes / 2 else 0.0, lo, hi,
+                                not done)
             if done:
                 return nit
             # ---------------------------------------------------- EADE generation
-            fu = ev(U[:NP])
+            fu = ev(pop.U[:NP])
             nit += 1
             done = ev.done
             # LPSR and p-best schedule (applied inside the kernel)
             nfes = ev.nfev
             plan = lpsr_linear(nfes, max_nfes, max_np, min_np)
             p_best = (self.p_best_min - self.p_best_max) / max_nfes * nfes + self.p_best_max
-            new_np, new_cap = (max(plan, min_np), max(plan, min_np)) if NP > plan else (NP, int(st[3]))
+            new_np, new_cap = (max(plan, min_np), max(plan, min_np)) if NP > plan else (NP, int(st[ST_CAP]))
             c_nfes = nfes
-            eade_generation_h(h, X, f, U, fu, F, CR, class1, st, A, hA, M_F, M_CR, fcp, new_np, new_cap,
-                              0.55 if c_nfes <= max_nfes / 2 else 0.0, min(max(round(p_best * new_np), 2), new_np),
-                              mean, cm, B, Dv, lo, hi, not done)
+            eade_generation_h(h, pop, fu, sh, cm, new_np, new_cap, 0.55 if c_nfes <= max_nfes / 2 else 0.0,
+                              min(max(round(p_best * new_np), 2), new_np), lo, hi, not done)
             if done:
                 return nit
             NP = new_np

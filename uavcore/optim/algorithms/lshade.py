@@ -2,17 +2,94 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import generator_handle, lshade_generation_h, lshade_trials_h
-from uavcore.optim.common import initial_population, lpsr_linear
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.memory import memory_update
+from uavcore.optim.ops.mutation import current_to_pbest_into
+from uavcore.optim.ops.parameters import shade_parameters
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_from_handle, generator_handle
+from uavcore.optim.ops.schedules import lpsr_linear
+from uavcore.optim.ops.selection import keep_best
+from uavcore.optim.ops.state import ST_CAP, ST_K, ST_NA, ST_NP, Population, Shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
+
+
+@nb.njit(cache=True)
+def _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR):
+    _, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.0, 0.0)
+    order = np.argsort(f[:NP], kind="mergesort")
+    current_to_pbest_into(rng, X, NP, X, NP, A[:nA], order, pnp, Fv, CRv, lo, hi, X, np.zeros(NP, dtype=np.bool_), U)
+    F[:NP] = Fv
+    CR[:NP] = CRv
+
+
+@nb.njit(cache=True)
+def lshade_trials_h(h, pop, sh, pnp, lo, hi):
+    """L-SHADE trial vectors of the current population into ``pop.U[:NP]`` (``F``, ``CR`` too).
+
+    ``pop``: :class:`~uavcore.optim.ops.state.Population`; ``sh``:
+    :class:`~uavcore.optim.ops.state.Shade` (``st[ST_NP]``, ``st[ST_NA]`` are read); parameters
+    from the memories (:func:`shade_parameters`), then current-to-pbest/1 over P ∪ A with
+    midpoint repair and binomial crossover (:func:`current_to_pbest_bin`).
+    """
+    rng = generator_from_handle(h)
+    st = sh.st
+    _lshade_trials(rng, pop.X, pop.f, st[ST_NP], sh.A, st[ST_NA], sh.M_F, sh.M_CR, pnp, lo, hi, pop.U, pop.F, pop.CR)
+
+
+@nb.njit(cache=True)
+def lshade_generation_h(h, pop, fu, sh, lo, hi, ties_replace, new_np, new_cap, pnp, make_trials):
+    """Everything of one L-SHADE generation after the evaluation of ``U[:NP]`` (costs ``fu``),
+    then the next generation's trials - one compiled call per generation.
+
+    In order: successes ``fu < f``; their parents go to the archive (duplicates dropped,
+    random truncation to the capacity); the memory slot is updated from the successful
+    ``F, CR`` weighted by ``|f - fu|``; replacement (``fu < f``, or ``fu <= f`` and finite
+    when ``ties_replace``); population reduction to ``new_np`` (the best, order kept) and
+    archive capacity ``new_cap``; then, when ``make_trials``, :func:`lshade_trials_h` with
+    p-best size ``pnp``. ``sh.st`` (indices ``ST_*``) is updated in place.
+    """
+    rng = generator_from_handle(h)
+    X, f, U, F, CR = pop.X, pop.f, pop.U, pop.F, pop.CR
+    st, A, hA, M_F, M_CR = sh.st, sh.A, sh.hA, sh.M_F, sh.M_CR
+    NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
+    sel = np.empty(NP, dtype=np.int64)
+    S_F = np.empty(NP)
+    S_CR = np.empty(NP)
+    W = np.empty(NP)
+    ns = 0
+    for i in range(NP):
+        if fu[i] < f[i]:
+            sel[ns] = i
+            S_F[ns] = F[i]
+            S_CR[ns] = CR[i]
+            W[ns] = abs(f[i] - fu[i])
+            ns += 1
+    if cap > 0 and ns > 0:
+        nA = archive_add(rng, A, hA, nA, cap, X, sel, ns)
+    k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
+    for i in range(NP):
+        if fu[i] < f[i] or (ties_replace and fu[i] <= f[i] and math.isfinite(fu[i])):
+            X[i] = U[i]
+            f[i] = fu[i]
+    if new_np < NP or new_cap != cap:
+        NP = keep_best(X, f, NP, new_np)
+        cap = new_cap
+        nA = archive_truncate(rng, A, hA, nA, cap)
+    st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
+    if make_trials:
+        _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR)
+
 
 _PRESETS = {
     # (memory_size, archive_rate, ties_replace)
@@ -79,7 +156,7 @@ class LSHADE(Optimizer):
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         # The per-generation work (parameter sampling, index draws, mutation, repair,
         # crossover, selection, archive, memory update, LPSR) is one compiled call per
-        # generation (uavcore.optim._pop_kernels.lshade_generation_h); Python only
+        # generation (lshade_generation_h above); Python only
         # evaluates and computes the schedule (with Python's rounding, as before).
         lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         H, arc_rate, ties_replace = self._settings()
@@ -93,22 +170,24 @@ class LSHADE(Optimizer):
         cap = round(arc_rate * NP)
         A = np.empty((cap + NP, D))  # archive rows, with room for one generation's additions
         hA = np.empty(cap + NP, dtype=np.uint64)
-        st = np.array([NP, 0, 0, cap], dtype=np.int64)  # NP, archive size, memory slot, capacity
-        U, F, CR = np.empty((NP, D)), np.empty(NP), np.empty(NP)
+        st = np.zeros(4, dtype=np.int64)
+        st[ST_NP], st[ST_CAP] = NP, cap
+        sh = Shade(st, A, hA, M_F, M_CR, np.empty(0))
+        pop = Population(X, f, np.empty((NP, D)), np.empty(NP), np.empty(NP), np.empty(0, dtype=np.bool_))
         h = generator_handle(rng)
         nit = 1
         if ev.done:
             return nit
-        lshade_trials_h(h, X, f, st, A, M_F, M_CR, min(max(round(p_rate * NP), 2), NP), lo, hi, U, F, CR)
+        lshade_trials_h(h, pop, sh, min(max(round(p_rate * NP), 2), NP), lo, hi)
         while True:
-            fu = ev(U[:NP])
+            fu = ev(pop.U[:NP])
             nit += 1
             # linear population-size reduction (applied inside the kernel)
             plan = lpsr_linear(ev.nfev, max_nfes, max_np, min_np)
             new_np = max(plan, min_np) if NP > plan else NP
             done = ev.done
-            lshade_generation_h(h, X, f, U, fu, F, CR, st, A, hA, M_F, M_CR, lo, hi, ties_replace, new_np,
-                                round(arc_rate * new_np), min(max(round(p_rate * new_np), 2), new_np), not done)
+            lshade_generation_h(h, pop, fu, sh, lo, hi, ties_replace, new_np, round(arc_rate * new_np),
+                                min(max(round(p_rate * new_np), 2), new_np), not done)
             if done:
                 return nit
             NP = new_np

@@ -52,7 +52,8 @@ class NelderMead(Optimizer):
     use_numba: bool = True
 
     def _validate(self) -> None:
-        check_option(self.tol >= 0 and math.isfinite(self.tol), f"NM: tol must be a finite number >= 0, got {self.tol!r}")
+        check_option(self.tol >= 0 and math.isfinite(self.tol),
+                     f"NM: tol must be a finite number >= 0, got {self.tol!r}")
         check_option(isinstance(self.maxfev_per_dim, (int, np.integer)) and self.maxfev_per_dim >= 1,
                      f"NM: maxfev_per_dim must be an integer >= 1, got {self.maxfev_per_dim!r}")
 

@@ -6,14 +6,61 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim._pop_kernels import generator_handle, pso_step_h
-from uavcore.optim.common import initial_population
 from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.ops.population import initial_population
+from uavcore.optim.ops.rng import generator_from_handle, generator_handle
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
+
+
+@nb.njit(cache=True)
+def pso_move(rng, pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fraction):
+    """One synchronous inertia-PSO move in place (Kůdela ``alg_PSO.m``): ``v = w v + c1 U
+    (pbest - x) + c2 U' (gbest - x)`` clamped to ``±vmax``; ``x += v``; a coordinate below
+    ``lo`` is reset to ``lo + reset_fraction * range * U``, above ``hi`` to ``hi -
+    reset_fraction * range * U``."""
+    NP, D = pos.shape
+    R1 = rng.random((NP, D))
+    R2 = rng.random((NP, D))
+    for i in range(NP):
+        for k in range(D):
+            vk = (w * vel[i, k] + c1 * R1[i, k] * (pbest[i, k] - pos[i, k])
+                  + c2 * R2[i, k] * (gbest[k] - pos[i, k]))
+            vk = min(max(vk, -vmax[k]), vmax[k])
+            vel[i, k] = vk
+            x = pos[i, k] + vk
+            if x < lo[k]:
+                x = lo[k] + reset_fraction * (hi[k] - lo[k]) * rng.random()
+            elif x > hi[k]:
+                x = hi[k] - reset_fraction * (hi[k] - lo[k]) * rng.random()
+            pos[i, k] = x
+
+
+@nb.njit(cache=True)
+def pso_step_h(h, pos, vel, pbest, pbestval, gbest, e, w, c1, c2, vmax, lo, hi, reset_fraction):
+    """Personal/global bests from the costs ``e`` of ``pos``, then one :func:`pso_move`.
+
+    pbest moves to the new position unless it is strictly better (``~(pbestval < e)``);
+    gbest is the first best pbest (synchronous). With ``e == pbestval`` and ``pbest == pos``
+    (the first call) the best update changes nothing.
+    """
+    NP, D = pos.shape
+    for i in range(NP):
+        if not (pbestval[i] < e[i]):
+            pbestval[i] = e[i]
+            for k in range(D):
+                pbest[i, k] = pos[i, k]
+    b = 0
+    for i in range(1, NP):
+        if pbestval[i] < pbestval[b]:
+            b = i
+    for k in range(D):
+        gbest[k] = pbest[b, k]
+    pso_move(generator_from_handle(h), pos, vel, pbest, gbest, w, c1, c2, vmax, lo, hi, reset_fraction)
 
 
 @register("PSO", family="PSO", batchable=True,

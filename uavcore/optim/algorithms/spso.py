@@ -11,8 +11,8 @@ import numpy as np
 
 from uavcore.optim._scalar import scalar_objective
 from uavcore.optim.algorithms._spso_core import spso_async_iteration, spso_async_iteration_jit
-from uavcore.optim.common import initial_population, uniform_population
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.ops.population import initial_population, uniform_population
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register

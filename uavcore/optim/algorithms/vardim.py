@@ -40,7 +40,7 @@ from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
 
-__all__ = ["VariableDimension", "stage_waypoints", "split_counts", "embed_steps"]
+__all__ = ["VariableDimension", "embed_steps", "split_counts", "stage_waypoints"]
 
 
 def stage_waypoints(n: int, start: int, growth: float) -> list[int]:

@@ -1,22 +1,9 @@
-"""Building blocks shared by the population-based optimizers (written once, used by all).
+"""Plain NumPy versions of the optimizer operators, used only as test oracles.
 
-Everything here follows the conventions of the reference MATLAB codes the study ran
-(Kůdela's wrappers of L-SHADE, ELSHADE-SPACMA, AGSK, EA4eig, EBOwithCMAR, ...); see
-``docs/optimizers.md`` and ``/work/shared/reference/optimizers.md`` §2.
-
-* bound handling: :func:`midpoint_repair` (``(parent + bound) / 2``), :func:`clip`;
-* index draws: :func:`distinct_indices` (generic k-distinct), :func:`draw_r1r2`
-  (``r1 != i`` from P; ``r2 != i, r1`` from P ∪ A), :func:`pbest_indices`;
-* crossover: :func:`binomial_crossover` (forced ``jrand``);
-* the external archive: :class:`Archive` (add replaced parents, drop duplicates, random
-  truncation, resize after population reduction);
-* population-size schedules: :func:`lpsr_linear`, :func:`lpsr_agsk`;
-* parameter adaptation: :func:`weighted_lehmer_mean`, :func:`sample_cauchy_f`,
-  :func:`sample_normal_cr`, :class:`SuccessMemory` (SHADE success-history memory);
-* :class:`CMAState`: Hansen's ``purecmaes`` state and update, reusable by
-  ELSHADE-SPACMA, EA4eig and EBOwithCMAR.
-
-All random draws take an explicit :class:`numpy.random.Generator`.
+The optimizers run the compiled operators of :mod:`uavcore.optim.ops` and the generation
+kernels of :mod:`uavcore.optim.algorithms`; the functions here are written independently, in
+the vectorised NumPy style of the reference MATLAB codes, so that the tests can compare the two
+(exactly where the draws allow it, in distribution otherwise).
 """
 
 from __future__ import annotations
@@ -27,31 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from uavcore.errors import InvalidOptionError
-from uavcore.optim.evaluator import Evaluator
-
-__all__ = [
-    "midpoint_repair",
-    "clip",
-    "distinct_indices",
-    "draw_r1r2",
-    "pbest_indices",
-    "binomial_crossover",
-    "Archive",
-    "lpsr_linear",
-    "lpsr_agsk",
-    "weighted_lehmer_mean",
-    "weighted_mean",
-    "sample_cauchy_f",
-    "sample_normal_cr",
-    "SuccessMemory",
-    "CMAState",
-    "uniform_population",
-    "initial_population",
-]
+from uavcore.optim.ops.cma import CMAState as _CMAState
 
 
-# --------------------------------------------------------------------------- bounds
 def midpoint_repair(V: np.ndarray, parents: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Midpoint bound repair of mutants: a coordinate below ``lower`` becomes
     ``(parent + lower) / 2``, one above ``upper`` becomes ``(parent + upper) / 2``.
@@ -79,37 +44,6 @@ def midpoint_repair(V: np.ndarray, parents: np.ndarray, lower: np.ndarray, upper
     return V
 
 
-def clip(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """``X`` clipped into the box (a new array)."""
-    return np.minimum(np.maximum(X, lower), upper)
-
-
-def uniform_population(rng: np.random.Generator, n: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """``n`` points drawn uniformly in the box: ``lower + U(0,1) * (upper - lower)``."""
-    return lower + rng.random((n, lower.size)) * (upper - lower)
-
-
-def initial_population(ev: Evaluator, rng: np.random.Generator, n: int, lower: np.ndarray,
-                       upper: np.ndarray) -> np.ndarray:
-    """The initial population: uniform in the box, its first rows replaced by the run's ``x0``.
-
-    The uniform draw is made in full either way, so a run without ``x0`` is unchanged and a
-    warm-started run consumes the same random stream.
-
-    Raises:
-        InvalidOptionError: ``x0`` has more rows than the population.
-    """
-    X = uniform_population(rng, n, lower, upper)
-    x0 = ev.x0
-    if x0 is not None:
-        if x0.shape[0] > n:
-            msg = f"x0 has {x0.shape[0]} points but the initial population has only {n} rows"
-            raise InvalidOptionError(msg)
-        X[: x0.shape[0]] = x0
-    return X
-
-
-# --------------------------------------------------------------------------- index draws
 def distinct_indices(rng: np.random.Generator, n: int, pool_sizes: tuple[int, ...] | list[int],
                      exclude_self: bool = True) -> np.ndarray:
     """For each of ``n`` individuals, indices that differ from each other and from ``i``.
@@ -165,7 +99,8 @@ def draw_r1r2(rng: np.random.Generator, n: int, n_archive: int = 0) -> tuple[np.
     return R[:, 0], R[:, 1]
 
 
-def pbest_indices(rng: np.random.Generator, order: np.ndarray, p: float | np.ndarray, n: int | None = None) -> np.ndarray:
+def pbest_indices(rng: np.random.Generator, order: np.ndarray, p: float | np.ndarray,
+                  n: int | None = None) -> np.ndarray:
     """Indices of p-best individuals: each chosen uniformly among the ``max(round(p NP), 2)`` best.
 
     Args:
@@ -193,7 +128,6 @@ def binomial_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray,
     return np.where(mask, V, X)
 
 
-# --------------------------------------------------------------------------- archive
 class Archive:
     """The external archive of L-SHADE-type methods (replaced parents).
 
@@ -267,19 +201,6 @@ class Archive:
             self.X, self.f, self._h = self.X[keep], self.f[keep], self._h[keep]
 
 
-# --------------------------------------------------------------------------- LPSR
-def lpsr_linear(nfes: int, max_nfes: int, n_max: int, n_min: int) -> int:
-    """Linear population-size reduction: ``round((n_min - n_max) / max_nfes * nfes + n_max)``."""
-    return int(round((n_min - n_max) / max_nfes * nfes + n_max))
-
-
-def lpsr_agsk(nfes: int, max_nfes: int, n_max: int, n_min: int) -> int:
-    """AGSK's nonlinear reduction: ``round((n_min - n_max) * t^(1 - t) + n_max)``, ``t = nfes / max_nfes``."""
-    t = min(max(nfes / max_nfes, 0.0), 1.0)
-    return int(round((n_min - n_max) * t ** (1.0 - t) + n_max))
-
-
-# --------------------------------------------------------------------------- parameter adaptation
 def _finite_weights(weights: np.ndarray) -> np.ndarray:
     w = np.asarray(weights, dtype=np.float64)
     inf = np.isinf(w)
@@ -427,86 +348,9 @@ class SuccessMemory:
         return True
 
 
-# --------------------------------------------------------------------------- CMA-ES
-class CMAState:
-    """State and update of Hansen's ``purecmaes`` (the CMA-ES embedded in the hybrids).
-
-    Constants for population size ``lam`` (λ) in dimension ``N``: ``μ = λ/2`` with weights
-    ``log(μ + 1/2) - log(1..⌊μ⌋)`` (normalised), ``μ_eff``, ``cc = (4 + μ_eff/N) / (N + 4 +
-    2 μ_eff/N)``, ``cs = (μ_eff + 2) / (N + μ_eff + 5)``, ``c1 = 2 / ((N + 1.3)² + μ_eff)``,
-    ``cμ = min(1 - c1, 2 (μ_eff - 2 + 1/μ_eff) / ((N + 2)² + μ_eff))``, ``damps = 1 + 2 max(0,
-    sqrt((μ_eff - 1)/(N + 1)) - 1) + cs``; the eigendecomposition is refreshed when
-    ``counteval - eigeneval > λ / (c1 + cμ) / N / 10``.
-
-    Args:
-        mean: initial mean ``[N]``.
-        sigma: initial step size.
-        lam: population size λ (sets μ, weights and the learning rates).
-        hsig_rule: ``"purecmaes"`` (current: ``|ps| / sqrt(1 - (1-cs)^(2 t/λ)) / chiN < 1.4 +
-            2/(N+1)``) or ``"legacy"`` (older purecmaes, used by LSHADE-SPACMA:
-            ``|ps|² / (1 - (1-cs)^(2 t/λ)) / N < 2 + 4/(N+1)``).
-
-    Attributes:
-        mean, sigma, pc, ps, C, B, D, invsqrtC: the CMA state (``D`` holds standard
-        deviations, i.e. square roots of the eigenvalues of ``C``).
-        counteval, eigeneval: evaluation counters of the eigendecomposition schedule.
-        ok: False after an update produced a non-finite or non-positive-definite ``C``.
-    """
-
-    def __init__(self, mean: np.ndarray, sigma: float, lam: int, *, hsig_rule: str = "purecmaes") -> None:
-        self.N = int(np.size(mean))
-        if self.N < 1:
-            msg = "CMAState: the mean must have at least one coordinate"
-            raise ValueError(msg)
-        if lam < 2:
-            msg = f"CMAState: population size lam must be >= 2, got {lam}"
-            raise ValueError(msg)
-        if not (sigma > 0 and math.isfinite(sigma)):
-            msg = f"CMAState: sigma must be a positive finite number, got {sigma}"
-            raise ValueError(msg)
-        if hsig_rule not in ("purecmaes", "legacy"):
-            msg = f"CMAState: hsig_rule must be 'purecmaes' or 'legacy', got {hsig_rule!r}"
-            raise ValueError(msg)
-        self.hsig_rule = hsig_rule
-        N = self.N
-        self.mean = np.asarray(mean, dtype=np.float64).copy().ravel()
-        self.sigma = float(sigma)
-        self.set_population_size(lam, learning_rates=True)
-        self.pc = np.zeros(N)
-        self.ps = np.zeros(N)
-        self.B = np.eye(N)
-        self.D = np.ones(N)
-        self.C = np.eye(N)
-        self.invsqrtC = np.eye(N)
-        self.eigeneval = 0
-        self.counteval = 0
-        self.chiN = N ** 0.5 * (1.0 - 1.0 / (4.0 * N) + 1.0 / (21.0 * N * N))
-        self.ok = True
-
-    def set_population_size(self, lam: int, learning_rates: bool = False) -> None:
-        """Set λ and recompute μ, the weights and μ_eff (and the learning rates when asked).
-
-        EA4eig calls this after each population reduction with ``learning_rates=False``.
-        """
-        N = self.N
-        self.lam = int(lam)
-        mu_real = self.lam / 2.0
-        self.mu = int(math.floor(mu_real))
-        w = math.log(mu_real + 0.5) - np.log(np.arange(1, self.mu + 1))
-        self.weights = w / w.sum()
-        self.mueff = float(self.weights.sum() ** 2 / np.sum(self.weights ** 2))
-        if learning_rates:
-            mueff = self.mueff
-            self.cc = (4.0 + mueff / N) / (N + 4.0 + 2.0 * mueff / N)
-            self.cs = (mueff + 2.0) / (N + mueff + 5.0)
-            self.c1 = 2.0 / ((N + 1.3) ** 2 + mueff)
-            self.cmu = min(1.0 - self.c1, 2.0 * (mueff - 2.0 + 1.0 / mueff) / ((N + 2.0) ** 2 + mueff))
-            self.damps = 1.0 + 2.0 * max(0.0, math.sqrt((mueff - 1.0) / (N + 1.0)) - 1.0) + self.cs
-
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """``n`` samples ``mean + sigma * B (D ∘ z)``, ``z ~ N(0, I)`` -> ``[n, N]``."""
-        Z = rng.standard_normal((n, self.N))
-        return self.mean + self.sigma * (Z * self.D) @ self.B.T
+class CMAState(_CMAState):
+    """:class:`uavcore.optim.ops.cma.CMAState` with Hansen's ``purecmaes`` update written in
+    NumPy / LAPACK: the oracle of the compiled updates."""
 
     def update(self, X_best: np.ndarray, n_evals: int | None = None, *, counteval: int | None = None) -> bool:
         """One ``purecmaes`` update from the ``μ`` best points (sorted, best first).
@@ -568,3 +412,148 @@ class CMAState:
         self.invsqrtC = (B / self.D) @ B.T
         self.ok = True
         return True
+
+
+
+def senior_partners(rng: np.random.Generator, f: np.ndarray, p_top: float, p_bottom: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Senior-phase partners: ``R1`` from the best ``round(p_top·NP)`` ranks, ``R2`` from the
+    ranks up to ``round((1 - p_bottom)·NP)``, ``R3`` from the rest (each group at least 1)."""
+    n = f.size
+    order = np.argsort(f, kind="stable")
+    # group boundaries with MATLAB rounding (halves away from zero), as in the reference
+    nt = min(max(int(np.floor(p_top * n + 0.5)), 1), n - 2)
+    mid_end = min(max(int(np.floor((1.0 - p_bottom) * n + 0.5)), nt + 1), n - 1)
+    R1 = order[rng.integers(0, nt, n)]
+    R2 = order[nt + rng.integers(0, mid_end - nt, n)]
+    R3 = order[mid_end + rng.integers(0, n - mid_end, n)]
+    return R1, R2, R3
+
+
+def update_kw(kw: np.ndarray, pair: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    """``KW = 0.95·KW + 0.05·Imp`` (normalised), with ``Imp`` each pair's share of the
+    total improvement, all but the largest floored at 0.05 and the largest getting the
+    rest; equal shares when nothing improved (as the reference)."""
+    imp = np.array([gain[pair == k].sum() for k in range(kw.size)])
+    tot = imp.sum()
+    if not (tot > 0):
+        imp = np.full(kw.size, 1.0 / kw.size)  # the reference's equal shares
+    else:
+        imp = imp / tot
+        top = int(kw.size - 1 - np.argmax(imp[::-1]))  # MATLAB's stable sort: the last maximum
+        imp = np.maximum(imp, 0.05)
+        imp[top] = 0.0
+        imp[top] = 1.0 - imp.sum()
+    kw = 0.95 * kw + 0.05 * imp
+    return kw / kw.sum()
+
+
+def han_boun(rng: np.random.Generator, V: np.ndarray, parents: np.ndarray, lower: np.ndarray,
+             upper: np.ndarray, method: int | None = None, *, upper_bug: bool = False) -> np.ndarray:
+    """IMODE's ``han_boun`` bound handling of mutants ``V`` (a new array).
+
+    Args:
+        rng: random generator (draws the method when ``method`` is None, and method 3).
+        V: mutants; parents: their parents (method 1).
+        lower, upper: the bounds the reference passes (true bounds, or ±100 with the
+            ``cec_box`` bug of the wrappers).
+        method: 1 midpoint with the parent, 2 the parent reflected at the violated bound
+            and clipped into the box (``2·x_L - parent``), 3 reset to ``x_L + u·(x_U - x_L)``
+            with one ``u`` per call; ``None`` draws one of the three per call, as IMODE does.
+        upper_bug: reproduce the reference's method-2 upper branch ``2·x_L - parent`` (which
+            sends every upper violation to the lower bound) instead of ``2·x_U - parent``.
+    """
+    if method is None:
+        method = int(rng.integers(1, 4))
+    V = np.array(V, dtype=np.float64, copy=True)
+    lo = np.broadcast_to(lower, V.shape)
+    hi = np.broadcast_to(upper, V.shape)
+    below = V < lo
+    above = V > hi
+    if method == 1:
+        V[below] = ((parents + lo) / 2.0)[below]
+        V[above] = ((parents + hi) / 2.0)[above]
+    elif method == 2:
+        Pb = np.broadcast_to(parents, V.shape)
+        V[below] = np.minimum(hi, np.maximum(lo, 2.0 * lo - Pb))[below]
+        refl = (2.0 * lo - Pb) if upper_bug else (2.0 * hi - Pb)
+        V[above] = np.maximum(lo, np.minimum(hi, refl))[above]
+    elif method == 3:
+        u = rng.random()  # one scalar for the whole call, as the reference's ``rand``
+        R = lo + u * (hi - lo)
+        out = below | above
+        V[out] = R[out]
+    else:
+        msg = f"han_boun: method must be 1, 2 or 3, got {method}"
+        raise ValueError(msg)
+    return V
+
+
+def exponential_crossover(rng: np.random.Generator, X: np.ndarray, V: np.ndarray, CR: np.ndarray) -> np.ndarray:
+    """IMODE's exponential crossover: from a random start ``l``, copy ``V[l..m]`` where the
+    run grows while ``U < CR`` and ``m < D`` (not cyclic: it stops at the last coordinate),
+    the rest from ``X``."""
+    n, d = X.shape
+    cont = rng.random((n, d - 1)) < np.asarray(CR, dtype=np.float64)[:, None]
+    length = 1 + np.cumprod(cont, axis=1).sum(axis=1) if d > 1 else np.ones(n, dtype=np.int64)
+    start = rng.integers(0, d, n)
+    pos = np.arange(d)[None, :] - start[:, None]
+    mask = (pos >= 0) & (pos < length[:, None])
+    return np.where(mask, V, X)
+
+
+def assign_ops(rng: np.random.Generator, probs: np.ndarray, n: int) -> np.ndarray:
+    """Operator index per individual as in IMODE: ``u <= p1`` -> 0, ``<= p1 + p2`` -> 1, ...,
+    the last operator gets the rest of ``[0, 1]`` (probabilities are not renormalised)."""
+    u = rng.random(n)
+    c = np.cumsum(probs[:-1])
+    return np.searchsorted(c, u, side="left").astype(np.int64)
+
+
+def update_op_probs(probs: np.ndarray, ops: np.ndarray, f_old: np.ndarray, f_new: np.ndarray) -> np.ndarray:
+    """IMODE's operator-probability update: each operator's mean relative improvement
+    ``max(0, f - f') / |f|``, shares clipped to ``[0.1, 0.9]``; with the reference's
+    ``if count_S ~= 0`` guard (true only if *every* operator improved something), the
+    probabilities reset to equal shares otherwise."""
+    k = probs.size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.maximum(0.0, f_old - f_new) / np.abs(f_old)
+    rel[~np.isfinite(rel)] = 0.0
+    s = np.array([rel[ops == j].mean() if np.any(ops == j) else 0.0 for j in range(k)])
+    if not np.all(s > 0):
+        return np.full(k, 1.0 / k)
+    return np.clip(s / s.sum(), 0.1, 0.9)
+
+
+def mirror(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Repeated reflection into the box (the original ``zrcad``, computed in closed form)."""
+    w = upper - lower
+    t = np.mod(X - lower, 2.0 * w)
+    return lower + np.where(t <= w, t, 2.0 * w - t)
+
+
+def zrcad_kudela(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Kůdela's modulo ``zrcad`` (the ``zrcad_modulo`` bug): a coordinate above ``b`` first
+    becomes ``mod(y, 1.5 b) + 1.5 b`` (below ``a``: ``mod(y, 1.5 a) + 1.5 a``), then it is
+    reflected repeatedly at bounds in which a zero bound is replaced by ``-1`` (lower) or
+    ``1`` (upper), so on a box with a 0 bound (the UAV r) it can return values outside."""
+    Y = np.array(X, dtype=np.float64, copy=True)
+    a = np.broadcast_to(lower, Y.shape)
+    b = np.broadcast_to(upper, Y.shape)
+    a2 = np.where(a == 0, -1.0, a)
+    b2 = np.where(b == 0, 1.0, b)
+    hi, lo = Y > b, Y < a
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mb = np.where(b != 0, np.mod(Y, 1.5 * b) + 1.5 * b, Y)
+        ma = np.where(a != 0, np.mod(Y, 1.5 * a) + 1.5 * a, Y)
+    Y[hi] = mb[hi]
+    Y[lo] = ma[lo]
+    touched = hi | lo
+    for _ in range(1000):
+        up = touched & (Y > b2)
+        dn = touched & (Y < a2)
+        if not (up.any() or dn.any()):
+            break
+        Y[up] = (2 * b2 - Y)[up]
+        Y[dn] = (2 * a2 - Y)[dn]
+    return Y

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from optim_oracles import assign_ops, exponential_crossover, han_boun, mirror, update_kw, update_op_probs
 
 import uavcore
 from uavcore.errors import InvalidOptionError
 from uavcore.optim import FunctionProblem, make_optimizer, minimize
-from uavcore.optim.algorithms._de_ops import assign_ops, exponential_crossover, han_boun, update_op_probs
-from uavcore.optim.algorithms._gsk import update_kw
-from uavcore.optim.algorithms.ea4eig import mirror
 
 MINE = ["AGSK", "APGSK-IMODE", "EA4eig", "EBOwithCMAR", "BIRMIN", "I-DTC-GL"]
 
@@ -177,7 +175,7 @@ def test_uav_dv5_same_seed_same_result_and_beats_rs(name: str) -> None:
 
 
 def test_senior_partner_groups_use_matlab_rounding() -> None:
-    from uavcore.optim.algorithms._gsk import senior_partners
+    from optim_oracles import senior_partners
 
     rng = np.random.default_rng(0)
     f = np.arange(30.0)[::-1].copy()  # rank r is index 29 - r
@@ -188,7 +186,7 @@ def test_senior_partner_groups_use_matlab_rounding() -> None:
 
 
 def test_kudela_zrcad_leaves_the_box_on_a_zero_bound() -> None:
-    from uavcore.optim.algorithms.ea4eig import zrcad_kudela
+    from optim_oracles import zrcad_kudela
 
     lo, hi = np.array([0.0, -1.0]), np.array([4.0, 1.0])
     Y = zrcad_kudela(np.array([[-0.5, 1.2]]), lo, hi)
