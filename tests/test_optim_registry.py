@@ -261,3 +261,26 @@ def test_infinite_costs_are_handled(name: str) -> None:
     flat = FunctionProblem(lambda X: np.full(len(X), np.inf), np.zeros(4), np.ones(4), "inf")
     res = minimize(flat, name, budget=300, seed=0)
     assert res.nfev <= 300 and res.f == math.inf
+
+
+def test_docs_new_optimizer_example_runs() -> None:
+    """The worked example of docs/optimizers.md ("a new optimizer is one module plus one
+    registry entry") registers and runs (in a subprocess: the registry here stays as it is)."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[1] / "docs" / "optimizers.md").read_text()
+    section = doc[doc.index("### A new optimizer"):]
+    code = re.search(r"```python\n(.*?)```", section, flags=re.S).group(1)
+    check = (
+        "\nimport uavcore\nfrom uavcore.optim import OPTIMIZERS\nfrom uavcore.optim.problems import sphere\n"
+        "assert 'MyDE' in OPTIMIZERS\n"
+        "res = uavcore.minimize(sphere(4), 'MyDE', budget=600, seed=1)\n"
+        "assert res.nfev == 600 and res.f < 1.0, res\n"
+        "print('ok', res.f)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code + check], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.startswith("ok")

@@ -39,8 +39,8 @@ from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_add, archive_truncate
 from uavcore.optim.ops.bounds import han_boun
 from uavcore.optim.ops.gsk import KF_POOL, KR_POOL, KW_INIT, gsk_select, gsk_trials
-from uavcore.optim.ops.indices import uniform_index
-from uavcore.optim.ops.memory import SuccessMemory, memory_update
+from uavcore.optim.ops.indices import distinct_from, uniform_index
+from uavcore.optim.ops.memory import SuccessMemory, memory_update, successes
 from uavcore.optim.ops.parameters import cauchy_f, op_probs
 from uavcore.optim.ops.population import initial_population, uniform_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
@@ -108,15 +108,9 @@ def imode_trials(h, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):
     U = np.empty_like(X)
     v = np.empty(d)
     for i in range(n):
-        r1 = uniform_index(rng.random(), n)
-        while r1 == i:
-            r1 = uniform_index(rng.random(), n)
-        r2 = uniform_index(rng.random(), na)
-        while r2 == i or r2 == r1:
-            r2 = uniform_index(rng.random(), na)
-        r3 = uniform_index(rng.random(), n)
-        while r3 == i or r3 == r1 or r3 == r2:
-            r3 = uniform_index(rng.random(), n)
+        r1 = distinct_from(rng, n, i, -1, -1, -1)
+        r2 = distinct_from(rng, na, i, r1, -1, -1)
+        r3 = distinct_from(rng, n, i, r1, r2, -1)
         Fi = F[i]
         op = ops[i]
         if op == 0:
@@ -159,16 +153,7 @@ def imode_select(h, X, f, U, fu, F, CR, A, hA, nA, cap, M_F, M_CR, k, use_archiv
     0.2 / 0.2 without advancing when nothing improved; then the replacement (ties keep the
     parent). Returns ``(nA, k)``."""
     rng = generator_from_handle(h)
-    n = X.shape[0]
-    sel = np.empty(n, dtype=np.int64)
-    S_F = np.empty(n)
-    S_CR = np.empty(n)
-    W = np.empty(n)
-    m = 0
-    for i in range(n):
-        if fu[i] < f[i]:
-            sel[m], S_F[m], S_CR[m], W[m] = i, F[i], CR[i], abs(f[i] - fu[i])
-            m += 1
+    sel, S_F, S_CR, W, m = successes(f, fu, F, CR, X.shape[0])
     if m > 0:
         if use_archive and cap > 0:
             nA = archive_add(rng, A, hA, nA, cap, X, sel, m)

@@ -47,7 +47,7 @@ from uavcore.optim.ops.bounds import zrcad, zrcad_rows
 from uavcore.optim.ops.cma import CMAPaths, CMAState, cma_consts, cma_sample_midpoint, eigen_due, purecmaes_update
 from uavcore.optim.ops.crossover import binomial_rows, eig_crossover
 from uavcore.optim.ops.indices import distinct_from, uniform_index
-from uavcore.optim.ops.memory import SuccessMemory, lehmer_mean
+from uavcore.optim.ops.memory import SuccessMemory, lehmer_mean, successes
 from uavcore.optim.ops.parameters import cauchy, cauchy_f, cauchy_rows
 from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
@@ -115,15 +115,10 @@ def ea_cobide_select(h, P, fP, U, fU, CBF, CBCR):
     Cauchy(0.1 or 0.95, 0.1)`` clipped to [0, 1] (each location w.p. 0.5). Returns the
     number of successes."""
     rng = generator_from_handle(h)
-    n, d = P.shape
-    ns = 0
-    for i in range(n):
-        if fU[i] <= fP[i]:
-            fP[i] = fU[i]
-            for k in range(d):
-                P[i, k] = U[i, k]
-            ns += 1
-        else:
+    failed = ~(fU <= fP)
+    ns = select_leq(P, fP, U, fU)
+    for i in range(P.shape[0]):
+        if failed[i]:
             fl = 0.65 if rng.random() < 0.5 else 1.0
             crl = 0.1 if rng.random() < 0.5 else 0.95
             CBF[i] = cauchy_f(rng, fl, True)
@@ -244,18 +239,10 @@ def ea_jso_select(h, P, fP, U, fU, F, CR, A, hA, nA, cap, M_F, M_CR, k, n_cycled
     ``blend_with_old``); then every child that is not worse replaces its parent (ties
     replace). ``hA`` is scratch of the archive's size. Returns ``(nA, k, successes)``."""
     rng = generator_from_handle(h)
-    n, d = P.shape
-    S_F = np.empty(n)
-    S_CR = np.empty(n)
-    W = np.empty(n)
-    m = 0
-    for i in range(n):
-        if fU[i] < fP[i]:
-            for j in range(d):
-                A[nA, j] = P[i, j]
-            nA += 1
-            S_F[m], S_CR[m], W[m] = F[i], CR[i], abs(fP[i] - fU[i])
-            m += 1
+    sel, S_F, S_CR, W, m = successes(fP, fU, F, CR, P.shape[0])
+    for q in range(m):  # the replaced parents join the archive (no duplicate check in jSO)
+        A[nA] = P[sel[q]]
+        nA += 1
     nA = archive_truncate(rng, A, hA, nA, cap)
     if m > 0:
         M_F[k] = 0.5 * (M_F[k] + lehmer_mean(S_F, W, m))

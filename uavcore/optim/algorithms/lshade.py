@@ -11,7 +11,7 @@ import numpy as np
 
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_add, archive_truncate
-from uavcore.optim.ops.memory import memory_update
+from uavcore.optim.ops.memory import memory_update, successes
 from uavcore.optim.ops.mutation import current_to_pbest_into
 from uavcore.optim.ops.parameters import shade_parameters
 from uavcore.optim.ops.population import initial_population
@@ -63,18 +63,7 @@ def lshade_generation_h(h, pop, fu, sh, lo, hi, ties_replace, new_np, new_cap, p
     X, f, U, F, CR = pop.X, pop.f, pop.U, pop.F, pop.CR
     st, A, hA, M_F, M_CR = sh.st, sh.A, sh.hA, sh.M_F, sh.M_CR
     NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
-    sel = np.empty(NP, dtype=np.int64)
-    S_F = np.empty(NP)
-    S_CR = np.empty(NP)
-    W = np.empty(NP)
-    ns = 0
-    for i in range(NP):
-        if fu[i] < f[i]:
-            sel[ns] = i
-            S_F[ns] = F[i]
-            S_CR[ns] = CR[i]
-            W[ns] = abs(f[i] - fu[i])
-            ns += 1
+    sel, S_F, S_CR, W, ns = successes(f, fu, F, CR, NP)
     if cap > 0 and ns > 0:
         nA = archive_add(rng, A, hA, nA, cap, X, sel, ns)
     k = memory_update(M_F, M_CR, k, S_F, S_CR, W, ns)
@@ -157,7 +146,7 @@ class LSHADE(Optimizer):
         # The per-generation work (parameter sampling, index draws, mutation, repair,
         # crossover, selection, archive, memory update, LPSR) is one compiled call per
         # generation (lshade_generation_h above); Python only
-        # evaluates and computes the schedule (with Python's rounding, as before).
+        # evaluates and computes the schedule (with Python's rounding).
         lo, hi, D = np.array(problem.lower, dtype=np.float64), np.array(problem.upper, dtype=np.float64), problem.dim
         H, arc_rate, ties_replace = self._settings()
         NP = max_np = max(int(self.pop_factor) * D, int(self.min_pop_size))

@@ -1,6 +1,6 @@
 """Variable-dimension planning: coarse paths first, refined by inserting waypoints.
 
-Beyond the study (its open question on the "variable dimension" effect, SPEC §4): at
+Beyond the study (its open question on the "variable dimension" effect): at
 small budgets paths with few waypoints are easier to optimise, but more waypoints can
 give shorter, smoother paths. ``VD`` runs a registered optimizer (``inner``) in stages of
 increasing waypoint count ``m1 < m2 < ... < n`` (``n`` = the problem's DV), all on the

@@ -20,9 +20,16 @@ def uniform_index(u, n):
 
 
 @nb.njit(cache=True, inline="always")
-def distinct_from(rng, n, i, a, b, c):
-    """Uniform on ``range(n)``, redrawn until it differs from ``i``, ``a``, ``b``, ``c``."""
-    r = uniform_index(rng.random(), n)
+def distinct_from_u(u, rng, n, i, a, b, c):
+    """Uniform on ``range(n)`` from the uniform ``u``, redrawn from ``rng`` until it differs
+    from ``i``, ``a``, ``b``, ``c`` (pass -1 for an unused exclusion)."""
+    r = uniform_index(u, n)
     while r == i or r == a or r == b or r == c:
         r = uniform_index(rng.random(), n)
     return r
+
+
+@nb.njit(cache=True, inline="always")
+def distinct_from(rng, n, i, a, b, c):
+    """:func:`distinct_from_u` with a fresh uniform from ``rng``."""
+    return distinct_from_u(rng.random(), rng, n, i, a, b, c)

@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["SuccessMemory", "lehmer_mean", "memory_update"]
+__all__ = ["SuccessMemory", "lehmer_mean", "memory_update", "successes"]
 
 
 @nb.njit(cache=True)
@@ -52,6 +52,25 @@ def memory_update(M_F, M_CR, k, S_F, S_CR, W, n):
     else:
         M_CR[k] = lehmer_mean(S_CR, W, n)
     return (k + 1) % M_F.shape[0]
+
+
+@nb.njit(cache=True, inline="always")
+def successes(f, fu, F, CR, n):
+    """The strict improvements ``fu < f`` among the first ``n`` rows: their indices, ``F``,
+    ``CR`` and weights ``|f - fu|`` -> ``(sel, S_F, S_CR, W, m)`` (the first ``m`` are set)."""
+    sel = np.empty(n, dtype=np.int64)
+    S_F = np.empty(n)
+    S_CR = np.empty(n)
+    W = np.empty(n)
+    m = 0
+    for i in range(n):
+        if fu[i] < f[i]:
+            sel[m] = i
+            S_F[m] = F[i]
+            S_CR[m] = CR[i]
+            W[m] = abs(f[i] - fu[i])
+            m += 1
+    return sel, S_F, S_CR, W, m
 
 
 class SuccessMemory:

@@ -7,7 +7,7 @@ import numba as nb
 import numpy as np
 
 from uavcore.optim.ops.bounds import midpoint
-from uavcore.optim.ops.indices import uniform_index
+from uavcore.optim.ops.indices import distinct_from_u, uniform_index
 
 __all__ = ["current_to_pbest_bin", "de_rand1_bin"]
 
@@ -25,15 +25,9 @@ def de_rand1_bin(rng, X, F, CR, lo, hi):
     Uc = rng.random((NP, D))
     Ui = rng.random((NP, 4))
     for i in range(NP):
-        r1 = uniform_index(Ui[i, 0], NP)
-        while r1 == i:
-            r1 = uniform_index(rng.random(), NP)
-        r2 = uniform_index(Ui[i, 1], NP)
-        while r2 == i or r2 == r1:
-            r2 = uniform_index(rng.random(), NP)
-        r3 = uniform_index(Ui[i, 2], NP)
-        while r3 == i or r3 == r1 or r3 == r2:
-            r3 = uniform_index(rng.random(), NP)
+        r1 = distinct_from_u(Ui[i, 0], rng, NP, i, -1, -1, -1)
+        r2 = distinct_from_u(Ui[i, 1], rng, NP, i, r1, -1, -1)
+        r3 = distinct_from_u(Ui[i, 2], rng, NP, i, r1, r2, -1)
         jr = uniform_index(Ui[i, 3], D)
         for k in range(D):
             if k == jr or Uc[i, k] < CR:
@@ -75,12 +69,8 @@ def current_to_pbest_into(rng, X, NP, Q1, n1, Q2, order, pnp, F, CR, lo, hi, V, 
             for k in range(D):
                 v[k] = V[i, k]
         else:
-            r1 = uniform_index(Ui[i, 0], NP)
-            while r1 == i:
-                r1 = uniform_index(rng.random(), NP)
-            r2 = uniform_index(Ui[i, 1], NA)
-            while r2 == i or r2 == r1:
-                r2 = uniform_index(rng.random(), NA)
+            r1 = distinct_from_u(Ui[i, 0], rng, NP, i, -1, -1, -1)
+            r2 = distinct_from_u(Ui[i, 1], rng, NA, i, r1, -1, -1)
             pb = order[uniform_index(Ui[i, 2], pnp)]
             Fi = F[i]
             if r2 < n1:
