@@ -1,4 +1,5 @@
-"""Unit tests of the shared optimizer building blocks (uavcore.optim.common)."""
+"""Unit tests of the optimizer operators (``uavcore.optim.ops``) and of their NumPy oracles
+(``optim_oracles``)."""
 
 import math
 

@@ -1,5 +1,5 @@
 """The Numba kernels of AGSK, APGSK-IMODE, EA4eig and EBOwithCMAR against the NumPy
-reference implementations of the same operators (``_gsk``, ``_de_ops``, ``ea4eig``)."""
+reference implementations of the same operators (``optim_oracles``)."""
 
 from __future__ import annotations
 

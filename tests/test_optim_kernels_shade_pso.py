@@ -1,8 +1,8 @@
-"""The fused per-generation kernels of LSHADE, ELSHADE-SPACMA and PSO (uavcore.optim._pop_kernels).
+"""The fused per-generation kernels of LSHADE, ELSHADE-SPACMA and PSO and the compiled SHADE
+operators of ``uavcore.optim.ops`` (archive, memory, reduction, CMA update).
 
-Each compiled building block is checked against the Python building block of
-``uavcore.optim.common`` it replaces in the hot loop, and the runs against the run-level
-contract (same seed => same result, exact budget, points inside the box).
+Each compiled operator is checked against its NumPy oracle in ``optim_oracles``, and the runs
+against the run-level contract (same seed => same result, exact budget, points inside the box).
 """
 
 from __future__ import annotations
