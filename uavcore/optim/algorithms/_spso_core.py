@@ -8,27 +8,33 @@ run as Python with ``_objective`` rebound (:func:`spso_async_iteration`).
 from __future__ import annotations
 
 import types
+from collections import namedtuple
 
 import numba as nb
 
 from uavcore.optim._scalar import uav_cost as _objective
 
-__all__ = ["spso_async_iteration", "spso_async_iteration_jit"]
+__all__ = ["Swarm", "spso_async_iteration", "spso_async_iteration_jit"]
+
+Swarm = namedtuple("Swarm", "pos vel pbest pbestval gbest gbestval")
+"""The particles, velocities, personal bests (points, costs) and the global best (point, and
+its cost as a 1-element array), updated in place."""
 
 
-def _spso_async_iteration(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,
-                         R1, R2, cap, Xrec, frec, record):
+def _spso_async_iteration(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record):
     """Move, evaluate and update the particles one after the other (in place).
 
     Particle ``i``: ``v = w v + c1 R1 (pbest - x) + c2 R2 (gbest - x)``, clamped to
     ``±vmax``; ``x += v``; the velocity of every coordinate now outside the box is negated
     (mirroring) and ``x`` is clipped. After its evaluation, pbest and (immediately) gbest
     are updated on strict improvement, so later particles of the same iteration already
-    see the new gbest. ``gbestval`` is a 1-element array. Stops after ``cap`` evaluations.
+    see the new gbest. ``swarm`` is a :data:`Swarm` (``gbestval`` a 1-element array). Stops
+    after ``cap`` evaluations.
 
     Returns:
         The number of evaluations made.
     """
+    pos, vel, pbest, pbestval, gbest, gbestval = swarm
     NP, D = pos.shape
     cnt = 0
     for i in range(NP):
@@ -60,11 +66,9 @@ spso_async_iteration_jit = nb.njit(cache=True)(_spso_async_iteration)
 """Compiled on the UAV cost kernel: ``spso_async_iteration_jit(Problem.kernel_args, pos, ...)``."""
 
 
-def spso_async_iteration(fun, args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi,
-                         R1, R2, cap, Xrec, frec, record):
+def spso_async_iteration(fun, args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record):
     """The same iteration run as Python with the objective ``fun(x, args)``."""
     g = dict(_spso_async_iteration.__globals__)
     g["_objective"] = fun
     run = types.FunctionType(_spso_async_iteration.__code__, g, "spso_async_iteration_py")
-    return run(args, pos, vel, pbest, pbestval, gbest, gbestval, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec,
-               record)
+    return run(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record)

@@ -27,8 +27,10 @@ from uavcore.optim.registry import register
 
 
 @nb.njit(cache=True)
-def _spacma_trials(rng, X, f, NP, A, nA, M_F, M_CR, fcp, hybrid, f_hi, pnp, mean, sigma, B, Dv,
-                   lo, hi, U, F, CR, class1):
+def _spacma_trials(rng, pop, sh, NP, nA, hybrid, f_hi, pnp, cma, lo, hi):
+    X, f, U, F, CR, class1 = pop
+    A, M_F, M_CR, fcp = sh.A, sh.M_F, sh.M_CR, sh.fcp
+    mean, sigma, B, Dv = cma.mean, cma.counters[CM_SIGMA], cma.B, cma.D
     D = X.shape[1]
     slots, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
     if hybrid:
@@ -83,9 +85,11 @@ def _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR):
 
 
 @nb.njit(cache=True)
-def _spacma_select(rng, X, f, U, fu, F, CR, NP, A, hA, nA, cap, M_F, M_CR, k, fcp, lr, class1, use_fcp):
+def _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, lr, use_fcp):
     """ELSHADE-SPACMA selection (``fu <= f`` and finite: ties succeed), archive, memory (and the
     FCP update when ``use_fcp``) -> ``(nA, k)``."""
+    X, f, U, F, CR, class1 = pop
+    A, hA, M_F, M_CR, fcp = sh.A, sh.hA, sh.M_F, sh.M_CR, sh.fcp
     sel = np.empty(NP, dtype=np.int64)
     S_F = np.empty(NP)
     S_CR = np.empty(NP)
@@ -127,8 +131,7 @@ def spacma_trials_h(h, pop, sh, cma, f_hi, pnp, lo, hi):
     """
     rng = generator_from_handle(h)
     st = sh.st
-    _spacma_trials(rng, pop.X, pop.f, st[ST_NP], sh.A, st[ST_NA], sh.M_F, sh.M_CR, sh.fcp, st[ST_HYBRID] != 0, f_hi,
-                   pnp, cma.mean, cma.counters[CM_SIGMA], cma.B, cma.D, lo, hi, pop.U, pop.F, pop.CR, pop.class1)
+    _spacma_trials(rng, pop, sh, st[ST_NP], st[ST_NA], st[ST_HYBRID] != 0, f_hi, pnp, cma, lo, hi)
 
 
 @nb.njit(cache=True)
@@ -141,8 +144,7 @@ def spacma_generation_h(h, pop, fu, sh, cma, lr, counteval, f_hi, lo, hi, make_t
     rng = generator_from_handle(h)
     X, f, st = pop.X, pop.f, sh.st
     NP, nA, k, cap, hybrid = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP], st[ST_HYBRID] != 0
-    nA, k = _spacma_select(rng, X, f, pop.U, fu, pop.F, pop.CR, NP, sh.A, sh.hA, nA, cap, sh.M_F, sh.M_CR, k, sh.fcp,
-                           lr, pop.class1, hybrid)
+    nA, k = _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, lr, hybrid)
     if hybrid:
         order = np.argsort(f[:NP], kind="mergesort")
         Xs = np.empty((NP, X.shape[1]))
@@ -163,16 +165,14 @@ def eade_generation_h(h, pop, fu, sh, cma, new_np, new_cap, f_hi, pnp, lo, hi, m
     rng = generator_from_handle(h)
     X, f, st = pop.X, pop.f, sh.st
     NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
-    nA, k = _spacma_select(rng, X, f, pop.U, fu, pop.F, pop.CR, NP, sh.A, sh.hA, nA, cap, sh.M_F, sh.M_CR, k, sh.fcp,
-                           0.0, pop.class1, False)
+    nA, k = _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, 0.0, False)
     if new_np < NP or new_cap != cap:
         NP = keep_best(X, f, NP, new_np)
         cap = new_cap
         nA = archive_truncate(rng, sh.A, sh.hA, nA, cap)
     st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
     if make_trials:
-        _spacma_trials(rng, X, f, NP, sh.A, nA, sh.M_F, sh.M_CR, sh.fcp, st[ST_HYBRID] != 0, f_hi, pnp, cma.mean,
-                       cma.counters[CM_SIGMA], cma.B, cma.D, lo, hi, pop.U, pop.F, pop.CR, pop.class1)
+        _spacma_trials(rng, pop, sh, NP, nA, st[ST_HYBRID] != 0, f_hi, pnp, cma, lo, hi)
 
 
 _CMA_INIT = ("population", "unit_cube")
