@@ -12,7 +12,7 @@ import optim_oracles as C
 import pytest
 
 from uavcore.optim.ops.archive import archive_add, archive_truncate
-from uavcore.optim.ops.cma import CMAArrays, cma_update
+from uavcore.optim.ops.cma import cma_update
 from uavcore.optim.ops.memory import memory_update
 from uavcore.optim.ops.rng import generator_handle, handle_random
 from uavcore.optim.ops.selection import keep_best
@@ -121,7 +121,7 @@ def test_cma_update_matches_cmastate_legacy(lam):
         Xs = ref.mean + 0.3 * rng.standard_normal((lam, N)) * np.arange(1, N + 1)
         ref.set_population_size(lam)
         ok_ref = ref.update(Xs, counteval=counteval)
-        ok = cma_update(Xs, lam, counteval, CMAArrays(mean, pc, ps, Cm, B, Dv, inv, cm, consts))
+        ok = cma_update(Xs, lam, counteval, (mean, pc, ps, Cm, B, Dv, inv, cm, consts))
         assert ok == ok_ref
         np.testing.assert_allclose(mean, ref.mean, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(ps, ref.ps, rtol=1e-9, atol=1e-12)
@@ -136,7 +136,7 @@ def test_cma_update_matches_cmastate_legacy(lam):
     # a non-finite covariance switches the state off (like CMAState.decompose)
     Cm[0, 0] = np.nan
     cm[2] = -1e9
-    assert not cma_update(Xs, lam, counteval, CMAArrays(mean, pc, ps, Cm, B, Dv, inv, cm, consts))
+    assert not cma_update(Xs, lam, counteval, (mean, pc, ps, Cm, B, Dv, inv, cm, consts))
 
 
 class _Recorder:

@@ -134,7 +134,7 @@ def test_cma_state_constants_and_convergence_on_sphere():
         C.CMAState(np.zeros(3), -1.0, 10)
 
 
-def test_pop_kernels_repair_crossover_and_bounds():
+def test_compiled_repair_crossover_and_bounds():
 
     rng = np.random.default_rng(6)
     lo, hi = np.array([0.0, -1.0, 10.0]), np.array([1.0, 1.0, 20.0])

@@ -4,7 +4,6 @@ its CMA-ES update)."""
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -17,15 +16,9 @@ from uavcore.optim.ops.parameters import asin_unit, cauchy_f
 from uavcore.optim.ops.rng import generator_from_handle
 from uavcore.optim.ops.selection import replace_rows
 
-__all__ = ["CMARArrays", "CMARConsts", "CMARSamples", "cmar_samples", "cmar_update", "ebo_select", "ebo_trials"]
+__all__ = ["cmar_samples", "cmar_update", "ebo_select", "ebo_trials"]
 
-CMARArrays = namedtuple("CMARArrays", "ps pc C B diagD BD")
-"""The CMAR state updated in place: evolution paths, covariance, its eigenvectors ``B``, the
-standard deviations ``diagD`` and ``BD = B diag(diagD)``."""
-CMARConsts = namedtuple("CMARConsts", "mu mueff cs cc c1 cmu damps chi_n")
-"""CMAR's constants: parents, effective mass, learning rates, damping and ``E|N(0, I)|``."""
-CMARSamples = namedtuple("CMARSamples", "arx arz f")
-"""Sorted samples of one CMAR step: points, their standard-normal draws and costs."""
+
 
 
 @nb.njit(cache=True)
@@ -178,8 +171,10 @@ def cmar_samples(h, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_p
 def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, first, lo, hi, upper_bug):
     """One CMAR update (``_CMAR.update`` of EBOwithCMAR, the reference's scout CMA-ES).
 
-    ``arrays``: :data:`CMARArrays` (updated in place); ``consts``: :data:`CMARConsts`;
-    ``samples``: :data:`CMARSamples`, sorted by cost.
+    Records (plain tuples, unpacked by name below): ``arrays = (ps, pc, C, B, diagD, BD)``,
+    the state updated in place (``BD = B diag(diagD)``); ``consts = (mu, mueff, cs, cc, c1,
+    cmu, damps, chi_n)``; ``samples = (arx, arz, f)``, the step's points, their standard-normal
+    draws and costs, sorted by cost.
 
     Recombination weights are the ``mu`` best raw costs normalised and flipped (equal when
     their sum is not in ``(0, 1e25]``); the new mean (``han_boun`` method 2 against ``first``

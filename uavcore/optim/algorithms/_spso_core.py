@@ -8,17 +8,12 @@ run as Python with ``_objective`` rebound (:func:`spso_async_iteration`).
 from __future__ import annotations
 
 import types
-from collections import namedtuple
 
 import numba as nb
 
 from uavcore.optim._scalar import uav_cost as _objective
 
-__all__ = ["Swarm", "spso_async_iteration", "spso_async_iteration_jit"]
-
-Swarm = namedtuple("Swarm", "pos vel pbest pbestval gbest gbestval")
-"""The particles, velocities, personal bests (points, costs) and the global best (point, and
-its cost as a 1-element array), updated in place."""
+__all__ = ["spso_async_iteration", "spso_async_iteration_jit"]
 
 
 def _spso_async_iteration(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record):
@@ -28,7 +23,8 @@ def _spso_async_iteration(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xre
     ``±vmax``; ``x += v``; the velocity of every coordinate now outside the box is negated
     (mirroring) and ``x`` is clipped. After its evaluation, pbest and (immediately) gbest
     are updated on strict improvement, so later particles of the same iteration already
-    see the new gbest. ``swarm`` is a :data:`Swarm` (``gbestval`` a 1-element array). Stops
+    see the new gbest. ``swarm = (pos, vel, pbest, pbestval, gbest, gbestval)``
+    (a plain tuple; ``gbestval`` a 1-element array). Stops
     after ``cap`` evaluations.
 
     Returns:

@@ -44,7 +44,7 @@ from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_truncate
 from uavcore.optim.ops.bounds import zrcad, zrcad_rows
-from uavcore.optim.ops.cma import CMAPaths, CMAState, cma_consts, cma_sample_midpoint, eigen_due, purecmaes_update
+from uavcore.optim.ops.cma import CMAState, cma_consts, cma_paths, cma_sample_midpoint, eigen_due, purecmaes_update
 from uavcore.optim.ops.crossover import binomial_rows, eig_crossover
 from uavcore.optim.ops.indices import distinct_from, uniform_index
 from uavcore.optim.ops.memory import SuccessMemory, lehmer_mean, successes
@@ -269,7 +269,7 @@ def _cma_update(cma: CMAState, X_best: np.ndarray, nfev: int) -> None:
     if decompose:
         cma.eigeneval = cma.counteval
     cma.mean, cma.sigma, ok = purecmaes_update(
-        cma.mean, float(cma.sigma), CMAPaths(cma.ps, cma.pc, cma.C, cma.B, cma.D, cma.invsqrtC), cma_consts(cma),
+        cma.mean, float(cma.sigma), cma_paths(cma), cma_consts(cma),
         np.ascontiguousarray(X_best), cma.weights, cma.mueff, float(cma.counteval), float(cma.lam), decompose)
     if decompose:
         cma.ok = bool(ok)

@@ -40,15 +40,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
-from uavcore.optim.algorithms._ebo_kernels import (
-    CMARArrays,
-    CMARConsts,
-    CMARSamples,
-    cmar_samples,
-    cmar_update,
-    ebo_select,
-    ebo_trials,
-)
+from uavcore.optim.algorithms._ebo_kernels import cmar_samples, cmar_update, ebo_select, ebo_trials
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import capped_local_search
 from uavcore.optim.ops.archive import archive_truncate
@@ -114,9 +106,9 @@ class _CMAR:
         See :func:`._ebo_kernels.cmar_update`."""
         repair = first is not None
         self.mean, self.sigma = cmar_update(
-            self.mean, float(self.sigma), CMARArrays(self.ps, self.pc, self.C, self.B, self.diagD, self.BD),
-            CMARConsts(self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN),
-            CMARSamples(np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted)),
+            self.mean, float(self.sigma), (self.ps, self.pc, self.C, self.B, self.diagD, self.BD),
+            (self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN),
+            (np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted)),
             int(it), math.fmod(it, 1 / (self.c1 + self.cmu) / self.n / 10) < 1, repair, first if repair else lo, lo, hi,
             upper_bug)
 

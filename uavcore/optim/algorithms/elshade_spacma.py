@@ -20,7 +20,7 @@ from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
 from uavcore.optim.ops.schedules import lpsr_linear
 from uavcore.optim.ops.selection import keep_best, replace_rows
-from uavcore.optim.ops.state import ST_CAP, ST_HYBRID, ST_K, ST_NA, ST_NP, Population, Shade
+from uavcore.optim.ops.state import ST_CAP, ST_HYBRID, ST_K, ST_NA, ST_NP, population, shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
@@ -29,8 +29,9 @@ from uavcore.optim.registry import register
 @nb.njit(cache=True)
 def _spacma_trials(rng, pop, sh, NP, nA, hybrid, f_hi, pnp, cma, lo, hi):
     X, f, U, F, CR, class1 = pop
-    A, M_F, M_CR, fcp = sh.A, sh.M_F, sh.M_CR, sh.fcp
-    mean, sigma, B, Dv = cma.mean, cma.counters[CM_SIGMA], cma.B, cma.D
+    _, A, _, M_F, M_CR, fcp = sh
+    mean, _, _, _, B, Dv, _, cm, _ = cma
+    sigma = cm[CM_SIGMA]
     D = X.shape[1]
     slots, Fv, CRv = shade_parameters(rng, M_F, M_CR, NP, 0.45, f_hi)
     if hybrid:
@@ -89,7 +90,7 @@ def _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, lr, use_fcp):
     """ELSHADE-SPACMA selection (``fu <= f`` and finite: ties succeed), archive, memory (and the
     FCP update when ``use_fcp``) -> ``(nA, k)``."""
     X, f, U, F, CR, class1 = pop
-    A, hA, M_F, M_CR, fcp = sh.A, sh.hA, sh.M_F, sh.M_CR, sh.fcp
+    _, A, hA, M_F, M_CR, fcp = sh
     sel = np.empty(NP, dtype=np.int64)
     S_F = np.empty(NP)
     S_CR = np.empty(NP)
@@ -121,16 +122,16 @@ def _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, lr, use_fcp):
 
 @nb.njit(cache=True)
 def spacma_trials_h(h, pop, sh, cma, f_hi, pnp, lo, hi):
-    """LSHADE-SPACMA trials of ELSHADE-SPACMA into ``pop.U[:NP]`` (``F``, ``CR``, ``class1`` too).
+    """LSHADE-SPACMA trials of ELSHADE-SPACMA into ``U[:NP]`` (``F``, ``CR``, ``class1`` too).
 
-    ``pop``: :class:`~uavcore.optim.ops.state.Population`; ``sh``:
-    :class:`~uavcore.optim.ops.state.Shade`; ``cma``: :class:`~uavcore.optim.ops.cma.CMAArrays`.
+    ``pop``: :func:`~uavcore.optim.ops.state.population`; ``sh``:
+    :func:`~uavcore.optim.ops.state.shade`; ``cma``: :func:`~uavcore.optim.ops.cma.cma_arrays`.
     Parameters with ``F ~ U(0.45, f_hi)`` when ``f_hi > 0.45`` (first half of the budget), else
     Cauchy; individual ``i`` is class 1 with probability ``fcp[slot]`` while hybrid, else a CMA
     sample ``mean + sigma B (D ∘ z)`` taken as its mutant; then :func:`current_to_pbest_bin`.
     """
     rng = generator_from_handle(h)
-    st = sh.st
+    st = sh[0]
     _spacma_trials(rng, pop, sh, st[ST_NP], st[ST_NA], st[ST_HYBRID] != 0, f_hi, pnp, cma, lo, hi)
 
 
@@ -142,7 +143,8 @@ def spacma_generation_h(h, pop, fu, sh, cma, lr, counteval, f_hi, lo, hi, make_t
     trials (``F ~ U(0, 1)``, parameters sampled with ``f_hi`` as in :func:`spacma_trials_h`, the
     sampled scale factors go to ``F``)."""
     rng = generator_from_handle(h)
-    X, f, st = pop.X, pop.f, sh.st
+    X, f, U, F, CR, class1 = pop
+    st, _, _, M_F, M_CR, _ = sh
     NP, nA, k, cap, hybrid = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP], st[ST_HYBRID] != 0
     nA, k = _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, lr, hybrid)
     if hybrid:
@@ -153,8 +155,8 @@ def spacma_generation_h(h, pop, fu, sh, cma, lr, counteval, f_hi, lo, hi, make_t
         hybrid = cma_update(Xs, NP, counteval, cma)
     st[ST_NA], st[ST_K], st[ST_HYBRID] = nA, k, 1 if hybrid else 0
     if make_trials:
-        _eade_trials(rng, X, f, NP, sh.M_F, sh.M_CR, f_hi, lo, hi, pop.U, pop.F, pop.CR)
-        pop.class1[:NP] = True
+        _eade_trials(rng, X, f, NP, M_F, M_CR, f_hi, lo, hi, U, F, CR)
+        class1[:NP] = True
 
 
 @nb.njit(cache=True)
@@ -163,13 +165,14 @@ def eade_generation_h(h, pop, fu, sh, cma, new_np, new_cap, f_hi, pnp, lo, hi, m
     the population reduction to ``new_np`` with archive capacity ``new_cap``; then, when
     ``make_trials``, the next LSHADE-SPACMA trials (:func:`spacma_trials_h`)."""
     rng = generator_from_handle(h)
-    X, f, st = pop.X, pop.f, sh.st
+    X, f = pop[0], pop[1]
+    st, A, hA = sh[0], sh[1], sh[2]
     NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
     nA, k = _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, 0.0, False)
     if new_np < NP or new_cap != cap:
         NP = keep_best(X, f, NP, new_np)
         cap = new_cap
-        nA = archive_truncate(rng, sh.A, sh.hA, nA, cap)
+        nA = archive_truncate(rng, A, hA, nA, cap)
     st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
     if make_trials:
         _spacma_trials(rng, pop, sh, NP, nA, st[ST_HYBRID] != 0, f_hi, pnp, cma, lo, hi)
@@ -270,7 +273,7 @@ class ELSHADESPACMA(Optimizer):
         hA = np.empty(A.shape[0], dtype=np.uint64)
         st = np.zeros(5, dtype=np.int64)
         st[ST_NP], st[ST_CAP], st[ST_HYBRID] = NP, cap, 1
-        sh = Shade(st, A, hA, M_F, M_CR, fcp)
+        sh = shade(st=st, A=A, hA=hA, M_F=M_F, M_CR=M_CR, fcp=fcp)
         p_best = float(self.p_best_max)
         if self.cma_init == "unit_cube":
             mean0 = rng.random(D)
@@ -280,7 +283,8 @@ class ELSHADESPACMA(Optimizer):
         cma = CMAState(mean0, float(self.sigma0), NP, hsig_rule="legacy")  # constants and initial state
         cm = cma_arrays(cma)
         lr = float(self.fcp_learning_rate)
-        pop = Population(X, f, np.empty((NP, D)), np.empty(NP), np.empty(NP), np.ones(NP, dtype=np.bool_))
+        U = np.empty((NP, D))
+        pop = population(X=X, f=f, U=U, F=np.empty(NP), CR=np.empty(NP), class1=np.ones(NP, dtype=np.bool_))
         h = generator_handle(rng)
         nit = 1
         if ev.done:
@@ -290,7 +294,7 @@ class ELSHADESPACMA(Optimizer):
                         min(max(round(p_best * NP), 2), NP), lo, hi)
         while True:
             # ---------------------------------------------------- LSHADE-SPACMA generation
-            fu = ev(pop.U[:NP])
+            fu = ev(U[:NP])
             nit += 1
             done = ev.done
             spacma_generation_h(h, pop, fu, sh, cm, lr, c_nfes, 0.55 if ev.nfev <= max_nfes / 2 else 0.0, lo, hi,
@@ -298,7 +302,7 @@ class ELSHADESPACMA(Optimizer):
             if done:
                 return nit
             # ---------------------------------------------------- EADE generation
-            fu = ev(pop.U[:NP])
+            fu = ev(U[:NP])
             nit += 1
             done = ev.done
             # LPSR and p-best schedule (applied inside the kernel)

@@ -18,7 +18,7 @@ from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
 from uavcore.optim.ops.schedules import lpsr_linear
 from uavcore.optim.ops.selection import keep_best
-from uavcore.optim.ops.state import ST_CAP, ST_K, ST_NA, ST_NP, Population, Shade
+from uavcore.optim.ops.state import ST_CAP, ST_K, ST_NA, ST_NP, population, shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
@@ -35,16 +35,17 @@ def _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR):
 
 @nb.njit(cache=True)
 def lshade_trials_h(h, pop, sh, pnp, lo, hi):
-    """L-SHADE trial vectors of the current population into ``pop.U[:NP]`` (``F``, ``CR`` too).
+    """L-SHADE trial vectors of the current population into ``U[:NP]`` (``F``, ``CR`` too).
 
-    ``pop``: :class:`~uavcore.optim.ops.state.Population`; ``sh``:
-    :class:`~uavcore.optim.ops.state.Shade` (``st[ST_NP]``, ``st[ST_NA]`` are read); parameters
+    ``pop``: :func:`~uavcore.optim.ops.state.population`; ``sh``:
+    :func:`~uavcore.optim.ops.state.shade` (``st[ST_NP]``, ``st[ST_NA]`` are read); parameters
     from the memories (:func:`shade_parameters`), then current-to-pbest/1 over P ∪ A with
     midpoint repair and binomial crossover (:func:`current_to_pbest_bin`).
     """
     rng = generator_from_handle(h)
-    st = sh.st
-    _lshade_trials(rng, pop.X, pop.f, st[ST_NP], sh.A, st[ST_NA], sh.M_F, sh.M_CR, pnp, lo, hi, pop.U, pop.F, pop.CR)
+    X, f, U, F, CR, _ = pop
+    st, A, _, M_F, M_CR, _ = sh
+    _lshade_trials(rng, X, f, st[ST_NP], A, st[ST_NA], M_F, M_CR, pnp, lo, hi, U, F, CR)
 
 
 @nb.njit(cache=True)
@@ -57,11 +58,11 @@ def lshade_generation_h(h, pop, fu, sh, lo, hi, ties_replace, new_np, new_cap, p
     ``F, CR`` weighted by ``|f - fu|``; replacement (``fu < f``, or ``fu <= f`` and finite
     when ``ties_replace``); population reduction to ``new_np`` (the best, order kept) and
     archive capacity ``new_cap``; then, when ``make_trials``, :func:`lshade_trials_h` with
-    p-best size ``pnp``. ``sh.st`` (indices ``ST_*``) is updated in place.
+    p-best size ``pnp``. ``st`` (indices ``ST_*``) is updated in place.
     """
     rng = generator_from_handle(h)
-    X, f, U, F, CR = pop.X, pop.f, pop.U, pop.F, pop.CR
-    st, A, hA, M_F, M_CR = sh.st, sh.A, sh.hA, sh.M_F, sh.M_CR
+    X, f, U, F, CR, _ = pop
+    st, A, hA, M_F, M_CR, _ = sh
     NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
     sel, S_F, S_CR, W, ns = successes(f, fu, F, CR, NP)
     if cap > 0 and ns > 0:
@@ -161,15 +162,16 @@ class LSHADE(Optimizer):
         hA = np.empty(cap + NP, dtype=np.uint64)
         st = np.zeros(4, dtype=np.int64)
         st[ST_NP], st[ST_CAP] = NP, cap
-        sh = Shade(st, A, hA, M_F, M_CR, np.empty(0))
-        pop = Population(X, f, np.empty((NP, D)), np.empty(NP), np.empty(NP), np.empty(0, dtype=np.bool_))
+        sh = shade(st=st, A=A, hA=hA, M_F=M_F, M_CR=M_CR, fcp=np.empty(0))
+        U = np.empty((NP, D))
+        pop = population(X=X, f=f, U=U, F=np.empty(NP), CR=np.empty(NP), class1=np.empty(0, dtype=np.bool_))
         h = generator_handle(rng)
         nit = 1
         if ev.done:
             return nit
         lshade_trials_h(h, pop, sh, min(max(round(p_rate * NP), 2), NP), lo, hi)
         while True:
-            fu = ev(pop.U[:NP])
+            fu = ev(U[:NP])
             nit += 1
             # linear population-size reduction (applied inside the kernel)
             plan = lpsr_linear(ev.nfev, max_nfes, max_np, min_np)

@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavcore.optim._scalar import scalar_objective
-from uavcore.optim.algorithms._spso_core import Swarm, spso_async_iteration, spso_async_iteration_jit
+from uavcore.optim.algorithms._spso_core import spso_async_iteration, spso_async_iteration_jit
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 from uavcore.optim.ops.population import initial_population, uniform_population
 from uavcore.optim.optimizer import Optimizer, check_option
@@ -114,13 +114,13 @@ class SPSO(Optimizer):
                     gbest, gbestval[0] = pbest[ib].copy(), pbestval[ib]
             elif obj.jit:
                 t = time.perf_counter()
-                cnt = spso_async_iteration_jit(obj.args, Swarm(pos, vel, pbest, pbestval, gbest, gbestval), w,
+                cnt = spso_async_iteration_jit(obj.args, (pos, vel, pbest, pbestval, gbest, gbestval), w,
                                                self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, True)
                 ev.kernel_time += time.perf_counter() - t
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
             else:
                 try:
-                    spso_async_iteration(obj.fun, obj.args, Swarm(pos, vel, pbest, pbestval, gbest, gbestval), w,
+                    spso_async_iteration(obj.fun, obj.args, (pos, vel, pbest, pbestval, gbest, gbestval), w,
                                          self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, False)
                 except BudgetExhausted:
                     break

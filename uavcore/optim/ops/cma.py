@@ -10,7 +10,6 @@ and schedule) is in :mod:`uavcore.optim.algorithms._ebo_kernels`.
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -19,8 +18,8 @@ from uavcore.optim.ops.bounds import midpoint
 from uavcore.optim.ops.rng import generator_from_handle
 
 __all__ = [
-    "CM_COUNTEVAL", "CM_EIGENEVAL", "CM_SIGMA", "CMAArrays", "CMAConsts", "CMAPaths", "CMAState",
-    "cma_arrays", "cma_consts", "cma_sample_midpoint", "cma_update", "eigen_due",
+    "CM_COUNTEVAL", "CM_EIGENEVAL", "CM_SIGMA", "CMAState",
+    "cma_arrays", "cma_consts", "cma_paths", "cma_sample_midpoint", "cma_update", "eigen_due",
     "purecmaes_update",
 ]
 
@@ -31,22 +30,14 @@ CM_COUNTEVAL = 1
 CM_EIGENEVAL = 2
 """``counters[CM_EIGENEVAL]``: ``counteval`` at the last eigendecomposition."""
 
-CMAConsts = namedtuple("CMAConsts", "cc cs c1 cmu damps chiN")
-"""The learning rates, damping and ``E|N(0, I)|`` of a :class:`CMAState`."""
-
-CMAPaths = namedtuple("CMAPaths", "ps pc C B D invsqrtC")
-"""Evolution paths, covariance and its eigensystem, updated in place by :func:`purecmaes_update`."""
-
-CMAArrays = namedtuple("CMAArrays", "mean pc ps C B D invsqrtC counters consts")
-"""The CMA-ES state as the compiled update reads and writes it: mean, paths, ``C``, its
-eigensystem ``B``, ``D`` (standard deviations), ``invsqrtC``, the counters (indices ``CM_*``)
-and the constants ``(cc, cs, c1, cmu, damps, chiN)``."""
+# The kernels take the CMA-ES state as plain tuples (records built by cma_arrays, cma_paths and
+# cma_consts, unpacked by name in each kernel): Numba passes them as cheaply as separate arrays.
 
 
 @nb.njit(cache=True)
 def cma_update(X_sorted, lam, counteval, cma):
     """Hansen's ``purecmaes`` update with LSHADE-SPACMA's legacy ``hsig`` rule, in place on
-    ``cma`` (:class:`CMAArrays`), after ``set_population_size(lam)``: ``μ = ⌊λ/2⌋`` log
+    ``cma`` (:func:`cma_arrays`), after ``set_population_size(lam)``: ``μ = ⌊λ/2⌋`` log
     weights from ``X_sorted`` (best first); ``counteval`` is the run's evaluation count.
 
     Returns ``ok`` (False when the new covariance is not finite / positive definite; the
@@ -115,8 +106,8 @@ def cma_update(X_sorted, lam, counteval, cma):
 @nb.njit(cache=True)
 def purecmaes_update(mean, sigma, paths, consts, X_best, weights, mueff, counteval, lam, decompose):
     """Hansen's ``purecmaes`` update (current ``hsig`` rule) as one kernel, for EA4eig's
-    per-generation CMA-ES step (``paths``: :data:`CMAPaths`, updated in place; ``consts``:
-    :data:`CMAConsts`): the new mean from the ``mu = len(weights)``
+    per-generation CMA-ES step (``paths``: :func:`cma_paths`, updated in place; ``consts``:
+    :func:`cma_consts`): the new mean from the ``mu = len(weights)``
     best rows, ``ps`` via ``C^{-1/2}``, ``hsig``, ``pc``, the rank-one and rank-μ update of
     ``C`` and the step size; when ``decompose`` the eigendecomposition of the symmetrised
     ``C`` (refused, leaving ``B``, ``Dv``, ``invsqrtC`` and the unsymmetrised ``C`` as they
@@ -296,13 +287,21 @@ def eigen_due(counteval, eigeneval, lam, c1, cmu, N):
     return counteval - eigeneval > lam / (c1 + cmu) / N / 10.0
 
 
-def cma_arrays(state: CMAState) -> CMAArrays:
-    """The :class:`CMAArrays` of ``state`` (the arrays are shared, not copied; the counters
-    start at ``(sigma, 0, 0)``)."""
-    return CMAArrays(state.mean, state.pc, state.ps, state.C, state.B, state.D, state.invsqrtC,
-                     np.array([state.sigma, 0.0, 0.0]), cma_consts(state))
+def cma_arrays(state: CMAState) -> tuple:
+    """The record ``(mean, pc, ps, C, B, D, invsqrtC, counters, consts)`` of ``state`` for
+    :func:`cma_update`: the arrays are shared, not copied; ``counters`` (indices ``CM_*``)
+    start at ``(sigma, 0, 0)``; ``consts`` is :func:`cma_consts`."""
+    return (state.mean, state.pc, state.ps, state.C, state.B, state.D, state.invsqrtC,
+            np.array([state.sigma, 0.0, 0.0]), cma_consts(state))
 
 
-def cma_consts(state: CMAState) -> CMAConsts:
-    """The :data:`CMAConsts` of ``state``."""
-    return CMAConsts(state.cc, state.cs, state.c1, state.cmu, state.damps, state.chiN)
+def cma_paths(state: CMAState) -> tuple:
+    """The record ``(ps, pc, C, B, D, invsqrtC)`` of ``state`` for :func:`purecmaes_update`
+    (shared arrays, updated in place)."""
+    return (state.ps, state.pc, state.C, state.B, state.D, state.invsqrtC)
+
+
+def cma_consts(state: CMAState) -> tuple:
+    """The record ``(cc, cs, c1, cmu, damps, chiN)`` of ``state``: learning rates, damping and
+    ``E|N(0, I)|``."""
+    return (state.cc, state.cs, state.c1, state.cmu, state.damps, state.chiN)
