@@ -10,7 +10,7 @@ import numba as nb
 import numpy as np
 
 from uavcore.optim.evaluator import Evaluator
-from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.archive import archive_add
 from uavcore.optim.ops.cma import CM_SIGMA, CMAState, cma_arrays, cma_update
 from uavcore.optim.ops.crossover import repair_crossover
 from uavcore.optim.ops.memory import memory_update
@@ -19,7 +19,7 @@ from uavcore.optim.ops.parameters import shade_parameters
 from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
 from uavcore.optim.ops.schedules import lpsr_linear
-from uavcore.optim.ops.selection import keep_best, replace_rows
+from uavcore.optim.ops.selection import reduce_population, replace_rows
 from uavcore.optim.ops.state import ST_CAP, ST_HYBRID, ST_K, ST_NA, ST_NP, population, shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -170,9 +170,7 @@ def eade_generation_h(h, pop, fu, sh, cma, new_np, new_cap, f_hi, pnp, lo, hi, m
     NP, nA, k, cap = st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP]
     nA, k = _spacma_select(rng, pop, fu, sh, NP, nA, cap, k, 0.0, False)
     if new_np < NP or new_cap != cap:
-        NP = keep_best(X, f, NP, new_np)
-        cap = new_cap
-        nA = archive_truncate(rng, A, hA, nA, cap)
+        NP, nA, cap = reduce_population(rng, X, f, NP, new_np, A, hA, nA, new_cap)
     st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
     if make_trials:
         _spacma_trials(rng, pop, sh, NP, nA, st[ST_HYBRID] != 0, f_hi, pnp, cma, lo, hi)

@@ -10,14 +10,14 @@ import numba as nb
 import numpy as np
 
 from uavcore.optim.evaluator import Evaluator
-from uavcore.optim.ops.archive import archive_add, archive_truncate
+from uavcore.optim.ops.archive import archive_add
 from uavcore.optim.ops.memory import memory_update, successes
 from uavcore.optim.ops.mutation import current_to_pbest_into
 from uavcore.optim.ops.parameters import shade_parameters
 from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_from_handle, generator_handle
 from uavcore.optim.ops.schedules import lpsr_linear
-from uavcore.optim.ops.selection import keep_best
+from uavcore.optim.ops.selection import reduce_population
 from uavcore.optim.ops.state import ST_CAP, ST_K, ST_NA, ST_NP, population, shade
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -73,9 +73,7 @@ def lshade_generation_h(h, pop, fu, sh, lo, hi, ties_replace, new_np, new_cap, p
             X[i] = U[i]
             f[i] = fu[i]
     if new_np < NP or new_cap != cap:
-        NP = keep_best(X, f, NP, new_np)
-        cap = new_cap
-        nA = archive_truncate(rng, A, hA, nA, cap)
+        NP, nA, cap = reduce_population(rng, X, f, NP, new_np, A, hA, nA, new_cap)
     st[ST_NP], st[ST_NA], st[ST_K], st[ST_CAP] = NP, nA, k, cap
     if make_trials:
         _lshade_trials(rng, X, f, NP, A, nA, M_F, M_CR, pnp, lo, hi, U, F, CR)

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["keep_best", "replace_rows", "replace_worst", "select_leq"]
+from uavcore.optim.ops.archive import archive_truncate
+
+__all__ = ["keep_best", "reduce_population", "replace_rows", "replace_worst", "select_leq"]
 
 
 @nb.njit(cache=True)
@@ -65,3 +67,12 @@ def replace_worst(P, fP, S, fS):
                 P[w, k] = S[j, k]
             ns += 1
     return ns
+
+
+@nb.njit(cache=True)
+def reduce_population(rng, X, f, NP, new_np, A, hA, nA, new_cap):
+    """LPSR step: keep the ``new_np`` best of ``X[:NP]`` (:func:`keep_best`) and truncate the
+    archive ``A[:nA]`` at random to the new capacity ``new_cap`` -> ``(NP, nA, cap)``."""
+    NP = keep_best(X, f, NP, new_np)
+    nA = archive_truncate(rng, A, hA, nA, new_cap)
+    return NP, nA, new_cap
