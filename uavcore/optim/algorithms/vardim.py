@@ -1,6 +1,6 @@
 """Variable-dimension planning: coarse paths first, refined by inserting waypoints.
 
-Beyond the study (its open question on the "variable dimension" effect, SPEC §4): at
+Beyond the study (its open question on the "variable dimension" effect): at
 small budgets paths with few waypoints are easier to optimise, but more waypoints can
 give shorter, smoother paths. ``VD`` runs a registered optimizer (``inner``) in stages of
 increasing waypoint count ``m1 < m2 < ... < n`` (``n`` = the problem's DV), all on the
@@ -35,10 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.model.problem import Problem
-from uavcore.optim.base import BoxProblem, Evaluator, Optimizer, check_option
+from uavcore.optim.evaluator import Evaluator
+from uavcore.optim.optimizer import Optimizer, check_option
+from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
 
-__all__ = ["VariableDimension", "stage_waypoints", "split_counts", "embed_steps"]
+__all__ = ["VariableDimension", "embed_steps", "split_counts", "stage_waypoints"]
 
 
 def stage_waypoints(n: int, start: int, growth: float) -> list[int]:
