@@ -9,12 +9,14 @@ arguments.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
 
-__all__ = ["main"]
+__all__ = ["main", "init_ros", "spin"]
 
 
 def _params_files(args: list[str]) -> list[int]:
@@ -40,14 +42,14 @@ def _drop_bad_params_files(args: list[str]) -> tuple[list[str], list[str]]:
     return kept, errors
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run the node.
+def init_ros(args: list[str] | None = None) -> list[str]:
+    """``rclpy.init`` on the command line, leaving out params files that rcl cannot parse.
 
     Args:
         args: command line (default ``sys.argv``), including ``--ros-args``.
 
     Returns:
-        0 after SIGINT / external shutdown; 1 if ROS could not be initialised at all.
+        The start-up problems (one per params file left out), for the node to report.
     """
     argv = list(sys.argv if args is None else args)
     startup_errors: list[str] = []
@@ -60,15 +62,26 @@ def main(args: list[str] | None = None) -> int:
         for e in startup_errors:
             print(f"[uav_planner] ERROR: {e}", file=sys.stderr)
         rclpy.init(args=argv)
+    return startup_errors
 
-    from uav_planner.node import PlannerNode  # after init: imports uavcore and Numba
 
+def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None = None) -> int:
+    """Create the node, spin it on a multi-threaded executor until SIGINT, external shutdown
+    or ``finished(node)``, then destroy it and shut rclpy down.
+
+    Returns:
+        0.
+    """
     node = None
     try:
-        node = PlannerNode(startup_errors=startup_errors)
+        node = make_node()
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
-        executor.spin()
+        if finished is None:
+            executor.spin()
+        else:
+            while rclpy.ok() and not finished(node):
+                executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -76,6 +89,22 @@ def main(args: list[str] | None = None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the (plain) planner node.
+
+    Args:
+        args: command line (default ``sys.argv``), including ``--ros-args``.
+
+    Returns:
+        0 after SIGINT / external shutdown; 1 if ROS could not be initialised at all.
+    """
+    startup_errors = init_ros(args)
+
+    from uav_planner.node import PlannerNode  # after init: imports uavcore and Numba
+
+    return spin(lambda: PlannerNode(startup_errors=startup_errors))
 
 
 if __name__ == "__main__":

@@ -77,7 +77,14 @@ class PlannerNode(Node):
         super().__init__(node_name, **kwargs)
         self._group = ReentrantCallbackGroup()
         self._params, problems = declare_parameters(self)
-        problems = list(startup_errors or []) + problems
+        self._start(list(startup_errors or []) + problems)
+
+    def _start(self, problems: list[str]) -> None:
+        """Create the interface, load the start-up instance and start the worker (it warms up).
+
+        ``__init__`` calls it; the managed node (:mod:`uav_planner.lifecycle_node`) defers
+        it to its ``configure`` transition. ``problems``: start-up problems to report.
+        """
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._plan_pub = self.create_publisher(Path, "plan", LATCHED)

@@ -1,0 +1,95 @@
+"""Helpers of the install and lifecycle tests: start a node from any command line (an
+installed launcher, a module) in its own domain and namespace, with a client here."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import pytest
+from _rosnode import FAST, RunningNode, close_node, next_domain_id  # noqa: F401 - re-exported
+
+from uav_planner.client import PlannerClient, init_context
+
+REPO = Path(__file__).resolve().parents[2]
+
+GOAL = (800.0, 800.0)
+"""A goal on the default instance that DE finds a feasible path to with ``FAST``."""
+
+
+def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | None = None,
+           name: str = "node") -> RunningNode:
+    """Start ``cmd --ros-args -r __ns:=<unique> <ros_args>`` in a fresh domain; a client for it.
+
+    ``env`` replaces the environment (``ROS_DOMAIN_ID`` and loopback discovery are added).
+    The caller waits for readiness (a managed node is not ready before it is configured).
+    """
+    dom = next_domain_id()
+    ns = f"/t{os.getpid()}_{dom}"
+    full_env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(dom),
+                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    log = tmp / f"{name}_{dom}.log"
+    with open(log, "w") as fh:
+        proc = subprocess.Popen([*cmd, "--ros-args", "-r", f"__ns:={ns}", *ros_args], env=full_env, cwd=tmp,
+                                stdout=fh, stderr=subprocess.STDOUT)
+    ctx = init_context(dom)
+    client = PlannerClient(context=ctx, node_name=f"{ns}/uav_planner", namespace=ns)
+    return RunningNode(proc, client, dom, log, ns)
+
+
+def plan_once(node: RunningNode, timeout: float = 240.0) -> None:
+    """Wait for the node to warm up, send the example goal and check the plan (then SIGINT, exit 0)."""
+    try:
+        if not node.client.wait_ready(timeout):
+            pytest.fail(f"node did not become ready (exit code {node.proc.poll()}); log:\n{node.log.read_text()}")
+        plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
+        assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
+        assert plan is not None and len(plan.poses) == 5 + 2 and plan.header.frame_id == "map"
+    finally:
+        code = close_node(node)
+    assert code == 0, node.log.read_text()
+
+
+def clean_env(**extra: str) -> dict[str, str]:
+    """This environment without any virtual environment, ROS set-up or library path: the
+    shell of a user who activated nothing (``PATH`` is the system's)."""
+    drop = {"VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME", "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH",
+            "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "CMAKE_PREFIX_PATH"}
+    env = {k: v for k, v in os.environ.items() if k not in drop and not k.startswith("PYTEST")}
+    env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
+    env.update(extra)
+    return env
+
+
+def source_files() -> list[str]:
+    """The repository's files as a fresh clone has them (tracked and not ignored)."""
+    out = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO, capture_output=True, text=True)
+    if out.returncode != 0:
+        pytest.skip("not a git checkout: cannot list the source files")
+    return [f for f in out.stdout.splitlines() if (REPO / f).is_file()]
+
+
+def copy_sources(dest: Path) -> Path:
+    """Copy the repository's files (as :func:`source_files`) to ``dest``; ``dest``."""
+    import shutil
+
+    for f in source_files():
+        target = dest / f
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / f, target)
+    return dest
+
+
+def build_wheel(src: Path, out: Path) -> Path:
+    """``pip wheel --no-deps`` of the sources in ``src``; the wheel's path."""
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(out), str(src)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    (wheel,) = out.glob("uav_planner-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        assert z.testzip() is None
+    return wheel

@@ -1,0 +1,174 @@
+"""The package installs and starts the way ROS 2 users install and start nodes.
+
+* a wheel in a fresh virtual environment, found through the ament index, run as
+  ``ros2 run uav_planner uav_planner_node`` runs it, with nothing activated;
+* ``pip install --prefix`` (the same lookup);
+* a colcon workspace (``src/uav_planner`` -> ``colcon build`` -> ``. install/setup.bash``).
+
+``ros2cli`` is not on the package index, so its lookup is emulated: ``get_package_prefix``
+(the ament index marker under a prefix of ``AMENT_PREFIX_PATH``), then the executable
+``<prefix>/lib/<package>/<name>``. Each test then gets a plan over real DDS (loopback, own
+domain) from the node that launcher started, and stops it with SIGINT (exit code 0).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from _launch import FAST, build_wheel, clean_env, copy_sources, launch, plan_once
+
+pytestmark = pytest.mark.ros
+
+PKG = "uav_planner"
+EXECUTABLES = ("uav_planner_node", "uav_planner_lifecycle_node")
+
+
+def ros2_run_path(package: str, executable: str, ament_prefix_path: str) -> Path:
+    """What ``ros2 run <package> <executable>`` executes, looked up as ros2cli does."""
+    from ament_index_python.packages import get_package_prefix
+
+    old = os.environ.get("AMENT_PREFIX_PATH")
+    os.environ["AMENT_PREFIX_PATH"] = ament_prefix_path
+    try:
+        prefix = Path(get_package_prefix(package))
+    finally:
+        if old is None:
+            del os.environ["AMENT_PREFIX_PATH"]
+        else:
+            os.environ["AMENT_PREFIX_PATH"] = old
+    exe = prefix / "lib" / package / executable
+    assert exe.is_file() and os.access(exe, os.X_OK), f"{exe} is not an executable file"
+    return exe
+
+
+def check_share(prefix: Path) -> None:
+    """The index marker, the manifest and the params YAML under ``prefix``."""
+    assert (prefix / "share/ament_index/resource_index/packages" / PKG).is_file()
+    assert "<name>uav_planner</name>" in (prefix / "share" / PKG / "package.xml").read_text()
+    assert "ros__parameters" in (prefix / "share" / PKG / "config/params.yaml").read_text()
+    for exe in EXECUTABLES:
+        assert os.access(prefix / "lib" / PKG / exe, os.X_OK), exe
+
+
+def node_cmdline(pid: int) -> list[str]:
+    return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The wheel built from a copy of the repository as a fresh clone has it."""
+    return build_wheel(copy_sources(tmp_path_factory.mktemp("src") / PKG), tmp_path_factory.mktemp("dist"))
+
+
+def test_wheel_holds_the_ros2_run_files(wheel: Path) -> None:
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+        data = "uav_planner-0.1.0.data/data/"
+        for f in ("share/ament_index/resource_index/packages/uav_planner", "share/uav_planner/package.xml",
+                  "share/uav_planner/config/params.yaml", *(f"lib/uav_planner/{e}" for e in EXECUTABLES)):
+            assert data + f in names, f
+        info = z.getinfo(data + "lib/uav_planner/uav_planner_node")
+        assert (info.external_attr >> 16) & 0o111, "launcher lost its executable bit"
+        entry = z.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt"))).decode()
+        assert "uav_planner_node = uav_planner.__main__:main" in entry
+        assert "uav_planner_lifecycle_node = uav_planner.lifecycle_node:main" in entry
+        # one launcher, installed under both names
+        assert z.read(data + "lib/uav_planner/uav_planner_node") == \
+            z.read(data + "lib/uav_planner/uav_planner_lifecycle_node")
+
+
+@pytest.fixture(scope="module")
+def fresh_venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A new virtual environment (this interpreter's base Python) with the wheel and its dependencies."""
+    venv = tmp_path_factory.mktemp("venv") / "env"
+    env = clean_env()
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
+    r = subprocess.run([str(venv / "bin/python"), "-m", "pip", "install", "--quiet", str(wheel)],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    yield venv
+
+
+def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path: Path) -> None:
+    check_share(fresh_venv)
+    exe = ros2_run_path(PKG, "uav_planner_node", str(fresh_venv))
+    assert exe == fresh_venv / "lib/uav_planner/uav_planner_node"
+    # nothing activated: the launcher finds the environment's Python by itself
+    node = launch([str(exe)], tmp_path, *FAST, env=clean_env(AMENT_PREFIX_PATH=str(fresh_venv)))
+    cmd = node_cmdline(node.proc.pid)
+    plan_once(node)
+    assert str(fresh_venv / "bin/uav_planner_node") in cmd, cmd
+    first = (fresh_venv / "bin/uav_planner_node").read_text().splitlines()[0]
+    assert first == f"#!{fresh_venv / 'bin/python'}", first
+
+
+def test_launcher_names_what_is_missing(fresh_venv: Path, tmp_path: Path) -> None:
+    # a copy of the launcher in a prefix without the console scripts fails clearly
+    lib = tmp_path / "lib/uav_planner"
+    lib.mkdir(parents=True)
+    exe = lib / "uav_planner_node"
+    exe.write_bytes((fresh_venv / "lib/uav_planner/uav_planner_node").read_bytes())
+    exe.chmod(0o755)
+    r = subprocess.run([str(exe)], capture_output=True, text=True, env=clean_env())
+    assert r.returncode == 127 and f"{tmp_path}/bin/uav_planner_node is missing" in r.stderr
+
+
+def test_pip_install_prefix_runs_as_ros2_run_does(wheel: Path, tmp_path: Path) -> None:
+    prefix = tmp_path / "prefix"
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--ignore-installed",
+                        "--prefix", str(prefix), str(wheel)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    check_share(prefix)
+    exe = ros2_run_path(PKG, "uav_planner_node", str(prefix))
+    # --ignore-installed: without it pip removes this checkout's own (editable) installation
+    # the dependencies come from this interpreter's environment, the package from the prefix:
+    # the launcher puts the prefix's site-packages first on PYTHONPATH
+    env = clean_env(AMENT_PREFIX_PATH=str(prefix))
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    shown = subprocess.run([sys.executable, "-c", "import uav_planner; print(uav_planner.__file__)"],
+                           capture_output=True, text=True, env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path)
+    assert shown.stdout.strip().startswith(str(site)), shown.stdout + shown.stderr
+    node = launch([str(exe)], tmp_path, *FAST, env=env)
+    cmd = node_cmdline(node.proc.pid)
+    environ = Path(f"/proc/{node.proc.pid}/environ").read_bytes().decode(errors="replace").split("\0")
+    plan_once(node)
+    assert str(prefix / "bin/uav_planner_node") in cmd, cmd
+    assert f"PYTHONPATH={site}" in environ
+
+
+def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
+    colcon = Path(sys.executable).parent / "colcon"
+    if not colcon.exists():
+        pytest.skip("colcon is not installed (the [colcon] extra, part of [test])")
+    ws = tmp_path / "ws"
+    (ws / "src").mkdir(parents=True)
+    copy_sources(ws / "src" / PKG)
+    env = dict(os.environ)
+    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+    r = subprocess.run([str(colcon), "build", "--event-handlers", "console_direct-"], cwd=ws, capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    install = ws / "install"
+    check_share(install / PKG)
+    # what a user's shell has after `. install/setup.bash`
+    dump = subprocess.run(["bash", "-c", f". {install}/setup.bash && env -0"], capture_output=True, env=clean_env())
+    assert dump.returncode == 0, dump.stderr
+    sourced = dict(kv.split("=", 1) for kv in dump.stdout.decode().split("\0") if "=" in kv)
+    assert str(install / PKG) in sourced["AMENT_PREFIX_PATH"].split(":")
+    exe = ros2_run_path(PKG, "uav_planner_node", sourced["AMENT_PREFIX_PATH"])
+    assert exe == install / PKG / "lib/uav_planner/uav_planner_node"
+    node = launch([str(exe)], tmp_path, *FAST, env=sourced)
+    cmd = node_cmdline(node.proc.pid)
+    plan_once(node)
+    assert str(install / PKG / "bin/uav_planner_node") in cmd, cmd
+    # the node ran the workspace's copy of the package, not this checkout
+    site = next((install / PKG).glob("lib/python3*/site-packages"))
+    shown = subprocess.run([sys.executable, "-c", "import uav_planner; print(uav_planner.__file__)"],
+                           capture_output=True, text=True, env=sourced, cwd=tmp_path)
+    assert shown.stdout.strip().startswith(str(site)), shown.stdout + shown.stderr
