@@ -1,7 +1,14 @@
 # uav-planner: the README's two commands are `make run` and `make test`.
-# Each creates the project virtual environment (.venv) and installs what it needs.
+# Each creates the project virtual environment and installs what it needs.
+# PYTHON picks the interpreter (3.11, 3.12 or 3.13): `make test PYTHON=python3.12`.
+# Python 3.11 uses .venv; any other version its own .venv-X.Y, so they live side by side.
 PYTHON ?= python3.11
-VENV   ?= .venv
+PYBIN  := $(shell bash scripts/find_python.sh $(PYTHON))
+PYVER  := $(if $(PYBIN),$(shell $(PYBIN) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null))
+ifeq ($(PYVER),)
+$(error no working $(PYTHON): install it, or name another one with PYTHON=python3.X)
+endif
+VENV   ?= $(if $(filter 3.11,$(PYVER)),.venv,.venv-$(PYVER))
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
@@ -11,8 +18,8 @@ export MPLBACKEND := Agg
 
 .PHONY: setup run test test-slow bench clean ela-setup
 
-$(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+$(STAMP): pyproject.toml setup.py
+	$(PYBIN) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,dask,ioh]'
 	touch $(STAMP)
@@ -40,4 +47,4 @@ ela-setup: setup
 	$(PY) -m pip install --quiet --no-deps pflacco==1.2.2
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf .venv .venv-3.* out .pytest_cache

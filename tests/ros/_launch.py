@@ -41,17 +41,28 @@ def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | N
     return RunningNode(proc, client, dom, log, ns)
 
 
-def plan_once(node: RunningNode, timeout: float = 240.0) -> None:
-    """Wait for the node to warm up, send the example goal and check the plan (then SIGINT, exit 0)."""
+def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dict[str, str]]:
+    """Wait for the node to warm up, send the example goal and check the plan; then SIGINT it
+    (exit code 0 expected).
+
+    Returns:
+        The node process's command line and environment, read while it served (the launcher
+        has exec'd the console script by then).
+    """
     try:
         if not node.client.wait_ready(timeout):
             pytest.fail(f"node did not become ready (exit code {node.proc.poll()}); log:\n{node.log.read_text()}")
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
         assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
         assert plan is not None and len(plan.poses) == 5 + 2 and plan.header.frame_id == "map"
+        proc = Path(f"/proc/{node.proc.pid}")
+        cmdline = proc.joinpath("cmdline").read_bytes().decode().split("\0")
+        environ = dict(kv.split("=", 1) for kv in proc.joinpath("environ").read_bytes().decode(errors="replace")
+                       .split("\0") if "=" in kv)
     finally:
         code = close_node(node)
     assert code == 0, node.log.read_text()
+    return cmdline, environ
 
 
 def clean_env(**extra: str) -> dict[str, str]:

@@ -56,10 +56,6 @@ def check_share(prefix: Path) -> None:
         assert os.access(prefix / "lib" / PKG / exe, os.X_OK), exe
 
 
-def node_cmdline(pid: int) -> list[str]:
-    return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
-
-
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The wheel built from a copy of the repository as a fresh clone has it."""
@@ -101,8 +97,7 @@ def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path:
     assert exe == fresh_venv / "lib/uav_planner/uav_planner_node"
     # nothing activated: the launcher finds the environment's Python by itself
     node = launch([str(exe)], tmp_path, *FAST, env=clean_env(AMENT_PREFIX_PATH=str(fresh_venv)))
-    cmd = node_cmdline(node.proc.pid)
-    plan_once(node)
+    cmd, _ = plan_once(node)
     assert str(fresh_venv / "bin/uav_planner_node") in cmd, cmd
     first = (fresh_venv / "bin/uav_planner_node").read_text().splitlines()[0]
     assert first == f"#!{fresh_venv / 'bin/python'}", first
@@ -135,11 +130,9 @@ def test_pip_install_prefix_runs_as_ros2_run_does(wheel: Path, tmp_path: Path) -
                            capture_output=True, text=True, env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path)
     assert shown.stdout.strip().startswith(str(site)), shown.stdout + shown.stderr
     node = launch([str(exe)], tmp_path, *FAST, env=env)
-    cmd = node_cmdline(node.proc.pid)
-    environ = Path(f"/proc/{node.proc.pid}/environ").read_bytes().decode(errors="replace").split("\0")
-    plan_once(node)
+    cmd, environ = plan_once(node)
     assert str(prefix / "bin/uav_planner_node") in cmd, cmd
-    assert f"PYTHONPATH={site}" in environ
+    assert environ["PYTHONPATH"].split(":")[0] == str(site), environ.get("PYTHONPATH")
 
 
 def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
@@ -164,8 +157,7 @@ def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
     exe = ros2_run_path(PKG, "uav_planner_node", sourced["AMENT_PREFIX_PATH"])
     assert exe == install / PKG / "lib/uav_planner/uav_planner_node"
     node = launch([str(exe)], tmp_path, *FAST, env=sourced)
-    cmd = node_cmdline(node.proc.pid)
-    plan_once(node)
+    cmd, _ = plan_once(node)
     assert str(install / PKG / "bin/uav_planner_node") in cmd, cmd
     # the node ran the workspace's copy of the package, not this checkout
     site = next((install / PKG).glob("lib/python3*/site-packages"))
