@@ -1,6 +1,9 @@
 """``make run``: start the node on the default instance, send the example goal, print the
 path summary and the cost breakdown, then stop the node with SIGINT (it must exit 0).
 
+``--managed`` starts the managed (lifecycle) node instead and drives it through
+``~/change_state`` (configure, activate) before sending the goal.
+
 Runs the node as a subprocess on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) in
 its own ``ROS_DOMAIN_ID`` (default 42, or the environment's), with recording on.
 """
@@ -14,6 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -26,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-record", action="store_true", help="do not record")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each step")
     ap.add_argument("--namespace", default="", help="run the node in this namespace (default: none)")
+    ap.add_argument("--managed", action="store_true",
+                    help="start the managed (lifecycle) node, uav_planner.lifecycle_node, and configure and "
+                         "activate it through ~/change_state (default: the plain node)")
     a = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", "42")
@@ -35,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from uav_planner.client import PlannerClient, summary
 
-    cmd = [sys.executable, "-m", "uav_planner", "--ros-args", "-p", f"optimizer:={a.optimizer}",
+    module = "uav_planner.lifecycle_node" if a.managed else "uav_planner"
+    cmd = [sys.executable, "-m", module, "--ros-args", "-p", f"optimizer:={a.optimizer}",
            "-p", f"record:={'false' if a.no_record else 'true'}", "-p", f"record_dir:={a.record_dir}"]
     ns = a.namespace.rstrip("/")
     if ns:
@@ -47,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     client = PlannerClient(node_name=f"{ns}/uav_planner", namespace=ns)
     try:
         t0 = time.monotonic()
+        if a.managed and not _configure_and_activate(client, f"{ns}/uav_planner", a.timeout):
+            return 1
         if not client.wait_ready(a.timeout):
             print("the node did not become ready", file=sys.stderr)
             return 1
@@ -71,6 +81,24 @@ def main(argv: list[str] | None = None) -> int:
         if code != 0:
             rc = rc or 1
     return rc
+
+
+def _configure_and_activate(client: Any, node_name: str, timeout: float) -> bool:
+    """Drive the managed node from unconfigured to active through its ``change_state`` service."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    cli = client.node.create_client(ChangeState, f"{node_name}/change_state")
+    if not cli.wait_for_service(timeout_sec=timeout):
+        print(f"{node_name}/change_state did not appear", file=sys.stderr)
+        return False
+    for label, tid in (("configure", Transition.TRANSITION_CONFIGURE), ("activate", Transition.TRANSITION_ACTIVATE)):
+        fut = cli.call_async(ChangeState.Request(transition=Transition(id=tid)))
+        if not client.wait_for(fut.done, timeout) or not fut.result().success:
+            print(f"lifecycle transition {label} failed", file=sys.stderr)
+            return False
+        print(f"lifecycle transition {label}: done", flush=True)
+    return True
 
 
 if __name__ == "__main__":

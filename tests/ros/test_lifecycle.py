@@ -4,12 +4,14 @@ lifecycle manager (Nav2's, or ``ros2 lifecycle set``) drives it."""
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from _launch import FAST, GOAL, close_node, launch
-from _rosnode import RunningNode
+from _rosnode import RunningNode, next_domain_id
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
@@ -141,3 +143,14 @@ def test_parameters_are_validated_while_unconfigured(tmp_path: Path) -> None:
         assert plan is not None and len(plan.poses) == 4 + 2
     finally:
         assert close_node(node) == 0, node.log.read_text()
+
+
+def test_demo_with_the_managed_node(tmp_path: Path) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = subprocess.run([sys.executable, "-m", "uav_planner.demo", "--managed", "--no-record",
+                          "--namespace", f"/demo_lc{os.getpid()}"], env=env, capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "-m uav_planner.lifecycle_node" in out.stdout
+    assert "lifecycle transition configure: done" in out.stdout and "lifecycle transition activate: done" in out.stdout
+    assert "status                   OK" in out.stdout and "exit code 0" in out.stdout
