@@ -73,6 +73,7 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         0.
     """
     node = None
+    executor = None
     try:
         node = make_node()
         executor = MultiThreadedExecutor(num_threads=4)
@@ -85,6 +86,9 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if executor is not None and finished is not None:
+            # let the callback that finished the node (the shutdown transition) send its answer
+            executor.shutdown(timeout_sec=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
