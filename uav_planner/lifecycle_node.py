@@ -185,7 +185,10 @@ class LifecyclePlannerNode(PlannerNode, LifecycleNode):
         if self._configured:
             if hasattr(self, "_worker"):
                 self.shutdown()
-            self.remove_on_set_parameters_callback(self._on_set_parameters)
+            try:
+                self.remove_on_set_parameters_callback(self._on_set_parameters)
+            except ValueError:  # configure failed before installing it
+                pass
             destroy = {"publisher": self.destroy_publisher, "subscription": self.destroy_subscription,
                        "service": self.destroy_service, "client": self.destroy_client,
                        "timer": self.destroy_timer}
