@@ -141,7 +141,18 @@ class PlannerNode(Node):
         self._group = ReentrantCallbackGroup()
         self._params_lock = threading.Lock()
         self._params, problems = declare_parameters(self)
-        problems = list(startup_errors or []) + problems
+        # request order: sequence numbers are handed out under _cv for the node's whole life
+        # (the managed node's refusals before configure take one too)
+        self._cv = threading.Condition()
+        self._seq = 0
+        self._start(list(startup_errors or []) + problems)
+
+    def _start(self, problems: list[str]) -> None:
+        """Create the interface, load the start-up instance and start the worker (it warms up).
+
+        ``__init__`` calls it; the managed node (:mod:`uav_planner.lifecycle_node`) defers
+        it to its ``configure`` transition. ``problems``: start-up problems to report.
+        """
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._plan_pub = self.create_publisher(Path, "plan", LATCHED)
@@ -170,8 +181,6 @@ class PlannerNode(Node):
                 problems.append(str(exc))
 
         # scheduling state, all guarded by _cv (see the module docstring)
-        self._cv = threading.Condition()
-        self._seq = 0
         self._latest_goal = 0
         self._goal_pending: _Job | None = None
         self._service_queue: collections.deque[_Job] = collections.deque()
