@@ -15,7 +15,8 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 
-__all__ = ["plot_instance", "plot_paths", "plot_convergence", "save"]
+__all__ = ["plot_instance", "plot_paths", "plot_convergence", "plot_fixed_budget", "plot_ecdf", "plot_cd_diagram",
+           "save"]
 
 
 def _plt() -> Any:
@@ -116,10 +117,13 @@ def plot_paths(inst: Instance, paths: Sequence[np.ndarray] | np.ndarray, labels:
     return fig
 
 
-def _convergence(ax: Any, histories: Sequence[np.ndarray], labels: Sequence[str]) -> None:
-    for h, lab in zip(histories, labels):
+def _convergence(ax: Any, histories: Sequence[np.ndarray], labels: Sequence[str],
+                 budgets: Sequence[int] | None = None) -> None:
+    for k, (h, lab) in enumerate(zip(histories, labels)):
         h = np.asarray(h)
         if len(h):
+            if budgets is not None and budgets[k] > h[-1, 0]:  # hold the best value to the full budget
+                h = np.vstack([h, [budgets[k], h[-1, 1]]])
             ax.step(h[:, 0], h[:, 1], where="post", label=lab)
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -131,12 +135,112 @@ def _convergence(ax: Any, histories: Sequence[np.ndarray], labels: Sequence[str]
 
 
 def plot_convergence(histories: Sequence[np.ndarray], labels: Sequence[str],
-                     out: str | os.PathLike[str] | None = None, title: str = "") -> Any:
-    """Best-so-far curves ``(nfev, best f)`` of several runs (log-log)."""
+                     out: str | os.PathLike[str] | None = None, title: str = "",
+                     budgets: Sequence[int] | None = None) -> Any:
+    """Best-so-far curves ``(nfev, best f)`` of several runs (log-log), each drawn to its ``budgets`` entry."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 5))
-    _convergence(ax, histories, labels)
+    _convergence(ax, histories, labels, budgets)
     if title:
         ax.set_title(title)
+    save(fig, out)
+    return fig
+
+
+def _styles(n: int) -> list[tuple[Any, str]]:
+    plt = _plt()
+    cmap = plt.get_cmap("tab20" if n > 10 else "tab10")
+    dashes = ["-", "--", "-.", ":"]
+    return [(cmap(k % cmap.N), dashes[(k // 10) % len(dashes)]) for k in range(n)]
+
+
+def plot_fixed_budget(groups: Sequence[Any], out: str | os.PathLike[str] | None = None, title: str = "") -> Any:
+    """Fixed-budget convergence: per panel (one :class:`uavcore.stats.anytime.AnytimeGroup` each) the
+    median relative error over instances with the interquartile band, to the full budget.
+
+    Infinite values are drawn on the hatched top strip labelled ``inf`` (never dropped).
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.6), squeeze=False, sharey=True)
+    fin = [v for g in groups for v in np.concatenate([g.fb_q1.ravel(), g.fb_q3.ravel()]) if np.isfinite(v) and v > 0]
+    lo = max(min(fin) if fin else 1e-4, 1e-6) / 2
+    top = (max(fin) if fin else 1.0) * 3
+    inf_y = top * 2.5
+    for ax, g in zip(axes[0], groups):
+        for (col, ls), m, med, a, b in zip(_styles(len(g.methods)), g.methods, g.fb_median, g.fb_q1, g.fb_q3):
+            clip = lambda v: np.where(np.isinf(v), inf_y, np.maximum(v, lo))  # noqa: E731
+            ax.plot(g.grid, clip(med), ls, color=col, lw=1.4, label=m, drawstyle="steps-post")
+            ax.fill_between(g.grid, clip(a), clip(b), color=col, alpha=0.12, step="post", lw=0)
+        ax.axhspan(top * 1.5, inf_y * 1.5, color="0.85", hatch="//", alpha=0.5, lw=0)
+        ax.text(g.grid[0], inf_y, " inf (no finite cost yet)", va="center", fontsize=7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylim(lo, inf_y * 1.5)
+        ax.set_xlim(1, g.budget)
+        ax.axvline(g.budget, color="k", lw=0.6)
+        ax.set_title(f"DV = {g.dv}, B = {g.B}: {len(g.instances)} instances")
+        ax.set_xlabel("evaluations (to the full budget 3 DV B)")
+        ax.grid(True, which="both", alpha=0.25)
+    axes[0][0].set_ylabel("relative error to the best final cost\n(median, quartile band over instances)")
+    axes[0][-1].legend(fontsize=7, loc="lower left", ncol=2)
+    if title:
+        fig.suptitle(title)
+    save(fig, out)
+    return fig
+
+
+def plot_ecdf(groups: Sequence[Any], out: str | os.PathLike[str] | None = None, title: str = "") -> Any:
+    """Fixed-target ECDFs: fraction of (run, target) pairs reached by each evaluation count."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.6), squeeze=False, sharey=True)
+    for ax, g in zip(axes[0], groups):
+        for (col, ls), m, e in zip(_styles(len(g.methods)), g.methods, g.ecdf):
+            ax.plot(g.grid, e, ls, color=col, lw=1.4, label=m, drawstyle="steps-post")
+        ax.set_xscale("log")
+        ax.set_xlim(1, g.budget)
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_title(f"DV = {g.dv}, B = {g.B}: {len(g.targets)} targets "
+                     f"{g.targets[0]:g}..{g.targets[-1]:g}")
+        ax.set_xlabel("evaluations")
+        ax.grid(True, which="both", alpha=0.25)
+    axes[0][0].set_ylabel("fraction of (run, target) pairs reached")
+    axes[0][0].legend(fontsize=7, loc="upper left", ncol=2)
+    if title:
+        fig.suptitle(title)
+    save(fig, out)
+    return fig
+
+
+def plot_cd_diagram(methods: Sequence[str], ranks: Sequence[float], cd: float, groups: Sequence[Sequence[int]],
+                    out: str | os.PathLike[str] | None = None, title: str = "") -> Any:
+    """Critical-difference diagram (Demsar 2006): average ranks on an axis, methods named left (better
+    half) and right, a bar joining each group within ``cd`` (not significantly different)."""
+    plt = _plt()
+    k = len(methods)
+    r = np.asarray(ranks, dtype=np.float64)
+    order = list(np.argsort(r, kind="stable"))
+    half = (k + 1) // 2
+    fig, ax = plt.subplots(figsize=(9, 1.6 + 0.28 * half + 0.18 * len(groups)))
+    ax.set_xlim(0.5, k + 0.5)
+    ax.set_ylim(-(half + 1.5 + 0.25 * len(groups)), 1.6)
+    ax.axis("off")
+    ax.hlines(0, 1, k, color="k", lw=1)
+    for t in range(1, k + 1):
+        ax.vlines(t, 0, 0.12, color="k", lw=0.8)
+        ax.text(t, 0.22, str(t), ha="center", fontsize=8)
+    ax.plot([1, 1 + cd], [1.1, 1.1], color="k", lw=2)
+    ax.text(1 + cd / 2, 1.25, f"CD = {cd:.2f}", ha="center", fontsize=8)
+    for pos, j in enumerate(order):
+        left = pos < half
+        y = -(pos + 1 if left else k - pos) * 0.6 - 0.3
+        xe = 0.55 if left else k + 0.45
+        ax.plot([r[j], r[j], xe], [0, y, y], color="0.3", lw=0.8)
+        ax.text(xe + (-0.03 if left else 0.03), y, f"{methods[j]} ({r[j]:.2f})", ha="right" if left else "left",
+                va="center", fontsize=8)
+    for gi, g in enumerate(groups):
+        y = -0.15 - 0.18 * gi
+        ax.plot([r[g[0]] - 0.03, r[g[-1]] + 0.03], [y, y], color="tab:red", lw=3, solid_capstyle="round")
+    if title:
+        ax.set_title(title, fontsize=9)
     save(fig, out)
     return fig

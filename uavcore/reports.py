@@ -7,8 +7,13 @@ output folder:
   ranks, Wilcoxon vs the best with Holm), improvement across budgets per method and threat
   density, variable-dimension tables (per DV and per instance);
 * ``runs.csv`` - one line per run (configuration and result);
-* ``figures/`` - boxplots of relative errors per DV, convergence plots, trajectories over the
-  terrain (via :mod:`uavcore.plots`);
+* ``tables/node_requests.*`` - planner-node requests, scored apart (their own table);
+* ``tables/ert_*``, ``tables/fixed_budget_*``, ``tables/cd_*`` - the anytime views
+  (:mod:`uavcore.stats.anytime`): expected running time per relative-error target,
+  fixed-budget relative errors at 1 %, 10 % and 100 % of the budget, Nemenyi critical difference;
+* ``figures/`` - boxplots of relative errors per DV, fixed-budget convergence (median and
+  quartile band over instances, to the full budget), fixed-target ECDFs, critical-difference
+  diagrams per DV, best-run convergence plots, trajectories over the terrain (via :mod:`uavcore.plots`);
 * ``report.md`` - everything above in one Markdown file.
 """
 
@@ -25,18 +30,20 @@ from typing import Any
 import numpy as np
 
 from uavcore.records import RunRecord
-from uavcore.stats.core import relative_error
+from uavcore.stats.anytime import DEFAULT_TARGETS, AnytimeGroup, anytime_group, cd_groups, critical_difference
+from uavcore.stats.core import friedman_ranks, relative_error
 from uavcore.stats.tables import (
     Results,
     Table,
     base_budget_of,
     improvement_table,
+    node_table,
     summary_table,
     variable_dimension_by_method,
     variable_dimension_table,
 )
 
-__all__ = ["ReportSummary", "write_report", "build_tables", "write_runs_csv"]
+__all__ = ["ReportSummary", "write_report", "build_tables", "anytime_tables", "write_runs_csv"]
 
 FORMATS = ("md", "csv", "tex")
 
@@ -60,8 +67,54 @@ class ReportSummary:
         return s
 
 
+def anytime_tables(groups: Sequence[AnytimeGroup], res: Results, alpha: float = 0.05,
+                   agg: str = "mean") -> list[Table]:
+    """ERT, fixed-budget and critical-difference tables of the anytime groups."""
+    tables: list[Table] = []
+    for g in groups:
+        cols = ["method", "runs"] + [f"ERT tau={t:g}" for t in g.targets]
+        rows = [[m, int(g.runs[a])] + [float(v) for v in g.ert[a]] for a, m in enumerate(g.methods)]
+        notes = ["Expected running time (evaluations) to reach relative error tau to the best final cost on each "
+                 "instance: (evaluations of all runs until they hit tau, or all their evaluations if they never "
+                 "do) / (runs that hit tau); inf = no run reached tau.",
+                 "Success counts per target: " + "; ".join(
+                     f"{m}: " + "/".join(str(int(v)) for v in g.successes[a]) for a, m in enumerate(g.methods))]
+        tables.append(Table(f"Fixed target: ERT, DV = {g.dv}, B = {g.B} ({len(g.instances)} instances)", cols, rows,
+                            notes, name=f"ert_DV{g.dv}_B{g.B}"))
+        marks = [max(1, g.budget // 100), max(1, g.budget // 10), g.budget]
+        idx = [int(np.searchsorted(g.grid, t)) for t in marks]
+        cols = ["method"] + [f"median rel. err @ {t} evals" for t in marks] + [
+            f"quartiles @ {g.budget}", f"instances inf @ {marks[0]}"]
+        rows = []
+        for a, m in enumerate(g.methods):
+            rows.append([m] + [float(g.fb_median[a, k]) for k in idx]
+                        + [f"{g.fb_q1[a, -1]:.4g} .. {g.fb_q3[a, -1]:.4g}", f"{g.fb_inf[a, idx[0]]:.0%}"])
+        tables.append(Table(f"Fixed budget: DV = {g.dv}, B = {g.B} ({len(g.instances)} instances)", cols, rows,
+                            ["Median (and quartiles) over instances of the relative error of the best-so-far cost "
+                             "(mean over repeats) after 1 %, 10 % and 100 % of the budget; inf = no finite cost yet."],
+                            name=f"fixed_budget_DV{g.dv}_B{g.B}"))
+        F, inst, methods, _ = res.matrix(g.dv, g.B, agg=agg)
+        if len(methods) >= 2 and len(inst) >= 2:
+            ranks = friedman_ranks(F)
+            cd = critical_difference(len(methods), len(inst), alpha)
+            grp = cd_groups(ranks, cd)
+            order = np.argsort(ranks, kind="stable")
+            rows = [[methods[j], float(ranks[j])] for j in order]
+            notes = [f"Nemenyi critical difference (Demsar 2006) at alpha = {alpha}: CD = {cd:.3f} for "
+                     f"{len(methods)} methods on {len(inst)} instances; methods whose average ranks differ by less "
+                     "are not significantly different."]
+            notes.append("Groups within CD: " + ("; ".join("{" + ", ".join(methods[j] for j in gg) + "}"
+                                                            for gg in grp) or "none (all pairs differ)"))
+            if cd >= len(methods) - 1:
+                notes.append(f"With {len(inst)} instances CD ({cd:.2f}) spans the whole rank range "
+                             f"(1..{len(methods)}): no pair of methods can differ significantly.")
+            tables.append(Table(f"Critical difference, DV = {g.dv}, B = {g.B}", ["method", "average rank"], rows,
+                                notes, name=f"cd_DV{g.dv}_B{g.B}"))
+    return tables
+
+
 def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[Table]:
-    """All tables of the study for the records in ``res``."""
+    """All tables of the study for the records in ``res`` (the anytime tables: :func:`anytime_tables`)."""
     tables: list[Table] = []
     for B in res.budgets:
         for dv in res.dims:
@@ -78,10 +131,12 @@ def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[T
             by_method = variable_dimension_by_method(res, B, agg=agg)
             if by_method.rows:
                 tables.append(by_method)
+    if res.node_runs:
+        tables.append(node_table(res))
     return tables
 
 
-_RUN_COLUMNS = ["run_id", "source", "status", "optimizer", "instance_id", "n_waypoints", "B", "budget", "repeat",
+_RUN_COLUMNS = ["run_id", "source", "status", "method", "optimizer", "instance_id", "n_waypoints", "B", "budget", "repeat",
                 "seed", "f", "feasible", "F1_length", "F2_threat", "F3_altitude", "F4_smoothness", "nfev",
                 "evals_at_best", "nit", "stop_reason", "wall_time", "kernel_time", "error"]
 
@@ -95,7 +150,7 @@ def write_runs_csv(runs: Sequence[RunRecord], path: str | os.PathLike[str]) -> P
         w.writerow(_RUN_COLUMNS)
         for r in runs:
             bd = r.breakdown or [math.nan] * 4
-            w.writerow([r.run_id, r.source, r.status, r.optimizer, r.instance_id, r.n_waypoints, base_budget_of(r),
+            w.writerow([r.run_id, r.source, r.status, Results.method(r), r.optimizer, r.instance_id, r.n_waypoints, base_budget_of(r),
                         r.budget, r.config.get("repeat", ""), r.seed, repr(r.f), r.feasible, *map(repr, bd), r.nfev,
                         r.evals_at_best, r.nit, r.stop_reason, f"{r.wall_time:.6f}", f"{r.kernel_time:.6f}",
                         r.error or ""])
@@ -133,15 +188,16 @@ def _convergence(res: Results, dv: int, B: int, out: Path, agg: str) -> Path | N
     if not inst:
         return None
     i = inst[0]
-    hists, labels = [], []
+    hists, labels, budgets = [], [], []
     for m in methods:
         runs = sorted((r for r in res.cell(m, i, dv, B) if r.ok and len(r.history)), key=lambda r: r.f)
         if runs:
             hists.append(runs[0].history)
             labels.append(f"{m} (f = {runs[0].f:.5g})")
+            budgets.append(max(int(runs[0].budget), int(runs[0].nfev)))
     if not hists:
         return None
-    plot_convergence(hists, labels, out=out, title=f"{i}, DV = {dv}, B = {B}: best run per method")
+    plot_convergence(hists, labels, out=out, title=f"{i}, DV = {dv}, B = {B}: best run per method", budgets=budgets)
     return out
 
 
@@ -161,10 +217,11 @@ def _trajectories(res: Results, instance: str, out: Path) -> Path | None:
         return None
     best: dict[str, RunRecord] = {}
     for r in runs:
-        if r.optimizer not in best or r.f < best[r.optimizer].f:
-            best[r.optimizer] = r
+        m = Results.method(r)
+        if m not in best or r.f < best[m].f:
+            best[m] = r
     chosen = sorted(best.values(), key=lambda r: r.f)
-    labels = [f"{r.optimizer} DV{r.n_waypoints} B{base_budget_of(r)}: {r.f:.5g}" for r in chosen]
+    labels = [f"{Results.method(r)} DV{r.n_waypoints} B{base_budget_of(r)}: {r.f:.5g}" for r in chosen]
     plot_paths(inst, [r.path for r in chosen], labels, out=out, title=f"{instance}: best path per method")
     return out
 
@@ -180,7 +237,7 @@ def _digest(inst: Any) -> str:
 
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
-                 max_trajectories: int = 4) -> ReportSummary:
+                 max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS) -> ReportSummary:
     """Score the records under ``paths`` and write tables and figures into ``out_dir``.
 
     Args:
@@ -188,38 +245,70 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
         out_dir: output folder (created).
         formats: table formats among ``"md"``, ``"csv"``, ``"tex"``.
         figures: also draw the figures (matplotlib, Agg).
-        alpha: significance level of the Holm-corrected Wilcoxon tests.
+        alpha: significance level of the Holm-corrected Wilcoxon tests and of the Nemenyi CD.
         agg: aggregation of repeats per cell (``"mean"``, ``"median"``, ``"min"``).
         max_trajectories: trajectory figures for at most this many instances.
+        targets: relative-error targets of the fixed-target views (ECDF, ERT).
+
+    Raises:
+        FileNotFoundError: a path does not exist.
+        uavcore.records.NotARecordError: a file is not MCAP, or a folder holds no ``.mcap`` file.
     """
+    from uavcore.records import record_files
+
     bad = sorted(set(formats) - set(FORMATS))
     if bad:
         msg = f"unknown table format(s) {bad}; valid: {list(FORMATS)}"
         raise ValueError(msg)
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
+    for p in paths:
+        record_files(p, require=True)
     errors: list[str] = []
     res = Results.load([Path(p) for p in paths], errors)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = ReportSummary(out_dir=out, runs=len(res), errors=errors)
-    summary.tables.append(write_runs_csv(res.runs, out / "runs.csv"))
+    summary.tables.append(write_runs_csv(res.all_runs, out / "runs.csv"))
     tables = build_tables(res, alpha=alpha, agg=agg)
+    groups = [g for B in res.budgets for dv in res.dims
+              if (g := anytime_group(res, dv, B, targets=targets)) is not None]
+    any_tables = anytime_tables(groups, res, alpha=alpha, agg=agg)
     tdir = out / "tables"
     tdir.mkdir(exist_ok=True)
-    for t in tables:
+    for t in tables + any_tables:
         for fmt in formats:
             p = tdir / f"{t.name}.{fmt}"
             p.write_text({"md": t.to_markdown, "csv": t.to_csv, "tex": t.to_latex}[fmt]())
             summary.tables.append(p)
     figs: list[Path] = []
-    if figures and len(res):
+    any_figs: list[Path] = []
+    if figures and len(res.runs):
+        from uavcore.plots import plot_cd_diagram, plot_ecdf, plot_fixed_budget
+
         fdir = out / "figures"
         for B in res.budgets:
             p = _boxplots(res, B, fdir / f"boxplot_relerr_B{B}.png", agg)
             if p:
                 figs.append(p)
+            gb = [g for g in groups if g.B == B]
+            if gb:
+                p = fdir / f"fixed_budget_B{B}.png"
+                plot_fixed_budget(gb, out=p, title=f"Fixed-budget convergence, B = {B}")
+                any_figs.append(p)
+                p = fdir / f"ecdf_B{B}.png"
+                plot_ecdf(gb, out=p, title=f"Fixed-target ECDF over the relative-error targets, B = {B}")
+                any_figs.append(p)
             for dv in res.dims:
+                F, inst, methods, _ = res.matrix(dv, B, agg=agg)
+                if len(methods) >= 2 and len(inst) >= 2:
+                    ranks = friedman_ranks(F)
+                    cd = critical_difference(len(methods), len(inst), alpha)
+                    p = fdir / f"cd_DV{dv}_B{B}.png"
+                    plot_cd_diagram(methods, ranks, cd, cd_groups(ranks, cd), out=p,
+                                    title=f"Critical difference (Nemenyi, alpha = {alpha}), DV = {dv}, B = {B}, "
+                                          f"{len(inst)} instances")
+                    any_figs.append(p)
                 p = _convergence(res, dv, B, fdir / f"convergence_DV{dv}_B{B}.png", agg)
                 if p:
                     figs.append(p)
@@ -227,16 +316,27 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
             p = _trajectories(res, i, fdir / f"paths_{i.replace('/', '_')}.png")
             if p:
                 figs.append(p)
-    summary.figures = figs
+    summary.figures = figs + any_figs
     n_ok = sum(r.ok for r in res.runs)
     lines = ["# uavcore benchmark report", "",
-             f"{len(res)} run(s) ({n_ok} finished, {len(res) - n_ok} failed) of {len(res.optimizers)} optimizer(s) "
-             f"({', '.join(res.optimizers)}) on {len(res.instances)} instance(s), DV {res.dims}, B {res.budgets}; "
-             f"sources: {', '.join(sorted({r.source for r in res.runs})) or '-'}.", ""]
+             f"{len(res.runs)} sweep run(s) ({n_ok} finished, {len(res.runs) - n_ok} failed) of "
+             f"{len(res.optimizers)} method(s) ({', '.join(res.optimizers)}) on {len(res.instances)} instance(s), "
+             f"DV {res.dims}, B {res.budgets}"
+             + (f"; {len(res.node_runs)} planner-node request(s), scored apart" if res.node_runs else "")
+             + (f"; {len(res.rejected)} run(s) whose input was rejected (not optimizer failures)"
+                if res.rejected else "") + ".", ""]
     if errors:
-        lines += ["Read warnings (truncated files keep their complete runs):", ""] + [f"- {e}" for e in errors] + [""]
+        lines += ["Warnings (truncated files keep their complete runs; records of one run that differ are kept as "
+                  "repeats):", ""] + [f"- {e}" for e in errors] + [""]
     for t in tables:
         lines += [t.to_markdown(), ""]
+    if any_tables or any_figs:
+        lines += ["## Anytime analysis", "",
+                  "Fixed budget, fixed target (ECDF and ERT over relative-error targets "
+                  + ", ".join(f"{t:g}" for t in targets) + ") and critical differences; relative errors are to "
+                  "the best final cost any run reached on the instance (docs/records-and-stats.md).", ""]
+        lines += [t.to_markdown() + "\n" for t in any_tables]
+        lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in any_figs] + [""]
     if figs:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figs] + [""]
     summary.report = out / "report.md"

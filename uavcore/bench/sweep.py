@@ -11,13 +11,26 @@ budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
   bag directory of MCAP files, one new file per sweep session, one chunk per run) with
   :class:`uavcore.records.RecordWriter`. Workers only compute, so nothing is lost when a
   worker dies and nothing needs a shared file system on a cluster.
+* **Run ids** name the method with its non-default options
+  (``"DE[pop_size=20]|uav56-v1/07|DV10|B1000|r0"``; a default run keeps ``"DE|..."``), so a
+  sweep of another option variant into the same folder adds new runs (a new method) instead of
+  answering "already recorded". Options, optimizer names and instances are validated before
+  anything runs or is written.
 * **Resumable**: a sweep re-run with the same output folder first rewrites any truncated file
   of a killed session as a complete one (:func:`uavcore.records.seal_truncated`), then reads
-  the runs already recorded and skips their run ids, so finished runs are neither redone nor
-  duplicated. One sweep at a time per output folder.
+  the runs already recorded and skips them (ids recomputed from each record's fields, so
+  folders written by older code resume too), so finished runs are neither redone nor
+  duplicated. **Configuration check**: when a recorded run of the grid was made with another
+  ``master_seed`` or ``time_limit`` (read from the record's own fields), the sweep refuses
+  with :class:`ResumeConflict` naming the differences and runs nothing. Adding optimizers,
+  instances, DVs, budgets or repeats to a folder is fine. One sweep at a time per output folder.
 * **Failures**: a run that raises is recorded with ``status="failed"`` and its error; the
   sweep goes on (failed runs are retried on resume only with ``retry_failed=True``).
 * **Progress**: a tqdm bar of runs done / total with ETA.
+* **Dask**: an unreachable ``scheduler`` fails within ``connect_timeout`` seconds with one
+  line naming the address and what to start (:class:`DaskUnreachable`), before any file is
+  written; when no worker has joined after ``worker_wait`` seconds a warning says so.
+* **No empty files**: the session's record file is created with its first finished run.
 """
 
 from __future__ import annotations
@@ -38,7 +51,8 @@ import numpy as np
 from uavcore.errors import InvalidOptionError, UavcoreError
 from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
 
-__all__ = ["SweepTask", "SweepSpec", "SweepSummary", "run_task", "run_sweep", "task_seed", "DaskNotAvailable"]
+__all__ = ["SweepTask", "SweepSpec", "SweepSummary", "run_task", "run_sweep", "task_seed", "DaskNotAvailable",
+           "DaskUnreachable", "ResumeConflict", "check_resume"]
 
 STUDY_DIMS = (5, 10, 15, 20)
 STUDY_BASE_BUDGETS = (1000, 10000, 100000)
@@ -46,6 +60,14 @@ STUDY_BASE_BUDGETS = (1000, 10000, 100000)
 
 class DaskNotAvailable(ImportError, UavcoreError):
     """``--dask``/``--scheduler`` was asked for but ``dask.distributed`` is not installed."""
+
+
+class DaskUnreachable(UavcoreError, ConnectionError):
+    """The Dask scheduler given with ``--scheduler`` does not answer."""
+
+
+class ResumeConflict(UavcoreError, ValueError):
+    """The output folder holds runs of this grid recorded with another configuration."""
 
 
 @dataclass(frozen=True, order=True)
@@ -58,6 +80,7 @@ class SweepTask:
         n_waypoints: DV.
         base_budget: B (the run's budget is ``3 * DV * B``).
         repeat: repetition index 0..seeds-1.
+        method: the method label (``DE[pop_size=20]``; empty = the bare optimizer name).
     """
 
     optimizer: str
@@ -65,6 +88,7 @@ class SweepTask:
     n_waypoints: int
     base_budget: int
     repeat: int
+    method: str = ""
 
     @property
     def budget(self) -> int:
@@ -76,7 +100,8 @@ class SweepTask:
         """Stable key, e.g. ``"DE|uav56-v1/07|DV10|B1000|r0"``."""
         from uavcore.suite import instance_id
 
-        return f"{self.optimizer}|{instance_id(self.instance)}|DV{self.n_waypoints}|B{self.base_budget}|r{self.repeat}"
+        return (f"{self.method or self.optimizer}|{instance_id(self.instance)}|DV{self.n_waypoints}|"
+                f"B{self.base_budget}|r{self.repeat}")
 
 
 def task_seed(master_seed: int, task: SweepTask) -> int:
@@ -136,11 +161,22 @@ class SweepSpec:
         if unknown:
             msg = f"optimizer_options for optimizers not in the sweep: {', '.join(unknown)}"
             raise InvalidOptionError(msg)
+        from uavcore.optim.registry import make_optimizer
+
+        for name in names:  # unknown option names and invalid values fail here, before any run
+            make_optimizer(name, **self.optimizer_options.get(name, {}))
+
+    def method(self, optimizer: str) -> str:
+        """The method label of ``optimizer`` in this sweep (its non-default options in brackets)."""
+        from uavcore.records.key import method_label
+
+        return method_label(optimizer, self.optimizer_options.get(optimizer))
 
     def tasks(self) -> list[SweepTask]:
         """All runs, in a fixed order (optimizer-major, then instance, DV, B, repeat)."""
-        return [SweepTask(o, i, d, b, r) for o in self.optimizers for i in self.instances for d in self.dims
-                for b in self.base_budgets for r in range(int(self.seeds))]
+        labels = {o: self.method(o) for o in self.optimizers}
+        return [SweepTask(o, i, d, b, r, labels[o]) for o in self.optimizers for i in self.instances
+                for d in self.dims for b in self.base_budgets for r in range(int(self.seeds))]
 
     def __len__(self) -> int:
         return (len(self.optimizers) * len(self.instances) * len(self.dims) * len(self.base_budgets)
@@ -223,11 +259,59 @@ class SweepSummary:
 
 
 def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
-    """Run ids already recorded under ``out_dir`` (complete runs only)."""
+    """Run ids already recorded under ``out_dir`` (complete runs only), recomputed from each record's fields."""
+    return set(_recorded(out_dir, include_failed=include_failed))
+
+
+def _recorded(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> dict[str, RunRecord]:
+    from uavcore.records.key import sweep_run_id
+
     p = Path(out_dir)
     if not p.exists():
-        return set()
-    return {r.run_id for r in read_runs(p, errors=[]) if include_failed or r.ok}
+        return {}
+    out: dict[str, RunRecord] = {}
+    for r in read_runs(p, errors=[]):
+        if not (include_failed or r.ok):
+            continue
+        rid = sweep_run_id(r) or r.run_id
+        if rid not in out or (r.ok and not out[rid].ok):
+            out[rid] = r
+    return out
+
+
+def check_resume(spec: SweepSpec, recorded: dict[str, RunRecord], tasks: Sequence[SweepTask] | None = None) -> None:
+    """Raise :class:`ResumeConflict` when recorded runs of the grid were made with another configuration.
+
+    Compares, per recorded run of the grid, the fields that change a run's result without
+    changing its id: the master seed (``config["master_seed"]``, or the recorded ``seed``
+    against the one this spec derives) and the per-run ``time_limit``. Option variants have
+    their own ids (new runs), so they never conflict.
+    """
+    diffs: dict[str, set[str]] = {}
+    n = 0
+    for t in tasks if tasks is not None else spec.tasks():
+        rec = recorded.get(t.run_id)
+        if rec is None:
+            continue
+        found = []
+        ms = rec.config.get("master_seed")
+        if ms is not None and int(ms) != int(spec.master_seed):
+            found.append(("--master-seed", str(int(ms)), str(spec.master_seed)))
+        elif ms is None and rec.seed is not None and str(rec.seed) != str(task_seed(spec.master_seed, t)):
+            found.append(("seed", str(rec.seed), str(task_seed(spec.master_seed, t))))
+        tl_old = None if rec.time_limit is None else float(rec.time_limit)
+        tl_new = None if spec.time_limit is None else float(spec.time_limit)
+        if tl_old != tl_new:
+            found.append(("--time-limit", str(tl_old), str(tl_new)))
+        if found:
+            n += 1
+            for flag, old, new in found:
+                diffs.setdefault(f"{flag} recorded {old}, now {new}", set()).add(t.run_id)
+    if diffs:
+        lines = "; ".join(f"{k} ({len(v)} run(s), e.g. {sorted(v)[0]})" for k, v in sorted(diffs.items()))
+        msg = (f"{n} run(s) of this grid are already recorded with another configuration: {lines}. Resume with the "
+               "recorded configuration, or write the new configuration into another --out folder.")
+        raise ResumeConflict(msg)
 
 
 def _progress(total: int, initial: int, enabled: bool) -> Any:
@@ -239,7 +323,8 @@ def _progress(total: int, initial: int, enabled: bool) -> Any:
 
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int | None = None,
               backend: str = "process", scheduler: str | None = None, progress: bool = True,
-              retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None) -> SweepSummary:
+              retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None,
+              connect_timeout: float = 5.0, worker_wait: float = 60.0) -> SweepSummary:
     """Run (or resume) a sweep, recording every run under ``out_dir``.
 
     Args:
@@ -252,9 +337,15 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         progress: show a tqdm bar (runs done / total, ETA).
         retry_failed: also re-run runs recorded as failed.
         on_record: called in the driver with each new record after it is written.
+        connect_timeout: seconds to wait for the Dask scheduler before :class:`DaskUnreachable`.
+        worker_wait: seconds after which a warning is printed while no Dask worker has joined.
 
     Returns:
         a :class:`SweepSummary`.
+
+    Raises:
+        ResumeConflict: recorded runs of the grid have another master seed or time limit.
+        DaskUnreachable: the scheduler did not answer within ``connect_timeout``.
     """
     if scheduler:
         backend = "dask"
@@ -269,8 +360,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     out = Path(out_dir)
     t0 = time.perf_counter()
     tasks = spec.tasks()
-    sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbags/ros2 bag)
-    done = recorded_run_ids(out, include_failed=not retry_failed)
+    sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbag2)
+    recorded = _recorded(out, include_failed=True)
+    check_resume(spec, recorded, tasks)
+    done = {k for k, r in recorded.items() if r.ok or not retry_failed}
     todo = [t for t in tasks if t.run_id not in done]
     skipped = len(tasks) - len(todo)
     summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
@@ -281,11 +374,18 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     meta = {"producer": "uavcore.bench.sweep", "master_seed": str(spec.master_seed),
             "optimizers": ",".join(spec.optimizers), "dims": ",".join(map(str, spec.dims)),
             "base_budgets": ",".join(map(str, spec.base_budgets)), "seeds": str(spec.seeds)}
+    args = [(t, spec.master_seed, spec.time_limit, spec.optimizer_options.get(t.optimizer)) for t in todo]
+    client = None
+    if backend == "dask":  # connect (or start the local cluster) before any file is written
+        client = _dask_client(workers, scheduler, connect_timeout)
     bar = _progress(len(tasks), skipped, progress)
-    writer = RecordWriter(out, metadata=meta)
-    summary.file = writer.path
+    writer: RecordWriter | None = None
 
     def record(rec: RunRecord) -> None:
+        nonlocal writer
+        if writer is None:  # the file appears with the first finished run: no empty files
+            writer = RecordWriter(out, metadata=meta)
+            summary.file = writer.path
         writer.write_run(rec)
         summary.ran += 1
         summary.failed += 0 if rec.ok else 1
@@ -296,7 +396,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         if on_record is not None:
             on_record(rec)
 
-    args = [(t, spec.master_seed, spec.time_limit, spec.optimizer_options.get(t.optimizer)) for t in todo]
     try:
         if backend == "serial":
             for a in args:
@@ -304,9 +403,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         elif backend == "process":
             _run_pool(args, workers or os.cpu_count() or 1, record)
         else:
-            _run_dask(args, workers, scheduler, record)
+            _run_dask(args, client, scheduler, record, worker_wait, bar.write)
     finally:
-        writer.close()
+        if writer is not None:
+            writer.close()
         bar.close()
         summary.wall_time = time.perf_counter() - t0
     return summary
@@ -352,16 +452,56 @@ def _dask() -> Any:
     return dd
 
 
-def _run_dask(args: Iterable[tuple[Any, ...]], workers: int | None, scheduler: str | None,
-              record: Callable[[RunRecord], None]) -> None:
+def _dask_client(workers: int | None, scheduler: str | None, connect_timeout: float) -> Any:
+    """A connected ``dask.distributed.Client`` (its ``LocalCluster`` closes with it when there is no scheduler)."""
     dd = _dask()
-    cluster = None
-    if scheduler:
-        client = dd.Client(scheduler)
-    else:
+    if not scheduler:
         cluster = dd.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                   dashboard_address=None)
         client = dd.Client(cluster)
+        client._uavcore_cluster = cluster
+        return client
+    import logging
+
+    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client", "distributed.comm")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        return dd.Client(scheduler, timeout=f"{max(connect_timeout, 0.1)}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        addr = scheduler if "://" in scheduler else f"tcp://{scheduler}"
+        msg = (f"no Dask scheduler answers at {addr} within {connect_timeout:g} s ({type(exc).__name__}); start one "
+               f"with 'dask scheduler' and workers with 'dask worker {addr}' on the machines, or use --dask for "
+               "a local cluster")
+        raise DaskUnreachable(msg) from None
+    finally:
+        for lg, lev in zip(quiet, levels):
+            lg.setLevel(lev)
+
+
+def _run_dask(args: Iterable[tuple[Any, ...]], client: Any, scheduler: str | None,
+              record: Callable[[RunRecord], None], worker_wait: float = 60.0,
+              warn: Callable[[str], None] = print) -> None:
+    import threading
+
+    dd = _dask()
+    stop = threading.Event()
+
+    def watch() -> None:  # warn (repeatedly) while no worker has joined
+        while not stop.wait(worker_wait):
+            try:
+                n = len(client.scheduler_info().get("workers", {}))
+            except Exception:  # noqa: BLE001 - a closing client
+                return
+            if n == 0:
+                warn(f"warning: no Dask worker has joined the scheduler {scheduler or 'LocalCluster'} after "
+                     f"{worker_wait:g} s; start workers with 'dask worker {scheduler or 'ADDRESS'}'")
+            else:
+                return
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
     try:
         futures = [client.submit(run_task, *a, pure=False, key=f"uavcore-run-{a[0].run_id}-{i}")
                    for i, a in enumerate(args)]
@@ -369,6 +509,8 @@ def _run_dask(args: Iterable[tuple[Any, ...]], workers: int | None, scheduler: s
             record(fut.result())
             fut.release()
     finally:
+        stop.set()
+        cluster = getattr(client, "_uavcore_cluster", None)
         client.close()
         if cluster is not None:
             cluster.close()

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,3 +43,229 @@ def breakdown_lines(terms: np.ndarray, weights: tuple[float, ...]) -> list[str]:
         out.append(f"  {n:<14} {t:14.4f}   x{w:g} = {w * t:14.4f}")
     out.append(f"  {'total':<14} {'':14}        {float(np.dot(terms, weights)):14.4f}")
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The one CLI vocabulary: every flag of every sub-command, with its one short form and meaning.
+# Shared flags are added through the helpers below; tests/test_optim_cli.py checks every
+# sub-command's parser against FLAGS (same long name -> same short name and meaning).
+# ---------------------------------------------------------------------------------------------
+
+FLAGS: dict[str, tuple[str | None, str]] = {
+    # shared meanings
+    "--optimizers": ("-a", "optimizers: comma-separated registry names, 'study' or 'all'"),
+    "--optimizer": ("-a", "one optimizer (registry name)"),
+    "--instances": ("-i", "instance selector: 'all', indices/ranges '0-3,7', ids 'uav56-v1/07'"),
+    "--instance": (None, "one instance: suite index, id, or .npz file"),
+    "--waypoints": ("-n", "DV, the number of free waypoints (dimension 3 DV); a list where the command loops"),
+    "--dims": ("-d", "alias of --waypoints in sweep (DVs)"),
+    "--budget-base": ("-B", "base budget B: each run gets 3 * DV * B evaluations; a list where the command loops"),
+    "--evaluations": (None, "exact evaluation budget per run (overrides --budget-base)"),
+    "--repeats": ("-r", "repetitions (runs per cell, timing runs)"),
+    "--seeds": (None, "alias of --repeats"),
+    "--runs": (None, "alias of --repeats"),
+    "--dv": (None, "alias of --waypoints (results)"),
+    "--base": (None, "alias of --budget-base (results)"),
+    "--seed": (None, "random seed (a single run's seed, or the first of consecutive seeds)"),
+    "--master-seed": (None, "the seed every run's seed derives from"),
+    "--option": ("-O", "optimizer option KEY=VALUE (OPT.KEY=VALUE where several optimizers run); repeatable"),
+    "--out": ("-o", "output file or folder"),
+    "--workers": ("-j", "worker processes"),
+    "--time-limit": (None, "wall-time cap per run in seconds"),
+    "--no-progress": (None, "no progress bar"),
+    "--json": (None, "JSON output: '--json' prints it, '--json PATH' writes it to PATH"),
+    "--serial": (None, "run in this process / one thread"),
+    "--help": ("-h", "help"),
+    # command-specific
+    "--dask": (None, "sweep: run on a Dask LocalCluster"),
+    "--scheduler": (None, "sweep: address of a running Dask scheduler"),
+    "--retry-failed": (None, "sweep: re-run runs recorded as failed"),
+    "--formats": (None, "score: table formats"),
+    "--no-figures": (None, "score: tables only"),
+    "--alpha": (None, "score: significance level"),
+    "--agg": (None, "score: aggregation of repeats"),
+    "--targets": (None, "score: relative-error target ladder of the fixed-target views"),
+    "--store-positions": (None, "ioh: also log x"),
+    "--folder": (None, "ioh: log folder name"),
+    "--from-records": (None, "ioh: export existing run records instead of running"),
+    "--x": (None, "eval: decision-vector file"),
+    "--x0": (None, "solve: warm-start file"),
+    "--node": (None, "replay: node name"),
+    "--namespace": (None, "replay: node namespace"),
+    "--timeout": (None, "replay: seconds to wait"),
+    "--atol": (None, "replay: accepted pose deviation"),
+    "--domain-id": (None, "replay: ROS_DOMAIN_ID"),
+    "--no-parameters": (None, "replay: do not set recorded parameters"),
+    "--dry-run": (None, "replay: list only"),
+    "--wins-on": (None, "results: instances the wins are counted on"),
+    "--pop-size": (None, "overhead: population size"),
+    "--batch": (None, "bench: rows per kernel call"),
+    "--reference-batch": (None, "bench: rows for the reference"),
+    "--threads": (None, "bench: thread counts"),
+    "--min-time": (None, "bench: seconds per timing run"),
+    "--skip-naive": (None, "bench"),
+    "--skip-cost": (None, "bench"),
+    "--skip-terrain": (None, "bench"),
+    "--terrain-suite": (None, "bench"),
+    "--skip-terrain-reference": (None, "bench"),
+    "--skip-overhead": (None, "bench"),
+    "--overhead-optimizers": (None, "bench"),
+    "--overhead-budget-base": (None, "bench: B of the overhead timings"),
+    "--quick": (None, "bench: short run"),
+    "--bbob-dims": (None, "ela"), "--bbob-instances": (None, "ela"), "--bbob-functions": (None, "ela"),
+    "--cec-dims": (None, "ela"), "--samples-per-dim": (None, "ela"), "--x-scaling": (None, "ela"),
+    "--adj-r2": (None, "ela"), "--max-corr": (None, "ela"), "--embeddings": (None, "ela"),
+    "--cache-dir": (None, "ela"), "--no-cache": (None, "ela"), "--figure": (None, "ela: figure path"),
+}
+"""Long flag -> (its short form or None, meaning)."""
+
+
+def _names(long: str, *aliases: str) -> list[str]:
+    out = [long]
+    short = FLAGS[long][0]
+    if short:
+        out.append(short)
+    for a in aliases:
+        out.append(a)
+        if FLAGS[a][0]:
+            out.append(FLAGS[a][0])
+    return out
+
+
+def flag(p: Any, long: str, *aliases: str, **kw: Any) -> Any:
+    """``p.add_argument`` with the vocabulary's short form of ``long`` (and of the aliases)."""
+    return p.add_argument(*_names(long, *aliases), **kw)
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the example's line breaks."""
+
+
+def command(sub: Any, name: str, *, help: str, description: str, example: str, **kw: Any) -> argparse.ArgumentParser:  # noqa: A002
+    """A sub-command parser whose ``--help`` ends with an example."""
+    kw.setdefault("formatter_class", Formatter)
+    kw.setdefault("epilog", "example:\n  " + example.strip())
+    return sub.add_parser(name, help=help, description=description, **kw)
+
+
+def positive_ints(text: str) -> tuple[int, ...]:
+    """``'5,10'``, ``'0-3'`` or ``'1e4'`` -> positive integers (an ``argparse`` type naming the problem)."""
+    out: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part[1:]:
+                a, b = part.split("-", 1)
+                lo, hi = int(a), int(b)
+                if hi < lo:
+                    raise ValueError
+                out += range(lo, hi + 1)
+            else:
+                v = float(part)
+                if not v.is_integer():
+                    raise ValueError
+                out.append(int(v))
+        except ValueError:
+            msg = f"expected positive integers like '5,10', '1000' or '1-3', got {text!r}"
+            raise argparse.ArgumentTypeError(msg) from None
+    if not out or any(v < 1 for v in out):
+        msg = f"expected positive integers like '5,10', '1000' or '1-3', got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return tuple(out)
+
+
+def positive_int(text: str) -> int:
+    """One positive integer (``'1000'``, ``'1e3'``)."""
+    v = positive_ints(text)
+    if len(v) != 1:
+        msg = f"expected one positive integer, got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return v[0]
+
+
+def instance_selector(text: str) -> tuple[int, ...]:
+    """The one instance selector: ``'all'``, indices and ranges (``'0-3,7'``) and ids (``'uav56-v1/07'``)."""
+    from uavcore.errors import InvalidInstanceError
+    from uavcore.suite import N_INSTANCES, parse_instance_ref
+
+    if str(text).strip().lower() == "all":
+        return tuple(range(N_INSTANCES))
+    out: list[int] = []
+    try:
+        for part in (p.strip() for p in str(text).split(",")):
+            if not part:
+                continue
+            if "/" not in part and "-" in part[1:]:
+                a, b = part.split("-", 1)
+                lo, hi = parse_instance_ref(a), parse_instance_ref(b)
+                out += range(lo, hi + 1)
+            else:
+                out.append(parse_instance_ref(part))
+    except InvalidInstanceError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if not out:
+        msg = f"selects no instance: {text!r} (use 'all', '0-3,7' or 'uav56-v1/07')"
+        raise argparse.ArgumentTypeError(msg)
+    return tuple(dict.fromkeys(out))
+
+
+def option_value(text: str) -> Any:
+    """An option value: JSON when it parses (``20``, ``0.5``, ``true``, ``[1,2]``), else the string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def key_value(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` -> ``(KEY, value)`` (an ``argparse`` type)."""
+    key, sep, raw = str(text).partition("=")
+    if not sep or not key.strip():
+        msg = f"expected KEY=VALUE (e.g. pop_size=50), got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return key.strip(), option_value(raw.strip())
+
+
+def add_out(p: Any, default: str | None, what: str, *, required: bool = False) -> None:
+    """``--out/-o``."""
+    flag(p, "--out", default=default, required=required, help=what)
+
+
+def add_option(p: Any, qualified: bool = False) -> None:
+    """``--option/-O`` (``OPT.KEY=VALUE`` when ``qualified``: several optimizers run)."""
+    if qualified:
+        flag(p, "--option", action="append", default=[], metavar="OPT.KEY=VALUE",
+             help="optimizer option override (JSON value), e.g. DE.pop_size=20; repeatable")
+    else:
+        flag(p, "--option", action="append", type=key_value, default=[], metavar="KEY=VALUE",
+             help="optimizer option (JSON value), e.g. pop_size=50; repeatable")
+
+
+def add_instances(p: Any, default: str) -> None:
+    """``--instances/-i`` (the one selector)."""
+    flag(p, "--instances", type=instance_selector, default=default, metavar="SEL",
+         help=f"'all', indices and ranges like '0-3,7', or ids like 'uav56-v1/07' (default {default})")
+
+
+def add_workers(p: Any, default: int | None, what: str = "worker processes") -> None:
+    """``--workers/-j``."""
+    flag(p, "--workers", type=positive_int, default=default, help=what)
+
+
+def add_json(p: Any, what: str = "JSON output") -> None:
+    """``--json [PATH]``: without PATH print to stdout."""
+    flag(p, "--json", nargs="?", const="-", default=None, metavar="PATH",
+         help=f"{what}: '--json' prints it, '--json PATH' writes it to PATH")
+
+
+def write_json(target: str, text: str) -> None:
+    """Print ``text`` (``target == '-'``) or write it to ``target``."""
+    if target == "-":
+        print(text)
+        return
+    path = Path(target)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    print(f"wrote {path}")

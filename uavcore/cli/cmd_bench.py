@@ -19,7 +19,10 @@ def _int_list(text: str) -> list[int]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
+    from uavcore.cli._common import add_json, command
+
+    p = command(sub, example="uav-bench bench --quick --json out/bench.json",
+        name=
         "bench", help="benchmarks: batch cost vs baselines, terrain/suite, optimizer overhead",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
@@ -48,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="thread counts for the parallel kernel, e.g. 1,2 (default 1, 2, 4, ... up to "
                         "NUMBA_NUM_THREADS)")
     g.add_argument("--min-time", type=float, default=0.5, help="seconds per timing run (default 0.5)")
-    g.add_argument("--repeats", type=int, default=3, help="timing runs per figure, best kept (default 3)")
+    g.add_argument("--repeats", "-r", type=int, default=3, help="timing runs per figure, best kept (default 3)")
     g.add_argument("--skip-naive", action="store_true", help="do not time the straightforward Numba ports")
     g.add_argument("--skip-cost", action="store_true", help="skip the batch-cost benchmark")
     g = p.add_argument_group("terrain and suite")
@@ -66,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--quick", action="store_true",
                    help="small and short: batch 200, reference 5 rows, 0.1 s timings, 1 repeat, "
                         "no terrain reference, overhead budget base 100")
-    p.add_argument("--json", type=Path, default=None, help="also write all figures to this JSON file")
+    add_json(p, "all figures as JSON")
     p.set_defaults(func=_run)
 
 
@@ -121,9 +124,9 @@ def _run(args: argparse.Namespace) -> int:
                   "for the population-based optimizers")
             print(mod.format_overhead(rows))
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=2, default=str))
-        print(f"\nwrote {args.json}")
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(report, indent=2, default=str))
     return 0
 
 

@@ -7,15 +7,18 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("demo", help="plan one path on the default instance (no ROS)",
+    from uavcore.cli._common import command
+
+    p = command(sub, "demo", help="plan one path on the default instance (no ROS)",
+                       example="uav-bench demo -a DE -n 10 -B 1000 -o out/demo",
                        description="Plan one path on the default suite instance with a registered optimizer, "
                                    "print the result and cost breakdown, and write a PNG of the path.")
     p.add_argument("--instance", default="uav56-v1/00", help="suite id/index or .npz file (default: %(default)s)")
     p.add_argument("--waypoints", "-n", type=int, default=10, help="waypoints (default: %(default)s)")
-    p.add_argument("--optimizer", default="DE", help="registry name (default: %(default)s)")
-    p.add_argument("--budget-base", type=int, default=1000, help="B; budget = 3 * n * B (default: %(default)s)")
+    p.add_argument("--optimizer", "-a", default="DE", help="registry name (default: %(default)s)")
+    p.add_argument("--budget-base", "-B", type=int, default=1000, help="B; budget = 3 * n * B (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
-    p.add_argument("--out", default="out/demo", help="output folder (default: %(default)s)")
+    p.add_argument("--out", "-o", default="out/demo", help="output folder (default: %(default)s)")
     p.set_defaults(func=_run)
 
 

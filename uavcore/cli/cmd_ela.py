@@ -16,7 +16,10 @@ def _ints(text: str) -> list[int]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
+    from uavcore.cli._common import command
+
+    p = command(sub, example="uav-bench ela -n 10 -i 0-55 -j 2 -o out/ela",
+        name=
         "ela", help="ELA features of the UAV instances vs BBOB/CEC2022, PCA/t-SNE/UMAP figure",
         description="Compute the six classical ELA feature sets (ela_distr, ela_meta, disp, nbc, pca, ic) with "
                     "samples_per_dim x dim uniform samples and min-max normalised objective values for the UAV "
@@ -24,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "only); then select features, standardise and embed them all together. Features are "
                     "cached per problem (cache key: problem, dim, samples, seed, settings, feature version).")
     p.add_argument("--waypoints", "-n", type=int, default=10, help="UAV waypoints (dim = 3n; default 10 -> 30)")
-    p.add_argument("--instances", default="0-55", help="UAV instance indices, e.g. 0-55 or 0,7,12-15")
+    p.add_argument("--instances", "-i", default="0-55", help="UAV instance indices, e.g. 0-55 or 0,7,12-15")
     p.add_argument("--bbob-dims", default="30,20", help="BBOB dimensions ('' for none; default 30,20)")
     p.add_argument("--bbob-instances", default="1-3", help="BBOB instance ids (default 1-3)")
     p.add_argument("--bbob-functions", default="1-24", help="BBOB function ids (default 1-24)")
@@ -41,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--workers", "-j", type=int, default=min(2, os.cpu_count() or 1), help="processes")
     p.add_argument("--cache-dir", default=None, help="feature cache root (default ~/.cache/uavcore/ela)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the feature cache")
-    p.add_argument("--out", default="out/ela", help="output folder (CSV, JSON summary, figure)")
+    p.add_argument("--out", "-o", default="out/ela", help="output folder (CSV, JSON summary, figure)")
     p.add_argument("--figure", default=None, help="figure path (default OUT/ela_embedding.png)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -59,7 +62,13 @@ def _run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(msg)
     cfg = S.ELAConfig(samples_per_dim=args.samples_per_dim, seed=args.seed, x_scaling=args.x_scaling,
                       adj_r2=args.adj_r2)
-    refs = P.uav_refs(args.waypoints, _ints(args.instances))
+    from uavcore.cli._common import instance_selector
+
+    try:
+        sel = list(instance_selector(args.instances))
+    except argparse.ArgumentTypeError as exc:
+        raise InvalidOptionError(f"--instances: {exc}") from None
+    refs = P.uav_refs(args.waypoints, sel)
     for d in _ints(args.bbob_dims):
         refs += P.bbob_refs(d, tuple(_ints(args.bbob_instances)), tuple(_ints(args.bbob_functions)))
     for d in _ints(args.cec_dims):

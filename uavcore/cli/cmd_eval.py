@@ -8,7 +8,10 @@ from uavcore.cli._common import breakdown_lines, load_vector, resolve_instance
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("eval", help="cost and breakdown of a decision vector",
+    from uavcore.cli._common import command
+
+    p = command(sub, "eval", help="cost and breakdown of a decision vector",
+                       example="uav-bench eval uav56-v1/07 -n 5 --x best_x.json",
                        description="Evaluate one decision vector [r1, psi1, phi1, r2, ...] (3 x waypoints values) "
                                    "on an instance with the faithful cost; prints the decoded path too.")
     p.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")

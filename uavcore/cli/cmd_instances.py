@@ -9,13 +9,16 @@ from uavcore.cli._common import resolve_instance
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("instances", help="list, show, plot or pre-generate the 56 suite instances",
+    from uavcore.cli._common import add_json, command
+
+    p = command(sub, "instances", example="uav-bench instances plot uav56-v1/07 -o out/i07.png",
+                help="list, show, plot or pre-generate the 56 suite instances",
                        description="The 56-instance suite (28 McClure terrains x {15, 30} threats). "
                                    "Instances are generated on first use and cached.")
     s = p.add_subparsers(dest="action", metavar="ACTION")
     s.required = True
     ls = s.add_parser("list", help="one line per instance (generates missing ones)")
-    ls.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_json(ls, "the table as JSON")
     ls.set_defaults(func=_list)
     sh = s.add_parser("show", help="details of one instance")
     sh.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
@@ -25,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     pl.add_argument("-o", "--out", default=None, help="PNG file (default: <id>.png)")
     pl.set_defaults(func=_plot)
     ge = s.add_parser("generate", help="generate and cache the whole suite (both cores)")
-    ge.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ge.add_argument("--workers", "-j", type=int, default=None, help="processes (default: all cores)")
     ge.set_defaults(func=_generate)
     sv = s.add_parser("save", help="save an instance as one compressed .npz file")
     sv.add_argument("id")
@@ -39,7 +42,9 @@ def _list(args: argparse.Namespace) -> int:
     generate_suite(progress=True)
     rows = suite_table()
     if args.json:
-        print(json.dumps(rows, indent=1))
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(rows, indent=1))
         return 0
     print(f"{'id':<14}{'terr':>5}{'thr':>5}{'r0':>9}{'rr':>9}{'H min':>9}{'H max':>9}  start -> goal")
     for r in rows:

@@ -7,11 +7,13 @@ import json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("optimizers", help="list the registered optimizers with their metadata and options",
+    from uavcore.cli._common import add_json, command
+
+    p = command(sub, "optimizers", example="uav-bench optimizers --json", help="list the registered optimizers with their metadata and options",
                        description="List every registered optimizer: family, batch evaluation, determinism, "
                                    "whether it is one of the study's twelve, its reference and its options "
                                    "with defaults (pass them as -O NAME=VALUE to 'solve').")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    add_json(p, "the list as JSON")
     p.set_defaults(func=_run)
 
 
@@ -30,7 +32,9 @@ def _run(args: argparse.Namespace) -> int:
                      "warm_start": info.cls.warm_start,
                      "summary": info.summary, "reference": info.reference, "options": opts})
     if args.json:
-        print(json.dumps(rows, indent=1, default=str))
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(rows, indent=1, default=str))
         return 0
     for r in rows:
         flags = ", ".join([k for k in ("batchable", "deterministic", "in_study") if r[k]]

@@ -8,20 +8,22 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
-        "overhead", help="optimizer overhead: wall time / time inside the cost kernel",
+    from uavcore.cli._common import add_json, command
+
+    p = command(
+        sub, "overhead", example="uav-bench overhead -a DE,LSHADE -n 10 -B 1000 --json out/overhead.json", help="optimizer overhead: wall time / time inside the cost kernel",
         description="Run each registered optimizer once on one instance (default DV 10, budget 3*10*1000 = "
                     "30000, population 100 where the optimizer has a pop_size option) and print wall time, "
                     "time inside the cost function and their ratio (1.0 = no algorithm overhead).")
-    p.add_argument("--optimizers", default=None, help="comma-separated registry names (default: all)")
+    p.add_argument("--optimizers", "-a", default=None, help="comma-separated registry names (default: all)")
     p.add_argument("--instance", default="0", help="suite id or index (default: %(default)s)")
     p.add_argument("--waypoints", "-n", type=int, default=10, help="DV (default: %(default)s)")
     p.add_argument("--budget-base", "-B", type=int, default=1000, help="B; budget = 3 n B (default: %(default)s)")
     p.add_argument("--pop-size", type=int, default=100, help="population where configurable (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
-    p.add_argument("--repeats", type=int, default=1, help="runs per optimizer, fastest kept (default: %(default)s)")
+    p.add_argument("--repeats", "-r", type=int, default=1, help="runs per optimizer, fastest kept (default: %(default)s)")
     p.add_argument("--serial", action="store_true", help="evaluate batches on one thread")
-    p.add_argument("--json", default=None, help="also write the rows as JSON to this path")
+    add_json(p, "the rows as JSON")
     p.set_defaults(func=_run)
 
 
@@ -34,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
                           pop_size=args.pop_size, seed=args.seed, repeats=args.repeats, parallel=not args.serial)
     print(format_overhead(rows))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(rows, indent=1, default=float))
-        print(f"wrote {args.json}")
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(rows, indent=1, default=float))
     return 0

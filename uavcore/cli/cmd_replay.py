@@ -18,7 +18,10 @@ from typing import Any
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
+    from uavcore.cli._common import command
+
+    p = command(sub, example="uav-bench replay bags/node_session --dry-run",
+        name=
         "replay", help="re-issue recorded node requests (GetPlan) to a running node and compare paths",
         description="Read node requests from a record bag, re-issue them to a running uav_planner node over "
                     "DDS on loopback and report whether each returned path matches the recorded one.")

@@ -9,7 +9,10 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("results", help="median best cost of every optimizer vs random search (Markdown table)",
+    from uavcore.cli._common import command
+
+    p = command(sub, "results", help="median best cost of every optimizer vs random search (Markdown table)",
+                       example="uav-bench results -i 2,10,20 -n 5 -B 1000 -r 5 -o docs/results-dv5.md",
                        description="Runs the study's twelve optimizers and uniform random search (RS) on a few "
                                    "suite instances at one DV and base budget B (budget 3*DV*B) over several seeds, "
                                    "and writes the median best costs as a Markdown table, with per optimizer the "
@@ -17,25 +20,29 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "on more instances (default: the whole suite; ~1 min of CPU per instance set "
                                    "of 56 per worker at the defaults).")
     p.add_argument("-o", "--out", default="docs/results-dv5.md", help="Markdown file (default: %(default)s; '-' = stdout)")
-    p.add_argument("--instances", default="2,10,20", help="comma-separated suite indices (default: %(default)s)")
-    p.add_argument("--dv", type=int, default=5, help="waypoints DV (default: %(default)s)")
-    p.add_argument("--base", type=int, default=1000, help="base budget B (default: %(default)s)")
-    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default: %(default)s)")
-    p.add_argument("--optimizers", default=None, help="comma-separated names (default: the study's twelve and RS)")
+    p.add_argument("--instances", "-i", default="2,10,20", help="suite indices, ranges or ids (default: %(default)s)")
+    p.add_argument("--waypoints", "-n", "--dv", dest="dv", type=int, default=5, help="waypoints DV (default: %(default)s)")
+    p.add_argument("--budget-base", "-B", "--base", dest="base", type=int, default=1000,
+                   help="base budget B (default: %(default)s)")
+    p.add_argument("--repeats", "-r", "--seeds", dest="seeds", type=int, default=5,
+                   help="seeds 0..N-1 (default: %(default)s)")
+    p.add_argument("--optimizers", "-a", default=None, help="comma-separated names (default: the study's twelve and RS)")
     p.add_argument("--wins-on", default="all",
                    help="instances of the wider 'beats RS' count: 'all' (the 56), 'none', or comma-separated "
                         "indices (default: %(default)s)")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: %(default)s)")
+    p.add_argument("--workers", "-j", type=int, default=os.cpu_count() or 1, help="processes (default: %(default)s)")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from uavcore.bench.results_table import run_results_table
 
+    from uavcore.cli._common import instance_selector
+
     try:
-        instances = [int(v) for v in args.instances.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(f"--instances must be comma-separated integers, got {args.instances!r}") from None
+        instances = list(instance_selector(args.instances))
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(f"--instances: {exc}") from None
     names = [v.strip() for v in args.optimizers.split(",")] if args.optimizers else None
     wins_on = args.wins_on.strip().lower()
     if wins_on == "all":

@@ -5,35 +5,56 @@ from __future__ import annotations
 import argparse
 
 
+from uavcore.cli._common import add_out, command, flag
+
+EXAMPLE = "uav-bench score out/sweep_B1e3 bags/node_session -o out/report   # node requests get their own table"
+
+
+def _targets(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        vals = ()
+    if not vals or any(not v > 0 for v in vals):
+        msg = f"expected positive relative errors like '1,0.1,0.01', got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return tuple(sorted(vals, reverse=True))
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
-        "score", help="score MCAP run records: tables (Markdown/CSV/LaTeX) and figures",
-        description="Read every .mcap run record under the given files/folders (sweep outputs and node bags "
-                    "alike; truncated files keep their complete runs) and write the study's tables (mean "
-                    "relative error, wins, Friedman ranks, Wilcoxon vs the best with Holm, budget "
-                    "improvements, variable dimension) and figures into --out.")
-    p.add_argument("paths", nargs="+", help="record files or folders")
-    p.add_argument("--out", "-o", default="out/report", help="output folder (default out/report)")
-    p.add_argument("--formats", default="md,csv,tex", help="table formats among md,csv,tex (default all)")
-    p.add_argument("--no-figures", action="store_true", help="tables only")
-    p.add_argument("--alpha", type=float, default=0.05, help="significance level (default 0.05)")
-    p.add_argument("--agg", choices=("mean", "median", "min"), default="mean",
-                   help="aggregation of repeated runs per cell (default mean)")
+    p = command(
+        sub, "score", help="score MCAP run records: tables (Markdown/CSV/LaTeX), anytime analysis and figures",
+        description="Read every .mcap run record under the given files/folders and write the study's tables "
+                    "(mean relative error, wins, Friedman ranks, Wilcoxon vs the best with Holm, budget "
+                    "improvements, variable dimension), the anytime analysis (fixed-budget convergence, "
+                    "fixed-target ECDF and ERT, Nemenyi critical-difference diagrams per DV) and figures into "
+                    "--out. A method is an optimizer with its non-default options (DE[pop_size=20]); runs are "
+                    "identified by their whole configuration, so folders can be scored together without merging "
+                    "runs. Planner-node requests are scored apart (their own table); rejected inputs are not "
+                    "optimizer failures. Truncated files keep their complete runs.",
+        example=EXAMPLE)
+    p.add_argument("paths", nargs="+", help="record files (.mcap) or folders holding them")
+    add_out(p, "out/report", "output folder (default out/report)")
+    flag(p, "--formats", default="md,csv,tex", help="table formats among md,csv,tex (default all)")
+    flag(p, "--no-figures", action="store_true", help="tables only")
+    flag(p, "--alpha", type=float, default=0.05, help="significance level (default 0.05)")
+    flag(p, "--agg", choices=("mean", "median", "min"), default="mean",
+         help="aggregation of repeated runs per cell (default mean)")
+    flag(p, "--targets", type=_targets, default=None, metavar="TAU[,TAU...]",
+         help="relative-error targets of the ECDF/ERT (default 10, 10^0.5, ..., 10^-3)")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from uavcore.records import record_files
     from uavcore.reports import write_report
+    from uavcore.stats.anytime import DEFAULT_TARGETS
 
     for p in args.paths:
-        if not Path(p).exists():
-            msg = f"record path {p} does not exist"
-            raise FileNotFoundError(msg)
+        record_files(p, require=True)  # missing path, non-MCAP file, folder without .mcap: one clear error
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     summary = write_report(args.paths, args.out, formats=formats, figures=not args.no_figures, alpha=args.alpha,
-                           agg=args.agg)
+                           agg=args.agg, targets=args.targets or DEFAULT_TARGETS)
     print(summary)
     if summary.report is not None:
         text = summary.report.read_text()

@@ -21,8 +21,10 @@ def _parse_option(text: str) -> tuple[str, Any]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
-        "solve", help="run one optimizer on one instance and plot the path and convergence",
+    from uavcore.cli._common import add_json, command
+
+    p = command(
+        sub, "solve", example="uav-bench solve uav56-v1/07 -a LSHADE -n 10 -B 1000 --seed 3 -O pop_size=50 -o out/s.png", help="run one optimizer on one instance and plot the path and convergence",
         description="Run a registered optimizer on a suite instance (or an instance .npz) with "
                     "budget = 3 * waypoints * budget-base evaluations, print the result and its cost "
                     "breakdown, and write a PNG of the path (top and 3-D views) and the convergence curve.")
@@ -32,13 +34,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                                            "(default: %(default)s)")
     p.add_argument("--budget-base", "-B", type=int, default=1000,
                    help="B; the budget is 3 * n * B evaluations (default: %(default)s)")
-    p.add_argument("--seed", "-s", type=int, default=1, help="random seed (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=1, help="random seed (default: %(default)s)")
     p.add_argument("--time-limit", type=float, default=None, help="optional wall-time limit in seconds")
     p.add_argument("--option", "-O", action="append", type=_parse_option, default=[], metavar="KEY=VALUE",
                    help="optimizer option (JSON value), repeatable, e.g. -O pop_size=50 -O mode=sync")
     p.add_argument("-o", "--out", default=None,
                    help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
-    p.add_argument("--json", default=None, help="also write the result as JSON to this path")
+    add_json(p, "the result as JSON")
     p.add_argument("--x0", default=None, metavar="FILE",
                    help="warm start: a result JSON written by --json (its best x), or a .npy/.txt array of "
                         "one point or k points (k x 3n), inside the box; continues an earlier run")
@@ -109,7 +111,7 @@ def _run(args: argparse.Namespace) -> int:
                    history=res.history)
         print(f"wrote {out}")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(res.to_dict(), indent=1))
-        print(f"wrote {args.json}")
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(res.to_dict(), indent=1))
     return 0

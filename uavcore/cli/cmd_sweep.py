@@ -7,61 +7,44 @@ import json
 from typing import Any
 
 
-def _ints(text: str) -> tuple[int, ...]:
-    out: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if "-" in part:
-            a, b = part.split("-", 1)
-            out += range(int(a), int(b) + 1)
-        else:
-            out.append(int(float(part)))
-    if not out:
-        msg = f"expected a list of integers like '5,10' or '0-3', got {text!r}"
-        raise argparse.ArgumentTypeError(msg)
-    return tuple(out)
+from uavcore.cli._common import add_instances, add_option, add_out, add_workers, command, flag, positive_int, positive_ints
 
-
-def _instances(text: str) -> tuple[Any, ...]:
-    if text.strip().lower() == "all":
-        return tuple(range(56))
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    out: list[Any] = []
-    for p in parts:
-        if "/" in p:
-            out.append(p)
-        else:
-            out += _ints(p)
-    return tuple(out)
+EXAMPLE = "uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3"
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser(
-        "sweep", help="run a benchmark sweep (optimizers x instances x DV x B x seeds) recorded to MCAP",
+    p = command(
+        sub, "sweep", help="run a benchmark sweep (optimizers x instances x DV x B x repeats) recorded to MCAP",
         description="Run every combination of optimizers, instances, DVs, base budgets B (budget 3*DV*B) and "
-                    "seeds as independent tasks (local process pool by default, Dask with --dask/--scheduler) "
+                    "repeats as independent tasks (local process pool by default, Dask with --dask/--scheduler) "
                     "and record each run to MCAP under --out. Re-running with the same --out resumes: runs "
-                    "already recorded are skipped. Per-run seeds derive from --master-seed and the run's key.")
-    p.add_argument("--optimizers", "-a", required=True,
-                   help="comma-separated registry names, 'study' (the study's twelve) or 'all' (every registered; see 'uav-bench optimizers')")
-    p.add_argument("--instances", "-i", default="all", help="'all', indices/ranges like '0-3,7', or ids")
-    p.add_argument("--dims", "-d", type=_ints, default=(5, 10, 15, 20), help="DVs, e.g. '5,10' (default 5,10,15,20)")
-    p.add_argument("--budgets", "-B", type=_ints, default=(1000,), help="base budgets B, e.g. '1000,10000'")
-    p.add_argument("--seeds", "-s", type=int, default=1, help="repetitions per cell (default 1)")
-    p.add_argument("--master-seed", type=int, default=0, help="seed every run's seed derives from (default 0)")
-    p.add_argument("--time-limit", type=float, default=None, help="wall-time cap per run in seconds")
-    p.add_argument("--option", action="append", default=[], metavar="OPT.NAME=VALUE",
-                   help="optimizer option override (JSON value), e.g. DE.pop_size=50; repeatable")
-    p.add_argument("--out", "-o", required=True, help="record folder (a rosbag2 bag directory)")
-    p.add_argument("--workers", "-j", type=int, default=None, help="worker processes (default: all cores)")
+                    "already recorded are skipped; a run recorded with another --master-seed or --time-limit "
+                    "makes the sweep refuse (naming the difference) before anything runs. Another --option "
+                    "value is another method (e.g. DE[pop_size=20]): its runs are new runs of the same folder. "
+                    "Per-run seeds derive from --master-seed and the run's key. Optimizer names, options and "
+                    "instances are validated before the first run.",
+        example=EXAMPLE)
+    flag(p, "--optimizers", required=True,
+         help="comma-separated registry names, 'study' (the study's twelve) or 'all' (see 'uav-bench optimizers')")
+    add_instances(p, "all")
+    flag(p, "--waypoints", "--dims", dest="dims", type=positive_ints, default=(5, 10, 15, 20),
+         metavar="DV[,DV...]", help="DVs, e.g. '5,10' (default 5,10,15,20)")
+    flag(p, "--budget-base", dest="budgets", type=positive_ints, default=(1000,),
+         metavar="B[,B...]", help="base budgets B (budget 3*DV*B), e.g. '1000,10000' (default 1000)")
+    flag(p, "--repeats", "--seeds", dest="seeds", type=positive_int, default=1, metavar="N",
+         help="repetitions per cell (default 1)")
+    flag(p, "--master-seed", type=int, default=0, help="seed every run's seed derives from (default 0)")
+    flag(p, "--time-limit", type=float, default=None, help="wall-time cap per run in seconds")
+    add_option(p, qualified=True)
+    add_out(p, None, "record folder (a rosbag2 bag directory)", required=True)
+    add_workers(p, None, "worker processes (default: all cores)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--dask", action="store_true", help="run on a Dask LocalCluster")
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://h:8786")
-    g.add_argument("--serial", action="store_true", help="run in this process (debugging)")
-    p.add_argument("--retry-failed", action="store_true", help="re-run runs recorded as failed")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    flag(g, "--dask", action="store_true", help="run on a Dask LocalCluster")
+    flag(g, "--scheduler", default=None, metavar="ADDRESS",
+         help="run on a running Dask scheduler, e.g. tcp://h:8786 (fails within a few seconds if none answers)")
+    flag(g, "--serial", action="store_true", help="run in this process (debugging)")
+    flag(p, "--retry-failed", action="store_true", help="re-run runs recorded as failed")
+    flag(p, "--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 
@@ -71,7 +54,7 @@ def _parse_options(items: list[str]) -> dict[str, dict[str, Any]]:
         key, sep, val = it.partition("=")
         opt, dot, name = key.partition(".")
         if not sep or not dot or not opt or not name:
-            msg = f"--option must look like OPT.NAME=VALUE, got {it!r}"
+            msg = f"--option must look like OPT.NAME=VALUE (e.g. DE.pop_size=20), got {it!r}"
             raise ValueError(msg)
         try:
             v = json.loads(val)
@@ -94,9 +77,26 @@ def _run(args: argparse.Namespace) -> int:
         names = list(OPTIMIZERS)
     else:
         names = [s.strip() for s in args.optimizers.split(",") if s.strip()]
+    from uavcore.errors import InvalidOptionError
+    from uavcore.optim.registry import make_optimizer
+
+    try:
+        names = [OPTIMIZERS[n].name for n in names]
+    except Exception as exc:  # noqa: BLE001 - re-raised naming the flag
+        msg = f"--optimizers: {exc}"
+        raise InvalidOptionError(msg) from None
     opts = _parse_options(args.option)
-    opts = {OPTIMIZERS[k].name: v for k, v in opts.items()}
-    spec = SweepSpec(optimizers=tuple(names), instances=_instances(args.instances), dims=args.dims,
+    try:
+        opts = {OPTIMIZERS[k].name: v for k, v in opts.items()}
+        for k, v in opts.items():
+            if k not in names:
+                msg = f"{k} is not among --optimizers ({', '.join(names)})"
+                raise InvalidOptionError(msg)
+            make_optimizer(k, **v)
+    except Exception as exc:  # noqa: BLE001 - re-raised naming the flag
+        msg = f"--option: {exc}"
+        raise InvalidOptionError(msg) from None
+    spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,
                      base_budgets=args.budgets, seeds=args.seeds, master_seed=args.master_seed,
                      time_limit=args.time_limit, optimizer_options=opts)
     backend = "serial" if args.serial else ("dask" if (args.dask or args.scheduler) else "process")

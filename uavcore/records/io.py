@@ -23,7 +23,8 @@ from uavcore.records.record import (
     RunRecord,
 )
 
-__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path", "seal_truncated"]
+__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path", "seal_truncated",
+           "is_mcap", "NotARecordError", "MCAP_MAGIC"]
 
 
 def _next_file(folder: Path) -> Path:
@@ -155,13 +156,45 @@ class RecordWriter:
         self.close()
 
 
-def record_files(path_or_dir: str | os.PathLike[str]) -> list[Path]:
-    """The ``.mcap`` files of a file or folder (recursively, sorted)."""
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+"""The 8 bytes every MCAP file starts with."""
+
+
+class NotARecordError(ValueError):
+    """A path given as run records is not an MCAP file, or a folder holds no ``.mcap`` file."""
+
+
+def is_mcap(path: str | os.PathLike[str]) -> bool:
+    """True when ``path`` starts with the MCAP magic bytes."""
+    with open(path, "rb") as fh:
+        return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+
+
+def record_files(path_or_dir: str | os.PathLike[str], *, require: bool = False) -> list[Path]:
+    """The ``.mcap`` files of a file or folder (recursively, sorted).
+
+    Args:
+        path_or_dir: an ``.mcap`` file or a folder.
+        require: raise :class:`NotARecordError` when a folder holds no ``.mcap`` file.
+
+    Raises:
+        FileNotFoundError: the path does not exist.
+        NotARecordError: a file that is not MCAP (checked by its magic bytes), or with
+            ``require``, a folder without ``.mcap`` files.
+    """
     p = Path(path_or_dir)
     if p.is_file():
+        if not is_mcap(p):
+            msg = (f"{p} is not an MCAP record file (it does not start with the MCAP magic bytes); give .mcap "
+                   "files written by 'uav-bench sweep' or the planner node, or folders of them")
+            raise NotARecordError(msg)
         return [p]
     if p.is_dir():
-        return sorted(q for q in p.rglob("*.mcap") if q.is_file())
+        files = sorted(q for q in p.rglob("*.mcap") if q.is_file())
+        if require and not files:
+            msg = f"no .mcap record files under {p} (is this a sweep --out folder or a node record_dir?)"
+            raise NotARecordError(msg)
+        return files
     msg = f"record path {p} does not exist"
     raise FileNotFoundError(msg)
 
@@ -179,6 +212,10 @@ def iter_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = No
 
     factory = DecoderFactory()
     for f in record_files(path_or_dir):
+        if not is_mcap(f):
+            if errors is not None:
+                errors.append(f"{f}: skipped, not an MCAP file")
+            continue
         decoders: dict[str, Any] = {}
         for m in iter_messages(f, errors):
             if m.topic != TOPIC_RUN or m.type != TYPE_RUN:
@@ -188,10 +225,13 @@ def iter_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = No
                 dec = factory.decoder_for("cdr", Schema(id=1, name=m.type, encoding="ros2msg", data=m.schema.encode()))
                 decoders[m.schema] = dec
             try:
-                yield RunRecord.from_json(dec(m.data).data)
+                rec = RunRecord.from_json(dec(m.data).data)
             except (ValueError, TypeError, KeyError) as exc:
                 if errors is not None:
                     errors.append(f"{f}: skipped an unreadable run record at {m.log_time}: {exc}")
+                continue
+            rec.file = str(f)
+            yield rec
 
 
 def read_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = None) -> list[RunRecord]:

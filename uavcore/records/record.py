@@ -24,7 +24,7 @@ import math
 import platform
 import time
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -152,6 +152,8 @@ class RunRecord:
     resolution: float = 1.0
     origin: tuple[float, float] = (0.0, 0.0)
     created_ns: int = field(default_factory=time.time_ns)
+    file: ClassVar[str | None] = None
+    """The file a record was read from (set by the readers; not part of the record)."""
 
     def __post_init__(self) -> None:
         if self.status not in ("ok", "failed"):

@@ -114,7 +114,9 @@ def friedman_ranks(F: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class FriedmanResult:
     """Friedman test: ``statistic`` (chi-square, tie-corrected), ``pvalue``, ``ranks`` (average
-    ranks), ``n`` instances, ``k`` methods, ``df = k - 1``, and the Iman-Davenport F variant."""
+    ranks), ``n`` instances, ``k`` methods, ``df = k - 1``, and the Iman-Davenport F variant
+    (``nan`` with ``unanimous = True`` when every instance ranks the methods identically: then
+    its denominator ``n (k - 1) - chi2`` is zero and F is undefined)."""
 
     statistic: float
     pvalue: float
@@ -123,6 +125,7 @@ class FriedmanResult:
     k: int
     iman_davenport: float
     iman_davenport_pvalue: float
+    unanimous: bool = False
 
 
 def friedman_test(F: np.ndarray) -> FriedmanResult:
@@ -152,10 +155,10 @@ def friedman_test(F: np.ndarray) -> FriedmanResult:
     if denom > 0:
         ff = (n - 1.0) * chi2 / denom
         pf = float(sps.f.sf(ff, k - 1, (k - 1) * (n - 1)))
-    else:  # perfect agreement of all rankings
-        ff, pf = float("inf"), 0.0
+    else:  # perfect agreement of all rankings: F's denominator is zero, F is undefined
+        ff, pf = float("nan"), float("nan")
     return FriedmanResult(statistic=float(chi2), pvalue=p, ranks=R.mean(axis=0), n=n, k=k,
-                          iman_davenport=float(ff), iman_davenport_pvalue=pf)
+                          iman_davenport=float(ff), iman_davenport_pvalue=pf, unanimous=bool(denom <= 0))
 
 
 def holm(pvalues: np.ndarray | list[float]) -> np.ndarray:

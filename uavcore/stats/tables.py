@@ -32,7 +32,8 @@ from uavcore.records import RunRecord, read_runs
 from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
 
 __all__ = ["Table", "Results", "summary_table", "improvement_table", "variable_dimension_table",
-           "variable_dimension_by_method", "base_budget_of"]
+           "variable_dimension_by_method", "base_budget_of", "node_table", "is_input_rejection", "INPUT_REJECTIONS",
+           "few_instances_note"]
 
 
 def base_budget_of(run: RunRecord) -> int:
@@ -118,33 +119,102 @@ class Table:
         return "\n".join(lines) + "\n"
 
 
+INPUT_REJECTIONS = frozenset({
+    "INVALID_PLANNER", "START_OUTSIDE_MAP", "GOAL_OUTSIDE_MAP", "START_OCCUPIED", "GOAL_OCCUPIED", "INVALID_MAP",
+    "INVALID_THREATS", "INVALID_CONFIG"})
+"""Node statuses (``config["status"]``) that reject the request's input before any optimizer runs."""
+
+_INPUT_ERRORS = ("InvalidOptionError", "InvalidInstanceError", "UnknownOptimizerError", "BudgetError")
+
+
+def is_input_rejection(run: RunRecord) -> bool:
+    """True for a failed run whose input was rejected (a goal inside a threat, an unknown option, ...).
+
+    Such runs say nothing about the optimizer: they are listed, never counted as its failures.
+    """
+    if run.ok:
+        return False
+    status = str((run.config or {}).get("status", ""))
+    if status in INPUT_REJECTIONS:
+        return True
+    return str(run.error or "").split(":", 1)[0].strip() in _INPUT_ERRORS
+
+
+def _same_content(a: RunRecord, b: RunRecord) -> bool:
+    return a.status == b.status and a.nfev == b.nfev and (a.f == b.f or (math.isnan(a.f) and math.isnan(b.f)))
+
+
 class Results:
     """Run records indexed for scoring.
 
-    Duplicated run ids (e.g. a failed run retried later) keep one record: a finished
-    (``ok``) record beats a failed one, and among equals the most recent wins.
+    * **Identity**: records are grouped by :func:`uavcore.records.key.run_key` (method label
+      with its non-default options, instance, DV, budget, seed, repeat, source), never by
+      ``run_id`` alone. Within one key: copies with the same content are one run (the same
+      file scored twice); a finished (``ok``) record beats failed ones (a failed run retried
+      with ``--retry-failed``); two finished records with **different** content are both kept
+      (they become two repeats of the cell) and a warning naming both files is appended to
+      :attr:`warnings`.
+    * **Methods** are labels: ``DE`` and ``DE[pop_size=20]`` are different methods
+      (:attr:`optimizers` lists the labels).
+    * **Node requests** (``source == "node"``) are not sweep cells: they are kept in
+      :attr:`node_runs` for their own table and never enter the per-(DV, B) statistics.
+    * **Input rejections** (:func:`is_input_rejection`) are kept in :attr:`rejected` and are
+      not optimizer failures.
 
     Args:
         runs: the records.
+        warnings: list that receives the duplicate-key warnings (also kept in :attr:`warnings`).
     """
 
-    def __init__(self, runs: Iterable[RunRecord]) -> None:
-        best: dict[str, RunRecord] = {}
+    def __init__(self, runs: Iterable[RunRecord], warnings: list[str] | None = None) -> None:
+        from uavcore.records.key import run_key
+
+        self.warnings: list[str] = warnings if warnings is not None else []
+        groups: dict[Any, list[RunRecord]] = {}
         for r in runs:
-            old = best.get(r.run_id)
-            if old is None or (r.ok, r.created_ns) > (old.ok, old.created_ns):
-                best[r.run_id] = r
-        self.runs: list[RunRecord] = sorted(best.values(), key=lambda r: r.created_ns)
+            groups.setdefault(run_key(r), []).append(r)
+        kept: list[RunRecord] = []
+        for key, recs in groups.items():
+            ok = [r for r in recs if r.ok]
+            if not ok:
+                kept.append(max(recs, key=lambda r: r.created_ns))
+                continue
+            distinct: list[RunRecord] = []
+            for r in sorted(ok, key=lambda r: r.created_ns):
+                if not any(_same_content(r, d) for d in distinct):
+                    distinct.append(r)
+            if len(distinct) > 1:
+                files = ", ".join(f"{getattr(d, 'file', None) or '?'} (f = {d.f:.6g}, nfev = {d.nfev})"
+                                  for d in distinct)
+                self.warnings.append(f"{len(distinct)} records of run {key.method} {key.instance_id} DV"
+                                     f"{key.n_waypoints} budget {key.budget} seed {key.seed} repeat {key.repeat} "
+                                     f"({key.source}) differ; all are kept as repeats: {files}")
+            kept += distinct
+        kept.sort(key=lambda r: r.created_ns)
+        self.all_runs: list[RunRecord] = kept
+        self.node_runs: list[RunRecord] = [r for r in kept if r.source == "node"]
+        self.rejected: list[RunRecord] = [r for r in kept if r.source != "node" and is_input_rejection(r)]
+        rej = {id(r) for r in self.rejected}
+        self.runs: list[RunRecord] = [r for r in kept if r.source != "node" and id(r) not in rej]
         self._cells: dict[tuple[str, str, int, int], list[RunRecord]] = defaultdict(list)
         for r in self.runs:
-            self._cells[(r.optimizer, r.instance_id, r.n_waypoints, base_budget_of(r))].append(r)
-        order: dict[str, int] = {}
-        for r in self.runs:
-            order.setdefault(r.optimizer, len(order))
-        self.optimizers: list[str] = sorted(order)
+            self._cells[(self.method(r), r.instance_id, r.n_waypoints, base_budget_of(r))].append(r)
+        self.optimizers: list[str] = sorted({self.method(r) for r in self.runs})
         self.instances: list[str] = sorted({r.instance_id for r in self.runs})
         self.dims: list[int] = sorted({r.n_waypoints for r in self.runs})
         self.budgets: list[int] = sorted({base_budget_of(r) for r in self.runs})
+
+    @staticmethod
+    def method(run: RunRecord) -> str:
+        """The method label of a run (``DE``, ``DE[pop_size=20]``)."""
+        from uavcore.records.key import method_label
+
+        return method_label(run.optimizer, run.options)
+
+    @property
+    def methods(self) -> list[str]:
+        """The method labels of the sweep runs (same as :attr:`optimizers`)."""
+        return self.optimizers
 
     @classmethod
     def load(cls, paths: str | Path | Sequence[str | Path], errors: list[str] | None = None) -> Results:
@@ -154,10 +224,10 @@ class Results:
         runs: list[RunRecord] = []
         for p in paths:
             runs += read_runs(p, errors)
-        return cls(runs)
+        return cls(runs, errors)
 
     def __len__(self) -> int:
-        return len(self.runs)
+        return len(self.all_runs)
 
     def cell(self, optimizer: str, instance: str, dv: int, B: int) -> list[RunRecord]:
         """The runs (all repeats) of one cell."""
@@ -233,8 +303,16 @@ def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str =
         rows.append([m, float(mre[j]), int(w[j]), float(ranks[j]), p, ph, sig, f"{feas}/{len(runs)}", failed])
     if len(methods) >= 3 and len(inst) >= 2:
         ft = friedman_test(F)
-        notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; "
-                     f"Iman-Davenport F = {ft.iman_davenport:.4f}, p = {ft.iman_davenport_pvalue:.4g}")
+        if ft.unanimous:
+            notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; all "
+                         f"{ft.n} instances rank the methods identically, so the Iman-Davenport F is undefined "
+                         "(its denominator is zero) and is not reported.")
+        else:
+            notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; "
+                         f"Iman-Davenport F = {ft.iman_davenport:.4f}, p = {ft.iman_davenport_pvalue:.4g}")
+    few = few_instances_note(len(inst), alpha)
+    if few:
+        notes.append(few)
     notes.append(f"Relative error to the best value per instance over these methods; costs are the {agg} over "
                  f"repeats; Wilcoxon signed-rank vs {methods[best]} (best Friedman rank), Holm-adjusted, "
                  f"alpha = {alpha}.")
@@ -242,6 +320,21 @@ def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str =
         notes.append(f"{len(dropped)} instance(s) dropped for missing runs: {', '.join(dropped[:8])}"
                      + (" ..." if len(dropped) > 8 else ""))
     return Table(title, cols, rows, notes, name=f"summary_DV{dv}_B{B}")
+
+
+def few_instances_note(n: int, alpha: float) -> str | None:
+    """A note when ``n`` paired instances are too few for any two-sided Wilcoxon test to reach ``alpha``.
+
+    With ``n`` non-zero paired differences the smallest attainable two-sided exact p-value is
+    ``2 / 2**n`` (all differences of one sign), e.g. 0.125 for 4 instances, 0.0625 for 5.
+    """
+    if n < 1:
+        return None
+    pmin = 2.0 / 2.0**n
+    if pmin <= alpha:
+        return None
+    return (f"Only {n} instance(s): the smallest two-sided Wilcoxon p-value attainable is 2/2^{n} = {pmin:.4g} > "
+            f"alpha = {alpha}, so no method can be found significantly different here (more instances are needed).")
 
 
 def improvement_table(res: Results, agg: str = "mean") -> Table:
@@ -348,3 +441,31 @@ def variable_dimension_by_method(res: Results, B: int, agg: str = "mean") -> Tab
     return Table(f"Variable dimension per method, B = {B}", cols, rows,
                  ["Each method's cost at a DV relative to its own best over all DVs, per instance."],
                  name=f"vd_by_method_B{B}")
+
+
+def node_table(res: Results) -> Table:
+    """The planner-node requests, one row per method (own table: requests are not sweep cells).
+
+    Node requests have their own start/goal each, so they are not compared across methods by
+    rank tests; the table counts what happened. Input rejections (a goal inside a threat, a
+    start outside the map, ...) are counted apart from optimizer failures.
+    """
+    cols = ["method", "requests", "planned", "input rejections", "optimizer failures", "feasible paths",
+            "median cost", "median planning time (s)", "instances"]
+    by: dict[str, list[RunRecord]] = defaultdict(list)
+    for r in res.node_runs:
+        by[Results.method(r)].append(r)
+    rows: list[list[Any]] = []
+    for m in sorted(by):
+        runs = by[m]
+        ok = [r for r in runs if r.ok]
+        rej = [r for r in runs if is_input_rejection(r)]
+        fail = len(runs) - len(ok) - len(rej)
+        feas = sum(1 for r in ok if r.feasible)
+        rows.append([m, len(runs), len(ok), len(rej), fail, f"{feas}/{len(ok)}",
+                     float(np.median([r.f for r in ok])) if ok else math.nan,
+                     float(np.median([r.wall_time for r in ok])) if ok else math.nan,
+                     ", ".join(sorted({r.instance_id for r in runs}))])
+    notes = ["Planner-node requests (each with its own start and goal), scored apart from the sweep cells; "
+             "input rejections are requests the node refused before planning, not optimizer failures."]
+    return Table("Planner-node requests", cols, rows, notes, name="node_requests")
