@@ -113,13 +113,14 @@ def test_log_runs_single_task_and_errors(tmp_path):
 
 
 def test_cli_ioh(tmp_path, capsys):
-    rc = main(["ioh", "RS", "-i", "0,1", "-n", "3", "-b", "300", "-r", "1", "-o", "batch_size=100",
+    rc = main(["ioh", "-a", "RS", "-i", "0,1", "-n", "3", "--evaluations", "300", "-r", "1", "-O", "batch_size=100",
                "--out", str(tmp_path), "--no-progress"])
     assert rc == 0
     out = capsys.readouterr().out
     assert "nfev = 300" in out and "IOHprofiler files" in out
     assert len(output_files(tmp_path)) == 4
-    assert main(["ioh", "RS", "-o", "oops", "--out", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit):  # argparse names the flag: "argument --option/-O: expected KEY=VALUE"
+        main(["ioh", "-a", "RS", "-O", "oops", "--out", str(tmp_path)])
 
 
 @pytest.mark.parametrize("name", ["DE", "NM", "LSHADE"])

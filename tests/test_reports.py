@@ -100,7 +100,8 @@ def test_score_cli_end_to_end_with_node_records(tmp_path: Path) -> None:
     rows = list(csv.DictReader((out / "runs.csv").open()))
     assert len(rows) == 7 and {r["source"] for r in rows} == {"sweep", "node"}
     report = (out / "report.md").read_text()
-    assert "7 run(s)" in report and "![boxplot_relerr_B20]" in report
+    assert "6 sweep run(s)" in report and "1 planner-node request(s), scored apart" in report
+    assert "![boxplot_relerr_B20]" in report and "### Planner-node requests" in report
     assert main(["score", str(tmp_path / "missing"), "--out", str(out)]) == 2
 
 

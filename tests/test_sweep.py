@@ -48,16 +48,29 @@ def test_spec_validation() -> None:
     assert s.optimizers == ("RS",) and s.instances == (2, 3) and len(s) == len(s.tasks()) == 12
 
 
-def test_failed_run_is_recorded_and_sweep_goes_on(tmp_path: Path) -> None:
-    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(10,), seeds=2,
-                     optimizer_options={"RS": {"batch_size": 0}})
-    s = run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
-    assert (s.ran, s.failed) == (2, 2)
-    runs = read_runs(tmp_path / "f")
-    assert len(runs) == 2 and all(not r.ok and "batch_size" in (r.error or "") for r in runs)
-    # failed runs are not redone on resume unless asked
-    assert run_sweep(spec, tmp_path / "f", backend="serial", progress=False).ran == 0
-    assert run_sweep(spec, tmp_path / "f", backend="serial", progress=False, retry_failed=True).ran == 2
+def test_invalid_option_fails_before_any_run(tmp_path: Path) -> None:
+    for opts, match in (({"RS": {"batch_size": 0}}, "batch_size"), ({"RS": {"nonexistent": 1}}, "unknown option")):
+        with pytest.raises(InvalidOptionError, match=match):
+            SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(10,), optimizer_options=opts)
+    assert not (tmp_path / "f").exists()
+
+
+def test_failed_run_is_recorded_and_sweep_goes_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(10,), seeds=2)
+
+    def boom(*a: object, **k: object) -> None:
+        raise RuntimeError("kernel exploded")
+
+    with monkeypatch.context() as m:
+        m.setattr(uavcore, "minimize", boom)
+        s = run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
+        assert (s.ran, s.failed) == (2, 2)
+        runs = read_runs(tmp_path / "f")
+        assert len(runs) == 2 and all(not r.ok and "kernel exploded" in (r.error or "") for r in runs)
+        # failed runs are not redone on resume unless asked
+        assert run_sweep(spec, tmp_path / "f", backend="serial", progress=False).ran == 0
+    s = run_sweep(spec, tmp_path / "f", backend="serial", progress=False, retry_failed=True)
+    assert (s.ran, s.failed) == (2, 0)
 
 
 def test_tiny_sweep_local_pool_matches_serial_and_scores(tmp_path: Path) -> None:
@@ -118,7 +131,7 @@ def test_resume_after_sigkill_no_missing_no_duplicates(tmp_path: Path) -> None:
     a, b = _two_optimizers()
     out = tmp_path / "resume"
     args = [sys.executable, "-m", "uavcore.cli", "sweep", "-a", f"{a},{b}", "-i", "0,1", "-d", "5", "-B", "2000",
-            "-s", "6", "--master-seed", "3", "--out", str(out), "--serial", "--no-progress"]
+            "-r", "6", "--master-seed", "3", "--out", str(out), "--serial", "--no-progress"]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
                             start_new_session=True)
@@ -158,3 +171,95 @@ def test_missing_dask_gives_a_clear_error(tmp_path: Path, monkeypatch: pytest.Mo
     assert not (tmp_path / "x").exists()
     with pytest.raises(InvalidOptionError, match="backend"):
         run_sweep(spec, tmp_path / "x", backend="ray", progress=False)
+
+
+def test_resume_checks_the_configuration(tmp_path: Path) -> None:
+    """Another --master-seed or --time-limit refuses, naming the difference; another option value is another
+    method (new runs of the same folder); more optimizers can be added to a folder later."""
+    from uavcore.bench.sweep import ResumeConflict
+
+    out = tmp_path / "s"
+    base = dict(instances=(0,), dims=(3,), base_budgets=(10,), seeds=1)
+    assert run_sweep(SweepSpec(optimizers=("RS",), master_seed=1, **base), out, backend="serial",
+                     progress=False).ran == 1
+    with pytest.raises(ResumeConflict, match=r"--master-seed recorded 1, now 2"):
+        run_sweep(SweepSpec(optimizers=("RS",), master_seed=2, **base), out, backend="serial", progress=False)
+    with pytest.raises(ResumeConflict, match=r"--time-limit recorded None, now 5.0"):
+        run_sweep(SweepSpec(optimizers=("RS",), master_seed=1, time_limit=5.0, **base), out, backend="serial",
+                  progress=False)
+    assert len(read_runs(out)) == 1  # nothing ran, nothing was written
+    same = run_sweep(SweepSpec(optimizers=("RS",), master_seed=1, **base), out, backend="serial", progress=False)
+    assert (same.ran, same.skipped) == (0, 1)
+    variant = SweepSpec(optimizers=("RS",), master_seed=1, optimizer_options={"RS": {"batch_size": 7}}, **base)
+    assert variant.tasks()[0].run_id == "RS[batch_size=7]|uav56-v1/00|DV3|B10|r0"
+    assert run_sweep(variant, out, backend="serial", progress=False).ran == 1
+    more = run_sweep(SweepSpec(optimizers=("RS", "NM"), master_seed=1, **base), out, backend="serial", progress=False)
+    assert (more.ran, more.skipped) == (1, 1)
+    from uavcore.stats import Results
+
+    res = Results.load(out)
+    assert res.optimizers == ["NM", "RS", "RS[batch_size=7]"] and len(res.runs) == 3
+
+
+def test_resume_accepts_folders_written_before_method_labels(tmp_path: Path) -> None:
+    """Records of the previous code (run id without label, all options resolved in ``options``) resume."""
+    from uavcore.records import RecordWriter
+
+    out = tmp_path / "old"
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(3,), base_budgets=(10,), seeds=2, master_seed=4)
+    old = [run_task(t, 4) for t in spec.tasks()]
+    assert all(r.ok and r.run_id.startswith("RS|") and r.options for r in old)
+    with RecordWriter(out) as w:  # as the old code wrote them (bags/sweep_tiny is such a folder too)
+        for r in old:
+            w.write_run(r)
+    s = run_sweep(spec, out, backend="serial", progress=False)
+    assert (s.ran, s.skipped) == (0, 2)
+    with pytest.raises(Exception, match="master-seed recorded 4"):
+        run_sweep(SweepSpec(optimizers=("RS",), instances=(0,), dims=(3,), base_budgets=(10,), seeds=2,
+                            master_seed=5), out, backend="serial", progress=False)
+    tiny = tmp_path / "tiny"
+    import shutil
+
+    shutil.copytree(Path(__file__).parent.parent / "bags" / "sweep_tiny", tiny)
+    before = sorted(p.name for p in tiny.iterdir())
+    s = run_sweep(SweepSpec(optimizers=("DE", "LSHADE", "PSO", "RS"), instances=(0, 1), dims=(5, 10),
+                            base_budgets=(100,), seeds=2, master_seed=1), tiny, backend="serial", progress=False)
+    assert (s.ran, s.skipped) == (0, 32) and sorted(p.name for p in tiny.iterdir()) == before
+
+
+def test_unreachable_scheduler_fails_fast_and_leaves_no_file(tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    import socket
+
+    with socket.socket() as sock:  # a free port nobody listens on
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    from uavcore.bench.sweep import DaskUnreachable
+
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(3,), base_budgets=(5,))
+    t0 = time.perf_counter()
+    with pytest.raises(DaskUnreachable, match=rf"tcp://127.0.0.1:{port}.*dask scheduler.*dask worker"):
+        run_sweep(spec, tmp_path / "x", scheduler=f"tcp://127.0.0.1:{port}", progress=False, connect_timeout=2.0)
+    assert time.perf_counter() - t0 < 10.0
+    assert not (tmp_path / "x").exists() or not list((tmp_path / "x").iterdir())
+
+
+def test_dask_warns_while_no_worker_joined() -> None:
+    from uavcore.bench.sweep import _run_dask
+
+    class FakeClient:
+        def scheduler_info(self) -> dict:
+            return {"workers": {}}
+
+        def submit(self, *a: object, **k: object) -> None:
+            time.sleep(0.5)  # the scheduler never answers: the watcher must speak meanwhile
+            raise KeyboardInterrupt
+
+        def close(self) -> None:
+            pass
+
+    said: list[str] = []
+    with pytest.raises(KeyboardInterrupt):
+        _run_dask([(SweepTask("RS", 0, 3, 5, 0), 0, None, None)], FakeClient(), "tcp://h:8786", lambda r: None,
+                  worker_wait=0.1, warn=said.append)
+    assert said and "no Dask worker has joined the scheduler tcp://h:8786" in said[0] and "dask worker" in said[0]

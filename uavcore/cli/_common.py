@@ -62,7 +62,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--budget-base": ("-B", "base budget B: each run gets 3 * DV * B evaluations; a list where the command loops"),
     "--evaluations": (None, "exact evaluation budget per run (overrides --budget-base)"),
     "--repeats": ("-r", "repetitions (runs per cell, timing runs)"),
-    "--seeds": (None, "alias of --repeats"),
+    "--seeds": ("-s", "alias of --repeats (-s kept for sweeps started with it; no other flag uses -s)"),
     "--runs": (None, "alias of --repeats"),
     "--dv": (None, "alias of --waypoints (results)"),
     "--base": (None, "alias of --budget-base (results)"),

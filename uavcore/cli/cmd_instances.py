@@ -17,20 +17,28 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "Instances are generated on first use and cached.")
     s = p.add_subparsers(dest="action", metavar="ACTION")
     s.required = True
-    ls = s.add_parser("list", help="one line per instance (generates missing ones)")
+    ls = command(s, "list", help="one line per instance (generates missing ones)",
+                 description="One line per suite instance (generates missing ones).",
+                 example="uav-bench instances list --json out/suite.json")
     add_json(ls, "the table as JSON")
     ls.set_defaults(func=_list)
-    sh = s.add_parser("show", help="details of one instance")
+    sh = command(s, "show", help="details of one instance", description="Details of one instance.",
+                 example="uav-bench instances show uav56-v1/07")
     sh.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
     sh.set_defaults(func=_show)
-    pl = s.add_parser("plot", help="terrain, threats, start/goal: top view and 3-D view")
+    pl = command(s, "plot", help="terrain, threats, start/goal: top view and 3-D view",
+                 description="Terrain, threats, start and goal: top view and 3-D view as a PNG.",
+                 example="uav-bench instances plot 7 -o out/i07.png")
     pl.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
     pl.add_argument("-o", "--out", default=None, help="PNG file (default: <id>.png)")
     pl.set_defaults(func=_plot)
-    ge = s.add_parser("generate", help="generate and cache the whole suite (both cores)")
+    ge = command(s, "generate", help="generate and cache the whole suite (both cores)",
+                 description="Generate and cache the whole suite.", example="uav-bench instances generate -j 2")
     ge.add_argument("--workers", "-j", type=int, default=None, help="processes (default: all cores)")
     ge.set_defaults(func=_generate)
-    sv = s.add_parser("save", help="save an instance as one compressed .npz file")
+    sv = command(s, "save", help="save an instance as one compressed .npz file",
+                 description="Save an instance as one compressed .npz file (usable wherever an instance is asked).",
+                 example="uav-bench instances save 7 -o out/i07.npz")
     sv.add_argument("id")
     sv.add_argument("-o", "--out", required=True)
     sv.set_defaults(func=_save)

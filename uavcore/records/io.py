@@ -165,9 +165,11 @@ class NotARecordError(ValueError):
 
 
 def is_mcap(path: str | os.PathLike[str]) -> bool:
-    """True when ``path`` starts with the MCAP magic bytes."""
+    """True when ``path`` starts with the MCAP magic bytes (or is a prefix of them: a file cut short by a
+    killed writer, which holds no run)."""
     with open(path, "rb") as fh:
-        return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+        head = fh.read(len(MCAP_MAGIC))
+    return head == MCAP_MAGIC[: len(head)]
 
 
 def record_files(path_or_dir: str | os.PathLike[str], *, require: bool = False) -> list[Path]:
