@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,8 +126,7 @@ def test_cli_ioh(tmp_path, capsys):
 
 @pytest.mark.parametrize("name", ["DE", "NM", "LSHADE"])
 def test_study_optimizers_run_through_ioh(name, tmp_path):
-    if name not in uavcore.OPTIMIZERS:
-        pytest.skip(f"{name} not registered yet")
+    assert name in uavcore.OPTIMIZERS  # a study optimizer that is missing is a failure, not a skip
     (res,) = log_runs(name, 0, 3, 600, [1], root=tmp_path, folder_name=name)  # raises if counts differ
     assert 0 < res.nfev <= 600
     meta = json.loads(next((tmp_path / name).glob("IOHprofiler_*.json")).read_text())
@@ -141,3 +141,81 @@ def test_parallel_workers_keep_fixed_ids(tmp_path):
         meta = json.loads((tmp_path / f"par_i{idx:02d}" / f"IOHprofiler_f{5600 + idx}_UAV56v1_{idx:02d}_DV3.json")
                           .read_text())
         assert meta["function_id"] == 5600 + idx
+
+
+def _read_ioh_folder(folder):
+    """An independent reader of IOHanalyzer's format, written from its documentation: each
+    ``IOHprofiler_f<fid>_<name>.json`` lists per dimension a ``.dat`` path and its runs (instance, evals,
+    best {evals, y}) in file order; each ``.dat`` holds one block per run, a header line
+    ``evaluations raw_y`` followed by ``<evaluations> <y>`` lines (improvements, then the last evaluation)."""
+    out = []
+    for jf in sorted(folder.glob("IOHprofiler_f*.json")):
+        meta = json.loads(jf.read_text())
+        assert meta["maximization"] is False and meta["attributes"][:2] == ["evaluations", "raw_y"]
+        for sc in meta["scenarios"]:
+            blocks, cur = [], None
+            for line in (folder / sc["path"]).read_text().splitlines():
+                if line.startswith("evaluations"):
+                    cur = []
+                    blocks.append(cur)
+                elif line.strip():
+                    e, y = line.split()
+                    cur.append((int(e), float(y)))
+            assert len(blocks) == len(sc["runs"])
+            for run, blk in zip(sc["runs"], blocks):
+                evals = [e for e, _ in blk]
+                assert evals == sorted(evals) and evals[-1] == run["evals"]
+                out.append({"algorithm": meta["algorithm"]["name"], "fid": meta["function_id"],
+                            "dim": sc["dimension"], "iid": run["instance"], "best_y": run["best"]["y"],
+                            "min_y": min(y for _, y in blk), "evals": run["evals"], "seed": run["seed"]})
+    return out
+
+
+def test_export_records_to_ioh_follows_ioh_conventions_and_never_duplicates(tmp_path):
+    from uavcore.bench.sweep import SweepSpec, run_sweep
+    from uavcore.records import read_runs
+    from uavcore.records.iohexport import export_ioh
+
+    rec = tmp_path / "rec"
+    run_sweep(SweepSpec(optimizers=("RS", "DE"), instances=(0, 1, 2), dims=(2, 3), base_budgets=(10,), seeds=2,
+                        master_seed=5), rec, backend="serial", progress=False)
+    run_sweep(SweepSpec(optimizers=("DE",), instances=(0,), dims=(2,), base_budgets=(10,), seeds=1, master_seed=5,
+                        optimizer_options={"DE": {"pop_size": 10}}), tmp_path / "var", backend="serial",
+              progress=False)
+    root = tmp_path / "ioh"
+    s = export_ioh([rec, tmp_path / "var"], root)
+    assert (s.added, s.already) == (25, 0) and sorted(s.algorithms) == ["DE", "DE[pop_size=10]", "RS"]
+    got = _read_ioh_folder(root / "RS") + _read_ioh_folder(root / "DE") + _read_ioh_folder(root / "DE_pop_size=10_")
+    assert len(got) == 25
+    # one function per threat class, the terrains as instances, dimension 3 DV
+    assert {(g["fid"], g["iid"]) for g in got} == {(5615, 1), (5630, 1), (5615, 2)}
+    assert {g["dim"] for g in got} == {6, 9}
+    # best values equal the records'
+    recs = {(r.optimizer, r.instance_id, r.n_waypoints, str(r.seed)): r.f for r in read_runs(rec)}
+    for g in got:
+        if g["algorithm"] == "DE[pop_size=10]":
+            continue
+        inst = f"uav56-v1/{2 * (g['iid'] - 1) + (g['fid'] == 5630):02d}"
+        f = recs[(g["algorithm"], inst, g["dim"] // 3, g["seed"])]
+        assert g["best_y"] == pytest.approx(f, rel=1e-12) and g["min_y"] == pytest.approx(f, rel=1e-9)
+    # exporting again (and a superset) adds nothing twice
+    s2 = export_ioh([rec, rec], root)
+    assert (s2.added, s2.already) == (0, 24)
+    assert len(_read_ioh_folder(root / "RS")) == 12
+
+
+def test_ioh_export_loads_in_iohinspector(tmp_path):
+    iohinspector = pytest.importorskip("iohinspector")  # the IOH project's own reader (optional dependency)
+    from uavcore.records import read_runs
+    from uavcore.records.iohexport import export_ioh
+
+    bags = Path(__file__).parent.parent / "bags"
+    export_ioh([bags / "sweep_tiny", bags / "node_session"], tmp_path)
+    dm = iohinspector.DataManager()
+    for d in sorted(p for p in tmp_path.iterdir() if p.is_dir()):
+        dm.add_folder(str(d))
+    ov = dm.overview
+    assert ov.height == 32 and set(ov["algorithm_name"]) == {"DE", "LSHADE", "PSO", "RS"}
+    assert set(ov["function_id"]) == {5615, 5630} and set(ov["dimension"]) == {15, 30}
+    best = sorted(ov["best_y"].to_list())
+    assert best == pytest.approx(sorted(r.f for r in read_runs(bags / "sweep_tiny")), rel=1e-12)

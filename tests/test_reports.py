@@ -130,3 +130,86 @@ def test_replay_offline_plan_and_compare(tmp_path: Path, capsys: pytest.CaptureF
     assert main(["replay", str(tmp_path / "nb"), "--dry-run"]) == 0
     assert "node-7-get_plan" in capsys.readouterr().out
     assert read_runs(tmp_path / "nb")[0].same_result(node)
+
+
+def _node_rec(opt: str, req: int, goal: tuple[float, float], f: float, *, rejected: bool = False,
+              options: dict | None = None) -> RunRecord:
+    cfg = {"request": {"goal": [*goal, 0.0], "start": None, "source": "get_plan", "request_id": req},
+           "params": {"optimizer": opt, "waypoints": 5, "seed": 3}}
+    if rejected:
+        cfg.update(status="GOAL_OCCUPIED", error_code=206)
+        return RunRecord.failed(run_id=f"node-{req}-get_plan", source="node", instance_id="uav56-v1/00",
+                                n_waypoints=5, budget=15000, optimizer=opt, config=cfg,
+                                error="GOAL_OCCUPIED: goal lies inside threat threats/13")
+    cfg.update(status="OK", error_code=0)
+    return RunRecord(run_id=f"node-{req}-get_plan", source="node", instance_id="uav56-v1/00", instance_digest="",
+                     n_waypoints=5, budget=15000, base_budget=1000, optimizer=opt, options=options or {}, seed=3,
+                     config=cfg, f=f, feasible=True, nfev=15000, history=np.array([[1, 2 * f], [15000, f]]))
+
+
+def test_two_node_sessions_score_as_two_methods(tmp_path: Path) -> None:
+    """Both sessions number their requests node-1, node-2, ...: they are still two methods, 3 requests each."""
+    for opt, off in (("DE", 0.0), ("LSHADE", 5.0)):
+        with RecordWriter(tmp_path / opt) as w:
+            w.write_run(_node_rec(opt, 1, (870.0, 810.0), 5885.0 + off))
+            w.write_run(_node_rec(opt, 2, (700.0, 860.0), math.inf, rejected=True))
+            w.write_run(_node_rec(opt, 3, (850.0, 830.0), 5958.0 + off))
+    res = Results.load([tmp_path / "DE", tmp_path / "LSHADE"])
+    assert len(res) == 6 and len(res.node_runs) == 6 and not res.runs and not res.warnings
+    from uavcore.stats.tables import node_table
+
+    rows = {r[0]: r for r in node_table(res).rows}
+    assert set(rows) == {"DE", "LSHADE"}
+    assert rows["DE"][1:5] == [3, 2, 1, 0]  # requests, planned, input rejections, optimizer failures
+    out = tmp_path / "rep"
+    assert main(["score", str(tmp_path / "DE"), str(tmp_path / "LSHADE"), "-o", str(out), "--no-figures"]) == 0
+    report = (out / "report.md").read_text()
+    assert "6 planner-node request(s)" in report and "| LSHADE | 3 | 2 | 1 | 0 |" in report
+
+
+def test_two_option_variants_are_two_methods_with_all_runs(tmp_path: Path) -> None:
+    """A DE sweep with --option DE.pop_size=20 next to a default DE+RS sweep: 9 runs of 3 methods."""
+    from uavcore.bench.sweep import SweepSpec, run_sweep
+
+    grid = dict(instances=(0, 1, 2), dims=(3,), base_budgets=(10,), seeds=1, master_seed=2)
+    run_sweep(SweepSpec(optimizers=("DE", "RS"), **grid), tmp_path / "a", backend="serial", progress=False)
+    run_sweep(SweepSpec(optimizers=("DE",), optimizer_options={"DE": {"pop_size": 20}}, **grid), tmp_path / "b",
+              backend="serial", progress=False)
+    res = Results.load([tmp_path / "a", tmp_path / "b"])
+    assert len(res.runs) == 9 and res.optimizers == ["DE", "DE[pop_size=20]", "RS"]
+    t = summary_table(res, 3, 10)
+    assert [r[0] for r in t.rows] == ["DE", "DE[pop_size=20]", "RS"]
+    assert [int(r[7].split("/")[1]) for r in t.rows] == [3, 3, 3]  # every run of every method is in the table
+
+
+def test_readme_score_with_node_session_leaves_the_sweep_tables_unchanged(tmp_path: Path) -> None:
+    """`uav-bench score <sweep> bags/node_session`: the node requests (other goals, one rejected input) get their
+    own table; the sweep's tables are byte-identical to scoring the sweep alone."""
+    bags = Path(__file__).parent.parent / "bags"
+    assert main(["score", str(bags / "sweep_tiny"), "-o", str(tmp_path / "alone"), "--no-figures"]) == 0
+    assert main(["score", str(bags / "sweep_tiny"), str(bags / "node_session"), "-o", str(tmp_path / "both"),
+                 "--no-figures"]) == 0
+    alone = sorted(p.name for p in (tmp_path / "alone" / "tables").iterdir())
+    both = sorted(p.name for p in (tmp_path / "both" / "tables").iterdir())
+    assert set(both) - set(alone) == {"node_requests.md", "node_requests.csv", "node_requests.tex"}
+    for name in alone:
+        assert (tmp_path / "alone" / "tables" / name).read_text() == (tmp_path / "both" / "tables" / name).read_text()
+    node = (tmp_path / "both" / "tables" / "node_requests.md").read_text()
+    assert "| DE | 3 | 2 | 1 | 0 |" in node  # the goal inside a threat is an input rejection, not a DE failure
+    summary = (tmp_path / "both" / "tables" / "summary_DV5_B100.md").read_text()
+    assert "inf" not in summary
+
+
+def test_same_key_different_content_is_kept_with_a_warning_naming_the_files(tmp_path: Path) -> None:
+    a = _rec("A", 0, 5, 10, 0, 100.0)
+    b = _rec("A", 0, 5, 10, 0, 120.0)  # same key (optimizer, instance, DV, budget, seed, repeat, source)
+    for r in (a, b):
+        r.config = {"repeat": 0}
+    with RecordWriter(tmp_path / "one") as w:
+        w.write_run(a)
+    with RecordWriter(tmp_path / "two") as w:
+        w.write_run(b)
+    res = Results.load([tmp_path / "one", tmp_path / "two", tmp_path / "one"])  # "one" twice: same content
+    assert len(res.cell("A", "uav56-v1/00", 5, 10)) == 2
+    assert len(res.warnings) == 1
+    assert "one_0.mcap" in res.warnings[0] and "two_0.mcap" in res.warnings[0] and "kept as repeats" in res.warnings[0]

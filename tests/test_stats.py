@@ -96,17 +96,55 @@ def test_relative_error_and_wins() -> None:
     assert np.isinf(relative_error(G)[0, 1]) and wins(G).tolist() == [1, 1]
 
 
-def test_wilcoxon_vs_best_matches_scipy_and_holm() -> None:
+def _exact_wilcoxon_p(d: np.ndarray) -> float:
+    """Two-sided exact signed-rank p-value by counting, independent of scipy: the number of subsets of the
+    ranks {1..n} with each rank sum (dynamic programming), p = 2 P(T <= min(W+, W-)) capped at 1."""
+    d = d[d != 0]
+    n = d.size
+    ranks = np.argsort(np.argsort(np.abs(d))) + 1  # no ties in |d| for continuous data
+    w_plus = int(ranks[d > 0].sum())
+    t = min(w_plus, n * (n + 1) // 2 - w_plus)
+    counts = [1] + [0] * (n * (n + 1) // 2)
+    for k in range(1, n + 1):
+        for w in range(len(counts) - 1, k - 1, -1):
+            counts[w] += counts[w - k]
+    return min(1.0, 2.0 * sum(counts[: t + 1]) / 2.0**n)
+
+
+def test_exact_wilcoxon_oracle_matches_the_published_table() -> None:
+    # the critical values of the two-sided test at alpha = 0.05 (e.g. Wilcoxon's table as in Siegel 1956):
+    # n = 10: T <= 8 rejects; n = 20: T <= 52 rejects
+    def p_of(n: int, t: int) -> float:
+        d = -np.arange(1.0, n + 1)  # all negative: W+ = 0 ...
+        pos = []
+        for k in range(n, 0, -1):  # ... then flip ranks to positive until W+ = t
+            if sum(pos) + k <= t:
+                pos.append(k)
+        d[[k - 1 for k in pos]] *= -1
+        assert sum(pos) == t
+        return _exact_wilcoxon_p(d)
+
+    assert p_of(10, 8) <= 0.05 < p_of(10, 9)
+    assert p_of(20, 52) <= 0.05 < p_of(20, 53)
+    assert p_of(4, 0) == pytest.approx(0.125)  # the smallest p of 4 pairs
+
+
+def test_wilcoxon_vs_best_against_an_exact_oracle_and_holm() -> None:
     rng = np.random.default_rng(3)
     base = rng.uniform(100, 200, size=(30, 1))
     F = base + rng.normal(0, 5, size=(30, 4)) + np.array([0.0, 3.0, 8.0, 0.5])
     rows = wilcoxon_vs_best(F)
     best = int(np.argmin(sps.rankdata(F, axis=1).mean(axis=0)))
     assert all(r.best == best for r in rows) and [r.method for r in rows] == [j for j in range(4) if j != best]
-    ps = [sps.wilcoxon(F[:, r.method], F[:, best]).pvalue for r in rows]
-    np.testing.assert_allclose([r.pvalue for r in rows], ps, rtol=1e-12)
-    np.testing.assert_allclose([r.pvalue_holm for r in rows], holm(ps))
-    assert [r.reject for r in rows] == [bool(p <= 0.05) for p in holm(ps)]
+    ps = [_exact_wilcoxon_p(F[:, r.method] - F[:, best]) for r in rows]
+    np.testing.assert_allclose([r.pvalue for r in rows], ps, rtol=1e-9)
+    # Holm by hand: sorted p times (m, m-1, ...), running max, capped at 1
+    order = np.argsort(ps)
+    adj = np.maximum.accumulate(np.minimum(1.0, np.array(ps)[order] * (len(ps) - np.arange(len(ps)))))
+    expect = np.empty(len(ps))
+    expect[order] = adj
+    np.testing.assert_allclose([r.pvalue_holm for r in rows], expect)
+    assert [r.reject for r in rows] == [bool(p <= 0.05) for p in expect]
     for r in rows:
         d = F[:, r.method] - F[:, best]
         assert (r.better, r.worse, r.ties) == (int((d < 0).sum()), int((d > 0).sum()), int((d == 0).sum()))
@@ -119,3 +157,80 @@ def test_wilcoxon_identical_columns_and_failures() -> None:
     assert same.pvalue == 1.0 and same.ties == 4 and not same.reject
     worst = rows[2]
     assert worst.worse == 4 and 0 < worst.pvalue < 1
+
+
+def test_unanimous_ranks_do_not_report_an_infinite_f() -> None:
+    F = np.array([[1.0, 2.0, 3.0], [1.5, 2.5, 3.5], [0.5, 0.7, 0.9], [4.0, 5.0, 6.0]])
+    ft = friedman_test(F)
+    assert ft.unanimous and np.isnan(ft.iman_davenport) and ft.statistic == pytest.approx(8.0)
+    from uavcore.stats import Results
+    from uavcore.stats.tables import summary_table
+    from uavcore.records import RunRecord
+
+    runs = [RunRecord(run_id=f"{m}{i}", source="sweep", instance_id=f"uav56-v1/{i:02d}", instance_digest="",
+                      n_waypoints=5, budget=150, base_budget=10, optimizer=m, f=F[i, j], nfev=150,
+                      config={"repeat": 0}, history=np.array([[150, F[i, j]]]))
+            for i in range(4) for j, m in enumerate("ABC")]
+    notes = " ".join(summary_table(Results(runs), 5, 10).notes)
+    assert "F = inf" not in notes and "p = 0;" not in notes and "rank the methods identically" in notes
+    assert "2/2^4 = 0.125" in notes  # 4 instances: no Wilcoxon test can reach alpha
+
+
+def test_few_instances_note() -> None:
+    from uavcore.stats.tables import few_instances_note
+
+    assert "0.125" in few_instances_note(4, 0.05) and few_instances_note(6, 0.05) is None
+    assert "0.0625" in few_instances_note(5, 0.05)
+
+
+def test_nemenyi_critical_values_match_demsar_table() -> None:
+    from uavcore.stats.anytime import cd_groups, critical_difference, nemenyi_q
+
+    demsar_q005 = [1.960, 2.343, 2.569, 2.728, 2.850, 2.949, 3.031, 3.102, 3.164]  # Demsar 2006, Table 5a
+    np.testing.assert_allclose([nemenyi_q(k) for k in range(2, 11)], demsar_q005, atol=1e-3)
+    # Demsar's worked example: 4 methods on 14 data sets, CD = 2.569 * sqrt(4 * 5 / (6 * 14)) = 1.25
+    assert critical_difference(4, 14) == pytest.approx(1.25, abs=5e-3)
+    assert cd_groups([1.0, 1.5, 3.0, 3.2], 1.0) == [(0, 1), (2, 3)]
+    assert cd_groups([1.0, 2.0, 3.0], 5.0) == [(0, 1, 2)]
+
+
+def _hist_rec(m: str, inst: int, hist: list[tuple[int, float]]) -> "RunRecord":
+    from uavcore.records import RunRecord
+
+    h = np.array(hist, dtype=float)
+    return RunRecord(run_id=f"{m}|{inst}", source="sweep", instance_id=f"uav56-v1/{inst:02d}", instance_digest="",
+                     n_waypoints=1, budget=12, base_budget=4, optimizer=m, f=float(h[-1, 1]), nfev=12,
+                     config={"repeat": 0}, history=h)
+
+
+def test_anytime_views_on_a_tiny_record_set_computed_by_hand() -> None:
+    """2 methods x 2 instances, budget 12, targets 1, 0.5, 0.1 (relative errors to the best final cost).
+
+    f* = 100 on instance 0 (A's final), 40 on instance 1 (B's final). Relative errors of the improvements:
+    A/0: t1 2.0, t4 0.5, t8 0     -> hits (tau 1, 0.5, 0.1) at 4, 4, 8
+    B/0: t2 1.0, t6 0.2           -> 2, 6, never
+    A/1: t1 0.25, t10 0.125       -> 1, 1, never
+    B/1: t3 1.0, t5 0             -> 3, 5, 5
+    ERT = (evaluations until the hit, or all 12) / hits: A: 5/2, 5/2, (8 + 12)/1; B: 5/2, 11/2, (12 + 5)/1.
+    ECDF (6 pairs per method): A reaches 2 by t=1, 4 by t=4, 5 by t=8; B 1 by t=2, 2 by 3, 4 by 5, 5 by 6.
+    """
+    from uavcore.stats import Results
+    from uavcore.stats.anytime import anytime_group, ecdf, ert, hitting_times
+
+    runs = [_hist_rec("A", 0, [(1, 300.0), (4, 150.0), (8, 100.0)]), _hist_rec("B", 0, [(2, 200.0), (6, 120.0)]),
+            _hist_rec("A", 1, [(1, 50.0), (10, 45.0)]), _hist_rec("B", 1, [(3, 80.0), (5, 40.0)])]
+    g = anytime_group(Results(runs), 1, 4, targets=(1.0, 0.5, 0.1))
+    assert g is not None and g.methods == ["A", "B"] and g.budget == 12 and g.grid.tolist() == list(range(1, 13))
+    np.testing.assert_allclose(g.ert, [[2.5, 2.5, 20.0], [2.5, 5.5, 17.0]])
+    assert g.successes.tolist() == [[2, 2, 1], [2, 2, 1]]
+    at = {t: k for k, t in enumerate(g.grid.tolist())}
+    assert [g.ecdf[0, at[t]] * 6 for t in (1, 3, 4, 8, 12)] == pytest.approx([2, 2, 4, 5, 5])
+    assert [g.ecdf[1, at[t]] * 6 for t in (1, 2, 3, 5, 6, 12)] == pytest.approx([0, 1, 2, 4, 5, 5])
+    # fixed budget: median over the two instances; infinite values (no evaluation yet) are kept, not dropped
+    assert g.fb_median[0, at[4]] == pytest.approx((0.5 + 0.25) / 2) and g.fb_median[0, at[12]] == pytest.approx(0.0625)
+    assert np.isinf(g.fb_median[1, at[1]]) and np.isinf(g.fb_median[1, at[2]])  # B/1 has no evaluation before t=3
+    assert g.fb_inf[1, at[2]] == 0.5 and g.fb_median[1, at[12]] == pytest.approx(0.1)
+    # the building blocks on their own
+    assert hitting_times(np.array([[2, 200.0], [6, 120.0]]), 100.0, (1.0, 0.5, 0.1)).tolist() == [2, 6, np.inf]
+    assert ert(np.array([[1.0, np.inf]]), np.array([12])).tolist() == [1.0, np.inf]
+    assert ecdf(np.array([1.0, 5.0, np.inf]), np.array([1, 5, 12])).tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])
