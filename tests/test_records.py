@@ -253,3 +253,31 @@ def test_seal_truncated_rewrites_complete_runs(bag: Path, runs: list[RunRecord],
     assert [r.to_json() for r in read_runs(d)] == [r.to_json() for r in runs[:n]]
     with Reader(d) as rd:  # complete again: the rosbag2 reader opens the folder
         assert sum(1 for c, _, _ in rd.messages() if c.topic == TOPIC_RUN) == n
+
+
+def test_run_key_and_method_label_from_recorded_fields() -> None:
+    """Keys come from fields every record has always held, so folders of older code get the same keys."""
+    from uavcore.records.key import method_label, run_key, sweep_run_id
+
+    r = RunRecord(run_id="DE|uav56-v1/07|DV10|B1000|r0", source="sweep", instance_id="uav56-v1/07",
+                  instance_digest="", n_waypoints=10, budget=30000, base_budget=1000, optimizer="DE",
+                  options={"pop_size": 100, "F": 0.5, "CR": 0.9}, seed=42, config={"repeat": 0})
+    assert method_label(r.optimizer, r.options) == "DE" and sweep_run_id(r) == r.run_id
+    k = run_key(r)
+    assert k == ("DE", "uav56-v1/07", 10, 30000, "42", "r0", "sweep")
+    r.options = {"pop_size": 20.0, "F": 0.5, "CR": 0.9}
+    assert run_key(r).method == "DE[pop_size=20]" and sweep_run_id(r).startswith("DE[pop_size=20]|")
+    assert method_label("DE", {"CR": 0.1, "pop_size": 20}) == "DE[CR=0.1,pop_size=20]"  # sorted, canonical
+
+
+def test_readers_name_the_file_and_refuse_non_mcap(tmp_path: Path, bag: Path) -> None:
+    from uavcore.records import NotARecordError, record_files
+
+    assert all(r.file and r.file.endswith(".mcap") for r in read_runs(bag))
+    (tmp_path / "x.mcap").write_bytes(b"PK\x03\x04 a zip file")
+    with pytest.raises(NotARecordError, match="not an MCAP record file"):
+        record_files(tmp_path / "x.mcap")
+    (tmp_path / "none").mkdir()
+    assert record_files(tmp_path / "none") == []
+    with pytest.raises(NotARecordError, match="no .mcap record files"):
+        record_files(tmp_path / "none", require=True)

@@ -42,8 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.ela.problems import parse_selection
-    from uavcore.errors import InvalidOptionError
     from uavcore.iohbridge import output_files, run_ioh, summarise
 
     options = dict(args.option)

@@ -62,13 +62,15 @@ def _defaults(optimizer: str) -> dict[str, str] | None:
 def non_default_options(optimizer: str, options: dict[str, Any] | None) -> dict[str, str]:
     """The options that differ from ``optimizer``'s defaults, as canonical JSON strings, sorted by name.
 
-    For an optimizer that is not registered (records of removed code) every option is kept.
+    For an optimizer that is not registered (records of removed code) every option is kept; a
+    recorded option the registered optimizer no longer has is dropped (the current code cannot
+    vary it, and dropping it keeps folders written before an option was removed resumable).
     """
     defaults = _defaults(optimizer)
     out = {}
     for k in sorted(options or {}):
         c = canonical_value(options[k])
-        if defaults is None or defaults.get(k) != c:
+        if defaults is None or (k in defaults and defaults[k] != c):
             out[k] = c
     return out
 
