@@ -237,7 +237,8 @@ def _digest(inst: Any) -> str:
 
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
-                 max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS) -> ReportSummary:
+                 max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS,
+                 figures_dir: str | os.PathLike[str] | None = None) -> ReportSummary:
     """Score the records under ``paths`` and write tables and figures into ``out_dir``.
 
     Args:
@@ -249,6 +250,8 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
         agg: aggregation of repeats per cell (``"mean"``, ``"median"``, ``"min"``).
         max_trajectories: trajectory figures for at most this many instances.
         targets: relative-error targets of the fixed-target views (ECDF, ERT).
+        figures_dir: where the figures go (default ``<out_dir>/figures``; e.g. a docs folder, so one
+            command regenerates the committed figures); ``report.md`` links them relatively.
 
     Raises:
         FileNotFoundError: a path does not exist.
@@ -286,7 +289,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     if figures and len(res.runs):
         from uavcore.plots import plot_cd_diagram, plot_ecdf, plot_fixed_budget
 
-        fdir = out / "figures"
+        fdir = Path(figures_dir) if figures_dir is not None else out / "figures"
         for B in res.budgets:
             p = _boxplots(res, B, fdir / f"boxplot_relerr_B{B}.png", agg)
             if p:
@@ -336,9 +339,9 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
                   + ", ".join(f"{t:g}" for t in targets) + ") and critical differences; relative errors are to "
                   "the best final cost any run reached on the instance (docs/records-and-stats.md).", ""]
         lines += [t.to_markdown() + "\n" for t in any_tables]
-        lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in any_figs] + [""]
+        lines += [f"![{p.stem}]({Path(os.path.relpath(p, out)).as_posix()})" for p in any_figs] + [""]
     if figs:
-        lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figs] + [""]
+        lines += ["## Figures", ""] + [f"![{p.stem}]({Path(os.path.relpath(p, out)).as_posix()})" for p in figs] + [""]
     summary.report = out / "report.md"
     summary.report.write_text("\n".join(lines))
     return summary

@@ -84,6 +84,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--no-figures": (None, "score: tables only"),
     "--alpha": (None, "score: significance level"),
     "--agg": (None, "score: aggregation of repeats"),
+    "--figures-dir": (None, "score: folder for the figures"),
     "--targets": (None, "score: relative-error target ladder of the fixed-target views"),
     "--store-positions": (None, "ioh: also log x"),
     "--folder": (None, "ioh: log folder name"),

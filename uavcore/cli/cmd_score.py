@@ -40,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     flag(p, "--alpha", type=float, default=0.05, help="significance level (default 0.05)")
     flag(p, "--agg", choices=("mean", "median", "min"), default="mean",
          help="aggregation of repeated runs per cell (default mean)")
+    flag(p, "--figures-dir", default=None, metavar="DIR",
+         help="write the figures into DIR instead of OUT/figures (e.g. docs/img/b1e3 to refresh committed figures)")
     flag(p, "--targets", type=_targets, default=None, metavar="TAU[,TAU...]",
          help="relative-error targets of the ECDF/ERT (default 10, 10^0.5, ..., 10^-3)")
     p.set_defaults(func=_run)
@@ -54,7 +56,8 @@ def _run(args: argparse.Namespace) -> int:
         record_files(p, require=True)  # missing path, non-MCAP file, folder without .mcap: one clear error
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     summary = write_report(args.paths, args.out, formats=formats, figures=not args.no_figures, alpha=args.alpha,
-                           agg=args.agg, targets=args.targets or DEFAULT_TARGETS)
+                           agg=args.agg, targets=args.targets or DEFAULT_TARGETS,
+                           figures_dir=args.figures_dir)
     print(summary)
     if summary.report is not None:
         text = summary.report.read_text()
