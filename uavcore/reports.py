@@ -63,7 +63,7 @@ class ReportSummary:
         s = (f"scored {self.runs} run(s): {len(self.tables)} table file(s), {len(self.figures)} figure(s) -> "
              f"{self.report or self.out_dir}")
         if self.errors:
-            s += f"\n{len(self.errors)} read warning(s):\n  " + "\n  ".join(self.errors[:10])
+            s += f"\n{len(self.errors)} warning(s):\n  " + "\n  ".join(self.errors[:10])
         return s
 
 
@@ -171,7 +171,9 @@ def _boxplots(res: Results, B: int, out: Path, agg: str) -> Path | None:
         F, inst, methods, _ = res.matrix(d, B, agg=agg)
         R = relative_error(F)
         data = [col[np.isfinite(col)] for col in R.T]
-        ax.boxplot(data, tick_labels=methods, showfliers=True)
+        n_inf = [int(np.sum(~np.isfinite(col))) for col in R.T]  # failed/never-finite cells: named, not dropped
+        labels = [m + (f" ({k} inf)" if k else "") for m, k in zip(methods, n_inf)]
+        ax.boxplot([d if d.size else np.array([np.nan]) for d in data], tick_labels=labels, showfliers=True)
         ax.set_yscale("symlog", linthresh=1e-3)
         ax.set_title(f"DV = {d} ({len(inst)} instances)")
         ax.tick_params(axis="x", labelrotation=90, labelsize=8)
