@@ -85,6 +85,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--alpha": (None, "score: significance level"),
     "--agg": (None, "score: aggregation of repeats"),
     "--figures-dir": (None, "score: folder for the figures"),
+    "--trajectories": (None, "score: number of path figures"),
     "--targets": (None, "score: relative-error target ladder of the fixed-target views"),
     "--store-positions": (None, "ioh: also log x"),
     "--folder": (None, "ioh: log folder name"),

@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
          help="aggregation of repeated runs per cell (default mean)")
     flag(p, "--figures-dir", default=None, metavar="DIR",
          help="write the figures into DIR instead of OUT/figures (e.g. docs/img/b1e3 to refresh committed figures)")
+    flag(p, "--trajectories", type=int, default=4, metavar="N",
+         help="path figures for at most N instances (default 4; 0 for none)")
     flag(p, "--targets", type=_targets, default=None, metavar="TAU[,TAU...]",
          help="relative-error targets of the ECDF/ERT (default 10, 10^0.5, ..., 10^-3)")
     p.set_defaults(func=_run)
@@ -57,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     summary = write_report(args.paths, args.out, formats=formats, figures=not args.no_figures, alpha=args.alpha,
                            agg=args.agg, targets=args.targets or DEFAULT_TARGETS,
-                           figures_dir=args.figures_dir)
+                           figures_dir=args.figures_dir, max_trajectories=max(0, args.trajectories))
     print(summary)
     if summary.report is not None:
         text = summary.report.read_text()

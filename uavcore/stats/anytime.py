@@ -212,7 +212,7 @@ class AnytimeGroup:
 
 
 def anytime_group(res: object, dv: int, B: int, targets: Sequence[float] = DEFAULT_TARGETS,
-                  points: int = 61) -> AnytimeGroup | None:
+                  points: int = 121) -> AnytimeGroup | None:
     """The anytime views of one (DV, B) group of a :class:`uavcore.stats.Results` (``None`` if it is empty)."""
     _, inst, methods, _ = res.matrix(dv, B)  # type: ignore[attr-defined]
     if not inst:
