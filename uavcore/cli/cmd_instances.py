@@ -9,25 +9,36 @@ from uavcore.cli._common import resolve_instance
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("instances", help="list, show, plot or pre-generate the 56 suite instances",
+    from uavcore.cli._common import add_json, command
+
+    p = command(sub, "instances", example="uav-bench instances plot uav56-v1/07 -o out/i07.png",
+                help="list, show, plot or pre-generate the 56 suite instances",
                        description="The 56-instance suite (28 McClure terrains x {15, 30} threats). "
                                    "Instances are generated on first use and cached.")
     s = p.add_subparsers(dest="action", metavar="ACTION")
     s.required = True
-    ls = s.add_parser("list", help="one line per instance (generates missing ones)")
-    ls.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ls = command(s, "list", help="one line per instance (generates missing ones)",
+                 description="One line per suite instance (generates missing ones).",
+                 example="uav-bench instances list --json out/suite.json")
+    add_json(ls, "the table as JSON")
     ls.set_defaults(func=_list)
-    sh = s.add_parser("show", help="details of one instance")
+    sh = command(s, "show", help="details of one instance", description="Details of one instance.",
+                 example="uav-bench instances show uav56-v1/07")
     sh.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
     sh.set_defaults(func=_show)
-    pl = s.add_parser("plot", help="terrain, threats, start/goal: top view and 3-D view")
+    pl = command(s, "plot", help="terrain, threats, start/goal: top view and 3-D view",
+                 description="Terrain, threats, start and goal: top view and 3-D view as a PNG.",
+                 example="uav-bench instances plot 7 -o out/i07.png")
     pl.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
     pl.add_argument("-o", "--out", default=None, help="PNG file (default: <id>.png)")
     pl.set_defaults(func=_plot)
-    ge = s.add_parser("generate", help="generate and cache the whole suite (both cores)")
-    ge.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ge = command(s, "generate", help="generate and cache the whole suite (both cores)",
+                 description="Generate and cache the whole suite.", example="uav-bench instances generate -j 2")
+    ge.add_argument("--workers", "-j", type=int, default=None, help="processes (default: all cores)")
     ge.set_defaults(func=_generate)
-    sv = s.add_parser("save", help="save an instance as one compressed .npz file")
+    sv = command(s, "save", help="save an instance as one compressed .npz file",
+                 description="Save an instance as one compressed .npz file (usable wherever an instance is asked).",
+                 example="uav-bench instances save 7 -o out/i07.npz")
     sv.add_argument("id")
     sv.add_argument("-o", "--out", required=True)
     sv.set_defaults(func=_save)
@@ -39,7 +50,9 @@ def _list(args: argparse.Namespace) -> int:
     generate_suite(progress=True)
     rows = suite_table()
     if args.json:
-        print(json.dumps(rows, indent=1))
+        from uavcore.cli._common import write_json
+
+        write_json(args.json, json.dumps(rows, indent=1))
         return 0
     print(f"{'id':<14}{'terr':>5}{'thr':>5}{'r0':>9}{'rr':>9}{'H min':>9}{'H max':>9}  start -> goal")
     for r in rows:
