@@ -39,6 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("-o", "--out", default=None,
                    help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this path")
+    p.add_argument("--seed-route", action="store_true",
+                   help="warm-start from the route oracle's threat-free route fitted to the waypoints "
+                        "(see docs/route-oracle.md); its evaluations count in the budget")
     p.add_argument("--x0", default=None, metavar="FILE",
                    help="warm start: a result JSON written by --json (its best x), or a .npy/.txt array of "
                         "one point or k points (k x 3n), inside the box; continues an earlier run")
@@ -95,6 +98,10 @@ def _run(args: argparse.Namespace) -> int:
     prob = Problem(inst, args.waypoints)
     budget = 3 * args.waypoints * args.budget_base
     x0 = load_start_points(args.x0) if args.x0 else None
+    if args.seed_route:  # route oracle warm start (issue 16); counted in the budget
+        from uavcore.route.seed import with_route_seed
+
+        x0 = with_route_seed(prob, x0)
     res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit, x0=x0)
     print(res)
     print(f"  options: {json.dumps(res.options)}")

@@ -45,6 +45,10 @@ class ModelOptions:
         finite_height_threats: extended mode: a threat only counts where the segment's lower
             end point is below the threat's top (base + height); faithful threats are
             unbounded vertical cylinders.
+        free_heading: extended mode (route oracle, issue 16): the azimuth bounds become
+            ``[phi0 - pi, phi0 + pi]`` instead of the faithful ``phi0 +- pi/4`` cone, so any planar
+            route is expressible; the turning penalty (F4) still smooths. Only the bounds change
+            (:class:`~uavcore.model.Problem`); the kernels decode any phi with sin/cos.
     """
 
     weights: tuple[float, float, float, float] = (5.0, 1.0, 10.0, 1.0)
@@ -55,6 +59,7 @@ class ModelOptions:
     clearance_margin: float = 0.0
     clearance_samples: int = 12
     finite_height_threats: bool = False
+    free_heading: bool = False  # route oracle (issue 16): only Problem's phi bounds read it
 
     def __post_init__(self) -> None:
         try:
@@ -90,7 +95,7 @@ class ModelOptions:
             msg = f"clearance_samples must be a positive integer, got {self.clearance_samples}"
             raise InvalidOptionError(msg)
         object.__setattr__(self, "clearance_samples", int(self.clearance_samples))
-        for name in ("terrain_clearance", "finite_height_threats"):
+        for name in ("terrain_clearance", "finite_height_threats", "free_heading"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 msg = f"{name} must be True or False, got {getattr(self, name)!r}"
                 raise InvalidOptionError(msg)
@@ -99,7 +104,7 @@ class ModelOptions:
     @property
     def extended(self) -> bool:
         """True when any extended-mode switch is on."""
-        return self.terrain_clearance or self.finite_height_threats
+        return self.terrain_clearance or self.finite_height_threats or self.free_heading
 
     def to_dict(self) -> dict[str, object]:
         """JSON-friendly representation (for records)."""

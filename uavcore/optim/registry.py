@@ -148,8 +148,12 @@ def make_optimizer(name: str | Optimizer, **options: Any) -> Optimizer:
 def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, seed: SeedLike = None,
              time_limit: float | None = None, target: float | None = None,
              should_stop: Callable[[], bool] | None = None, callback: ProgressCallback | None = None,
-             callback_interval: float = 0.2, x0: Any = None, **options: Any) -> OptimizeResult:
+             callback_interval: float = 0.2, x0: Any = None, seed_route: bool = False,
+             **options: Any) -> OptimizeResult:
     """Run a registered optimizer on ``problem``.
+
+    ``seed_route=True`` adds the route oracle's fitted route(s) to ``x0`` (``uavcore.route.seed``;
+    their evaluations count in the budget).
 
     ``x0`` warm-starts the run from one point or ``(k, dim)`` points inside the box (see
     :meth:`uavcore.optim.base.Optimizer.minimize`); the other keywords are the optimizer's
@@ -163,5 +167,9 @@ def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, se
         True
     """
     opt = make_optimizer(optimizer, **options)
+    if seed_route:  # route oracle warm start (issue 16)
+        from uavcore.route.seed import with_route_seed
+
+        x0 = with_route_seed(problem, x0)
     return opt.minimize(problem, budget, seed, time_limit=time_limit, target=target,
                         should_stop=should_stop, callback=callback, callback_interval=callback_interval, x0=x0)

@@ -1,0 +1,381 @@
+"""The route oracle: does a threat-free path exist, and which one?
+
+Two questions, answered by geometric search over the free space (the map box minus the open
+discs of radius ``R + D`` around the threat centres, the region where the cost's F2 does not
+charge ``J_pen``):
+
+* :func:`planar_route` -- **in the plane**: a shortest route on a 16-connected lattice of spacing
+  ``resolution`` cells (every edge checked exactly against the discs), shortened by line-of-sight
+  shortcuts. When it finds none, a conservative cell test decides whether that is a proof: the
+  lattice cells covered by the discs are removed, and if start and goal are not
+  8-connected through the remaining cells, *no* threat-free route exists at all (a continuous route
+  passes through a chain of 8-adjacent cells that each meet the free space; a cell that meets two or
+  more discs is also removed when each of its 8 x 8 sub-squares lies inside one of them, so walls of
+  overlapping discs thicker than about ``resolution / 8`` are seen). Otherwise the answer
+  is "unknown" (a passage narrower than the resolution).
+* :func:`decision_route` -- **within the decision space** of a :class:`~uavcore.model.Problem`:
+  ``n`` steps of length ``r <= r_max``, compass headings ``phi`` inside the encoding's bounds
+  (the faithful cone ``[phi0 - pi/4, phi0 + pi/4]`` with its phi/phi0 quirk, or the extended
+  model's wider bounds), each waypoint clipped to the map as the decoding clips it (so a step
+  aimed out of the map slides along the edge with a heading outside the cone), and a free last
+  segment to the goal. Resolution-complete: every route whose waypoints lie on the lattice of
+  spacing ``resolution`` is considered (a shortest one over ``n`` layers is returned); "none" means
+  none on that lattice, not a proof.
+
+Every route returned is verified exactly (distance ``>= R + D + clearance`` from every centre, for
+every segment) and comes with its decision vector (see :mod:`uavcore.route.fit`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uavcore.model.instance import Instance
+from uavcore.route import _geom as G
+
+__all__ = ["PlanarResult", "planar_route", "route_is_clear", "collision_count", "threat_discs",
+           "DEFAULT_PLANAR_RESOLUTION", "SAFETY"]
+
+DEFAULT_PLANAR_RESOLUTION = 2.0
+"""Lattice spacing (cells) of the planar search."""
+
+SAFETY = 1e-6
+"""Extra distance (cells) every returned route keeps beyond ``R + D`` (rounding of the decoding)."""
+
+
+def threat_discs(instance: Instance, clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(cx, cy, rr)`` of the collision discs: radius ``R + D + clearance``."""
+    t = np.asarray(instance.threats, dtype=np.float64).reshape(-1, 4)
+    rr = t[:, 3] + float(instance.drone_size) + float(clearance)
+    return np.ascontiguousarray(t[:, 0]), np.ascontiguousarray(t[:, 1]), np.ascontiguousarray(rr)
+
+
+def collision_count(instance: Instance, path_xy: np.ndarray) -> int:
+    """Number of (segment, threat) pairs of the polyline ``path_xy[N, >=2]`` whose xy distance is
+    ``< R + D`` -- the pairs the cost's F2 charges ``J_pen`` (plain geometry, the DistP2S rule)."""
+    p = np.asarray(path_xy, dtype=np.float64)[:, :2]
+    cx, cy, rr = threat_discs(instance)
+    n = 0
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        for k in range(cx.shape[0]):
+            c = np.array([cx[k], cy[k]])
+            if np.all(a == b):
+                d = float(np.hypot(*(c - a)))
+            elif np.dot(a - b, c - b) * np.dot(b - a, c - a) >= 0:
+                d = abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])) / float(np.hypot(*(b - a)))
+            else:
+                d = min(float(np.hypot(*(c - a))), float(np.hypot(*(c - b))))
+            n += d < rr[k]
+    return int(n)
+
+
+def route_is_clear(instance: Instance, path_xy: np.ndarray, clearance: float = 0.0) -> bool:
+    """Every segment of ``path_xy`` keeps ``>= R + D + clearance`` from every threat centre."""
+    cx, cy, rr = threat_discs(instance, clearance)
+    p = np.asarray(path_xy, dtype=np.float64)
+    return all(G.seg_clear(a[0], a[1], b[0], b[1], cx, cy, rr) for a, b in zip(p[:-1], p[1:], strict=True))
+
+
+def _lattice(instance: Instance, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lattice coordinates spanning the map box exactly (spacing <= ``resolution``)."""
+    if not (math.isfinite(resolution) and resolution > 0):
+        msg = f"resolution must be a positive number of cells, got {resolution!r}"
+        raise ValueError(msg)
+    xmin, xmax, ymin, ymax = instance.limits
+    nx = max(2, math.ceil((xmax - xmin) / resolution) + 1)
+    ny = max(2, math.ceil((ymax - ymin) / resolution) + 1)
+    return np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny)
+
+
+@dataclass
+class PlanarResult:
+    """Answer of :func:`planar_route`.
+
+    Attributes:
+        status: ``"exists"`` (``route`` is threat-free), ``"none"`` (proved: no threat-free route
+            exists at all) or ``"unknown"`` (none found at this resolution, not disproved).
+        reason: one line saying why.
+        route: ``(m, 2)`` xy polyline from start to goal (``None`` unless ``"exists"``).
+        length: its xy length (cells).
+        resolution: lattice spacing used (cells).
+        clearance: the extra distance beyond ``R + D`` the route keeps.
+    """
+
+    status: str
+    reason: str
+    route: np.ndarray | None = None
+    length: float = math.inf
+    resolution: float = DEFAULT_PLANAR_RESOLUTION
+    clearance: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def exists(self) -> bool:
+        """A threat-free planar route was found."""
+        return self.status == "exists"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly form."""
+        d = asdict(self)
+        d["route"] = None if self.route is None else np.asarray(self.route).tolist()
+        d["length"] = None if not math.isfinite(self.length) else float(self.length)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PlanarResult:
+        """Inverse of :meth:`to_dict`."""
+        kw = dict(d)
+        kw["route"] = None if kw.get("route") is None else np.asarray(kw["route"], dtype=np.float64)
+        kw["length"] = math.inf if kw.get("length") is None else float(kw["length"])
+        return cls(**kw)
+
+
+def _point_hit(instance: Instance, p: np.ndarray, clearance: float) -> int:
+    cx, cy, rr = threat_discs(instance, clearance)
+    d2 = (cx - p[0]) ** 2 + (cy - p[1]) ** 2
+    hit = np.flatnonzero(d2 < rr**2)
+    return int(hit[0]) if hit.size else -1
+
+
+def shortcut(instance: Instance, route: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+    """Greedy line-of-sight shortening of a threat-free polyline (keeps it threat-free)."""
+    cx, cy, rr = threat_discs(instance, clearance + SAFETY)
+    pts = np.asarray(route, dtype=np.float64)
+    out = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        j = len(pts) - 1
+        while j > i + 1 and not G.seg_clear(pts[i][0], pts[i][1], pts[j][0], pts[j][1], cx, cy, rr):
+            j -= 1
+        out.append(pts[j])
+        i = j
+    return np.array(out)
+
+
+def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTION,
+                 clearance: float = 0.0) -> PlanarResult:
+    """Does a threat-free route from start to goal exist in the plane (the map minus the discs)?
+
+    Args:
+        instance: the scene (map box, threats, start, goal, drone size).
+        resolution: lattice spacing in cells (a passage narrower than about this may be missed,
+            giving ``"unknown"``, never a wrong ``"none"``).
+        clearance: extra distance beyond ``R + D`` the route must keep (e.g. the danger zone ``S``).
+
+    Returns:
+        A :class:`PlanarResult`.
+    """
+    s = np.asarray(instance.start[:2], dtype=np.float64)
+    g = np.asarray(instance.goal[:2], dtype=np.float64)
+    for name, p in (("start", s), ("goal", g)):
+        k = _point_hit(instance, p, clearance)
+        if k >= 0:
+            t = instance.threats[k]
+            return PlanarResult("none", f"the {name} ({p[0]:g}, {p[1]:g}) lies inside threat {k} "
+                                f"(centre ({t[0]:g}, {t[1]:g}), R + D + clearance = "
+                                f"{t[3] + instance.drone_size + clearance:g})",
+                                resolution=resolution, clearance=clearance)
+    cx, cy, rr = threat_discs(instance, clearance + SAFETY)
+    if G.seg_clear(s[0], s[1], g[0], g[1], cx, cy, rr):
+        route = np.array([s, g])
+        return PlanarResult("exists", "the straight segment from start to goal is threat-free", route,
+                            float(np.hypot(*(g - s))), resolution, clearance)
+    xs, ys = _lattice(instance, resolution)
+    free = G.free_nodes(xs, ys, cx, cy, rr)
+    nx = xs.shape[0]
+
+    def near(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        i0 = int(np.searchsorted(xs, p[0]))
+        j0 = int(np.searchsorted(ys, p[1]))
+        idx, dist = [], []
+        for j in range(max(0, j0 - 2), min(len(ys), j0 + 2)):
+            for i in range(max(0, i0 - 2), min(nx, i0 + 2)):
+                if free[j, i] and G.seg_clear(p[0], p[1], xs[i], ys[j], cx, cy, rr):
+                    idx.append(j * nx + i)
+                    dist.append(math.hypot(xs[i] - p[0], ys[j] - p[1]))
+        return np.array(idx, dtype=np.int64), np.array(dist, dtype=np.float64)
+
+    src, src_d = near(s)
+    dst, dst_d = near(g)
+    if src.size and dst.size:
+        dist, parent = G.grid_dijkstra(xs, ys, free, src, src_d, cx, cy, rr)
+        tot = dist[dst] + dst_d
+        b = int(np.argmin(tot))
+        if math.isfinite(tot[b]):
+            chain = []
+            u = int(dst[b])
+            while u >= 0:
+                chain.append((xs[u % nx], ys[u // nx]))
+                u = int(parent[u])
+            route = np.vstack([s, np.array(chain[::-1]), g])
+            route = shortcut(instance, route, clearance)
+            length = float(np.sum(np.hypot(*np.diff(route, axis=0).T)))
+            return PlanarResult("exists", f"found a threat-free route of {len(route) - 2} corner(s) on the "
+                                f"{resolution:g}-cell lattice", route, length, resolution, clearance)
+    # none found: is it a proof? cells wholly inside one disc are removed; a route needs a chain of
+    # 8-adjacent remaining cells from the start's cell to the goal's
+    from scipy import ndimage
+
+    cx0, cy0, rr0 = threat_discs(instance, clearance)
+    blocked = G.blocked_cells(xs, ys, cx0, cy0, rr0)
+    labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3), dtype=bool))
+
+    def cell(p: np.ndarray) -> tuple[int, int]:
+        i = min(max(int(np.searchsorted(xs, p[0], side="right")) - 1, 0), len(xs) - 2)
+        j = min(max(int(np.searchsorted(ys, p[1], side="right")) - 1, 0), len(ys) - 2)
+        return j, i
+
+    ls, lg = labels[cell(s)], labels[cell(g)]
+    if ls == 0 or lg == 0 or ls != lg:
+        return PlanarResult("none", "no threat-free route exists: the threat discs (R + D) separate the "
+                            "start from the goal (proved by a conservative cell cover of the free space "
+                            f"at {resolution:g} cells)", resolution=resolution, clearance=clearance)
+    return PlanarResult("unknown", f"no route found on the {resolution:g}-cell lattice, but the discs do not "
+                        "provably separate start and goal (a passage narrower than the resolution?)",
+                        resolution=resolution, clearance=clearance)
+
+
+# ---------------------------------------------------------------------------- decision space
+DS_LATTICE_STEPS = 16
+"""Default decision-space lattice: ``resolution = max(2, r_max / DS_LATTICE_STEPS)`` cells."""
+
+
+@dataclass
+class DecisionResult:
+    """Answer of :func:`decision_route`.
+
+    Attributes:
+        status: ``"exists"`` (``x`` decodes to a threat-free path) or ``"none"`` (no route on the
+            lattice; for headings the encoding cannot express, or a start walled in, see ``reason``).
+        reason: one line.
+        x: decision vector (``None`` unless ``"exists"``).
+        route: ``(n + 2, 2)`` decoded xy path (start, waypoints, goal).
+        length: its xy length.
+        method: ``"planar-fit"`` (the planar route fitted) or ``"lattice"`` (the layered search).
+        resolution: lattice spacing (cells) of the layered search.
+    """
+
+    status: str
+    reason: str
+    x: np.ndarray | None = None
+    route: np.ndarray | None = None
+    length: float = math.inf
+    method: str = ""
+    resolution: float = 0.0
+    clearance: float = 0.0
+
+    @property
+    def exists(self) -> bool:
+        """A threat-free route in the decision space was found."""
+        return self.status == "exists"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly form."""
+        d = asdict(self)
+        for key in ("x", "route"):
+            d[key] = None if d[key] is None else np.asarray(d[key]).tolist()
+        d["length"] = None if not math.isfinite(self.length) else float(self.length)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> DecisionResult:
+        """Inverse of :meth:`to_dict`."""
+        kw = dict(d)
+        for key in ("x", "route"):
+            kw[key] = None if kw.get(key) is None else np.asarray(kw[key], dtype=np.float64)
+        kw["length"] = math.inf if kw.get("length") is None else float(kw["length"])
+        return cls(**kw)
+
+
+def _verified(problem, x: np.ndarray, clearance: float) -> np.ndarray | None:  # noqa: ANN001
+    """The decoded xy path of ``x`` if it is threat-free (exact check), else ``None``."""
+    path = np.asarray(problem.decode(x))[:, :2]
+    return path if route_is_clear(problem.instance, path, clearance) else None
+
+
+def decision_route(problem, resolution: float | None = None, clearance: float = 0.0,  # noqa: ANN001
+                   planar: PlanarResult | None = None) -> DecisionResult:
+    """Does a threat-free path exist within ``problem``'s decision space? (see the module docstring)
+
+    The planar route (``planar``, computed if not given) is tried first: fitted to the ``n``
+    waypoints it answers "exists" when its headings fit the bounds. Otherwise a layered search over
+    the lattice of spacing ``resolution`` (default ``max(2, r_max / 16)`` cells) finds a shortest
+    route of ``n`` steps obeying the step and heading bounds with the decoding's map clipping.
+
+    Args:
+        problem: a :class:`uavcore.Problem` (its bounds define the decision space).
+        resolution: lattice spacing of the layered search (cells).
+        clearance: extra distance beyond ``R + D`` the route keeps.
+        planar: a precomputed :func:`planar_route` answer with the same clearance.
+    """
+    from uavcore.route.fit import RouteFitError, fit_polyline
+
+    inst = problem.instance
+    n = problem.n_waypoints
+    r_max = float(problem.upper[0])
+    phi_lo, phi_hi = float(problem.lower[2]), float(problem.upper[2])
+    if planar is None:
+        planar = planar_route(inst, clearance=clearance)
+    if planar.status == "none":
+        return DecisionResult("none", "no planar route: " + planar.reason, clearance=clearance)
+    if planar.exists:
+        try:
+            x = fit_polyline(problem, planar.route)
+        except RouteFitError:
+            x = None
+        if x is not None:
+            path = _verified(problem, x, clearance)
+            if path is not None:
+                length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+                return DecisionResult("exists", "the planar route fits the encoding", x, path, length,
+                                      "planar-fit", 0.0, clearance)
+    h = float(resolution) if resolution is not None else max(2.0, r_max / DS_LATTICE_STEPS)
+    xs, ys = _lattice(inst, h)
+    cx, cy, rr = threat_discs(inst, clearance + SAFETY)
+    free = G.free_nodes(xs, ys, cx, cy, rr)
+    s, g = inst.start[:2].astype(np.float64), inst.goal[:2].astype(np.float64)
+    best, total, par_node, par_vi, par_vj = G.layered_search(
+        xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr)
+    if best == -1:
+        return DecisionResult("none", f"no route of {n} steps (r <= {r_max:.4g}, compass heading in "
+                              f"[{math.degrees(phi_lo):.1f}, {math.degrees(phi_hi):.1f}] deg) on the {h:.3g}-cell "
+                              "lattice", resolution=h, clearance=clearance)
+    nx = xs.shape[0]
+    steps = np.zeros((n, 2))
+    if best >= 0:
+        pos = np.zeros((n + 1, 2))
+        pos[0] = s
+        u = best
+        targets: list[tuple[int, int] | None] = [None] * (n + 1)
+        nodes = [0] * (n + 1)
+        for k in range(n, 0, -1):
+            nodes[k] = u
+            pu = int(par_node[k, u])
+            if pu == G._STAY:
+                targets[k] = None
+            else:
+                targets[k] = (int(par_vi[k, u]), int(par_vj[k, u]))
+                u = pu
+        for k in range(1, n + 1):
+            v = nodes[k]
+            pos[k] = (xs[v % nx], ys[v // nx])
+            if targets[k] is None:
+                steps[k - 1] = 0.0
+            else:
+                vi, vj = targets[k]
+                q = np.array([xs[0] + vi * (xs[1] - xs[0]), ys[0] + vj * (ys[1] - ys[0])])
+                steps[k - 1] = q - pos[k - 1]
+    from uavcore.route.fit import encode_steps
+
+    x = encode_steps(problem, steps)
+    path = _verified(problem, x, clearance)
+    if path is None:  # rounding at a boundary; never observed, reported rather than hidden
+        return DecisionResult("none", "the lattice route failed the exact check after encoding", resolution=h,
+                              clearance=clearance)
+    length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+    return DecisionResult("exists", f"a route of {n} steps on the {h:.3g}-cell lattice", x, path, length,
+                          "lattice", h, clearance)
