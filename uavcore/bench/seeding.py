@@ -18,13 +18,20 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CONFIGS", "run_seeding_benchmark", "summarise"]
+__all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
+
+NODE_J_PEN = 1e6
+"""The node's collision penalty in the "node" configuration: large enough that no path with a
+collision costs less than a threat-free one (the faithful 1e4 is less than the length term of a long
+route over rough terrain, so a cost-optimal path may cross a threat). Costs are reported with the
+faithful cost (``J_pen = 1e4``) of the same path, so configurations compare."""
 
 CONFIGS = {
     "faithful": {"free_heading": False, "seed_route": False},
     "faithful+seed": {"free_heading": False, "seed_route": True},
     "free+seed": {"free_heading": True, "seed_route": True},
     "free": {"free_heading": True, "seed_route": False},
+    "node": {"free_heading": True, "seed_route": True, "j_pen": NODE_J_PEN},
 }
 """Encoding and seeding of each benchmark configuration."""
 
@@ -53,7 +60,9 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                 inst = uavcore.load_instance(i)
                 for cfg in configs:
                     c = CONFIGS[cfg]
-                    prob = uavcore.Problem(inst, dv, uavcore.ModelOptions(free_heading=c["free_heading"]))
+                    prob = uavcore.Problem(inst, dv, uavcore.ModelOptions(free_heading=c["free_heading"],
+                                                                          j_pen=c.get("j_pen")))
+                    faithful = uavcore.Problem(inst, dv)
                     t = time.perf_counter()
                     rep = oracle_report(prob)
                     t_oracle = time.perf_counter() - t
@@ -68,7 +77,8 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                             n_coll = collision_count(inst, np.asarray(prob.decode(res.x)))
                             fh.write(json.dumps({
                                 "dv": dv, "instance": i, "threats": inst.n_threats, "config": cfg,
-                                "optimizer": name, "seed": s, "f": res.f, "nfev": res.nfev,
+                                "optimizer": name, "seed": s, "f": faithful.cost(res.x), "f_run": res.f,
+                                "nfev": res.nfev,
                                 "budget": 3 * dv * budget_base, "collisions": n_coll, "wall": wall,
                                 "oracle_wall": t_oracle, "planar": rep["planar_RD"]["status"],
                                 "decision": rep["decision_RD"]["status"],
@@ -77,14 +87,15 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
     return out
 
 
-def summarise(path: str | Path, dv: int) -> list[dict[str, Any]]:
+def summarise(path: str | Path, dv: int, seeds: Sequence[int] | None = None) -> list[dict[str, Any]]:
     """Per (config, optimizer) at ``dv``: runs, threat-free runs, instances threat-free in every seed /
     in some seed, instances where the oracle found a route in that decision space and among them those
-    not threat-free in every seed (misses), and the median cost."""
+    not threat-free in every seed (misses), and the median faithful cost (``J_pen = 1e4``) of the
+    paths found."""
     rows: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for line in Path(path).read_text().splitlines():
         d = json.loads(line)
-        if d["dv"] == dv:
+        if d["dv"] == dv and (seeds is None or d["seed"] in seeds):
             rows.setdefault((d["config"], d["optimizer"]), []).append(d)
     table = []
     for (cfg, name), rs in sorted(rows.items()):

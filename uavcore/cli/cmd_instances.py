@@ -16,9 +16,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     s.required = True
     ls = s.add_parser("list", help="one line per instance (generates missing ones)")
     ls.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ls.add_argument("--oracle", type=int, default=None, metavar="DV",
+                    help="add the route oracle's answers at this DV: threat-free route in the plane / in the "
+                         "faithful decision space / in the extended free-heading one (cached with the suite)")
     ls.set_defaults(func=_list)
     sh = s.add_parser("show", help="details of one instance")
     sh.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
+    sh.add_argument("--waypoints", "-n", type=int, default=10, help="DV of the route oracle (default: %(default)s)")
     sh.set_defaults(func=_show)
     pl = s.add_parser("plot", help="terrain, threats, start/goal: top view and 3-D view")
     pl.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
@@ -38,13 +42,20 @@ def _list(args: argparse.Namespace) -> int:
 
     generate_suite(progress=True)
     rows = suite_table()
+    if args.oracle is not None:  # route oracle (uavcore.route)
+        from uavcore.route.seed import oracle_summary
+        from uavcore.suite import load_instance
+
+        for r in rows:
+            r["oracle"] = oracle_summary(load_instance(r["id"]), args.oracle)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
     print(f"{'id':<14}{'terr':>5}{'thr':>5}{'r0':>9}{'rr':>9}{'H min':>9}{'H max':>9}  start -> goal")
     for r in rows:
         print(f"{r['id']:<14}{r['terrain']:>5}{r['threats']:>5}{r['r0']:>9.1f}{r['rr']:>9.1f}"
-              f"{r['H_min']:>9.1f}{r['H_max']:>9.1f}  {r['start']} -> {r['goal']}")
+              f"{r['H_min']:>9.1f}{r['H_max']:>9.1f}  {r['start']} -> {r['goal']}"
+              + (f"  route plane/cone/free: {'/'.join(r['oracle'].values())}" if "oracle" in r else ""))
     return 0
 
 
@@ -62,6 +73,10 @@ def _show(args: argparse.Namespace) -> int:
         print(f"  {i:2d}: {t.tolist()}")
     print(f"provenance:  {json.dumps(inst.provenance)}")
     print(f"digest:      {meta['digest']}")
+    from uavcore.route.seed import oracle_lines
+
+    print("route oracle (threat-free = distance >= R + D from every threat):")
+    print("\n".join(oracle_lines(inst, args.waypoints)))
     return 0
 
 

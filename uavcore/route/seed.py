@@ -135,3 +135,31 @@ def with_route_seed(problem, x0: Any = None, cache: bool = True) -> np.ndarray |
     if x0 is None:
         return seed
     return np.vstack([seed, np.atleast_2d(np.asarray(x0, dtype=np.float64))])
+
+
+def oracle_summary(instance: Instance, n: int, cache: bool = True) -> dict[str, str]:
+    """``{"planar", "cone", "free"}`` -> status of the threat-free (``R + D``) answers at DV ``n``:
+    in the plane, in the faithful encoding's decision space, in the extended ``free_heading`` one."""
+    from uavcore.model.problem import Problem
+
+    cone = oracle_report(Problem(instance, n), cache=cache)
+    free = oracle_report(Problem(instance, n, ModelOptions(free_heading=True)), cache=cache)
+    return {"planar": cone["planar_RD"]["status"], "cone": cone["decision_RD"]["status"],
+            "free": free["decision_RD"]["status"]}
+
+
+def oracle_lines(instance: Instance, n: int, cache: bool = True) -> list[str]:
+    """Human-readable oracle answers for ``uav-bench instances show``."""
+    from uavcore.model.problem import Problem
+
+    lines = []
+    for label, opts in (("faithful (phi0 +- 45 deg)", None), ("extended free_heading", ModelOptions(free_heading=True))):
+        rep = oracle_report(Problem(instance, n, opts), cache=cache)
+        if not lines:
+            pl = PlanarResult.from_dict(rep["planar_RD"])
+            lines.append(f"  plane:            {pl.status} - {pl.reason}"
+                         + (f" (length {pl.length:.1f})" if pl.exists else ""))
+        ds = DecisionResult.from_dict(rep["decision_RD"])
+        lines.append(f"  DV {n}, {label}: {ds.status} - {ds.reason}"
+                     + (f" (length {ds.length:.1f}, {ds.method})" if ds.exists else ""))
+    return lines
