@@ -240,8 +240,9 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
 
 
 # ---------------------------------------------------------------------------- decision space
-DS_LATTICE_STEPS = 16
-"""Default decision-space lattice: ``resolution = max(2, r_max / DS_LATTICE_STEPS)`` cells."""
+DS_LATTICE_STEPS = (16, 32)
+"""Default decision-space lattices, coarse to fine: ``resolution = max(2, r_max / k)`` cells for each
+``k`` until one finds a route (the finer one costs about 16x the coarse one)."""
 
 
 @dataclass
@@ -304,7 +305,8 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
     The planar route (``planar``, computed if not given) is tried first: fitted to the ``n``
     waypoints it answers "exists" when its headings fit the bounds. Otherwise a layered search over
     the lattice of spacing ``resolution`` (default ``max(2, r_max / 16)`` cells) finds a shortest
-    route of ``n`` steps obeying the step and heading bounds with the decoding's map clipping.
+    route of ``n`` steps obeying the step and heading bounds with the decoding's map clipping
+    (default: ``r_max / 16``, then ``r_max / 32`` if the coarse lattice has none).
 
     Args:
         problem: a :class:`uavcore.Problem` (its bounds define the decision space).
@@ -333,17 +335,20 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
                 length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
                 return DecisionResult("exists", "the planar route fits the encoding", x, path, length,
                                       "planar-fit", 0.0, clearance)
-    h = float(resolution) if resolution is not None else max(2.0, r_max / DS_LATTICE_STEPS)
-    xs, ys = _lattice(inst, h)
-    cx, cy, rr = threat_discs(inst, clearance + SAFETY)
-    free = G.free_nodes(xs, ys, cx, cy, rr)
+    levels = [float(resolution)] if resolution is not None else [max(2.0, r_max / k) for k in DS_LATTICE_STEPS]
     s, g = inst.start[:2].astype(np.float64), inst.goal[:2].astype(np.float64)
-    best, total, par_node, par_vi, par_vj = G.layered_search(
-        xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr)
+    cx, cy, rr = threat_discs(inst, clearance + SAFETY)
+    for h in levels:
+        xs, ys = _lattice(inst, h)
+        free = G.free_nodes(xs, ys, cx, cy, rr)
+        best, total, par_node, par_vi, par_vj = G.layered_search(
+            xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr)
+        if best != -1:
+            break
     if best == -1:
         return DecisionResult("none", f"no route of {n} steps (r <= {r_max:.4g}, compass heading in "
-                              f"[{math.degrees(phi_lo):.1f}, {math.degrees(phi_hi):.1f}] deg) on the {h:.3g}-cell "
-                              "lattice", resolution=h, clearance=clearance)
+                              f"[{math.degrees(phi_lo):.1f}, {math.degrees(phi_hi):.1f}] deg) on the "
+                              f"{'/'.join(f'{v:.3g}' for v in levels)}-cell lattice", resolution=h, clearance=clearance)
     nx = xs.shape[0]
     steps = np.zeros((n, 2))
     if best >= 0:

@@ -26,7 +26,7 @@ from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, p
 
 __all__ = ["ORACLE_REVISION", "oracle_report", "route_seed", "no_path_message"]
 
-ORACLE_REVISION = 1
+ORACLE_REVISION = 2
 """Bumped whenever the oracle's answers can change; part of every cache file name."""
 
 
