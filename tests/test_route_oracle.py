@@ -147,3 +147,21 @@ def test_seed_route_needs_a_problem() -> None:
     fp = FunctionProblem(lambda X: np.sum(X**2, axis=1), np.zeros(2), np.ones(2))
     with pytest.raises(TypeError, match="seed_route"):
         uavcore.minimize(fp, "DE", budget=50, seed=1, seed_route=True)
+
+
+def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:  # noqa: ANN001
+    from uavcore.cli import main
+
+    inst = wall(8.0)
+    path = inst.save(tmp_path / "wall.npz")
+    assert main(["solve", str(path), "-n", "4", "-B", "20", "--seed-route", "-a", "DE",
+                 "-o", str(tmp_path / "p.png"), "--json", str(tmp_path / "r.json")]) == 0
+    import json
+
+    res = json.loads((tmp_path / "r.json").read_text())
+    assert res["nfev"] <= 240
+    prob = Problem(Instance.load(path), 4)
+    assert collision_count(inst, prob.decode(np.asarray(res["x"]))) == 0
+    assert main(["instances", "show", str(path), "-n", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "route oracle" in out and "plane:            exists" in out

@@ -118,3 +118,16 @@ def summarise(path: str | Path, dv: int, seeds: Sequence[int] | None = None) -> 
             "max_nfev_over_budget": max(r["nfev"] - r["budget"] for r in rs),
         })
     return table
+
+
+def format_summary(table: list[dict[str, Any]], dv: int) -> str:
+    """Markdown table of :func:`summarise`."""
+    lines = [f"| DV | config | optimizer | instances threat-free (every seed) | threat-free runs | oracle: route in "
+             "this decision space | misses vs oracle | misses vs plane | median cost | mean wall s |",
+             "|---|---|---|---:|---:|---:|---|---|---:|---:|"]
+    for t in table:
+        lines.append(f"| {dv} | {t['config']} | {t['optimizer']} | {t['instances_free_all_seeds']} / {t['instances']} | "
+                     f"{t['threat_free_runs']} / {t['runs']} | {t['oracle_decision_exists']} | "
+                     f"{', '.join(map(str, t['misses_vs_oracle'])) or '—'} | "
+                     f"{len(t['misses_vs_planar'])} | {t['median_f']:.0f} | {t['mean_wall']:.2f} |")
+    return "\n".join(lines)

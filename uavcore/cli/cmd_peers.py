@@ -39,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--node-optimizer", default="EA4eig", help="optimizer of 'node-default' (default: %(default)s)")
     p.add_argument("--out", default="out/peers/runs.jsonl", help="JSON-lines file (default: %(default)s)")
     p.add_argument("--table-only", action="store_true", help="only print the table of --out")
+    p.add_argument("--json", action="store_true", help="with --seeding: also print the summary as JSON")
     p.add_argument("--seeding", action="store_true",
                    help="run the route-seeding benchmark (study optimizers, configs faithful / faithful+seed / "
                         "node) instead of the peers")
@@ -50,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def _run(args: argparse.Namespace) -> int:
     if args.seeding:
-        from uavcore.bench.seeding import CONFIGS, run_seeding_benchmark, summarise
+        from uavcore.bench.seeding import CONFIGS, format_summary, run_seeding_benchmark, summarise
 
         configs = [c for c in args.configs.split(",") if c]
         bad = [c for c in configs if c not in CONFIGS]
@@ -61,8 +62,10 @@ def _run(args: argparse.Namespace) -> int:
             run_seeding_benchmark(args.out, dvs=(args.waypoints,), budget_base=args.budget_base,
                                   optimizers=[o for o in args.optimizers.split(",") if o], configs=configs,
                                   seeds=args.seeds, instances=args.instances)
-        for row in summarise(args.out, args.waypoints, args.seeds):
-            print(json.dumps(row))
+        table = summarise(args.out, args.waypoints, args.seeds)
+        print(format_summary(table, args.waypoints))
+        if args.json:
+            print(json.dumps(table, indent=1))
         return 0
     from uavcore.bench.peers import PEERS, STUDY, format_table, peer_table, run_peer_benchmark
 
