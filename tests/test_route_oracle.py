@@ -165,3 +165,13 @@ def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:  # n
     assert main(["instances", "show", str(path), "-n", "4"]) == 0
     out = capsys.readouterr().out
     assert "route oracle" in out and "plane:            exists" in out
+
+
+def test_sweep_task_with_seed_route_is_marked_and_within_budget() -> None:
+    from uavcore.bench.sweep import SweepTask, run_task
+
+    task = SweepTask("DE", 0, 3, 10, 0)
+    plain = run_task(task, 7)
+    seeded = run_task(task, 7, options={"seed_route": True})
+    assert "seed_route" not in plain.config and seeded.config["seed_route"] is True
+    assert seeded.status == "ok" and seeded.nfev <= task.budget, seeded.error
