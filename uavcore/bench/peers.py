@@ -11,7 +11,8 @@ and the node's default (extended ``free_heading`` encoding plus route seeding) r
 
 :func:`peer_table` ranks the methods per instance by their mean cost over seeds and reports the
 mean rank (overall and per instance class: some method found a threat-free path / none did), the
-mean relative error to the best cost found on the instance, the threat-free fraction of the runs
+mean relative error to the best cost found on the instance (classes are decided by the methods other
+than ``node-default``), the threat-free fraction of the runs
 (collision count 0) and the mean wall time.
 """
 
@@ -209,10 +210,12 @@ def run_peer_benchmark(out: str | Path, methods: Sequence[str], instances: Itera
     return out
 
 
-def peer_table(path: str | Path) -> list[dict[str, Any]]:
-    """Per method: mean rank (all instances / instances where some run is threat-free / where none is),
+def peer_table(path: str | Path, seeds: Sequence[int] | None = None) -> list[dict[str, Any]]:
+    """Per method: mean rank (all instances / instances where some run of a method other than
+    ``node-default`` is threat-free / where none is),
     mean relative error ``(f - f_best) / f_best``, threat-free fraction, mean wall time."""
     runs = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    runs = [r for r in runs if seeds is None or r["seed"] in seeds]
     by: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r in runs:
         by.setdefault(r["instance"], {}).setdefault(r["method"], []).append(r)
@@ -224,7 +227,8 @@ def peer_table(path: str | Path) -> list[dict[str, Any]]:
             continue  # an instance not run by every method is left out of the ranks
         mean_f = {m: statistics.fmean(r["f"] for r in per[m]) for m in methods}
         order = sorted(methods, key=lambda m: mean_f[m])
-        cls = "found" if any(r["collisions"] == 0 for m in methods for r in per[m]) else "none"
+        # instance class by the *other* methods: did any of them find a threat-free path?
+        cls = "found" if any(r["collisions"] == 0 for m in methods if m != "node-default" for r in per[m]) else "none"
         best = min(r["f"] for m in methods for r in per[m])
         for m in methods:
             rank = 1 + sum(mean_f[o] < mean_f[m] for o in order) + 0.5 * (sum(mean_f[o] == mean_f[m] for o in order) - 1)
