@@ -56,7 +56,7 @@ def test_wall_with_gap_route_through_the_gap() -> None:
     prob = Problem(inst, 5)
     d = decision_route(prob)
     assert d.exists
-    assert collision_count(inst, prob.decode(d.x)) == 0
+    assert int(prob.collisions(d.x)[0]) == 0
     assert prob.cost(d.x) < prob.j_pen  # flat terrain: the threat-free path is feasible by cost too
 
 
@@ -91,10 +91,10 @@ def test_route_needing_a_heading_outside_the_cone() -> None:
         fit_polyline(cone, np.array([inst.start[:2], inst.goal[:2]]))  # due east needs compass 90 deg
     d = decision_route(cone)
     if d.exists:  # only by sliding along the map edge (clipping changes the effective heading)
-        assert collision_count(inst, cone.decode(d.x)) == 0
+        assert int(cone.collisions(d.x)[0]) == 0
     free = Problem(inst, 10, ModelOptions(free_heading=True))
     dfree = decision_route(free)
-    assert dfree.exists and collision_count(inst, free.decode(dfree.x)) == 0
+    assert dfree.exists and int(free.collisions(dfree.x)[0]) == 0
 
 
 def test_cone_blocks_a_detour_the_free_encoding_allows() -> None:
@@ -108,7 +108,7 @@ def test_cone_blocks_a_detour_the_free_encoding_allows() -> None:
     assert decision_route(cone).status == "none"
     free = Problem(inst, 10, ModelOptions(free_heading=True))
     d = decision_route(free)
-    assert d.exists and collision_count(inst, free.decode(d.x)) == 0
+    assert d.exists and int(free.collisions(d.x)[0]) == 0
 
 
 def test_map_edge_clipping_is_used_by_the_cone_search() -> None:
@@ -121,7 +121,7 @@ def test_map_edge_clipping_is_used_by_the_cone_search() -> None:
         fit_polyline(prob, np.array([inst.start[:2], [190.0, 100.0], inst.goal[:2]]))
     # the straight route exists (the last segment to the goal is free whatever its heading)
     d = decision_route(prob)
-    assert d.exists and collision_count(inst, prob.decode(d.x)) == 0
+    assert d.exists and int(prob.collisions(d.x)[0]) == 0
 
 
 def test_fitted_route_uses_the_bounds_and_is_seeded() -> None:
@@ -131,11 +131,11 @@ def test_fitted_route_uses_the_bounds_and_is_seeded() -> None:
     assert X is not None and X.shape[1] == prob.dim
     assert np.all(X >= prob.lower) and np.all(X <= prob.upper)
     for x in X:
-        assert collision_count(inst, prob.decode(x)) == 0
+        assert int(prob.collisions(x)[0]) == 0
     import uavcore
 
     res = uavcore.minimize(prob, "DE", budget=600, seed=1, seed_route=True)
-    assert res.nfev <= 600 and collision_count(inst, prob.decode(res.x)) == 0
+    assert res.nfev <= 600 and int(prob.collisions(res.x)[0]) == 0
     unseeded = uavcore.minimize(prob, "DE", budget=600, seed=1)
     assert unseeded.nfev <= 600
 
@@ -161,7 +161,7 @@ def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:  # n
     res = json.loads((tmp_path / "r.json").read_text())
     assert res["nfev"] <= 240
     prob = Problem(Instance.load(path), 4)
-    assert collision_count(inst, prob.decode(np.asarray(res["x"]))) == 0
+    assert int(prob.collisions(np.asarray(res["x"]))[0]) == 0
     assert main(["instances", "show", str(path), "-n", "4"]) == 0
     out = capsys.readouterr().out
     assert "route oracle" in out and "plane:            exists" in out

@@ -154,7 +154,6 @@ def run_method(method: str, instance, dv: int, budget: int, seed: int,  # noqa: 
     """One run of ``method`` (a :data:`PEERS` or :data:`STUDY` name); returns cost, evaluations,
     collision count of the best path and wall time."""
     import uavcore
-    from uavcore.route.oracle import collision_count
 
     t = time.perf_counter()
     error = ""
@@ -176,7 +175,7 @@ def run_method(method: str, instance, dv: int, budget: int, seed: int,  # noqa: 
         prob = uavcore.Problem(instance, dv)  # the faithful cost of the same path, for the table
         x, f, nfev = res.x, prob.cost(res.x), res.nfev
     wall = time.perf_counter() - t
-    coll = collision_count(instance, np.asarray(prob.decode(x))) if x is not None else -1
+    coll = int(prob.collisions(x)[0]) if x is not None else -1
     return {"method": method, "instance": instance.id, "dv": dv, "budget": budget, "seed": seed,
             "f": float(f), "nfev": int(nfev), "collisions": int(coll), "wall": wall, "error": error}
 

@@ -44,7 +44,6 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
     Lines already in ``out`` (same key) are skipped, so an interrupted run resumes.
     """
     import uavcore
-    from uavcore.route.oracle import collision_count
     from uavcore.route.seed import oracle_report
 
     out = Path(out)
@@ -74,7 +73,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                             res = uavcore.minimize(prob, name, budget=3 * dv * budget_base, seed=s,
                                                    seed_route=c["seed_route"])
                             wall = time.perf_counter() - t
-                            n_coll = collision_count(inst, np.asarray(prob.decode(res.x)))
+                            n_coll = int(prob.collisions(res.x)[0])
                             fh.write(json.dumps({
                                 "dv": dv, "instance": i, "threats": inst.n_threats, "config": cfg,
                                 "optimizer": name, "seed": s, "f": faithful.cost(res.x), "f_run": res.f,
