@@ -9,7 +9,7 @@ About 3 minutes on the 2-core development machine:
 """
 import json
 import time
-import numpy as np
+
 import uavcore
 from uavcore.model.problem import Problem
 

@@ -200,7 +200,8 @@ def test_matches_pflacco_on_a_bbob_function():
     theirs.update(pf.calculate_information_content(X, y, ic_nn_start=start))
     theirs = {k.replace("ic_eps.max", "ic.eps_max").replace("ic.eps_ration", "ic.eps_ratio"): v
               for k, v in theirs.items()}
-    diff = {n: (ours[n], theirs[n]) for n in F.FEATURE_NAMES if not np.isclose(ours[n], theirs[n], rtol=1e-6, atol=1e-9)}
+    diff = {n: (ours[n], theirs[n]) for n in F.FEATURE_NAMES
+            if not np.isclose(ours[n], theirs[n], rtol=1e-6, atol=1e-9)}
     assert not diff, diff
 
 

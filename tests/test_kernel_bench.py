@@ -26,7 +26,7 @@ def test_bench_rejects_bad_sizes() -> None:
         bench_cost(threads=[0], batch=4)
 
 
-def test_bench_command_quick(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # noqa: ANN001
+def test_bench_command_quick(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
     out = tmp_path / "b.json"
     rc = main(["bench", "--quick", "--batch", "16", "--threads", "1", "--skip-naive", "--skip-terrain",
                "--skip-overhead", "--json", str(out), "--waypoints", "2"])

@@ -31,7 +31,7 @@ def both_terms(inst: Instance, x: np.ndarray, opts: ModelOptions | None = None) 
     return prob.breakdown(x)[0], np.array(R.terms(x, inst, opts))
 
 
-def flat(rows: int = 30, cols: int = 30, threats=None, start=(1, 1, 150), goal=(21, 21, 150), **kw) -> Instance:  # noqa: ANN001
+def flat(rows: int = 30, cols: int = 30, threats=None, start=(1, 1, 150), goal=(21, 21, 150), **kw) -> Instance:
     return Instance(H=np.zeros((rows, cols)), threats=threats, start=start, goal=goal, **kw)
 
 

@@ -82,7 +82,7 @@ def test_same_optimum_as_scipy(name: str, fd: str) -> None:
 
 # ---------------------------------------------------------------- the same code compiled
 @nb.njit(cache=False)
-def _nb_rosen(x, args):  # noqa: ANN001, ANN202
+def _nb_rosen(x, args):
     s = 0.0
     for i in range(x.shape[0] - 1):
         s += 100.0 * (x[i + 1] - x[i] ** 2) ** 2 + (1.0 - x[i]) ** 2
@@ -90,7 +90,7 @@ def _nb_rosen(x, args):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=False)
-def _nb_rosen_batch(X, args, out):  # noqa: ANN001, ANN202
+def _nb_rosen_batch(X, args, out):
     for r in range(X.shape[0]):
         out[r] = _nb_rosen(X[r], args)
 
@@ -103,7 +103,7 @@ def test_compiled_core_equals_python_core_on_rosenbrock() -> None:
     x0 = _starts(1, -2.0, 2.0)[0]
     cap = 5000
     Xrec, frec = np.empty((cap, DIM)), np.empty(cap)
-    cnt, it, st, bx, bf = jit((0.0,), x0, lo, hi, True, 1000, 1e-10, 1e-10, 1e-14, True, cap, -math.inf,
+    cnt, it, st, _bx, bf = jit((0.0,), x0, lo, hi, True, 1000, 1e-10, 1e-10, 1e-14, True, cap, -math.inf,
                               Xrec, frec, True)
     ev = Evaluator(prob, 100_000)
     r = compiled_local_search(ev, x0, lo, hi, max_evals=cap, max_iter=1000, tol=1e-10, step_tol=1e-14,
@@ -118,7 +118,7 @@ def test_compiled_core_equals_python_core_on_rosenbrock() -> None:
 
 # ---------------------------------------------------------------- caps and counting
 class Counter:
-    def __init__(self, fun):  # noqa: ANN001
+    def __init__(self, fun):
         self.fun = fun
         self.rows = 0
 

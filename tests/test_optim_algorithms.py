@@ -14,7 +14,8 @@ from uavcore.optim.problems import FunctionProblem, sphere
 
 
 def _rosen(x: np.ndarray) -> float:
-    return float(np.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2) + 0.1 * np.sum(x * np.arange(1, x.size + 1)))
+    rosen = np.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2)
+    return float(rosen + 0.1 * np.sum(x * np.arange(1, x.size + 1)))
 
 
 def test_nm_iterates_match_scipy_nelder_mead() -> None:

@@ -70,7 +70,7 @@ def test_pareto_front_groups_strict_and_from_large_to_small() -> None:
 def test_birmin_partition_invariants() -> None:
     prob = Recorder(dim=3)
     ev = Evaluator(prob, 2001)
-    it, part = make_optimizer("BIRMIN", local_search=False).partition(prob, ev)
+    _it, part = make_optimizer("BIRMIN", local_search=False).partition(prob, ev)
     P1, P2, G = part["P1"], part["P2"], part["G"]
     d = P1.shape[1]
     k, m = np.divmod(G, d)

@@ -21,7 +21,7 @@ from uavcore.optim.ops.selection import replace_worst, select_leq
 
 def _junior_expected(X, f, W, kf, lo, hi):
     """Junior trials when every coordinate is junior and taken (reference formulas)."""
-    n, d = X.shape
+    n, _d = X.shape
     order = np.argsort(f, kind="stable")
     rank = np.empty(n, dtype=int)
     rank[order] = np.arange(n)
@@ -173,7 +173,7 @@ def test_ebo_trials_parameters_and_bounds() -> None:
     H = 6
     m_f, m_cr, m_t, m_freq = np.full(H, 0.7), np.full(H, 0.5), np.full(H, 0.1), np.full(H, 0.5)
     for early in (False, True):
-        U, F, cr, T, freq, ops = ebo_trials(generator_handle(rng), E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
+        U, F, cr, T, freq, _ops = ebo_trials(generator_handle(rng), E, rng.random((30, d)), m_f, m_cr, m_t, m_freq,
                                                np.array([0.5, 0.5]), lo, hi, 7.0, 2163.0, early, 0)
         assert np.all((U >= lo) & (U <= hi))
         assert np.all((cr >= 0) & (cr <= 1)) and np.all((T >= 0) & (T <= 0.5)) and np.all(freq > 0)
@@ -293,16 +293,16 @@ def test_ebo_select_equals_the_reference_bookkeeping() -> None:
     m_f, m_cr, m_t, m_freq = (np.full(H, v) for v in (0.7, 0.5, 0.1, 0.5))
     m_cr[2] = -1.0  # a terminal slot stays terminal
     pos = 2
-    I = fu < f
-    w = np.abs(f[I] - fu[I])
+    better = fu < f
+    w = np.abs(f[better] - fu[better])
     want = [a.copy() for a in (m_f, m_cr, m_t, m_freq)]
-    want[0][pos] = weighted_lehmer_mean(F[I], w)
+    want[0][pos] = weighted_lehmer_mean(F[better], w)
     want[1][pos] = -1.0
-    want[2][pos + 1] = weighted_lehmer_mean(T[I], w)
-    want[3][pos + 1] = weighted_lehmer_mean(freq[I], w)
+    want[2][pos + 1] = weighted_lehmer_mean(T[better], w)
+    want[3][pos + 1] = weighted_lehmer_mean(freq[better], w)
     arch = Archive(d, cap)
-    arch.add(E[I], f[I], rng)
-    want_E = np.where(I[:, None], U, E)
+    arch.add(E[better], f[better], rng)
+    want_E = np.where(better[:, None], U, E)
     A, hA = np.empty((cap + n, d)), np.empty(cap + n, dtype=np.uint64)
     nA, pos2 = ebo_select(generator_handle(rng), E, f, U, fu, F, cr, T, freq, A, hA, 0, cap,
                              m_f, m_cr, m_t, m_freq, pos)

@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_optim_registry import Recorder
 
 import uavcore
 from uavcore.errors import InvalidOptionError
 from uavcore.optim import OPTIMIZERS, minimize
 from uavcore.optim.problems import sphere
-
-from test_optim_registry import Recorder
 
 ALL = list(OPTIMIZERS)
 

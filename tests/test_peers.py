@@ -28,14 +28,15 @@ def test_budgeted_objective_refuses_rows_beyond_the_budget() -> None:
                                     *[m for m in PEERS if not m.startswith("scipy")]])
 def test_every_method_uses_exactly_the_budget(method: str) -> None:
     if method in PEERS:
-        pytest.importorskip({"pycma": "cma", "ng": "nevergrad", "pymoo": "pymoo", "scipy": "scipy"}[method.split("-")[0]])
+        module = {"pycma": "cma", "ng": "nevergrad", "pymoo": "pymoo", "scipy": "scipy"}[method.split("-")[0]]
+        pytest.importorskip(module)
     row = run_method(method, uavcore.load_instance(0), 2, 120, 1)
     if not row["error"]:
         assert row["nfev"] == 120
     assert np.isfinite(row["f"]) and row["collisions"] >= 0
 
 
-def test_table_and_cli(tmp_path, capsys) -> None:  # noqa: ANN001
+def test_table_and_cli(tmp_path, capsys) -> None:
     out = tmp_path / "runs.jsonl"
     assert main(["peers", "--instances", "0", "-n", "2", "-B", "20", "--seed", "1", "--repeats", "2",
                  "--methods", "node-default,DE,scipy-DE", "--out", str(out)]) == 0

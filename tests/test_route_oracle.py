@@ -68,7 +68,8 @@ def test_gap_narrower_than_the_drone_is_no_route() -> None:
 
 
 def test_enclosed_start() -> None:
-    ring = [(50 + 30 * math.cos(a), 100 + 30 * math.sin(a), 10.0) for a in np.linspace(0, 2 * math.pi, 16, endpoint=False)]
+    ring = [(50 + 30 * math.cos(a), 100 + 30 * math.sin(a), 10.0)
+            for a in np.linspace(0, 2 * math.pi, 16, endpoint=False)]
     inst = scene(ring, start=(50.0, 100.0))
     r = planar_route(inst)
     assert r.status == "none"
@@ -141,15 +142,15 @@ def test_fitted_route_uses_the_bounds_and_is_seeded() -> None:
 
 
 def test_seed_route_needs_a_problem() -> None:
-    from uavcore.optim.problems import FunctionProblem
     import uavcore
+    from uavcore.optim.problems import FunctionProblem
 
     fp = FunctionProblem(lambda X: np.sum(X**2, axis=1), np.zeros(2), np.ones(2))
     with pytest.raises(TypeError, match="seed_route"):
         uavcore.minimize(fp, "DE", budget=50, seed=1, seed_route=True)
 
 
-def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:  # noqa: ANN001
+def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:
     from uavcore.cli import main
 
     inst = wall(8.0)

@@ -11,7 +11,8 @@ import uavcore
 def test_uavcore_never_imports_rclpy():
     code = ("import sys, uavcore, uavcore.optim, uavcore.suite, uavcore.plots, uavcore.cli; "
             "import uavcore.optim.registry as r; list(r.OPTIMIZERS); "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces', 'rosidl_runtime_py')); "
+            "bad = sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('rclpy', 'rcl_interfaces', 'rosidl_runtime_py')); "
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
+from uavcore.records import RunRecord
 from uavcore.stats import (
     friedman_ranks,
     friedman_test,
@@ -163,9 +164,9 @@ def test_unanimous_ranks_do_not_report_an_infinite_f() -> None:
     F = np.array([[1.0, 2.0, 3.0], [1.5, 2.5, 3.5], [0.5, 0.7, 0.9], [4.0, 5.0, 6.0]])
     ft = friedman_test(F)
     assert ft.unanimous and np.isnan(ft.iman_davenport) and ft.statistic == pytest.approx(8.0)
+    from uavcore.records import RunRecord
     from uavcore.stats import Results
     from uavcore.stats.tables import summary_table
-    from uavcore.records import RunRecord
 
     runs = [RunRecord(run_id=f"{m}{i}", source="sweep", instance_id=f"uav56-v1/{i:02d}", instance_digest="",
                       n_waypoints=5, budget=150, base_budget=10, optimizer=m, f=F[i, j], nfev=150,
@@ -194,9 +195,7 @@ def test_nemenyi_critical_values_match_demsar_table() -> None:
     assert cd_groups([1.0, 2.0, 3.0], 5.0) == [(0, 1, 2)]
 
 
-def _hist_rec(m: str, inst: int, hist: list[tuple[int, float]]) -> "RunRecord":
-    from uavcore.records import RunRecord
-
+def _hist_rec(m: str, inst: int, hist: list[tuple[int, float]]) -> RunRecord:
     h = np.array(hist, dtype=float)
     return RunRecord(run_id=f"{m}|{inst}", source="sweep", instance_id=f"uav56-v1/{inst:02d}", instance_digest="",
                      n_waypoints=1, budget=12, base_budget=4, optimizer=m, f=float(h[-1, 1]), nfev=12,

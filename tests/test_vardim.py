@@ -128,7 +128,7 @@ def test_vd_warm_starts_refinement_stages_from_the_previous_best(inst, monkeypat
     stages = calls[:-1]  # the last call is VD itself
     assert calls[-1][2] is outer and [s[0].dim for s in stages] == [15, 30, 60]
     assert stages[0][1] is None
-    for (prev_prob, _, prev_res), (stage, x0, res) in zip(stages, stages[1:]):
+    for (_prev_prob, _, prev_res), (stage, x0, res) in zip(stages, stages[1:]):
         if not seed_stages:
             assert x0 is None
             continue

@@ -12,6 +12,18 @@ from uavcore.suite import DEFAULT_INSTANCE, SUITE_VERSION, load_instance, load_s
 __version__ = "0.1.0"
 
 __all__ = [
-    "DEFAULT_INSTANCE", "FAITHFUL", "Instance", "ModelOptions", "OPTIMIZERS", "OptimizeResult", "Problem",
-    "SUITE_VERSION", "TERM_NAMES", "load_instance", "load_suite", "make_optimizer", "minimize", "__version__",
+    "DEFAULT_INSTANCE",
+    "FAITHFUL",
+    "OPTIMIZERS",
+    "SUITE_VERSION",
+    "TERM_NAMES",
+    "Instance",
+    "ModelOptions",
+    "OptimizeResult",
+    "Problem",
+    "__version__",
+    "load_instance",
+    "load_suite",
+    "make_optimizer",
+    "minimize",
 ]

@@ -8,14 +8,14 @@ catch either.
 from __future__ import annotations
 
 __all__ = [
-    "UavcoreError",
+    "BudgetError",
     "InvalidInstanceError",
     "InvalidOptionError",
-    "UnknownOptimizerError",
-    "BudgetError",
     "NoFeasiblePathError",
-    "PlanningCancelled",
     "NonFiniteCostWarning",
+    "PlanningCancelled",
+    "UavcoreError",
+    "UnknownOptimizerError",
 ]
 
 

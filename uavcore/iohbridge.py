@@ -45,16 +45,16 @@ from uavcore.suite import SUITE_VERSION, load_instance, parse_instance_ref
 
 __all__ = [
     "IOH_ID_BASE",
+    "IOHBoxProblem",
+    "UAVIOHProblem",
     "ioh_function_id",
     "ioh_problem_name",
-    "UAVIOHProblem",
-    "IOHBoxProblem",
+    "log_runs",
     "make_analyzer",
     "options_info",
-    "log_runs",
+    "output_files",
     "run_ioh",
     "summarise",
-    "output_files",
 ]
 
 IOH_ID_BASE = 5600

@@ -15,8 +15,15 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 
-__all__ = ["plot_instance", "plot_paths", "plot_convergence", "plot_fixed_budget", "plot_ecdf", "plot_cd_diagram",
-           "save"]
+__all__ = [
+    "plot_cd_diagram",
+    "plot_convergence",
+    "plot_ecdf",
+    "plot_fixed_budget",
+    "plot_instance",
+    "plot_paths",
+    "save",
+]
 
 
 def _plt() -> Any:

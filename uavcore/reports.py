@@ -43,7 +43,7 @@ from uavcore.stats.tables import (
     variable_dimension_table,
 )
 
-__all__ = ["ReportSummary", "write_report", "build_tables", "anytime_tables", "write_runs_csv"]
+__all__ = ["ReportSummary", "anytime_tables", "build_tables", "write_report", "write_runs_csv"]
 
 FORMATS = ("md", "csv", "tex")
 
@@ -118,7 +118,7 @@ def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[T
     tables: list[Table] = []
     for B in res.budgets:
         for dv in res.dims:
-            F, inst, _, _ = res.matrix(dv, B, agg=agg)
+            _F, inst, _, _ = res.matrix(dv, B, agg=agg)
             if len(inst):
                 tables.append(summary_table(res, dv, B, alpha=alpha, agg=agg))
     if len(res.budgets) > 1:
@@ -136,9 +136,9 @@ def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[T
     return tables
 
 
-_RUN_COLUMNS = ["run_id", "source", "status", "method", "optimizer", "instance_id", "n_waypoints", "B", "budget", "repeat",
-                "seed", "f", "feasible", "F1_length", "F2_threat", "F3_altitude", "F4_smoothness", "nfev",
-                "evals_at_best", "nit", "stop_reason", "wall_time", "kernel_time", "error"]
+_RUN_COLUMNS = ["run_id", "source", "status", "method", "optimizer", "instance_id", "n_waypoints", "B", "budget",
+                "repeat", "seed", "f", "feasible", "collisions", "F1_length", "F2_threat", "F3_altitude",
+                "F4_smoothness", "nfev", "evals_at_best", "nit", "stop_reason", "wall_time", "kernel_time", "error"]
 
 
 def write_runs_csv(runs: Sequence[RunRecord], path: str | os.PathLike[str]) -> Path:
@@ -150,8 +150,9 @@ def write_runs_csv(runs: Sequence[RunRecord], path: str | os.PathLike[str]) -> P
         w.writerow(_RUN_COLUMNS)
         for r in runs:
             bd = r.breakdown or [math.nan] * 4
-            w.writerow([r.run_id, r.source, r.status, Results.method(r), r.optimizer, r.instance_id, r.n_waypoints, base_budget_of(r),
-                        r.budget, r.config.get("repeat", ""), r.seed, repr(r.f), r.feasible, *map(repr, bd), r.nfev,
+            w.writerow([r.run_id, r.source, r.status, Results.method(r), r.optimizer, r.instance_id, r.n_waypoints,
+                        base_budget_of(r), r.budget, r.config.get("repeat", ""), r.seed, repr(r.f), r.feasible,
+                        "" if r.collisions is None else r.collisions, *map(repr, bd), r.nfev,
                         r.evals_at_best, r.nit, r.stop_reason, f"{r.wall_time:.6f}", f"{r.kernel_time:.6f}",
                         r.error or ""])
     return path

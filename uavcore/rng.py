@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Union
-
 import numpy as np
 
-SeedLike = Union[int, np.random.SeedSequence, np.random.Generator, None]
+SeedLike = int | np.random.SeedSequence | np.random.Generator | None
 
-__all__ = ["SeedLike", "as_generator", "as_seed_sequence", "spawn_seeds", "seed_repr"]
+__all__ = ["SeedLike", "as_generator", "as_seed_sequence", "seed_repr", "spawn_seeds"]
 
 
 def as_seed_sequence(seed: SeedLike) -> np.random.SeedSequence:

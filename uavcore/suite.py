@@ -40,20 +40,20 @@ from uavcore.rng import as_generator
 from uavcore.terrain.mcclure import generate_terrain
 
 __all__ = [
-    "SUITE_VERSION",
+    "DEFAULT_INSTANCE",
     "GENERATOR_REVISION",
+    "MASTER_SEED",
     "N_INSTANCES",
     "N_TERRAINS",
-    "MASTER_SEED",
-    "DEFAULT_INSTANCE",
+    "SUITE_VERSION",
     "cache_dir",
-    "terrain_points",
-    "instance_id",
-    "parse_instance_ref",
-    "load_instance",
     "generate_suite",
+    "instance_id",
+    "load_instance",
     "load_suite",
+    "parse_instance_ref",
     "suite_table",
+    "terrain_points",
 ]
 
 SUITE_VERSION = "uav56-v1"

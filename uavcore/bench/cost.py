@@ -30,7 +30,7 @@ from uavcore.model.problem import Problem
 from uavcore.rng import as_generator
 from uavcore.suite import load_instance
 
-__all__ = ["bench_cost", "format_cost", "TARGET_EVALS_PER_S", "TARGET_SPEEDUP_VS_NAIVE"]
+__all__ = ["TARGET_EVALS_PER_S", "TARGET_SPEEDUP_VS_NAIVE", "bench_cost", "format_cost"]
 
 TARGET_EVALS_PER_S = 700_000
 """SPEC §7: batch cost, DV = 10, 30 threats, batch 1000, one thread."""
@@ -129,7 +129,7 @@ def bench_cost(*, instance: int | str = 1, waypoints: int = 10, batch: int = 100
     prob = Problem(inst, waypoints)
     X = prob.random(batch, as_generator(seed))
     args = prob.kernel_args
-    H, start, goal, threats, heights, params = args
+    H, start, goal, threats, _heights, params = args
     none = np.empty((0, 4))
     out = np.empty(batch)
     res: dict[str, Any] = {

@@ -37,7 +37,7 @@ from uavcore.model.options import (
     P_ZMIN,
 )
 
-__all__ = ["naive_cost_batch", "naive_cost"]
+__all__ = ["naive_cost", "naive_cost_batch"]
 
 
 @nb.njit(cache=True)

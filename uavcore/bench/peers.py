@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BudgetSpent", "BudgetedObjective", "PEERS", "STUDY", "run_method", "run_peer_benchmark", "peer_table"]
+__all__ = ["PEERS", "STUDY", "BudgetSpent", "BudgetedObjective", "peer_table", "run_method", "run_peer_benchmark"]
 
 
 class BudgetSpent(Exception):
@@ -38,7 +38,7 @@ class BudgetSpent(Exception):
 class BudgetedObjective:
     """``problem`` seen in the unit box, counting rows and refusing those beyond ``budget``."""
 
-    def __init__(self, problem, budget: int) -> None:  # noqa: ANN001 - a uavcore Problem
+    def __init__(self, problem, budget: int) -> None:
         self.problem = problem
         self.budget = int(budget)
         self.lo = np.asarray(problem.lower, dtype=np.float64)
@@ -149,7 +149,7 @@ NODE_J_PEN = 1e6
 """uavcore methods: name -> (optimizer, free_heading, seed_route); ``None`` = the node's default optimizer."""
 
 
-def run_method(method: str, instance, dv: int, budget: int, seed: int,  # noqa: ANN001
+def run_method(method: str, instance, dv: int, budget: int, seed: int,
                node_optimizer: str = "EA4eig") -> dict[str, Any]:
     """One run of ``method`` (a :data:`PEERS` or :data:`STUDY` name); returns cost, evaluations,
     collision count of the best path and wall time."""
@@ -164,7 +164,7 @@ def run_method(method: str, instance, dv: int, budget: int, seed: int,  # noqa: 
             PEERS[method](obj, seed)
         except BudgetSpent:
             pass
-        except Exception as exc:  # noqa: BLE001 - a peer's own failure is a result, reported as such
+        except Exception as exc:
             error = f"{type(exc).__name__}: {exc}"
         x, f, nfev = obj.best_x, obj.best_f, obj.nfev
     else:
@@ -230,7 +230,9 @@ def peer_table(path: str | Path, seeds: Sequence[int] | None = None) -> list[dic
         cls = "found" if any(r["collisions"] == 0 for m in methods if m != "node-default" for r in per[m]) else "none"
         best = min(r["f"] for m in methods for r in per[m])
         for m in methods:
-            rank = 1 + sum(mean_f[o] < mean_f[m] for o in order) + 0.5 * (sum(mean_f[o] == mean_f[m] for o in order) - 1)
+            below = sum(mean_f[o] < mean_f[m] for o in order)
+            ties = sum(mean_f[o] == mean_f[m] for o in order) - 1
+            rank = 1 + below + 0.5 * ties
             ranks[m]["all"].append(rank)
             ranks[m][cls].append(rank)
             rel[m] += [(r["f"] - best) / best for r in per[m]]

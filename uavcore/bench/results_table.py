@@ -24,7 +24,7 @@ import numpy as np
 
 from uavcore.errors import InvalidOptionError
 
-__all__ = ["DEFAULT_INSTANCES", "ResultsTable", "run_results_table", "BASELINE"]
+__all__ = ["BASELINE", "DEFAULT_INSTANCES", "ResultsTable", "run_results_table"]
 
 DEFAULT_INSTANCES: tuple[int, ...] = (2, 10, 20)
 """Three 15-threat instances on three different terrains (1, 5 and 10)."""

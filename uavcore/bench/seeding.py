@@ -16,8 +16,6 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 __all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
 
 NODE_J_PEN = 1e6
@@ -121,11 +119,12 @@ def summarise(path: str | Path, dv: int, seeds: Sequence[int] | None = None) -> 
 
 def format_summary(table: list[dict[str, Any]], dv: int) -> str:
     """Markdown table of :func:`summarise`."""
-    lines = [f"| DV | config | optimizer | instances threat-free (every seed) | threat-free runs | oracle: route in "
+    lines = ["| DV | config | optimizer | instances threat-free (every seed) | threat-free runs | oracle: route in "
              "this decision space | misses vs oracle | misses vs plane | median cost | mean wall s |",
              "|---|---|---|---:|---:|---:|---|---|---:|---:|"]
     for t in table:
-        lines.append(f"| {dv} | {t['config']} | {t['optimizer']} | {t['instances_free_all_seeds']} / {t['instances']} | "
+        lines.append(f"| {dv} | {t['config']} | {t['optimizer']} | "
+                     f"{t['instances_free_all_seeds']} / {t['instances']} | "
                      f"{t['threat_free_runs']} / {t['runs']} | {t['oracle_decision_exists']} | "
                      f"{', '.join(map(str, t['misses_vs_oracle'])) or '—'} | "
                      f"{len(t['misses_vs_planar'])} | {t['median_f']:.0f} | {t['mean_wall']:.2f} |")

@@ -51,8 +51,18 @@ import numpy as np
 from uavcore.errors import InvalidOptionError, UavcoreError
 from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
 
-__all__ = ["SweepTask", "SweepSpec", "SweepSummary", "run_task", "run_sweep", "task_seed", "DaskNotAvailable",
-           "DaskUnreachable", "ResumeConflict", "check_resume"]
+__all__ = [
+    "DaskNotAvailable",
+    "DaskUnreachable",
+    "ResumeConflict",
+    "SweepSpec",
+    "SweepSummary",
+    "SweepTask",
+    "check_resume",
+    "run_sweep",
+    "run_task",
+    "task_seed",
+]
 
 STUDY_DIMS = (5, 10, 15, 20)
 STUDY_BASE_BUDGETS = (1000, 10000, 100000)
@@ -217,7 +227,7 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
         cfg["cpu_time"] = time.process_time() - cpu0  # this process's CPU seconds (robust to a loaded machine)
         return RunRecord.from_result(prob, res, config=cfg, source="sweep", run_id=task.run_id,
                                      base_budget=task.base_budget, time_limit=time_limit)
-    except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
+    except Exception as exc:
         err = f"{type(exc).__name__}: {exc}"
         cfg["traceback"] = traceback.format_exc(limit=8)
         return RunRecord.failed(run_id=task.run_id, source="sweep", error=err, instance_id=instance_id(task.instance),
@@ -494,7 +504,7 @@ def _run_dask(args: Iterable[tuple[Any, ...]], client: Any, scheduler: str | Non
         while not stop.wait(worker_wait):
             try:
                 n = len(client.scheduler_info().get("workers", {}))
-            except Exception:  # noqa: BLE001 - a closing client
+            except Exception:
                 return
             if n == 0:
                 warn(f"warning: no Dask worker has joined the scheduler {scheduler or 'LocalCluster'} after "

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["bench_terrain", "WORST_CASE_TERRAIN"]
+__all__ = ["WORST_CASE_TERRAIN", "bench_terrain"]
 
 #: Suite terrain whose cloud has the most points (n0 = 5, 327 680 points; the first such).
 WORST_CASE_TERRAIN = 7

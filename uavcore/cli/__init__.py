@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 from uavcore.errors import UavcoreError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:

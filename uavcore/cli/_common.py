@@ -150,7 +150,7 @@ class Formatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the example's line breaks."""
 
 
-def command(sub: Any, name: str, *, help: str, description: str, example: str, **kw: Any) -> argparse.ArgumentParser:  # noqa: A002
+def command(sub: Any, name: str, *, help: str, description: str, example: str, **kw: Any) -> argparse.ArgumentParser:
     """A sub-command parser whose ``--help`` ends with an example."""
     kw.setdefault("formatter_class", Formatter)
     kw.setdefault("epilog", "example:\n  " + example.strip())

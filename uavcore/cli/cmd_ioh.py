@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import os
 
-
 from uavcore.cli._common import add_instances, add_option, add_out, add_workers, command, flag, positive_int
 
 EXAMPLE = "uav-bench ioh -a DE -i 0-3 -n 5 -B 1000 -r 5 -o out/ioh   # runs DE again; see ioh-export for records"

@@ -9,7 +9,8 @@ import json
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import add_json, command
 
-    p = command(sub, "optimizers", example="uav-bench optimizers --json", help="list the registered optimizers with their metadata and options",
+    p = command(sub, "optimizers", example="uav-bench optimizers --json",
+                help="list the registered optimizers with their metadata and options",
                        description="List every registered optimizer: family, batch evaluation, determinism, "
                                    "whether it is one of the study's twelve, its reference and its options "
                                    "with defaults (pass them as -O NAME=VALUE to 'solve').")

@@ -10,7 +10,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import add_json, command
 
     p = command(
-        sub, "overhead", example="uav-bench overhead -a DE,LSHADE -n 10 -B 1000 --json out/overhead.json", help="optimizer overhead: wall time / time inside the cost kernel",
+        sub, "overhead", example="uav-bench overhead -a DE,LSHADE -n 10 -B 1000 --json out/overhead.json",
+        help="optimizer overhead: wall time / time inside the cost kernel",
         description="Run each registered optimizer once on one instance (default DV 10, budget 3*10*1000 = "
                     "30000, population 100 where the optimizer has a pop_size option) and print wall time, "
                     "time inside the cost function and their ratio (1.0 = no algorithm overhead).")
@@ -20,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--budget-base", "-B", type=int, default=1000, help="B; budget = 3 n B (default: %(default)s)")
     p.add_argument("--pop-size", type=int, default=100, help="population where configurable (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
-    p.add_argument("--repeats", "-r", type=int, default=1, help="runs per optimizer, fastest kept (default: %(default)s)")
+    p.add_argument("--repeats", "-r", type=int, default=1,
+                   help="runs per optimizer, fastest kept (default: %(default)s)")
     p.add_argument("--serial", action="store_true", help="evaluate batches on one thread")
     add_json(p, "the rows as JSON")
     p.set_defaults(func=_run)

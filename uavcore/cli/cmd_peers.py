@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from uavcore.cli._common import (add_instances, add_json, add_out, command, flag, positive_int,
-                                 write_json)
+from uavcore.cli._common import add_instances, add_json, add_out, command, flag, positive_int, write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

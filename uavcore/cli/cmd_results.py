@@ -19,14 +19,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "number of instances where its median beats RS's. --wins-on repeats that count "
                                    "on more instances (default: the whole suite; ~1 min of CPU per instance set "
                                    "of 56 per worker at the defaults).")
-    p.add_argument("-o", "--out", default="docs/results-dv5.md", help="Markdown file (default: %(default)s; '-' = stdout)")
+    p.add_argument("-o", "--out", default="docs/results-dv5.md",
+                   help="Markdown file (default: %(default)s; '-' = stdout)")
     p.add_argument("--instances", "-i", default="2,10,20", help="suite indices, ranges or ids (default: %(default)s)")
-    p.add_argument("--waypoints", "-n", "--dv", dest="dv", type=int, default=5, help="waypoints DV (default: %(default)s)")
+    p.add_argument("--waypoints", "-n", "--dv", dest="dv", type=int, default=5,
+                   help="waypoints DV (default: %(default)s)")
     p.add_argument("--budget-base", "-B", "--base", dest="base", type=int, default=1000,
                    help="base budget B (default: %(default)s)")
     p.add_argument("--repeats", "-r", "--seeds", dest="seeds", type=int, default=5,
                    help="seeds 0..N-1 (default: %(default)s)")
-    p.add_argument("--optimizers", "-a", default=None, help="comma-separated names (default: the study's twelve and RS)")
+    p.add_argument("--optimizers", "-a", default=None,
+                   help="comma-separated names (default: the study's twelve and RS)")
     p.add_argument("--wins-on", default="all",
                    help="instances of the wider 'beats RS' count: 'all' (the 56), 'none', or comma-separated "
                         "indices (default: %(default)s)")
@@ -36,7 +39,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def _run(args: argparse.Namespace) -> int:
     from uavcore.bench.results_table import run_results_table
-
     from uavcore.cli._common import instance_selector
 
     try:
@@ -55,7 +57,8 @@ def _run(args: argparse.Namespace) -> int:
         try:
             wide = [int(v) for v in wins_on.split(",") if v.strip()]
         except ValueError:
-            raise ValueError(f"--wins-on must be 'all', 'none' or comma-separated integers, got {args.wins_on!r}") from None
+            msg = f"--wins-on must be 'all', 'none' or comma-separated integers, got {args.wins_on!r}"
+            raise ValueError(msg) from None
 
     from tqdm import tqdm
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-
 from uavcore.cli._common import add_out, command, flag
 
 EXAMPLE = "uav-bench score out/sweep_B1e3 bags/node_session -o out/report   # node requests get their own table"

@@ -24,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import add_json, command
 
     p = command(
-        sub, "solve", example="uav-bench solve uav56-v1/07 -a LSHADE -n 10 -B 1000 --seed 3 -O pop_size=50 -o out/s.png", help="run one optimizer on one instance and plot the path and convergence",
+        sub, "solve",
+        example="uav-bench solve uav56-v1/07 -a LSHADE -n 10 -B 1000 --seed 3 -O pop_size=50 -o out/s.png",
+        help="run one optimizer on one instance and plot the path and convergence",
         description="Run a registered optimizer on a suite instance (or an instance .npz) with "
                     "budget = 3 * waypoints * budget-base evaluations, print the result and its cost "
                     "breakdown, and write a PNG of the path (top and 3-D views) and the convergence curve.")

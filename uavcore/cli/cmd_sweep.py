@@ -6,8 +6,16 @@ import argparse
 import json
 from typing import Any
 
-
-from uavcore.cli._common import add_instances, add_option, add_out, add_workers, command, flag, positive_int, positive_ints
+from uavcore.cli._common import (
+    add_instances,
+    add_option,
+    add_out,
+    add_workers,
+    command,
+    flag,
+    positive_int,
+    positive_ints,
+)
 
 EXAMPLE = "uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3"
 
@@ -67,7 +75,6 @@ def _parse_options(items: list[str]) -> dict[str, dict[str, Any]]:
 def _run(args: argparse.Namespace) -> int:
     from uavcore.bench.sweep import SweepSpec, run_sweep
     from uavcore.optim import OPTIMIZERS
-
     from uavcore.optim.registry import study_optimizers
 
     key = args.optimizers.strip().lower()
@@ -82,7 +89,7 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         names = [OPTIMIZERS[n].name for n in names]
-    except Exception as exc:  # noqa: BLE001 - re-raised naming the flag
+    except Exception as exc:
         msg = f"--optimizers: {exc}"
         raise InvalidOptionError(msg) from None
     opts = _parse_options(args.option)
@@ -93,7 +100,7 @@ def _run(args: argparse.Namespace) -> int:
                 msg = f"{k} is not among --optimizers ({', '.join(names)})"
                 raise InvalidOptionError(msg)
             make_optimizer(k, **v)
-    except Exception as exc:  # noqa: BLE001 - re-raised naming the flag
+    except Exception as exc:
         msg = f"--option: {exc}"
         raise InvalidOptionError(msg) from None
     spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,

@@ -30,7 +30,22 @@ from uavcore.ela.study import (
 )
 
 __all__ = [
-    "ELAConfig", "FEATURE_NAMES", "FEATURE_SETS", "FEATURE_VERSION", "FeatureRow", "ProblemRef", "bbob_refs",
-    "cec2022_refs", "compute_all", "compute_features", "embed", "feature_matrix", "nearest_reference",
-    "plot_embeddings", "problem_features", "select_features", "standardise", "uav_refs",
+    "FEATURE_NAMES",
+    "FEATURE_SETS",
+    "FEATURE_VERSION",
+    "ELAConfig",
+    "FeatureRow",
+    "ProblemRef",
+    "bbob_refs",
+    "cec2022_refs",
+    "compute_all",
+    "compute_features",
+    "embed",
+    "feature_matrix",
+    "nearest_reference",
+    "plot_embeddings",
+    "problem_features",
+    "select_features",
+    "standardise",
+    "uav_refs",
 ]

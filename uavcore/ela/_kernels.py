@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["nn_tour", "ic_entropy"]
+__all__ = ["ic_entropy", "nn_tour"]
 
 
 @njit(cache=True)

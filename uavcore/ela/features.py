@@ -42,17 +42,17 @@ from uavcore.errors import InvalidOptionError
 from uavcore.rng import SeedLike, as_generator
 
 __all__ = [
-    "FEATURE_VERSION",
-    "FEATURE_SETS",
     "FEATURE_NAMES",
+    "FEATURE_SETS",
+    "FEATURE_VERSION",
     "IC_EPSILON",
+    "compute_features",
+    "dispersion",
     "ela_distr",
     "ela_meta",
-    "dispersion",
+    "information_content",
     "nbc",
     "pca",
-    "information_content",
-    "compute_features",
 ]
 
 FEATURE_VERSION = "ela-v1"

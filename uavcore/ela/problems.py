@@ -13,7 +13,7 @@ import numpy as np
 from uavcore.errors import InvalidOptionError
 from uavcore.optim.problems import FunctionProblem
 
-__all__ = ["SUITES", "CEC2022_DIMS", "ProblemRef", "uav_refs", "bbob_refs", "cec2022_refs", "parse_selection"]
+__all__ = ["CEC2022_DIMS", "SUITES", "ProblemRef", "bbob_refs", "cec2022_refs", "parse_selection", "uav_refs"]
 
 SUITES = ("uav", "bbob", "cec2022")
 CEC2022_DIMS = (2, 10, 20)

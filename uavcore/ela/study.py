@@ -40,16 +40,16 @@ from uavcore.rng import as_generator
 __all__ = [
     "ELAConfig",
     "FeatureRow",
-    "ela_cache_dir",
-    "sample_problem",
-    "problem_features",
     "compute_all",
-    "feature_matrix",
-    "select_features",
-    "standardise",
+    "ela_cache_dir",
     "embed",
+    "feature_matrix",
     "nearest_reference",
     "plot_embeddings",
+    "problem_features",
+    "sample_problem",
+    "select_features",
+    "standardise",
     "write_features_csv",
 ]
 

@@ -4,4 +4,4 @@ from uavcore.model.instance import Instance
 from uavcore.model.options import FAITHFUL, ModelOptions
 from uavcore.model.problem import TERM_NAMES, Problem
 
-__all__ = ["Instance", "ModelOptions", "FAITHFUL", "Problem", "TERM_NAMES"]
+__all__ = ["FAITHFUL", "TERM_NAMES", "Instance", "ModelOptions", "Problem"]

@@ -26,7 +26,7 @@ from numba import cuda  # importable without a GPU; nothing is initialised until
 from uavcore.model import _kernels as K
 from uavcore.model.options import P_CLIMB_MAX, P_TURN_MAX, P_W1, P_W2, P_W3, P_W4
 
-__all__ = ["available", "prepare", "cost_batch", "check_size", "MAX_POINTS", "MAX_THREATS"]
+__all__ = ["MAX_POINTS", "MAX_THREATS", "available", "check_size", "cost_batch", "prepare"]
 
 MAX_POINTS = 66
 """Largest path (start + waypoints + goal) the GPU kernel accepts: 64 waypoints."""
@@ -42,7 +42,7 @@ def available() -> bool:
     """True when ``numba.cuda`` can run kernels here (a GPU and a driver, or the simulator)."""
     try:
         return bool(cuda.is_available())
-    except Exception:  # noqa: BLE001 - a broken driver install must not break imports
+    except Exception:
         return False
 
 
@@ -64,7 +64,7 @@ def _build() -> Any:
     s_rows, max_points, max_threats = K.S_ROWS, MAX_POINTS, MAX_THREATS
 
     @cuda.jit
-    def kernel(X, H, start, goal, T, p, cos_turn, cos_climb, out, terms, want):  # noqa: ANN001
+    def kernel(X, H, start, goal, T, p, cos_turn, cos_climb, out, terms, want):
         r = cuda.grid(1)
         if r >= X.shape[0]:
             return
@@ -114,7 +114,7 @@ def cost_batch(X: np.ndarray, dev: tuple[Any, ...], out: np.ndarray, terms: np.n
     Raises:
         ValueError: more than :data:`MAX_POINTS` path points.
     """
-    global _kernel  # noqa: PLW0603 - compiled once per process, on first use
+    global _kernel
     check_size(X.shape[1] // 3 + 2, dev[-1])
     pop = X.shape[0]
     if pop == 0:

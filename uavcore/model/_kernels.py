@@ -66,8 +66,8 @@ from uavcore.model.options import (
 
 __all__ = [
     "collisions_batch",
-    "cost_batch_serial",
     "cost_batch_parallel",
+    "cost_batch_serial",
     "cost_one",
     "decode_batch",
     "decode_into",

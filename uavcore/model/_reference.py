@@ -59,7 +59,7 @@ def decode(x: Sequence[float], start: Sequence[float], goal: Sequence[float],
     return pts
 
 
-def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> list[float]:  # noqa: ANN001
+def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> list[float]:
     """The four unweighted terms [F1, F2, F3, F4] of one decision vector."""
     opt = options or ModelOptions()
     H = instance.H
@@ -138,7 +138,7 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
     return [J1, J2, J3, J4]
 
 
-def collisions(x: Sequence[float], instance, options: ModelOptions | None = None) -> int:  # noqa: ANN001
+def collisions(x: Sequence[float], instance, options: ModelOptions | None = None) -> int:
     """Number of collisions of one decision vector: (segment, threat) pairs closer than
     ``R + D`` (in finite-height mode only below the threat's top) plus, with terrain
     clearance on, the segments with a sample below terrain + margin. ``-1`` for a vector
@@ -178,7 +178,7 @@ def collisions(x: Sequence[float], instance, options: ModelOptions | None = None
     return n
 
 
-def cost(x: Sequence[float], instance, options: ModelOptions | None = None) -> float:  # noqa: ANN001
+def cost(x: Sequence[float], instance, options: ModelOptions | None = None) -> float:
     """Weighted total ``b1 F1 + b2 F2 + b3 F3 + b4 F4``."""
     opt = options or ModelOptions()
     t = terms(x, instance, opt)

@@ -22,7 +22,7 @@ import numpy as np
 
 from uavcore.errors import InvalidInstanceError
 
-__all__ = ["Instance", "FORMAT_VERSION", "threat_reaches_box"]
+__all__ = ["FORMAT_VERSION", "Instance", "threat_reaches_box"]
 
 FORMAT_VERSION = 1
 """Version of the single-file instance format written by :meth:`Instance.save`."""
@@ -183,7 +183,7 @@ class Instance:
             i = int(np.argwhere(~np.isfinite(threats))[0, 0])
             msg = f"threats[{i}] has a non-finite value: {threats[i].tolist()}"
             raise InvalidInstanceError(msg)
-        for i, (tx, ty, _tz, tr) in enumerate(threats):
+        for i, (_tx, _ty, _tz, tr) in enumerate(threats):
             if tr <= 0:
                 msg = f"threats[{i}] has a non-positive radius R={tr} (degenerate threat)"
                 raise InvalidInstanceError(msg)

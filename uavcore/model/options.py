@@ -16,7 +16,7 @@ import numpy as np
 
 from uavcore.errors import InvalidOptionError
 
-__all__ = ["ModelOptions", "FAITHFUL"]
+__all__ = ["FAITHFUL", "ModelOptions"]
 
 # Indices into the packed parameter array read by the kernels.
 P_XMIN, P_XMAX, P_YMIN, P_YMAX, P_ZMIN, P_ZMAX = 0, 1, 2, 3, 4, 5

@@ -13,7 +13,7 @@ from uavcore.model import _kernels as K
 from uavcore.model.instance import Instance
 from uavcore.model.options import FAITHFUL, P_JPEN, ModelOptions
 
-__all__ = ["Problem", "TERM_NAMES"]
+__all__ = ["TERM_NAMES", "Problem"]
 
 TERM_NAMES = ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")
 """Names of the four (unweighted) cost terms returned by :meth:`Problem.breakdown`."""

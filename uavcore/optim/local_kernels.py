@@ -81,7 +81,7 @@ _CBRT_EPS = 2.220446049250313e-16 ** (1.0 / 3.0)
 
 
 @nb.njit(cache=True)
-def uav_cost_batch(X, args, out):  # noqa: ANN001, ANN201 - Numba kernel
+def uav_cost_batch(X, args, out):
     """UAV cost of every row of ``X`` into ``out`` (one thread); ``args = Problem.kernel_args``."""
     H, start, goal, threats, heights, p = args
     cost_batch_serial(X, H, start, goal, threats, heights, p, out, np.empty((0, 4)))
@@ -91,13 +91,13 @@ _objective_batch = uav_cost_batch
 
 
 @nb.njit(cache=True)
-def _fin(v):  # noqa: ANN001, ANN202
+def _fin(v):
     """The value the algorithm works with: non-finite costs become ``1e300``."""
     return v if math.isfinite(v) else _BIG
 
 
 @nb.njit(cache=True)
-def _chol_solve(B, free, g, d):  # noqa: ANN001, ANN202
+def _chol_solve(B, free, g, d):
     """Solve ``B_FF d_F = -g_F`` by Cholesky; ``d`` is 0 elsewhere. False if not positive definite."""
     m = free.shape[0]
     L = np.zeros((m, m))
@@ -130,7 +130,7 @@ def _chol_solve(B, free, g, d):  # noqa: ANN001, ANN202
     return True
 
 
-def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, relative_tol, cap, target,  # noqa: ANN001, ANN201, PLR0912, PLR0913, PLR0915
+def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, relative_tol, cap, target,
                 Xrec, frec, record):
     """Bounded active-set BFGS on ``_objective(clip(x, lo, hi), args)`` (see the module docstring).
 

@@ -17,9 +17,9 @@ Example:
 from uavcore.records.bag import BagWriter, iter_messages, write_metadata_yaml
 from uavcore.records.io import (
     NotARecordError,
-    is_mcap,
     RecordWriter,
     decode_path,
+    is_mcap,
     iter_runs,
     path_message,
     read_runs,
@@ -39,8 +39,25 @@ from uavcore.records.record import (
 )
 
 __all__ = [
-    "FORMAT", "TOPIC_COST", "TOPIC_PATH", "TOPIC_RUN", "TYPE_COST", "TYPE_PATH", "TYPE_RUN",
-    "BagWriter", "RecordWriter", "RunRecord", "decode_path", "iter_messages", "iter_runs", "package_versions",
-    "path_message", "read_runs", "record_files", "seal_truncated", "write_metadata_yaml", "NotARecordError",
+    "FORMAT",
+    "TOPIC_COST",
+    "TOPIC_PATH",
+    "TOPIC_RUN",
+    "TYPE_COST",
+    "TYPE_PATH",
+    "TYPE_RUN",
+    "BagWriter",
+    "NotARecordError",
+    "RecordWriter",
+    "RunRecord",
+    "decode_path",
     "is_mcap",
+    "iter_messages",
+    "iter_runs",
+    "package_versions",
+    "path_message",
+    "read_runs",
+    "record_files",
+    "seal_truncated",
+    "write_metadata_yaml",
 ]

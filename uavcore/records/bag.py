@@ -96,7 +96,7 @@ class BagWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.ros_distro = ros_distro
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
-        self._fh: IO[bytes] = open(self.path, "xb")  # noqa: SIM115 - closed in close()
+        self._fh: IO[bytes] = open(self.path, "xb")
         self._writer = Writer(self._fh, chunk_size=chunk_size, compression=comp[compression])
         self._writer.start(profile="ros2", library="uavcore-records")
         self._schemas: dict[str, int] = {}
@@ -245,7 +245,7 @@ def iter_messages(path: str | os.PathLike[str], errors: list[str] | None = None)
                 rec = next(it)
             except StopIteration:
                 return
-            except Exception as exc:  # noqa: BLE001 - any decoding error ends the readable part
+            except Exception as exc:
                 if errors is not None:
                     errors.append(f"{path}: stopped at offset {fh.tell()}: {type(exc).__name__}: {exc}")
                 return
@@ -284,7 +284,7 @@ def scan_file(path: str | os.PathLike[str]) -> tuple[dict[str, tuple[str, str, i
                     topics[rec.channel_id][3] += 1
                     t0 = rec.log_time if t0 is None else min(t0, rec.log_time)
                     t1 = max(t1, rec.log_time)
-        except Exception:  # noqa: BLE001,S110 - a truncated tail: count what was readable
+        except Exception:
             pass
     out: dict[str, tuple[str, str, int]] = {}
     for name, typ, qos, n in topics.values():

@@ -23,8 +23,18 @@ from uavcore.records.record import (
     RunRecord,
 )
 
-__all__ = ["RecordWriter", "read_runs", "iter_runs", "record_files", "path_message", "decode_path", "seal_truncated",
-           "is_mcap", "NotARecordError", "MCAP_MAGIC"]
+__all__ = [
+    "MCAP_MAGIC",
+    "NotARecordError",
+    "RecordWriter",
+    "decode_path",
+    "is_mcap",
+    "iter_runs",
+    "path_message",
+    "read_runs",
+    "record_files",
+    "seal_truncated",
+]
 
 
 def _next_file(folder: Path) -> Path:

@@ -22,11 +22,11 @@ Layout of one algorithm folder (what ``ioh.logger.Analyzer`` writes)::
         1 67629.73...              <- one line per improvement of the best-so-far cost
         15000 5885.41...           <- the run's last evaluation (its budget use), best cost
 
-**Re-export never duplicates**: each folder keeps ``.uavcore-export`` (JSON; not ``*.json`` so IOH readers ignore it), the exported runs by
-run key (:func:`uavcore.records.key.run_key`); a new export merges into it (runs already
-exported are not added again) and rewrites the IOH files from it. Only finished sweep-style
-runs on suite instances are exported (node requests each have their own start/goal, so they
-are not runs of one problem; failed runs have no data).
+**Re-export never duplicates**: each folder keeps ``.uavcore-export`` (JSON; not ``*.json`` so
+IOH readers ignore it), the exported runs by run key (:func:`uavcore.records.key.run_key`); a
+new export merges into it (runs already exported are not added again) and rewrites the IOH
+files from it. Only finished sweep-style runs on suite instances are exported (node requests
+each have their own start/goal, so they are not runs of one problem; failed runs have no data).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from typing import Any
 
 from uavcore.records.key import method_label, run_key
 
-__all__ = ["IOH_FUNCTIONS", "ioh_function_of", "ExportSummary", "export_ioh"]
+__all__ = ["IOH_FUNCTIONS", "ExportSummary", "export_ioh", "ioh_function_of"]
 
 IOH_FUNCTIONS = {15: (5615, "UAV56v1_T15"), 30: (5630, "UAV56v1_T30")}
 """Threat count -> (IOH function id, function name)."""

@@ -26,7 +26,7 @@ import functools
 import json
 from typing import Any, NamedTuple
 
-__all__ = ["RunKey", "run_key", "method_label", "non_default_options", "canonical_value", "sweep_run_id"]
+__all__ = ["RunKey", "canonical_value", "method_label", "non_default_options", "run_key", "sweep_run_id"]
 
 
 class RunKey(NamedTuple):
@@ -55,7 +55,7 @@ def _defaults(optimizer: str) -> dict[str, str] | None:
 
         info = OPTIMIZERS[optimizer]
         return {k: canonical_value(v) for k, v in info.cls().options().items()}
-    except Exception:  # noqa: BLE001 - an optimizer no longer registered: keep every option
+    except Exception:
         return None
 
 

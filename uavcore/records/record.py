@@ -34,12 +34,12 @@ from uavcore.optim.base import OptimizeResult
 
 __all__ = [
     "FORMAT",
-    "TOPIC_RUN",
-    "TOPIC_PATH",
     "TOPIC_COST",
-    "TYPE_RUN",
-    "TYPE_PATH",
+    "TOPIC_PATH",
+    "TOPIC_RUN",
     "TYPE_COST",
+    "TYPE_PATH",
+    "TYPE_RUN",
     "RunRecord",
     "package_versions",
 ]
@@ -314,7 +314,7 @@ def _resolve(instance_id: str) -> tuple[Any, str]:
             from uavcore.suite import load_instance
 
             hit = (load_instance(instance_id), "")
-        except Exception as exc:  # noqa: BLE001 - any failure means "not resolvable"
+        except Exception as exc:
             hit = (None, f"instance {instance_id!r} is not a suite instance ({type(exc).__name__})")
         if len(_RESOLVED) >= 64:
             _RESOLVED.clear()

@@ -25,12 +25,12 @@ from typing import Any
 
 __all__ = [
     "DELIMITER",
-    "typestore",
-    "share_dirs",
-    "message_definition",
-    "type_hash",
-    "serialize",
     "deserialize",
+    "message_definition",
+    "serialize",
+    "share_dirs",
+    "type_hash",
+    "typestore",
 ]
 
 DELIMITER = "=" * 80
@@ -71,7 +71,7 @@ def _split(typename: str) -> tuple[str, str]:
     raise ValueError(msg)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _msg_file(pkg: str, name: str, ext: str) -> Path | None:
     for share in share_dirs():
         p = share / pkg / "msg" / f"{name}.{ext}"
@@ -80,7 +80,7 @@ def _msg_file(pkg: str, name: str, ext: str) -> Path | None:
     return None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _text_and_deps(pkg: str, name: str) -> tuple[str, tuple[str, ...]]:
     """The ``.msg`` text of ``pkg/Type`` and its direct dependencies as ``pkg/Type`` names."""
     path = _msg_file(pkg, name, "msg")
@@ -111,7 +111,7 @@ def _text_and_deps(pkg: str, name: str) -> tuple[str, tuple[str, ...]]:
     return text, tuple(sorted(deps))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def message_definition(typename: str) -> str:
     """The full ``ros2msg`` definition of ``typename`` as rosbag2 writes it into MCAP schemas.
 
@@ -137,7 +137,7 @@ def message_definition(typename: str) -> str:
     return "".join(out)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_hash(typename: str) -> str:
     """The ``RIHS01_...`` type description hash of ``typename`` (Jazzy)."""
     pkg, name = _split(typename)

@@ -185,7 +185,7 @@ def _phi_ok(dx: float, dy: float, phi_lo: float, phi_hi: float) -> bool:
 @numba.njit(cache=True, nogil=True)
 def layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, sx: float, sy: float, gx: float, gy: float,
                    n_steps: int, r_max: float, phi_lo: float, phi_hi: float,
-                   cx: np.ndarray, cy: np.ndarray, rr: np.ndarray):  # noqa: ANN201
+                   cx: np.ndarray, cy: np.ndarray, rr: np.ndarray):
     """Shortest route of exactly ``n_steps`` decision steps on the lattice, then a free segment to the goal.
 
     A step from ``p`` goes to a *virtual* lattice point ``q = p + (di hx, dj hy)`` (which may lie outside

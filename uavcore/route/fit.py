@@ -38,7 +38,7 @@ def phi_in_bounds(phi: float, lo: float, hi: float) -> float | None:
     return min(max(a, lo), hi)
 
 
-def encode_steps(problem, steps: np.ndarray) -> np.ndarray:  # noqa: ANN001 - a uavcore Problem
+def encode_steps(problem, steps: np.ndarray) -> np.ndarray:
     """Decision vector of ``n`` planar steps ``steps[n, 2]`` (``dx, dy`` before clipping).
 
     Raises:
@@ -68,7 +68,7 @@ def encode_steps(problem, steps: np.ndarray) -> np.ndarray:  # noqa: ANN001 - a 
     return x
 
 
-def fit_polyline(problem, route: np.ndarray) -> np.ndarray:  # noqa: ANN001 - a uavcore Problem
+def fit_polyline(problem, route: np.ndarray) -> np.ndarray:
     """Decision vector whose decoded path runs along ``route[m, 2]`` (start ... goal), using all
     ``n`` waypoints.
 

@@ -37,8 +37,15 @@ import numpy as np
 from uavcore.model.instance import Instance
 from uavcore.route import _geom as G
 
-__all__ = ["PlanarResult", "planar_route", "route_is_clear", "collision_count", "threat_discs",
-           "DEFAULT_PLANAR_RESOLUTION", "SAFETY"]
+__all__ = [
+    "DEFAULT_PLANAR_RESOLUTION",
+    "SAFETY",
+    "PlanarResult",
+    "collision_count",
+    "planar_route",
+    "route_is_clear",
+    "threat_discs",
+]
 
 DEFAULT_PLANAR_RESOLUTION = 2.0
 """Lattice spacing (cells) of the planar search."""
@@ -292,13 +299,13 @@ class DecisionResult:
         return cls(**kw)
 
 
-def _verified(problem, x: np.ndarray, clearance: float) -> np.ndarray | None:  # noqa: ANN001
+def _verified(problem, x: np.ndarray, clearance: float) -> np.ndarray | None:
     """The decoded xy path of ``x`` if it is threat-free (exact check), else ``None``."""
     path = np.asarray(problem.decode(x))[:, :2]
     return path if route_is_clear(problem.instance, path, clearance) else None
 
 
-def decision_route(problem, resolution: float | None = None, clearance: float = 0.0,  # noqa: ANN001
+def decision_route(problem, resolution: float | None = None, clearance: float = 0.0,
                    planar: PlanarResult | None = None) -> DecisionResult:
     """Does a threat-free path exist within ``problem``'s decision space? (see the module docstring)
 
@@ -341,7 +348,7 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
     for h in levels:
         xs, ys = _lattice(inst, h)
         free = G.free_nodes(xs, ys, cx, cy, rr)
-        best, total, par_node, par_vi, par_vj = G.layered_search(
+        best, _total, par_node, par_vi, par_vj = G.layered_search(
             xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr)
         if best != -1:
             break

@@ -24,7 +24,7 @@ from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
 from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, planar_route
 
-__all__ = ["ORACLE_REVISION", "oracle_report", "route_seed", "no_path_message"]
+__all__ = ["ORACLE_REVISION", "no_path_message", "oracle_report", "route_seed"]
 
 ORACLE_REVISION = 2
 """Bumped whenever the oracle's answers can change; part of every cache file name."""
@@ -44,7 +44,7 @@ def _cache_file(instance: Instance, n: int, options: ModelOptions) -> Path | Non
                                     f"{instance.digest()[:16]}.json")
 
 
-def _compute(problem) -> dict[str, Any]:  # noqa: ANN001
+def _compute(problem) -> dict[str, Any]:
     inst = problem.instance
     out: dict[str, Any] = {"instance": inst.id, "dv": problem.n_waypoints,
                            "encoding": _encoding(problem.options), "revision": ORACLE_REVISION}
@@ -56,7 +56,7 @@ def _compute(problem) -> dict[str, Any]:  # noqa: ANN001
     return out
 
 
-def oracle_report(problem, cache: bool = True) -> dict[str, Any]:  # noqa: ANN001 - a uavcore Problem
+def oracle_report(problem, cache: bool = True) -> dict[str, Any]:
     """The oracle's answers for ``problem`` (its instance, DV and encoding), as a JSON-friendly dict.
 
     Keys ``planar_RD`` / ``decision_RD`` (routes keeping ``R + D`` clear: the threat-free question)
@@ -88,7 +88,7 @@ def decision_result(rep: dict[str, Any]) -> DecisionResult:
     return DecisionResult.from_dict(rep["decision_RD"])
 
 
-def route_seed(problem, cache: bool = True) -> np.ndarray | None:  # noqa: ANN001 - a uavcore Problem
+def route_seed(problem, cache: bool = True) -> np.ndarray | None:
     """Warm-start rows ``(k, dim)`` (k <= 2) for ``minimize(problem, ..., x0=...)``, or ``None`` when
     the oracle found no route in the decision space (the optimizer then starts as usual)."""
     rep = oracle_report(problem, cache=cache)
@@ -102,7 +102,7 @@ def route_seed(problem, cache: bool = True) -> np.ndarray | None:  # noqa: ANN00
     return X
 
 
-def no_path_message(problem, cache: bool = True) -> str:  # noqa: ANN001 - a uavcore Problem
+def no_path_message(problem, cache: bool = True) -> str:
     """Text for a plan without a threat-free path: "no threat-free route exists (...)" only when the
     oracle proves it in the plane, otherwise "none found (...)" saying what the oracle knows."""
     rep = oracle_report(problem, cache=cache)
@@ -118,7 +118,7 @@ def no_path_message(problem, cache: bool = True) -> str:  # noqa: ANN001 - a uav
     return f"none found ({pl.reason})"
 
 
-def with_route_seed(problem, x0: Any = None, cache: bool = True) -> np.ndarray | None:  # noqa: ANN001
+def with_route_seed(problem, x0: Any = None, cache: bool = True) -> np.ndarray | None:
     """``x0`` with the :func:`route_seed` rows in front (what ``minimize(..., seed_route=True)`` uses).
 
     Raises:
@@ -153,7 +153,8 @@ def oracle_lines(instance: Instance, n: int, cache: bool = True) -> list[str]:
     from uavcore.model.problem import Problem
 
     lines = []
-    for label, opts in (("faithful (phi0 +- 45 deg)", None), ("extended free_heading", ModelOptions(free_heading=True))):
+    encodings = (("faithful (phi0 +- 45 deg)", None), ("extended free_heading", ModelOptions(free_heading=True)))
+    for label, opts in encodings:
         rep = oracle_report(Problem(instance, n, opts), cache=cache)
         if not lines:
             pl = PlanarResult.from_dict(rep["planar_RD"])

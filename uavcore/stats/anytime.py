@@ -36,18 +36,18 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_TARGETS",
-    "budget_grid",
-    "best_so_far",
-    "quantiles_inf",
-    "relative_errors_at",
-    "hitting_times",
-    "ecdf",
-    "ert",
-    "nemenyi_q",
-    "critical_difference",
-    "cd_groups",
     "AnytimeGroup",
     "anytime_group",
+    "best_so_far",
+    "budget_grid",
+    "cd_groups",
+    "critical_difference",
+    "ecdf",
+    "ert",
+    "hitting_times",
+    "nemenyi_q",
+    "quantiles_inf",
+    "relative_errors_at",
 ]
 
 DEFAULT_TARGETS: tuple[float, ...] = tuple(float(10.0**e) for e in np.arange(1.0, -3.01, -0.5))

@@ -25,17 +25,17 @@ import numpy as np
 from scipy import stats as sps
 
 __all__ = [
-    "as_matrix",
-    "relative_error",
-    "mean_relative_error",
-    "wins",
-    "rank_matrix",
-    "friedman_ranks",
     "FriedmanResult",
+    "WilcoxonRow",
+    "as_matrix",
+    "friedman_ranks",
     "friedman_test",
     "holm",
-    "WilcoxonRow",
+    "mean_relative_error",
+    "rank_matrix",
+    "relative_error",
     "wilcoxon_vs_best",
+    "wins",
 ]
 
 

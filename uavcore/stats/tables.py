@@ -31,9 +31,19 @@ import numpy as np
 from uavcore.records import RunRecord, read_runs
 from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
 
-__all__ = ["Table", "Results", "summary_table", "improvement_table", "variable_dimension_table",
-           "variable_dimension_by_method", "base_budget_of", "node_table", "is_input_rejection", "INPUT_REJECTIONS",
-           "few_instances_note"]
+__all__ = [
+    "INPUT_REJECTIONS",
+    "Results",
+    "Table",
+    "base_budget_of",
+    "few_instances_note",
+    "improvement_table",
+    "is_input_rejection",
+    "node_table",
+    "summary_table",
+    "variable_dimension_by_method",
+    "variable_dimension_table",
+]
 
 
 def base_budget_of(run: RunRecord) -> int:

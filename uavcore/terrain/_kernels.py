@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["EPS", "locate", "barycentric", "interpolate", "serpentine_grid"]
+__all__ = ["EPS", "barycentric", "interpolate", "locate", "serpentine_grid"]
 
 #: barycentric tolerance: a query with every coordinate >= -EPS is accepted (scipy's
 #: ``find_simplex`` uses 100 * DBL_EPSILON as well).

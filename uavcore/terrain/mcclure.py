@@ -40,7 +40,7 @@ from scipy.spatial import Delaunay, cKDTree
 from uavcore.rng import SeedLike, as_generator
 from uavcore.terrain import _kernels as K
 
-__all__ = ["TerrainCloud", "TerrainMethod", "grow_cloud", "generate_terrain", "mesh_cloud", "MESH_BOXES"]
+__all__ = ["MESH_BOXES", "TerrainCloud", "TerrainMethod", "generate_terrain", "grow_cloud", "mesh_cloud"]
 
 TerrainMethod = Literal["fast", "reference"]
 

@@ -24,7 +24,7 @@ __all__ = ["find_po"]
 
 
 @nb.njit(cache=True)
-def _hull_subset(xv, yv, tol):  # noqa: ANN001, ANN202
+def _hull_subset(xv, yv, tol):
     """Positions ``0..m-1`` (ascending) of the points on the convex hull of ``(xv, yv)``
     after rounding to ``tol``, duplicates of a hull point included (``hull_points``)."""
     m = xv.shape[0]
@@ -65,7 +65,7 @@ def _hull_subset(xv, yv, tol):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, ep):  # noqa: ANN001, ANN201, PLR0912, PLR0913
+def find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, ep):
     """The potentially optimal rectangles (indices into the partition), as ``BIRMIN._select``.
 
     Args:
