@@ -12,7 +12,7 @@ VENV   ?= $(if $(filter 3.11,$(PYVER)),.venv,.venv-$(PYVER))
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-# DDS never leaves loopback (SPEC §6.5).
+# DDS never leaves loopback (docs/requirements.md: Node).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export MPLBACKEND := Agg
 

@@ -1,4 +1,4 @@
-"""Hand-computed cases of the cost model (SPEC §2), checked on the kernel *and* the reference.
+"""Hand-computed cases of the cost model (docs/cost-model.md), checked on the kernel *and* the reference.
 
 The property tests show that the two implementations agree; these show that what they
 agree on is the MATLAB model: rounding, the DistP2S branches, the ``<``/``>`` boundaries

@@ -1,7 +1,7 @@
 """Property tests: the Numba cost kernel equals the plain-Python reference.
 
 Every path through the kernel is checked against :mod:`uavcore.model._reference` (an
-independent, shortcut-free coding of SPEC §2) to a relative difference of 1e-9, term by
+independent, shortcut-free coding of docs/cost-model.md) to a relative difference of 1e-9, term by
 term and in total: the serial batch, the parallel batch and ``cost_one``.
 
 The inputs are random *and* adversarial: tiny maps, paths clipped against the map edges

@@ -1,4 +1,4 @@
-"""Problem: bounds and encoding (SPEC §2), decode, breakdown, batch shapes, errors."""
+"""Problem: bounds and encoding (docs/cost-model.md), decode, breakdown, batch shapes, errors."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The 56-instance suite: pinned digests, protocol rules (SPEC §3), cache behaviour.
+"""The 56-instance suite: pinned digests, protocol rules (docs/requirements.md: Suite), cache behaviour.
 
 Each terrain costs about a second to generate, so the default run generates only
 terrains 0 (n0 = 1) and 3 (instances 0, 1, 6, 7); the whole suite is a slow test.
@@ -68,7 +68,7 @@ def test_pinned_digests(fresh_cache):
 
 
 def check_protocol(inst: Instance, i: int) -> None:
-    """SPEC §3 rules for suite instance ``i``."""
+    """The protocol rules (docs/terrain.md) for suite instance ``i``."""
     k = 15 if i % 2 == 0 else 30
     assert inst.n_threats == k
     assert inst.H.shape == (900, 900) and np.isfinite(inst.H).all()

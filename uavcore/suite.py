@@ -1,4 +1,4 @@
-"""The 56-instance suite (SPEC §3): 28 McClure terrains x {15, 30} threats.
+"""The 56-instance suite (docs/requirements.md: Suite): 28 McClure terrains x {15, 30} threats.
 
 Instances follow the study's protocol (Shehadeh & Kůdela; MetaBox's ``createmodel`` port
 with its off-by-one and start-only check fixed) but are **not** byte-identical to the

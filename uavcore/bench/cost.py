@@ -1,4 +1,4 @@
-"""Batch-cost throughput (SPEC §7): the kernel against its baselines, measured in one run.
+"""Batch-cost throughput (docs/requirements.md: Performance): the kernel against its baselines, measured in one run.
 
 :func:`bench_cost` times, on one suite instance and one batch of random decision vectors:
 
@@ -33,7 +33,7 @@ from uavcore.suite import load_instance
 __all__ = ["TARGET_EVALS_PER_S", "TARGET_SPEEDUP_VS_NAIVE", "bench_cost", "format_cost"]
 
 TARGET_EVALS_PER_S = 700_000
-"""SPEC §7: batch cost, DV = 10, 30 threats, batch 1000, one thread."""
+"""docs/requirements.md: Performance: batch cost, DV = 10, 30 threats, batch 1000, one thread."""
 
 TARGET_SPEEDUP_VS_NAIVE = 5.0
 """Issue "Core": at least 5x the straightforward Numba port."""
@@ -95,7 +95,7 @@ def bench_cost(*, instance: int | str = 1, waypoints: int = 10, batch: int = 100
     Args:
         instance: suite instance (index or id); the default, 1, has 30 threats.
         waypoints: DV (dimension ``3 * waypoints``).
-        batch: rows per kernel call (SPEC §7: 1000).
+        batch: rows per kernel call (docs/requirements.md: Performance: 1000).
         reference_batch: rows timed with the plain-Python reference (slow: ~ms per row).
         naive_batch: rows per call of the straightforward Numba ports (default: ``batch``).
         threads: thread counts for the parallel kernel (default 1, 2, 4, ... up to
@@ -182,7 +182,7 @@ def bench_cost(*, instance: int | str = 1, waypoints: int = 10, batch: int = 100
 
 
 def format_cost(res: dict[str, Any]) -> str:
-    """A plain-text table of :func:`bench_cost` results, with the SPEC §7 targets.
+    """A plain-text table of :func:`bench_cost` results, with the target (docs/requirements.md)s.
 
     Single-threaded figures are given per wall second and per CPU second (the latter is
     what to trust on a machine shared with other work).
@@ -212,7 +212,7 @@ def format_cost(res: dict[str, Any]) -> str:
     lines.append("('kernel is': serial kernel / that implementation, per CPU second, measured in this run)")
     lines.append("")
     best = max(ks, kc)
-    lines.append(f"target (SPEC §7): >= {TARGET_EVALS_PER_S:,} evals/s on one thread: "
+    lines.append(f"target (docs/requirements.md: Performance): >= {TARGET_EVALS_PER_S:,} evals/s on one thread: "
                  f"{'met' if best >= TARGET_EVALS_PER_S else 'NOT met'} ({ks:,.0f} per wall s, {kc:,.0f} per CPU s)")
     if "naive_matlab" in res:
         for key, label in (("naive_matlab", "MATLAB-structure port"), ("naive_scalar", "scalar port")):

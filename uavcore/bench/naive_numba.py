@@ -8,7 +8,7 @@ bounding-box reject, two ``atan2`` for the climb angles and one for the turning 
 of every interior point, one row at a time.
 It computes the same numbers as :mod:`uavcore.model._kernels` (the benchmark checks it)
 and exists only so that the speed-up of the optimised kernel is measured against a
-fair, compiled baseline in the same run (SPEC §7). ``vector_dist=False`` gives a
+fair, compiled baseline in the same run (docs/requirements.md: Performance). ``vector_dist=False`` gives a
 second, tougher baseline (``DistP2S`` on scalars). Not used by the library.
 """
 

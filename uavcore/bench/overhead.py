@@ -4,7 +4,7 @@ For each registered optimizer, :func:`bench_overhead` runs it on one suite insta
 (default: DV 10, budget ``3 * 10 * 1000 = 30 000``, population 100 for the optimizers that
 take a ``pop_size`` option) and reports the wall time, the time inside the cost
 (:attr:`uavcore.OptimizeResult.kernel_time`) and their ratio. A ratio of 1.0 means the
-algorithm itself costs nothing next to the cost evaluations; SPEC §7's target for the
+algorithm itself costs nothing next to the cost evaluations; the target of docs/requirements.md for the
 population-based optimizers (those that evaluate whole batches) is <= 1.5, and <= 2.0 for
 every optimizer.
 

@@ -1,4 +1,4 @@
-"""Benchmark sweeps (SPEC §5): optimizers x instances x DV x base budgets x seeds.
+"""Benchmark sweeps (docs/requirements.md: Benchmark): optimizers x instances x DV x base budgets x seeds.
 
 Each run is an independent task: ``uavcore.minimize(Problem(instance, DV), optimizer,
 budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask

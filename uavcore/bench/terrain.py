@@ -1,4 +1,4 @@
-"""Terrain and suite timings (SPEC §7): fast McClure vs the naive reference, suite cold/cached.
+"""Terrain and suite timings (targets: docs/requirements.md): fast McClure vs the naive reference, suite cold/cached.
 
 :func:`bench_terrain` returns numbers and prints nothing; ``uav-bench bench`` formats them.
 """

@@ -1,4 +1,4 @@
-"""``uav-bench bench``: the performance benchmarks of SPEC §7, as ratios measured in one run."""
+"""``uav-bench bench``: the performance targets of docs/requirements.md, as ratios measured in one run."""
 
 from __future__ import annotations
 
@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "bench", help="benchmarks: batch cost vs baselines, terrain/suite, optimizer overhead",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
-            "Measure the SPEC §7 figures on this machine and print them with ratios measured in the\n"
-            "same run (wall times on a loaded machine are noisy; the ratios are what to compare).\n\n"
+            "Measure the performance targets of docs/requirements.md on this machine and print them with\n"
+            "ratios measured in the same run (wall times on a loaded machine are noisy; the ratios are what to compare).\n\n"
             "1. Batch cost (DV 10, 30 threats, batch 1000 by default): the Numba kernel on one thread\n"
             "   (serial variant) and over 1, 2, ... threads (parallel variant, with the scaling\n"
             "   efficiency), against the straightforward Numba port of the MATLAB code (DistP2S on\n"

@@ -1,4 +1,4 @@
-"""Exploratory landscape analysis (ELA) of the UAV suite versus BBOB and CEC (SPEC §5).
+"""Exploratory landscape analysis (ELA) of the UAV suite versus BBOB and CEC (docs/requirements.md: Benchmark).
 
 * :mod:`uavcore.ela.features` - the six classical feature sets (ela_distr, ela_meta, disp,
   nbc, pca, ic; 46 features), our own vectorised NumPy/Numba implementation validated

@@ -1,6 +1,6 @@
 """Numba kernels of the cost model (array in, array out; no Python objects).
 
-The maths is SPEC §2 / ``reference/model-sources.md``; ``_reference.py`` holds the same
+The maths is in ``docs/cost-model.md``; ``_reference.py`` holds the same
 formulas in plain Python and the property tests check that the two agree to 1e-9
 (in practice bit for bit: every quantity that decides a branch is computed with the
 same floating-point operations in the same order as the reference, no ``fastmath``).
@@ -13,7 +13,7 @@ Kernel arguments (all float64, C-contiguous):
 * ``threats[K, 4]``: ``[x, y, z_base, R]``; ``heights[K]``: cylinder heights (inf = unbounded);
 * ``p``: the packed parameters of :meth:`uavcore.model.options.ModelOptions.pack`.
 
-Speed (SPEC §7) comes from exact shortcuts, never from approximations:
+Speed (docs/requirements.md: Performance) comes from exact shortcuts, never from approximations:
 
 * the threat table is precomputed once per batch in structure-of-arrays form
   (:func:`prepare_threats`: centre, ``R + D``, ``R + D + S``, a squared reject radius,

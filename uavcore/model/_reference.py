@@ -1,7 +1,7 @@
 """Plain-Python reference implementation of the cost model (tests and benchmarks only).
 
 A line-by-line restatement of the MATLAB ``SphericalToCart_vec.m`` / ``SphCost.m`` /
-``DistP2S.m`` formulas (SPEC §2), deliberately written without Numba, without
+``DistP2S.m`` formulas (docs/cost-model.md), deliberately written without Numba, without
 vectorisation and without the kernel's shortcuts (no bounding-box reject), so that the
 property tests compare two independent codings of the same maths.
 """

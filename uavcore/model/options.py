@@ -1,7 +1,7 @@
 """The constants of the cost model in one place.
 
 :class:`ModelOptions` holds everything that is not part of an instance (weights, angle
-thresholds) plus the switches of the *extended* mode (SPEC §2). The default is the
+thresholds) plus the switches of the *extended* mode (docs/cost-model.md). The default is the
 benchmark's faithful MATLAB cost. The options are packed into a flat float64 array
 (:meth:`ModelOptions.pack`) that the Numba kernel reads by the ``P_*`` indices below,
 so new switches extend the array without changing the kernel's signature.
@@ -157,4 +157,4 @@ class ModelOptions:
 
 
 FAITHFUL = ModelOptions()
-"""The benchmark's MATLAB cost (SPEC §2)."""
+"""The benchmark's MATLAB cost (docs/cost-model.md)."""

@@ -28,7 +28,7 @@ class Problem:
     """UAV path planning on one instance with ``n_waypoints`` free waypoints.
 
     The decision vector has dimension ``3 n`` and is interleaved
-    ``[r1, psi1, phi1, r2, psi2, phi2, ...]`` (SPEC §2) with bounds
+    ``[r1, psi1, phi1, r2, psi2, phi2, ...]`` (docs/cost-model.md) with bounds
     ``r in [0, 2 |goal - start| / n]``, ``psi in [-pi/4, pi/4]``,
     ``phi in [phi0 - pi/4, phi0 + pi/4]``, ``phi0 = atan2(dy, dx)``.
 

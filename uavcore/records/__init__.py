@@ -1,4 +1,4 @@
-"""Run records in MCAP, in rosbag2's conventions (SPEC §5, §6.4).
+"""Run records in MCAP, in rosbag2's conventions (docs/requirements.md: Benchmark, Recording).
 
 One record format for sweeps and the planner node: each run (configuration, result, cost
 breakdown, convergence history, best path) is one chunk of a ``ros2``-profile MCAP file

@@ -1,4 +1,4 @@
-"""The study's statistics (SPEC §5), numpy + scipy only.
+"""The study's statistics (docs/requirements.md: Benchmark), numpy + scipy only.
 
 :mod:`uavcore.stats.core` works on a result matrix ``F[instances, methods]`` (lower is
 better): relative errors, wins, Friedman ranks and test, Holm, Wilcoxon vs the best.
