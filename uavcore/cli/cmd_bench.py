@@ -26,7 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
             "Measure the performance targets of docs/requirements.md on this machine and print them with\n"
-            "ratios measured in the same run (wall times on a loaded machine are noisy; the ratios are what to compare).\n\n"
+            "ratios measured in the same run (wall times on a loaded machine are noisy; the ratios are\n"
+            "what to compare).\n\n"
             "1. Batch cost (DV 10, 30 threats, batch 1000 by default): the Numba kernel on one thread\n"
             "   (serial variant) and over 1, 2, ... threads (parallel variant, with the scaling\n"
             "   efficiency), against the straightforward Numba port of the MATLAB code (DistP2S on\n"
