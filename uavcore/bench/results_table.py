@@ -105,8 +105,10 @@ class ResultsTable:
             "",
             f"Median best cost over {len(self.seeds)} seeds ({', '.join(map(str, self.seeds))}) of "
             f"{len(names) - 1} optimizers and uniform random search (RS) on {len(self.instances)} suite "
-            f"instances; lower is better, a value >= 10000 (J_pen) means "
-            "the best path still crosses a threat. \"beats RS\" counts the instances on which the median is "
+            f"instances; lower is better. A value >= 10000 (J_pen) mostly means that the best path "
+            "crosses a threat, but a long collision-free detour can cost that much too: feasibility is "
+            "the counted collisions, not this threshold (docs/cost-model.md). \"beats RS\" counts the "
+            "instances on which the median is "
             "below uniform random search's median with the same budget; \"s / run\" is the mean wall time "
             "of one run on the generating machine. Regenerate with "
             f"`{self.command()}` (see docs/optimizers-ii.md).",
