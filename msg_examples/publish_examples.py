@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     from visualization_msgs.msg import MarkerArray
 
     from uav_planner.client import PlannerClient, make_pose, summary
-    from uav_planner.conversions import fill_message, heightmap_to_image
+    from uav_planner.msgs import fill_message, heightmap_to_image
 
     node_name = a.node or f"{a.namespace.rstrip('/')}/uav_planner"
     rclpy.init()

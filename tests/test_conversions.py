@@ -11,18 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import Path as PathMsg
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from visualization_msgs.msg import Marker, MarkerArray
 
-pytest.importorskip("rclpy")
-
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
-from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
-
-import uavcore  # noqa: E402
-from uav_planner import conversions as conv  # noqa: E402
-from uav_planner.errors import (  # noqa: E402
+import uavcore
+from uav_planner import diagnostics as diag
+from uav_planner import geometry as geo
+from uav_planner import markers, msgs
+from uav_planner.errors import (
     FrameError,
     GoalOutsideMapError,
     InvalidMapError,
@@ -31,68 +30,69 @@ from uav_planner.errors import (  # noqa: E402
     StartOutsideMapError,
     status_of,
 )
-from uav_planner.parameters import SPECS, PlannerParams, apply_changes, validate_changes  # noqa: E402
-from uav_planner.planner import Environment, PlanRequest, plan  # noqa: E402
+from uav_planner.parameters import SPECS, PlannerParams, apply_changes, validate_changes
+from uav_planner.planner import Environment, PlanRequest, plan
+from uavcore import records
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 # ------------------------------------------------------------------ geometry and poses
 def test_geometry_round_trip_and_extent() -> None:
-    g = conv.MapGeometry(rows=30, cols=40, resolution=2.5, origin_x=-10.0, origin_y=5.0)
+    g = geo.MapGeometry(rows=30, cols=40, resolution=2.5, origin_x=-10.0, origin_y=5.0)
     x, y = g.to_map(1.0, 1.0)
     assert (x, y) == (-10.0 + 1.25, 5.0 + 1.25)  # centre of cell (row 0, col 0)
     assert g.to_cell(*g.to_map(17.3, 4.2)) == pytest.approx((17.3, 4.2))
     assert g.extent == pytest.approx((-8.75, -10 + 39.5 * 2.5, 6.25, 5 + 29.5 * 2.5))
     assert g.contains_cell(1.0, 30.0) and not g.contains_cell(0.99, 3.0) and not g.contains_cell(3.0, 30.01)
     with pytest.raises(InvalidMapError, match="resolution"):
-        conv.MapGeometry(10, 10, 0.0)
+        geo.MapGeometry(10, 10, 0.0)
     with pytest.raises(InvalidMapError, match="at least 2x2"):
-        conv.MapGeometry(1, 10)
+        geo.MapGeometry(1, 10)
 
 
 def test_pose_position_checks_frame_and_finiteness() -> None:
     p = PoseStamped()
     p.header.frame_id = "map"
     p.pose.position.x, p.pose.position.y, p.pose.position.z = 1.0, 2.0, 3.0
-    assert conv.pose_position(p, "goal") == (1.0, 2.0, 3.0)
+    assert msgs.pose_position(p, "goal") == (1.0, 2.0, 3.0)
     w = PoseWithCovarianceStamped()
     w.header.frame_id = ""
     w.pose.pose.position.x = 4.0
-    assert conv.pose_position(w, "start") == (4.0, 0.0, 0.0)
+    assert msgs.pose_position(w, "start") == (4.0, 0.0, 0.0)
     p.header.frame_id = "odom"
     with pytest.raises(FrameError, match="'odom'"):
-        conv.pose_position(p, "goal")
+        msgs.pose_position(p, "goal")
     p.header.frame_id = "map"
     p.pose.position.x = math.nan
     with pytest.raises(GoalOutsideMapError, match="not finite"):
-        conv.pose_position(p, "goal")
+        msgs.pose_position(p, "goal")
 
 
 def test_endpoint_altitudes_and_bounds() -> None:
     H = np.arange(12.0).reshape(3, 4) * 10.0
-    g = conv.MapGeometry(3, 4, 1.0)
+    g = geo.MapGeometry(3, 4, 1.0)
     # z == 0 -> default altitude above ground
-    assert conv.endpoint_to_cell((2.5, 1.5, 0.0), g, H, 150.0) == pytest.approx([3.0, 2.0, 150.0])
+    assert geo.endpoint_to_cell((2.5, 1.5, 0.0), g, H, 150.0) == pytest.approx([3.0, 2.0, 150.0])
     # otherwise absolute: ground at cell (x=3, y=2) is H[1, 2] = 60
-    assert conv.endpoint_to_cell((2.5, 1.5, 100.0), g, H, 150.0) == pytest.approx([3.0, 2.0, 40.0])
+    assert geo.endpoint_to_cell((2.5, 1.5, 100.0), g, H, 150.0) == pytest.approx([3.0, 2.0, 40.0])
     with pytest.raises(GoalOutsideMapError, match="below the terrain"):
-        conv.endpoint_to_cell((2.5, 1.5, 50.0), g, H, 150.0, "goal")
+        geo.endpoint_to_cell((2.5, 1.5, 50.0), g, H, 150.0, "goal")
     with pytest.raises(StartOutsideMapError, match="outside the map"):
-        conv.endpoint_to_cell((-0.1, 1.5, 0.0), g, H, 150.0, "start")
+        geo.endpoint_to_cell((-0.1, 1.5, 0.0), g, H, 150.0, "start")
 
 
 # ------------------------------------------------------------------ heightmaps
 def test_heightmap_image_round_trip_little_and_big_endian_with_padding() -> None:
     H = np.random.default_rng(3).uniform(-50, 400, (7, 9)).astype(np.float32).astype(np.float64)
-    img = conv.heightmap_to_image(H)
+    img = msgs.heightmap_to_image(H)
     assert (img.encoding, img.height, img.width, img.step) == ("32FC1", 7, 9, 36)
-    assert np.array_equal(conv.image_to_heightmap(img, 1000), H)
+    assert np.array_equal(msgs.image_to_heightmap(img, 1000), H)
     big = Image(height=7, width=9, encoding="32FC1", is_bigendian=1, step=40)
     rows = np.zeros((7, 40), dtype=np.uint8)
     rows[:, :36] = np.frombuffer(H.astype(">f4").tobytes(), dtype=np.uint8).reshape(7, 36)
     big.data = rows.tobytes()
-    assert np.array_equal(conv.image_to_heightmap(big, 1000), H)
+    assert np.array_equal(msgs.image_to_heightmap(big, 1000), H)
 
 
 @pytest.mark.parametrize(("change", "words"), [
@@ -102,23 +102,23 @@ def test_heightmap_image_round_trip_little_and_big_endian_with_padding() -> None
     ({"height": 1, "step": 36, "data": b"\0" * 36}, "at least 2x2"),
 ], ids=["encoding", "data-size", "step", "too-small"])
 def test_bad_heightmap_images(change: dict, words: str) -> None:
-    img = conv.heightmap_to_image(np.zeros((7, 9)))
+    img = msgs.heightmap_to_image(np.zeros((7, 9)))
     for k, v in change.items():
         setattr(img, k, v)
     with pytest.raises(InvalidMapError, match=words):
-        conv.image_to_heightmap(img, 1000)
+        msgs.image_to_heightmap(img, 1000)
 
 
 def test_non_finite_and_oversized_heightmaps() -> None:
     H = np.zeros((5, 5))
     H[3, 1] = np.nan
     with pytest.raises(InvalidMapError, match="non-finite value.*row 3, col 1"):
-        conv.image_to_heightmap(conv.heightmap_to_image(H), 100)
+        msgs.image_to_heightmap(msgs.heightmap_to_image(H), 100)
     H[3, 1] = -np.inf
     with pytest.raises(InvalidMapError, match="non-finite"):
-        conv.image_to_heightmap(conv.heightmap_to_image(H), 100)
+        msgs.image_to_heightmap(msgs.heightmap_to_image(H), 100)
     with pytest.raises(InvalidMapError, match="exceeds the limit max_map_cells = 24"):
-        conv.image_to_heightmap(conv.heightmap_to_image(np.zeros((5, 5))), 24)
+        msgs.image_to_heightmap(msgs.heightmap_to_image(np.zeros((5, 5))), 24)
 
 
 # ------------------------------------------------------------------ threats
@@ -133,13 +133,13 @@ def _cyl(mid: int, x: float, y: float, d: float, h: float = 100.0, action: int =
 
 
 def test_threat_markers_add_modify_delete_deleteall() -> None:
-    ts = conv.apply_threat_markers({}, MarkerArray(markers=[_cyl(0, 10, 20, 8), _cyl(1, 30, 40, 6)]))
-    assert ts[("threats", 0)] == conv.Threat(10.0, 20.0, 20.0, 4.0, 100.0)
+    ts = msgs.apply_threat_markers({}, MarkerArray(markers=[_cyl(0, 10, 20, 8), _cyl(1, 30, 40, 6)]))
+    assert ts[("threats", 0)] == geo.Threat(10.0, 20.0, 20.0, 4.0, 100.0)
     assert set(ts) == {("threats", 0), ("threats", 1)}
-    ts2 = conv.apply_threat_markers(ts, MarkerArray(markers=[_cyl(0, 11, 21, 10), _cyl(1, 0, 0, 1, action=Marker.DELETE)]))
+    ts2 = msgs.apply_threat_markers(ts, MarkerArray(markers=[_cyl(0, 11, 21, 10), _cyl(1, 0, 0, 1, action=Marker.DELETE)]))
     assert set(ts2) == {("threats", 0)} and ts2[("threats", 0)].radius == 5.0
     assert set(ts) == {("threats", 0), ("threats", 1)}  # the input is not modified
-    ts3 = conv.apply_threat_markers(ts2, MarkerArray(markers=[Marker(action=Marker.DELETEALL), _cyl(7, 1, 2, 3)]))
+    ts3 = msgs.apply_threat_markers(ts2, MarkerArray(markers=[Marker(action=Marker.DELETEALL), _cyl(7, 1, 2, 3)]))
     assert set(ts3) == {("threats", 7)}
 
 
@@ -152,24 +152,24 @@ def test_threat_markers_add_modify_delete_deleteall() -> None:
     (_cyl(0, 1, 2, 3.0, action=5), "unsupported action"),
 ])
 def test_bad_threat_markers_leave_the_set_unchanged(marker: Marker, words: str) -> None:
-    before = {("threats", 3): conv.Threat(1, 1, 0, 1)}
+    before = {("threats", 3): geo.Threat(1, 1, 0, 1)}
     with pytest.raises(InvalidThreatsError, match=words):
-        conv.apply_threat_markers(before, MarkerArray(markers=[_cyl(9, 5, 5, 2), marker]))
+        msgs.apply_threat_markers(before, MarkerArray(markers=[_cyl(9, 5, 5, 2), marker]))
     assert set(before) == {("threats", 3)}
 
 
 def test_threats_cells_markers_round_trip() -> None:
-    g = conv.MapGeometry(100, 100, 2.0, 10.0, 10.0)
-    ts = {("a", 0): conv.Threat(50.0, 60.0, 5.0, 8.0, 40.0), ("a", 1): conv.Threat(500.0, 60.0, 5.0, 8.0),
-          ("b", 2): conv.Threat(30.0, 30.0, 0.0, 4.0)}
-    cells, heights, kept, dropped = conv.threats_to_cells(ts, g)
+    g = geo.MapGeometry(100, 100, 2.0, 10.0, 10.0)
+    ts = {("a", 0): geo.Threat(50.0, 60.0, 5.0, 8.0, 40.0), ("a", 1): geo.Threat(500.0, 60.0, 5.0, 8.0),
+          ("b", 2): geo.Threat(30.0, 30.0, 0.0, 4.0)}
+    cells, heights, kept, dropped = geo.threats_to_cells(ts, g)
     assert dropped == [("a", 1)] and kept == [("a", 0), ("b", 2)]
     assert cells[0] == pytest.approx([20.5, 25.5, 5.0, 4.0]) and heights[0] == 40.0
-    back = conv.threats_from_cells(cells, heights, g)
+    back = geo.threats_from_cells(cells, heights, g)
     assert math.isclose(back[("threats", 0)].x, 50.0) and math.isclose(back[("threats", 0)].radius, 8.0)
-    arr = conv.threats_to_markers(ts, display_top=300.0)
+    arr = markers.threats_to_markers(ts, display_top=300.0)
     assert arr.markers[0].action == Marker.DELETEALL and all(m.header.frame_id == "map" for m in arr.markers)
-    again = conv.apply_threat_markers({}, arr)
+    again = msgs.apply_threat_markers({}, arr)
     assert set(again) == set(ts)
     assert again[("a", 0)] == ts[("a", 0)]
     assert again[("a", 1)].height == pytest.approx(295.0)  # unbounded drawn up to display_top
@@ -177,7 +177,7 @@ def test_threats_cells_markers_round_trip() -> None:
 
 def test_terrain_markers_downsample_and_frame() -> None:
     H = np.add.outer(np.arange(50.0), np.arange(60.0))
-    arr = conv.terrain_to_markers(H, conv.MapGeometry(50, 60, 1.0), max_side=10)
+    arr = markers.terrain_to_markers(H, geo.MapGeometry(50, 60, 1.0), max_side=10)
     m = arr.markers[0]
     assert m.type == Marker.TRIANGLE_LIST and m.header.frame_id == "map"
     assert len(m.points) % 3 == 0 and len(m.points) == len(m.colors) and len(m.points) <= 11 * 11 * 6
@@ -187,43 +187,43 @@ def test_terrain_markers_downsample_and_frame() -> None:
 
 # ------------------------------------------------------------------ paths and diagnostics
 def test_path_msg_positions_and_orientation() -> None:
-    g = conv.MapGeometry(10, 10, 2.0, 100.0, 200.0)
+    g = geo.MapGeometry(10, 10, 2.0, 100.0, 200.0)
     pts = np.array([[1.0, 1.0, 10.0], [2.0, 1.0, 10.0], [2.0, 3.0, 14.0]])
-    msg = conv.path_to_msg(pts, g)
+    msg = msgs.path_to_msg(pts, g)
     assert msg.header.frame_id == "map" and len(msg.poses) == 3
-    assert np.allclose(conv.path_msg_to_array(msg), [[101, 201, 10], [103, 201, 10], [103, 205, 14]])
+    assert np.allclose(msgs.path_msg_to_array(msg), [[101, 201, 10], [103, 201, 10], [103, 205, 14]])
     q0 = msg.poses[0].pose.orientation  # heading east, level: identity
     assert (q0.w, q0.x, q0.y, q0.z) == pytest.approx((1, 0, 0, 0))
     q1 = msg.poses[1].pose.orientation  # heading north (yaw 90 deg), climbing
     assert math.isclose(math.hypot(q1.w, q1.x, q1.y, q1.z), 1.0) and q1.z > 0.5
-    assert conv.path_msg_to_array(PathMsg()).shape == (0, 3)
+    assert msgs.path_msg_to_array(PathMsg()).shape == (0, 3)
 
 
 def test_diagnostics_key_values() -> None:
-    arr = conv.diagnostics(2, "bad", {"feasible": True, "total": math.inf, "nfev": 3, "x": None, "f": 0.1})
+    arr = diag.diagnostics(2, "bad", {"feasible": True, "total": math.inf, "nfev": 3, "x": None, "f": 0.1})
     st = arr.status[0]
     assert st.level == b"\x02" and st.message == "bad"
     assert [(kv.key, kv.value) for kv in st.values] == [("feasible", "true"), ("total", "inf"), ("nfev", "3"),
                                                        ("x", ""), ("f", "0.1")]
-    assert conv.diagnostics(b"\x01", "w", {}).status[0].level == b"\x01"
+    assert diag.diagnostics(b"\x01", "w", {}).status[0].level == b"\x01"
     with pytest.raises(ValueError, match="level"):
-        conv.diagnostics(7, "x", {})
+        diag.diagnostics(7, "x", {})
 
 
 def test_message_examples_parse() -> None:
     ex = REPO / "msg_examples"
-    goal = conv.fill_message(PoseStamped(), yaml.safe_load((ex / "goal.yaml").read_text()))
+    goal = msgs.fill_message(PoseStamped(), yaml.safe_load((ex / "goal.yaml").read_text()))
     assert goal.header.frame_id == "map" and goal.pose.position.x == 800.0
-    start = conv.fill_message(PoseWithCovarianceStamped(), yaml.safe_load((ex / "start.yaml").read_text()))
+    start = msgs.fill_message(PoseWithCovarianceStamped(), yaml.safe_load((ex / "start.yaml").read_text()))
     assert start.pose.pose.position.y == 140.0
-    threats = conv.fill_message(MarkerArray(), yaml.safe_load((ex / "threats.yaml").read_text()))
-    ts = conv.apply_threat_markers({("threats", 5): conv.Threat(0, 0, 0, 1)}, threats)
+    threats = msgs.fill_message(MarkerArray(), yaml.safe_load((ex / "threats.yaml").read_text()))
+    ts = msgs.apply_threat_markers({("threats", 5): geo.Threat(0, 0, 0, 1)}, threats)
     assert set(ts) == {("threats", 0), ("threats", 1)} and ts[("threats", 0)].radius == 80.0
     hm = yaml.safe_load((ex / "heightmap.yaml").read_text())
-    H = conv.image_to_heightmap(conv.heightmap_to_image(np.array(hm["heights"])), 10_000)
+    H = msgs.image_to_heightmap(msgs.heightmap_to_image(np.array(hm["heights"])), 10_000)
     assert H.shape == (16, 16)
     with pytest.raises(ValueError, match="no field 'nope'"):
-        conv.fill_message(PoseStamped(), {"nope": 1})
+        msgs.fill_message(PoseStamped(), {"nope": 1})
 
 
 # ------------------------------------------------------------------ parameters
@@ -268,8 +268,8 @@ def test_packaging_exposes_ros2_run_files() -> None:
 @pytest.fixture(scope="module")
 def small_env() -> Environment:
     H = 10.0 + np.add.outer(np.arange(60.0), np.arange(60.0)) * 0.5
-    g = conv.MapGeometry(60, 60, 5.0)
-    return Environment(H=H, geom=g, threats={("threats", 0): conv.Threat(150.0, 150.0, 0.0, 40.0)},
+    g = geo.MapGeometry(60, 60, 5.0)
+    return Environment(H=H, geom=g, threats={("threats", 0): geo.Threat(150.0, 150.0, 0.0, 40.0)},
                        start=(10.0, 10.0, 0.0), source="test", constants={"drone_size": 1.0, "danger_dist": 10.0,
                                                                           "j_pen": 1e4})
 
@@ -311,8 +311,8 @@ def test_plan_config_errors_and_cancellation(small_env: Environment) -> None:
 
 def test_no_valid_path_when_the_goal_is_walled_off() -> None:
     H = np.zeros((40, 40))
-    g = conv.MapGeometry(40, 40, 1.0)
-    wall = {("w", k): conv.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
+    g = geo.MapGeometry(40, 40, 1.0)
+    wall = {("w", k): geo.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
     env = Environment(H=H, geom=g, threats=wall, start=(5.0, 20.0, 0.0), source="wall",
                       constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
     out = plan(env, PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300), PlanRequest(goal=(35.0, 20.0, 0.0)))
@@ -336,7 +336,7 @@ def test_environment_from_instance_and_new_heightmap() -> None:
     env = Environment.from_instance(inst)
     assert env.geom.rows == inst.rows and len(env.threats) == inst.n_threats
     assert env.start[:2] == pytest.approx((inst.start[0] - 0.5, inst.start[1] - 0.5))
-    small, dropped = env.with_heightmap(np.zeros((100, 100)), conv.MapGeometry(100, 100, 1.0))
+    small, dropped = env.with_heightmap(np.zeros((100, 100)), geo.MapGeometry(100, 100, 1.0))
     assert len(small.threats) + len(dropped) == inst.n_threats
     assert all(0 <= t.x <= 100 and 0 <= t.y <= 100 for t in small.threats.values())
 
@@ -356,14 +356,13 @@ def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> Non
 
 
 def test_recorder_writes_runs_and_failures(tmp_path: Path, small_env: Environment) -> None:
-    records = pytest.importorskip("uavcore.records")
     from uav_planner.recording import Recorder
 
     rec = Recorder(tmp_path / "bag", metadata={"instance": "test"})
     params = PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300)
     ok_req = PlanRequest(goal=(290.0, 280.0, 0.0), request_id=1)
     ok = plan(small_env, params, ok_req)
-    path = conv.path_to_msg(ok.points, small_env.geom)
+    path = msgs.path_to_msg(ok.points, small_env.geom)
     rec.record(ok_req, {**ok.config, "map_origin": [-2.5, -2.5]}, ok, path)
     bad_req = PlanRequest(goal=(150.0, 150.0, 0.0), request_id=2)
     bad = plan(small_env, params, bad_req)
@@ -372,7 +371,7 @@ def test_recorder_writes_runs_and_failures(tmp_path: Path, small_env: Environmen
     runs = records.read_runs(tmp_path / "bag")
     assert [r.status for r in runs] == ["ok", "failed"]
     assert runs[0].nfev == 300 and runs[0].source == "node" and runs[0].config["status"] == "OK"
-    assert np.allclose(runs[0].map_path()[:, :2], conv.path_msg_to_array(path)[:, :2])
+    assert np.allclose(runs[0].map_path()[:, :2], msgs.path_msg_to_array(path)[:, :2])
     assert "GOAL_OCCUPIED" in runs[1].error
 
 
@@ -389,7 +388,7 @@ def test_plan_warm_start_from_the_previous_request(small_env: Environment) -> No
     on = plan(small_env, warm, req, previous=first)
     assert on.config["warm_start"] is True and on.result.f <= first.result.f
     # on the changed scene the previous path is re-evaluated, the result is never worse than it
-    moved = dataclasses.replace(small_env, threats={("threats", 0): conv.Threat(160.0, 140.0, 0.0, 45.0)})
+    moved = dataclasses.replace(small_env, threats={("threats", 0): geo.Threat(160.0, 140.0, 0.0, 45.0)})
     again = plan(moved, warm, req, previous=on)
     assert again.config["warm_start"] is True
     assert again.result.f <= float(again.problem.evaluate(on.result.x[None, :])[0])

@@ -8,34 +8,32 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
 
-pytest.importorskip("rclpy")
-
-from rclpy.parameter import Parameter  # noqa: E402
-
-from uav_planner import conversions as conv  # noqa: E402
-from uav_planner.errors import PlanStatus  # noqa: E402
-from uav_planner.parameters import PlannerParams, apply_changes, validate_changes  # noqa: E402
-from uav_planner.planner import Environment, PlanRequest, plan  # noqa: E402
-from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir  # noqa: E402
+from uav_planner import geometry as geo
+from uav_planner import msgs
+from uav_planner.errors import FrameError, PlanStatus
+from uav_planner.parameters import PlannerParams, apply_changes, validate_changes
+from uav_planner.planner import Environment, PlanRequest, plan
+from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
 
 CONST = {"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4}
 
 
 def test_threats_off_the_map_are_kept_when_their_danger_zone_reaches_it() -> None:
-    g = conv.MapGeometry(100, 100, 2.0)  # 200 m x 200 m; cells 1..100 lie at 1..199 m
-    ts = {("t", 0): conv.Threat(-5.0, 100.0, 0.0, 20.0),   # centre off the map, reaches in
-          ("t", 1): conv.Threat(-40.0, 100.0, 0.0, 20.0),  # 41 m = 20.5 cells off: R + D + S = 21 cells
-          ("t", 2): conv.Threat(-60.0, 100.0, 0.0, 20.0),  # cannot matter
-          ("t", 3): conv.Threat(100.0, 100.0, 0.0, 20.0)}  # on the map
-    arr, heights, kept, dropped = conv.threats_to_cells(ts, g, margin_cells=11.0)
+    g = geo.MapGeometry(100, 100, 2.0)  # 200 m x 200 m; cells 1..100 lie at 1..199 m
+    ts = {("t", 0): geo.Threat(-5.0, 100.0, 0.0, 20.0),   # centre off the map, reaches in
+          ("t", 1): geo.Threat(-40.0, 100.0, 0.0, 20.0),  # 41 m = 20.5 cells off: R + D + S = 21 cells
+          ("t", 2): geo.Threat(-60.0, 100.0, 0.0, 20.0),  # cannot matter
+          ("t", 3): geo.Threat(100.0, 100.0, 0.0, 20.0)}  # on the map
+    arr, heights, kept, dropped = geo.threats_to_cells(ts, g, margin_cells=11.0)
     assert kept == [("t", 0), ("t", 1), ("t", 3)] and dropped == [("t", 2)]
     assert arr.shape == (3, 4) and np.isinf(heights).all()
 
 
 def _env() -> Environment:
-    g = conv.MapGeometry(200, 200, 1.0)
-    return Environment(H=np.zeros((200, 200)), geom=g, threats={("t", 0): conv.Threat(-5.0, 100.0, 0.0, 60.0)},
+    g = geo.MapGeometry(200, 200, 1.0)
+    return Environment(H=np.zeros((200, 200)), geom=g, threats={("t", 0): geo.Threat(-5.0, 100.0, 0.0, 60.0)},
                        start=(40.0, 10.0, 0.0), source="t", constants=CONST)
 
 
@@ -59,8 +57,8 @@ def test_goal_altitude_outside_the_band_is_refused() -> None:
 
 
 def test_no_valid_path_names_the_collisions() -> None:
-    g = conv.MapGeometry(40, 40, 1.0)
-    wall = {("w", k): conv.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
+    g = geo.MapGeometry(40, 40, 1.0)
+    wall = {("w", k): geo.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
     env = Environment(H=np.zeros((40, 40)), geom=g, threats=wall, start=(5.0, 20.0, 0.0), source="w", constants=CONST)
     out = plan(env, PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300), PlanRequest(goal=(35.0, 20.0, 0.0)))
     assert out.status == PlanStatus.NO_VALID_PATH and out.result.collisions > 0
@@ -79,9 +77,9 @@ def test_optimizer_names_are_canonical_and_sets_are_checked_whole() -> None:
 def test_empty_frame_id_means_map() -> None:
     from uav_planner.client import make_pose
 
-    assert conv.pose_position(make_pose(1.0, 2.0, 3.0, frame_id=""), "goal") == (1.0, 2.0, 3.0)
-    with pytest.raises(conv.FrameError):
-        conv.pose_position(make_pose(1.0, 2.0, 3.0, frame_id="odom"), "goal")
+    assert msgs.pose_position(make_pose(1.0, 2.0, 3.0, frame_id=""), "goal") == (1.0, 2.0, 3.0)
+    with pytest.raises(FrameError):
+        msgs.pose_position(make_pose(1.0, 2.0, 3.0, frame_id="odom"), "goal")
 
 
 def test_record_dir_policy(tmp_path: Path) -> None:

@@ -189,7 +189,7 @@ def summary(plan: Path | None, vals: dict[str, str] | None) -> str:
     """A human-readable summary of a plan and its ``~/cost`` values."""
     import numpy as np
 
-    from uav_planner.conversions import path_msg_to_array
+    from uav_planner.msgs import path_msg_to_array
 
     lines = []
     pts = path_msg_to_array(plan) if plan is not None else np.empty((0, 3))

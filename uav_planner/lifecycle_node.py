@@ -40,8 +40,8 @@ from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from uav_planner import conversions as conv
 from uav_planner.errors import PlanStatus
+from uav_planner.geometry import MAP_FRAME
 from uav_planner.node import PlannerNode
 from uav_planner.parameters import apply_changes, validate_changes
 
@@ -226,7 +226,7 @@ class LifecyclePlannerNode(PlannerNode, LifecycleNode):
         if not self._active.is_set():
             self._refuse("get_plan")
             response.plan = Path()
-            response.plan.header.frame_id = conv.MAP_FRAME
+            response.plan.header.frame_id = MAP_FRAME
             response.plan.header.stamp = self._stamp()
             return response
         return super()._on_get_plan(request, response)

@@ -59,9 +59,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-import uavcore
-from uav_planner import conversions as conv
+from uav_planner.diagnostics import diagnostics, result_values
 from uav_planner.errors import PlannerError, PlanStatus
+from uav_planner.geometry import MAP_FRAME, MapGeometry
+from uav_planner.markers import terrain_to_markers, threats_to_markers
+from uav_planner.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position
 from uav_planner.parameters import PlannerParams, apply_changes, declare_parameters, validate_changes
 from uav_planner.planner import Environment, PlanOutcome, PlanRequest, load_environment, plan, warm_up
 from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
@@ -236,15 +238,15 @@ class PlannerNode(Node):
 
     def _publish_status(self, level: int, message: str, values: dict[str, Any]) -> None:
         hw = self._env.source if getattr(self, "_env", None) is not None else ""
-        self._cost_pub.publish(conv.diagnostics(level, message, values, hardware_id=hw, stamp=self._stamp()))
+        self._cost_pub.publish(diagnostics(level, message, values, hardware_id=hw, stamp=self._stamp()))
 
     def _publish_scene(self) -> None:
         env = self._env
         if env is None:
             return
         stamp = self._stamp()
-        self._threat_pub.publish(conv.threats_to_markers(env.threats, env.display_top, stamp))
-        self._terrain_pub.publish(conv.terrain_to_markers(env.H, env.geom, stamp))
+        self._threat_pub.publish(threats_to_markers(env.threats, env.display_top, stamp))
+        self._terrain_pub.publish(terrain_to_markers(env.H, env.geom, stamp))
 
     def _reject_input(self, what: str, exc: Exception) -> None:
         status = exc.status if isinstance(exc, PlannerError) else PlanStatus.UNKNOWN
@@ -256,7 +258,7 @@ class PlannerNode(Node):
     # ------------------------------------------------------------------ environment inputs
     def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
         try:
-            xyz = conv.pose_position(msg, "start")
+            xyz = pose_position(msg, "start")
         except PlannerError as exc:
             self._reject_input("initialpose", exc)
             return
@@ -269,8 +271,8 @@ class PlannerNode(Node):
     def _on_heightmap(self, msg: Image) -> None:
         p = self.params
         try:
-            H = conv.image_to_heightmap(msg, p.max_map_cells)
-            geom = conv.MapGeometry(H.shape[0], H.shape[1], p.heightmap_resolution, p.heightmap_origin_x,
+            H = image_to_heightmap(msg, p.max_map_cells)
+            geom = MapGeometry(H.shape[0], H.shape[1], p.heightmap_resolution, p.heightmap_origin_x,
                                     p.heightmap_origin_y)
         except PlannerError as exc:
             self._reject_input("heightmap", exc)
@@ -294,7 +296,7 @@ class PlannerNode(Node):
                 self._reject_input("threats", PlannerError("no environment loaded yet"))
                 return
             try:
-                threats = conv.apply_threat_markers(env.threats, msg)
+                threats = apply_threat_markers(env.threats, msg)
             except PlannerError as exc:
                 self._reject_input("threats", exc)
                 return
@@ -370,7 +372,7 @@ class PlannerNode(Node):
         rid, params = self._arrive()
         req = PlanRequest(goal=(0.0, 0.0, 0.0), source="goal_pose", request_id=rid)
         try:
-            goal = conv.pose_position(msg, "goal")
+            goal = pose_position(msg, "goal")
         except PlannerError as exc:
             job = _Job(req, params)
             job.outcome = PlanOutcome(exc.status, str(exc))
@@ -382,14 +384,14 @@ class PlannerNode(Node):
     def _on_get_plan(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
         rid, params = self._arrive()
         response.plan = Path()
-        response.plan.header.frame_id = conv.MAP_FRAME
+        response.plan.header.frame_id = MAP_FRAME
         response.plan.header.stamp = self._stamp()
         try:
-            goal = conv.pose_position(request.goal, "goal")
+            goal = pose_position(request.goal, "goal")
             s = request.start
             unset = s.header.frame_id == "" and s.pose.position.x == 0 and s.pose.position.y == 0 \
                 and s.pose.position.z == 0
-            start = None if unset else conv.pose_position(s, "start")
+            start = None if unset else pose_position(s, "start")
         except PlannerError as exc:
             job = _Job(PlanRequest(goal=(0.0, 0.0, 0.0), source="get_plan", request_id=rid), params)
             job.outcome = PlanOutcome(exc.status, str(exc))
@@ -493,7 +495,7 @@ class PlannerNode(Node):
 
         def progress(points: Any) -> None:
             if geom is not None and not job.cancel.is_set():
-                self._safe(self._progress_pub.publish, conv.path_to_msg(points, geom, self._stamp()))
+                self._safe(self._progress_pub.publish, path_to_msg(points, geom, self._stamp()))
 
         outcome = plan(env, params, job.request, should_stop=lambda: job.cancel.is_set() or self._stopping,
                        progress=progress if rate > 0 else None, progress_interval=1.0 / rate if rate > 0 else 1.0,
@@ -517,12 +519,12 @@ class PlannerNode(Node):
         if outcome.result is not None:
             self._last_outcome = outcome
         if outcome.ok and outcome.points is not None and geom is not None:
-            job.path = conv.path_to_msg(outcome.points, geom, self._stamp())
+            job.path = path_to_msg(outcome.points, geom, self._stamp())
         # record first: a shutdown that already invalidated the context must not lose the run
         self._record(job, params, geom)
         self._publish_outcome(job, env)
 
-    def _record(self, job: _Job, params: PlannerParams, geom: conv.MapGeometry | None) -> None:
+    def _record(self, job: _Job, params: PlannerParams, geom: MapGeometry | None) -> None:
         if self._recorder is not None and not params.record:
             self._recorder.close()  # recording switched off: finish the current file
             self._recorder = None
@@ -557,7 +559,7 @@ class PlannerNode(Node):
                 else:
                     path = job.path if job.path is not None else Path()
                     if job.path is None:
-                        path.header.frame_id = conv.MAP_FRAME
+                        path.header.frame_id = MAP_FRAME
                         path.header.stamp = self._stamp()
                     # published first, so a client that sees the status also sees the path
                     if self._safe(self._plan_pub.publish, path):
@@ -567,15 +569,7 @@ class PlannerNode(Node):
                                   "source": req.source}
         res = out.result
         if res is not None:
-            weights = out.problem.options.weights if out.problem is not None else (5.0, 1.0, 10.0, 1.0)
-            values["total"] = res.f
-            if res.breakdown is not None:
-                for name, term, w in zip(uavcore.TERM_NAMES, res.breakdown, weights):
-                    values[name] = float(term)
-                    values[f"{name}_weighted"] = float(term * w)
-            values.update({"feasible": res.feasible, "collisions": res.collisions, "nfev": res.nfev,
-                           "budget": res.budget, "evals_at_best": res.evals_at_best,
-                           "stop_reason": res.stop_reason.value, "optimizer_time": res.wall_time})
+            values.update(result_values(res, out.problem.options.weights if out.problem is not None else None))
         values.update({"planning_time": out.planning_time, "optimizer": p.optimizer, "seed": out.seed,
                        "waypoints": p.waypoints,
                        "warm_start": bool(out.config.get("warm_start", False)),

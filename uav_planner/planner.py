@@ -20,13 +20,6 @@ from typing import Any
 import numpy as np
 
 import uavcore
-from uav_planner.conversions import (
-    MapGeometry,
-    ThreatSet,
-    endpoint_to_cell,
-    threats_from_cells,
-    threats_to_cells,
-)
 from uav_planner.errors import (
     GoalAltitudeError,
     GoalOccupiedError,
@@ -37,7 +30,14 @@ from uav_planner.errors import (
     StartOutsideMapError,
     status_of,
 )
-from uav_planner.parameters import PlannerParams, canonical_optimizer
+from uav_planner.geometry import (
+    MapGeometry,
+    ThreatSet,
+    endpoint_to_cell,
+    threats_from_cells,
+    threats_to_cells,
+)
+from uav_planner.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 
 __all__ = ["Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
@@ -79,7 +79,7 @@ class Environment:
 
     def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
         """The scene with a new terrain. Threats that cannot influence any path over the new map
-        (their danger zone lies wholly off it, see :func:`~uav_planner.conversions.threats_to_cells`)
+        (their danger zone lies wholly off it, see :func:`~uav_planner.geometry.threats_to_cells`)
         are dropped; a threat centred off the map whose cylinder reaches into it is kept.
 
         Returns:

@@ -16,7 +16,7 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_planner.client import cost_values, make_pose
-from uav_planner.conversions import heightmap_to_image, path_msg_to_array
+from uav_planner.msgs import heightmap_to_image, path_msg_to_array
 
 pytestmark = pytest.mark.ros
 

@@ -29,7 +29,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 import uavcore
 from uav_planner.client import PlannerClient, cost_values, make_pose
-from uav_planner.conversions import path_msg_to_array
+from uav_planner.msgs import path_msg_to_array
 from uavcore.model._reference import dist_p2s
 
 pytestmark = pytest.mark.ros
