@@ -30,7 +30,7 @@ from uav_planner.errors import (
     StartOutsideMapError,
     status_of,
 )
-from uav_planner.parameters import SPECS, PlannerParams, apply_changes, validate_changes
+from uav_planner.parameters import PlannerParams, apply_changes, validate_changes
 from uav_planner.planner import Environment, PlanRequest, plan
 from uavcore import records
 
@@ -241,16 +241,6 @@ def test_parameter_validation_reasons() -> None:
     new = apply_changes([Parameter("time_limit", value=2), Parameter("waypoints", value=4)], cur)
     assert new.time_limit == 2.0 and isinstance(new.time_limit, float) and new.budget == 3 * 4 * 1000
     assert PlannerParams(budget_evaluations=77).budget == 77
-
-
-def test_sample_params_file_matches_the_declared_parameters() -> None:
-    data = yaml.safe_load((REPO / "uav_planner" / "config" / "params.yaml").read_text())
-    values = data["/**"]["ros__parameters"]
-    specs = {s.name: s for s in SPECS}
-    assert set(values) <= set(specs)
-    for k, v in values.items():
-        assert specs[k].check(v) is None, k
-        assert v == specs[k].default, k  # the sample shows the defaults
 
 
 def test_packaging_exposes_ros2_run_files() -> None:

@@ -25,3 +25,4 @@
     warm_start: false           # true: same start, goal and DV re-planned from the previous best path
     record: false               # MCAP run records (uavcore.records) ...
     record_dir: "out/node_bag"     # ... in this rosbag2 bag folder
+    warmup: true                # the start-up warm-up plan (read-only)

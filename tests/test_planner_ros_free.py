@@ -1,0 +1,55 @@
+"""The planning side of the node is ROS-free: it imports in an interpreter where every ROS
+package is blocked, and the blocker itself is shown to work on a module that does need ROS."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+_BLOCKED = ("rclpy", "rcl_interfaces", "builtin_interfaces", "geometry_msgs", "nav_msgs", "sensor_msgs",
+            "visualization_msgs", "diagnostic_msgs", "std_msgs")
+
+_PRELUDE = textwrap.dedent(f"""
+    import importlib.abc, sys
+    BLOCKED = {_BLOCKED!r}
+
+    class Block(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name.split(".")[0] in BLOCKED:
+                raise ImportError("blocked ROS package: " + name)
+            return None
+
+    sys.meta_path.insert(0, Block())
+""")
+
+
+def _run(body: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", _PRELUDE + textwrap.dedent(body)], cwd=REPO,
+                          capture_output=True, text=True, timeout=300, check=False)
+
+
+def test_planner_geometry_and_settings_import_without_ros() -> None:
+    r = _run("""
+        import uav_planner.planner, uav_planner.geometry, uav_planner.settings, uav_planner.errors
+        from uav_planner.planner import Environment, PlanRequest, plan
+        from uav_planner.settings import SPECS, PlannerParams
+        loaded = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
+        assert not loaded, loaded
+        assert len(SPECS) == len(PlannerParams.__dataclass_fields__)
+        print("ROS-FREE OK")
+    """)
+    assert r.returncode == 0 and "ROS-FREE OK" in r.stdout, r.stderr
+
+
+def test_the_blocker_stops_a_module_that_needs_ros() -> None:
+    r = _run("""
+        try:
+            import uav_planner.msgs
+        except ImportError as exc:
+            print("BLOCKED:", exc)
+    """)
+    assert r.returncode == 0 and "BLOCKED: blocked ROS package" in r.stdout, r.stdout + r.stderr
