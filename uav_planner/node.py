@@ -65,7 +65,15 @@ from uav_planner.geometry import MAP_FRAME, MapGeometry
 from uav_planner.markers import terrain_to_markers, threats_to_markers
 from uav_planner.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position
 from uav_planner.parameters import PlannerParams, apply_changes, declare_parameters, validate_changes
-from uav_planner.planner import Environment, PlanOutcome, PlanRequest, load_environment, plan, warm_up
+from uav_planner.planner import (
+    INSTANCE_CONSTANTS,
+    Environment,
+    PlanOutcome,
+    PlanRequest,
+    load_environment,
+    plan,
+    warm_up,
+)
 from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
 
 __all__ = ["PlannerNode", "LATCHED", "GET_PLAN_QUEUE_MAX", "EXECUTOR_THREADS"]
@@ -281,7 +289,7 @@ class PlannerNode(Node):
             base = self._env
             if base is None:  # the start-up instance failed to load: the heightmap makes the scene
                 base = Environment(H=H, geom=geom, start=self._start_hint, source="heightmap topic",
-                                   constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
+                                   constants=dict(INSTANCE_CONSTANTS))
             self._env, dropped = base.with_heightmap(H, geom)
         if dropped:
             self._log().warning(f"{len(dropped)} threat(s) cannot reach the new map (danger zone wholly off it) "

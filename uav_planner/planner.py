@@ -10,6 +10,7 @@ becomes a :class:`~uav_planner.errors.PlanStatus` with a message.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -40,7 +41,12 @@ from uav_planner.geometry import (
 from uav_planner.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 
-__all__ = ["Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
+
+INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
+                                         if f.name in ("drone_size", "danger_dist", "j_pen")}
+"""The cost model's instance constants by default (:class:`uavcore.Instance`'s field defaults):
+what a scene uses when it has no instance behind it (a heightmap received on the topic)."""
 
 ProgressFn = Callable[[np.ndarray], None]
 """Receives the best path so far, ``[N, 3]`` (cell x, cell y, absolute z)."""
@@ -105,7 +111,8 @@ class Environment:
     @property
     def reach_margin_cells(self) -> float:
         """``D + S`` in cells: how far beyond its radius a threat still costs something."""
-        return float(self.constants.get("drone_size", 1.0)) + float(self.constants.get("danger_dist", 10.0))
+        return float(self.constants.get("drone_size", INSTANCE_CONSTANTS["drone_size"])) + float(
+            self.constants.get("danger_dist", INSTANCE_CONSTANTS["danger_dist"]))
 
     @property
     def display_top(self) -> float:
@@ -204,7 +211,7 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
                f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
         raise GoalAltitudeError(msg)
     threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
-    drone = env.constants.get("drone_size", 1.0)
+    drone = env.constants.get("drone_size", INSTANCE_CONSTANTS["drone_size"])
     _check_clear(start, threats, keys, drone, "start")
     _check_clear(goal, threats, keys, drone, "goal")
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) == 0:
