@@ -40,6 +40,11 @@ def test_planner_geometry_and_settings_import_without_ros() -> None:
         loaded = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
         assert not loaded, loaded
         assert len(SPECS) == len(PlannerParams.__dataclass_fields__)
+        from uav_planner.geometry import MapGeometry, ThreatEdit, apply_threat_edits, threats_to_cells
+        ts = apply_threat_edits({}, [ThreatEdit(0, "t", 1, "add", x=10.0, y=20.0, z=50.0, diameter=8.0, height=100.0)])
+        assert ts[("t", 1)].radius == 4.0 and ts[("t", 1)].z_base == 0.0
+        cells, heights, kept, dropped = threats_to_cells(ts, MapGeometry(40, 40, 2.0))
+        assert kept == [("t", 1)] and cells.tolist() == [[5.5, 10.5, 0.0, 2.0]] and heights.tolist() == [100.0]
         print("ROS-FREE OK")
     """)
     assert r.returncode == 0 and "ROS-FREE OK" in r.stdout, r.stderr
