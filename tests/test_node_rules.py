@@ -1,4 +1,4 @@
-"""ROS-free tests of the node's trust rules (issue 11): threats off the map, the goal altitude
+"""ROS-free tests of the node's trust rules: threats off the map, the goal altitude
 band, the collision verdict, canonical names, whole-set validation, the empty frame and the
 record folder policy."""
 

@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parent.parent
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; 0 when the plan succeeded and the node exited cleanly."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--optimizer", default="DE", help="registry name (default: %(default)s)")
+    ap.add_argument("--optimizer", default=None, help="registry name (default: the node's own default)")
     ap.add_argument("--record-dir", default="out/node_bag", help="bag folder (default: %(default)s)")
     ap.add_argument("--no-record", action="store_true", help="do not record")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each step")
@@ -43,8 +43,10 @@ def main(argv: list[str] | None = None) -> int:
     from uav_planner.client import PlannerClient, summary
 
     module = "uav_planner.lifecycle_node" if a.managed else "uav_planner"
-    cmd = [sys.executable, "-m", module, "--ros-args", "-p", f"optimizer:={a.optimizer}",
+    cmd = [sys.executable, "-m", module, "--ros-args",
            "-p", f"record:={'false' if a.no_record else 'true'}", "-p", f"record_dir:={a.record_dir}"]
+    if a.optimizer:
+        cmd += ["-p", f"optimizer:={a.optimizer}"]
     ns = a.namespace.rstrip("/")
     if ns:
         cmd += ["-r", f"__ns:={ns}"]

@@ -40,6 +40,7 @@ from uav_planner.geometry import (
 )
 from uav_planner.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
+from uavcore.route.seed import no_path_message
 
 __all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
 
@@ -290,16 +291,19 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         config["warm_start"] = x0 is not None
         res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed,
                                time_limit=params.time_limit if params.time_limit > 0 else None,
-                               should_stop=should_stop, callback=cb, callback_interval=progress_interval, x0=x0)
+                               should_stop=should_stop, callback=cb, callback_interval=progress_interval, x0=x0,
+                               seed_route=params.seed_route)
         if res.stop_reason == StopReason.CANCELLED:
             msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
             raise PlanPreemptedError(msg)
         points = prob.decode(res.x)
         n_thr = prob.instance.n_threats
         if not res.feasible:
+            # the route oracle tells "no threat-free route exists" (proved) from "none found"
+            verdict = no_path_message(prob, cache=False)
             return PlanOutcome(PlanStatus.NO_VALID_PATH,
-                               f"best path still has {res.collisions} collision(s) (segment within R + D of a "
-                               f"threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
+                               f"{verdict}: best path still has {res.collisions} collision(s) (segment within R + D "
+                               f"of a threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
                                f"after {res.nfev} evaluations", res, points, prob, time.perf_counter() - t0,
                                seed, config, dropped, n_thr)
         return PlanOutcome(PlanStatus.OK, f"{optimizer}: f = {res.f:.6g} in {res.nfev} evaluations ({res.message})",

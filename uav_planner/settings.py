@@ -21,6 +21,7 @@ from typing import Any
 
 import uavcore
 from uavcore.errors import UnknownOptimizerError
+from uavcore.model.options import PLANNER_J_PEN
 from uavcore.suite import START_Z
 
 __all__ = ["SPECS", "ParamSpec", "PlannerParams", "canonical_optimizer", "cross_check"]
@@ -94,7 +95,8 @@ class PlannerParams:
     range and read-only flag of every declared parameter.
     """
 
-    optimizer: str = _param("DE", "optimizer: any uavcore registry name (uavcore.OPTIMIZERS), e.g. DE, LSHADE, RS")
+    optimizer: str = _param("EA4eig", "optimizer: any uavcore registry name (uavcore.OPTIMIZERS), e.g. EA4eig, "
+                            "LSHADE, DE, RS (default chosen by measurement: docs/route-oracle.md)")
     waypoints: int = _param(10, "free waypoints n (the study's DV); the path has n + 2 poses", 1, 100)
     budget_base: int = _param(1000, "base budget B: evaluations = 3 * waypoints * B (used when budget_evaluations "
                               "is 0)", 1, 10_000_000)
@@ -126,6 +128,15 @@ class PlannerParams:
                                      "extended model: penalise segments below the terrain")
     finite_height_threats: bool = _param(uavcore.FAITHFUL.finite_height_threats,
                                          "extended model: threats are cylinders of finite height")
+    free_heading: bool = _param(True, "extended model: any heading for every step (the turning penalty smooths), "
+                                "so every planar route is expressible; false: the study's cone of +-45 deg around "
+                                "the start-goal direction")
+    seed_route: bool = _param(True, "warm-start each request from the route oracle's threat-free route fitted to the "
+                              "waypoints (its evaluations count in the budget); also lets NO_VALID_PATH say whether "
+                              "a route exists")
+    collision_penalty: float = _param(PLANNER_J_PEN, "cost of one collision (J_pen): the planner's default makes a "
+                                      "colliding path costlier than any threat-free one; the study's value is 1e4",
+                                      1.0, 1e15)
     parallel_kernel: bool = _param(False, "evaluate large batches on all Numba threads (off: one thread; "
                                    "faster for population-sized batches when the CPU is shared)")
     warm_start: bool = _param(False, "re-planning with the same start, goal and waypoints starts from the previous "
@@ -145,9 +156,11 @@ class PlannerParams:
         return self.budget_evaluations if self.budget_evaluations > 0 else 3 * self.waypoints * self.budget_base
 
     def model_options(self) -> uavcore.ModelOptions:
-        """The cost-model options selected by the extended-mode switches (the rest: :data:`uavcore.FAITHFUL`)."""
+        """The cost-model options selected by the extended-mode switches, the heading encoding and the
+        collision penalty (the rest: :data:`uavcore.FAITHFUL`)."""
         return dataclasses.replace(uavcore.FAITHFUL, terrain_clearance=self.terrain_clearance,
-                                   finite_height_threats=self.finite_height_threats)
+                                   finite_height_threats=self.finite_height_threats,
+                                   free_heading=self.free_heading, j_pen=self.collision_penalty)
 
     def to_dict(self) -> dict[str, Any]:
         """All values by name (for records and diagnostics)."""

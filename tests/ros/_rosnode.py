@@ -106,7 +106,7 @@ def close_node(node: RunningNode) -> int:
 
 
 FAST = ("-p", "waypoints:=5", "-p", "budget_evaluations:=3000", "-p", "progress_rate:=20.0")
-"""Start-up arguments for quick plans (with the shipped default optimizer, DE)."""
+"""Start-up arguments for quick plans (with the shipped default optimizer, EA4eig)."""
 
 
 def wait_status(node: RunningNode, pred, timeout: float = 15.0) -> dict[str, str] | None:  # noqa: ANN001

@@ -52,7 +52,7 @@ def test_goal_gives_path_from_start_to_goal_with_breakdown(planner: RunningNode)
     assert all(p.header.frame_id == "map" for p in plan.poses)
     terms = [float(vals[k]) for k in ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")]
     assert math.isclose(float(vals["total"]), float(np.dot(terms, (5, 1, 10, 1))), rel_tol=1e-9)
-    assert vals["feasible"] == "true" and int(vals["nfev"]) == 3000 and vals["optimizer"] == "DE"
+    assert vals["feasible"] == "true" and int(vals["nfev"]) == 3000 and vals["optimizer"] == "EA4eig"
     assert vals["instance"] == "uav56-v1/00" and float(vals["planning_time"]) > 0
     # the goal altitude is default_altitude (150 m) above the terrain; progress paths were published
     assert pts[-1, 2] > 150.0
@@ -117,7 +117,7 @@ def test_unknown_optimizer_and_zero_budget_rejected_on_set(planner: RunningNode)
     r = planner.set_params(instance="uav56-v1/03")
     assert not r[0].successful and "read-only" in r[0].reason
     plan, vals = planner.client.send_goal(*GOAL)  # still serving with the old values
-    assert vals["status"] == "OK" and vals["optimizer"] == "DE"
+    assert vals["status"] == "OK" and vals["optimizer"] == "EA4eig"
 
 
 def test_parameter_change_applies_to_next_request(planner: RunningNode) -> None:
@@ -356,7 +356,7 @@ def test_example_publisher_and_demo_scripts(planner: RunningNode, tmp_path) -> N
                          env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "path: 7 poses in frame map" in out.stdout and "F1_length" in out.stdout
-    # make run: its own node (default optimizer DE, recording on), goal, summary, SIGINT -> 0
+    # make run: its own node (default optimizer EA4eig, recording on), goal, summary, SIGINT -> 0
     env["ROS_DOMAIN_ID"] = str(next_domain_id())
     bag = tmp_path / "demo_bag"
     out = subprocess.run([sys.executable, "-m", "uav_planner.demo", "--record-dir", str(bag),

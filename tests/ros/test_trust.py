@@ -1,4 +1,4 @@
-"""Trustworthy answers (issue 11) over real DDS: node in a subprocess, clients in this process.
+"""Trustworthy answers over real DDS: node in a subprocess, clients in this process.
 
 * feasibility is the collision count: a long collision-free path whose cost exceeds J_pen is
   planned and feasible; a goal outside the altitude band is refused up front;

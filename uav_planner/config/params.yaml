@@ -4,7 +4,7 @@
 # not apply once the node is namespaced, e.g. -r __ns:=/uav1).
 /**:
   ros__parameters:
-    optimizer: "DE"             # any uavcore registry name (uavcore.OPTIMIZERS)
+    optimizer: "EA4eig"         # any uavcore registry name (uavcore.OPTIMIZERS)
     waypoints: 10               # DV: free waypoints; the path has waypoints + 2 poses
     budget_base: 1000           # B: evaluations = 3 * waypoints * B ...
     budget_evaluations: 0       # ... unless this is > 0
@@ -21,6 +21,9 @@
     progress_rate: 5.0          # Hz of best-so-far paths on ~/progress, 0 = off
     terrain_clearance: false    # extended cost model switches
     finite_height_threats: false
+    free_heading: true          # any heading per step (false: the study's +-45 deg cone)
+    seed_route: true            # warm start from the route oracle's threat-free route
+    collision_penalty: 1000000.0  # J_pen per collision (the study's: 1e4)
     parallel_kernel: false      # true: large batches on all Numba threads
     warm_start: false           # true: same start, goal and DV re-planned from the previous best path
     record: false               # MCAP run records (uavcore.records) ...

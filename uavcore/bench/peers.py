@@ -1,4 +1,4 @@
-"""The node's planner against what a Python user would pick instead (issue 16).
+"""The node's planner against what a Python user would pick instead (docs/route-oracle.md).
 
 Peers (optional extra ``peers``: ``pip install 'uav-planner[peers]'``): pycma's IPOP-CMA-ES,
 nevergrad's NGOpt and TwoPointsDE, pymoo's DE and GA, scipy's differential evolution and dual
@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from uavcore.model.options import PLANNER_J_PEN
 
 __all__ = ["PEERS", "STUDY", "BudgetSpent", "BudgetedObjective", "peer_table", "run_method", "run_peer_benchmark"]
 
@@ -144,8 +145,8 @@ STUDY = {
     "DE": ("DE", False, False),
     "node-default": (None, True, True),
 }
-NODE_J_PEN = 1e6
-"""Collision penalty of the node's default model (see :data:`uavcore.bench.seeding.NODE_J_PEN`)."""
+NODE_J_PEN = PLANNER_J_PEN
+"""Collision penalty of the node's default model (:data:`uavcore.model.options.PLANNER_J_PEN`)."""
 """uavcore methods: name -> (optimizer, free_heading, seed_route); ``None`` = the node's default optimizer."""
 
 

@@ -1,4 +1,4 @@
-"""Benchmark of route-seeded planning (issue 16): the study's optimizers with and without the route
+"""Benchmark of route-seeded planning (docs/route-oracle.md): the study's optimizers with and without the route
 oracle's warm start, in the faithful encoding and in the extended ``free_heading`` encoding.
 
 Each run is ``minimize(Problem(instance, DV, options), optimizer, budget=3 DV B, seed, seed_route)``;
@@ -16,13 +16,13 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from uavcore.model.options import PLANNER_J_PEN
+
 __all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
 
-NODE_J_PEN = 1e6
-"""The node's collision penalty in the "node" configuration: large enough that no path with a
-collision costs less than a threat-free one (the faithful 1e4 is less than the length term of a long
-route over rough terrain, so a cost-optimal path may cross a threat). Costs are reported with the
-faithful cost (``J_pen = 1e4``) of the same path, so configurations compare."""
+NODE_J_PEN = PLANNER_J_PEN
+"""The node's collision penalty in the "node" configuration (:data:`uavcore.model.options.PLANNER_J_PEN`).
+Costs are reported with the faithful cost (``J_pen = 1e4``) of the same path, so configurations compare."""
 
 CONFIGS = {
     "faithful": {"free_heading": False, "seed_route": False},

@@ -217,7 +217,7 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
 
     seed = task_seed(master_seed, task)
     cfg = {"repeat": task.repeat, "master_seed": int(master_seed), "task_pid": os.getpid()}
-    if (options or {}).get("seed_route"):  # route-seeded (issue 16; via optimizer_options, off by default)
+    if (options or {}).get("seed_route"):  # route-seeded (via optimizer_options, off by default)
         cfg["seed_route"] = True
     try:
         prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)

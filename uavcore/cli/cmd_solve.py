@@ -102,7 +102,7 @@ def _run(args: argparse.Namespace) -> int:
     prob = Problem(inst, args.waypoints)
     budget = 3 * args.waypoints * args.budget_base
     x0 = load_start_points(args.x0) if args.x0 else None
-    if args.seed_route:  # route oracle warm start (issue 16); counted in the budget
+    if args.seed_route:  # route oracle warm start (docs/route-oracle.md); counted in the budget
         from uavcore.route.seed import with_route_seed
 
         x0 = with_route_seed(prob, x0)

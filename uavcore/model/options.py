@@ -16,7 +16,7 @@ import numpy as np
 
 from uavcore.errors import InvalidOptionError
 
-__all__ = ["FAITHFUL", "ModelOptions"]
+__all__ = ["FAITHFUL", "PLANNER_J_PEN", "ModelOptions"]
 
 # Indices into the packed parameter array read by the kernels.
 P_XMIN, P_XMAX, P_YMIN, P_YMAX, P_ZMIN, P_ZMAX = 0, 1, 2, 3, 4, 5
@@ -45,7 +45,7 @@ class ModelOptions:
         finite_height_threats: extended mode: a threat only counts where the segment's lower
             end point is below the threat's top (base + height); faithful threats are
             unbounded vertical cylinders.
-        free_heading: extended mode (route oracle, issue 16): the azimuth bounds become
+        free_heading: extended mode (route oracle, docs/route-oracle.md): the azimuth bounds become
             ``[phi0 - pi, phi0 + pi]`` instead of the faithful ``phi0 +- pi/4`` cone, so any planar
             route is expressible; the turning penalty (F4) still smooths. Only the bounds change
             (:class:`~uavcore.model.Problem`); the kernels decode any phi with sin/cos.
@@ -59,7 +59,7 @@ class ModelOptions:
     clearance_margin: float = 0.0
     clearance_samples: int = 12
     finite_height_threats: bool = False
-    free_heading: bool = False  # route oracle (issue 16): only Problem's phi bounds read it
+    free_heading: bool = False  # route oracle (docs/route-oracle.md): only Problem's phi bounds read it
 
     def __post_init__(self) -> None:
         try:
@@ -158,3 +158,10 @@ class ModelOptions:
 
 FAITHFUL = ModelOptions()
 """The benchmark's MATLAB cost (docs/cost-model.md)."""
+
+
+PLANNER_J_PEN: float = 1e6
+"""The collision penalty of the planner node's default model (with ``free_heading=True`` and
+route seeding; docs/route-oracle.md): large enough that no path with a collision costs less than a
+threat-free one. The faithful 1e4 is less than the length term of a long route over rough terrain,
+so there a cost-optimal path may cross a threat. The benchmark keeps the faithful value."""

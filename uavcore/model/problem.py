@@ -87,7 +87,7 @@ class Problem:
         s, g = instance.start, instance.goal
         r_max = 2.0 * float(np.linalg.norm(g - s)) / self.n_waypoints
         phi0 = math.atan2(g[1] - s[1], g[0] - s[0])
-        half = math.pi if self.options.free_heading else math.pi / 4  # extended: any heading (issue 16)
+        half = math.pi if self.options.free_heading else math.pi / 4  # extended: any heading (docs/route-oracle.md)
         lo = np.tile([0.0, -math.pi / 4, phi0 - half], self.n_waypoints)
         hi = np.tile([r_max, math.pi / 4, phi0 + half], self.n_waypoints)
         lo.setflags(write=False)

@@ -170,7 +170,7 @@ def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, se
         True
     """
     opt = make_optimizer(optimizer, **options)
-    if seed_route:  # route oracle warm start (issue 16)
+    if seed_route:  # route oracle warm start (docs/route-oracle.md)
         from uavcore.route.seed import with_route_seed
 
         x0 = with_route_seed(problem, x0)

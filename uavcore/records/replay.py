@@ -18,9 +18,13 @@ __all__ = ["REPLAY_PARAMETERS", "PathComparison", "ReplayItem", "compare_paths",
 
 REPLAY_PARAMETERS = ("optimizer", "waypoints", "budget_base", "budget_evaluations", "seed", "time_limit",
                      "altitude_min", "altitude_max", "default_altitude", "terrain_clearance",
-                     "finite_height_threats")
+                     "finite_height_threats", "free_heading", "seed_route", "collision_penalty")
 """Node parameters set before each replayed request (when recorded), so the same seed and
 inputs must give the same path. ``seed`` is set to the seed the node actually used."""
+
+LEGACY_PARAMETERS = {"free_heading": False, "seed_route": False, "collision_penalty": 1e4}
+"""What a node that recorded none of these parameters ran with (the study's encoding, no route
+seeding, the faithful collision penalty): set on replay when a record does not name them."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,8 @@ def replay_plan(runs: list[RunRecord], *, include_failed: bool = False) -> tuple
             continue
         params_rec = r.config.get("params", {}) if isinstance(r.config.get("params"), dict) else {}
         params = {k: params_rec[k] for k in REPLAY_PARAMETERS if k in params_rec}
+        if params_rec:
+            params.update({k: v for k, v in LEGACY_PARAMETERS.items() if k not in params_rec})
         if r.config.get("seed_used") is not None:
             params["seed"] = int(r.config["seed_used"])
         elif isinstance(r.seed, int):
