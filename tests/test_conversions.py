@@ -136,7 +136,8 @@ def test_threat_markers_add_modify_delete_deleteall() -> None:
     ts = msgs.apply_threat_markers({}, MarkerArray(markers=[_cyl(0, 10, 20, 8), _cyl(1, 30, 40, 6)]))
     assert ts[("threats", 0)] == geo.Threat(10.0, 20.0, 20.0, 4.0, 100.0)
     assert set(ts) == {("threats", 0), ("threats", 1)}
-    ts2 = msgs.apply_threat_markers(ts, MarkerArray(markers=[_cyl(0, 11, 21, 10), _cyl(1, 0, 0, 1, action=Marker.DELETE)]))
+    edits = MarkerArray(markers=[_cyl(0, 11, 21, 10), _cyl(1, 0, 0, 1, action=Marker.DELETE)])
+    ts2 = msgs.apply_threat_markers(ts, edits)
     assert set(ts2) == {("threats", 0)} and ts2[("threats", 0)].radius == 5.0
     assert set(ts) == {("threats", 0), ("threats", 1)}  # the input is not modified
     ts3 = msgs.apply_threat_markers(ts2, MarkerArray(markers=[Marker(action=Marker.DELETEALL), _cyl(7, 1, 2, 3)]))
@@ -236,7 +237,8 @@ def test_parameter_validation_reasons() -> None:
     assert "unknown optimizer 'FOO'" in reason and "RS" in reason
     assert "read-only" in validate_changes([Parameter("instance", value="3")], cur)
     assert "altitude_min < altitude_max" in validate_changes([Parameter("altitude_max", value=50.0)], cur)
-    assert validate_changes([Parameter("altitude_max", value=300.0), Parameter("altitude_min", value=250.0)], cur) is None
+    band = [Parameter("altitude_max", value=300.0), Parameter("altitude_min", value=250.0)]
+    assert validate_changes(band, cur) is None
     assert "must be of type int" in validate_changes([Parameter("seed", value="x")], cur)
     new = apply_changes([Parameter("time_limit", value=2), Parameter("waypoints", value=4)], cur)
     assert new.time_limit == 2.0 and isinstance(new.time_limit, float) and new.budget == 3 * 4 * 1000
@@ -305,7 +307,8 @@ def test_no_valid_path_when_the_goal_is_walled_off() -> None:
     wall = {("w", k): geo.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
     env = Environment(H=H, geom=g, threats=wall, start=(5.0, 20.0, 0.0), source="wall",
                       constants={"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4})
-    out = plan(env, PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300), PlanRequest(goal=(35.0, 20.0, 0.0)))
+    params = PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300)
+    out = plan(env, params, PlanRequest(goal=(35.0, 20.0, 0.0)))
     assert out.status == PlanStatus.NO_VALID_PATH and not out.result.feasible and out.points is not None
 
 

@@ -60,7 +60,8 @@ def test_no_valid_path_names_the_collisions() -> None:
     g = geo.MapGeometry(40, 40, 1.0)
     wall = {("w", k): geo.Threat(20.0, 2.0 + 4.0 * k, 0.0, 3.0) for k in range(10)}
     env = Environment(H=np.zeros((40, 40)), geom=g, threats=wall, start=(5.0, 20.0, 0.0), source="w", constants=CONST)
-    out = plan(env, PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300), PlanRequest(goal=(35.0, 20.0, 0.0)))
+    params = PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300)
+    out = plan(env, params, PlanRequest(goal=(35.0, 20.0, 0.0)))
     assert out.status == PlanStatus.NO_VALID_PATH and out.result.collisions > 0
     assert f"{out.result.collisions} collision(s)" in out.message
 

@@ -33,7 +33,8 @@ def _stop(p: subprocess.Popen[bytes]) -> None:
 
 
 def test_replay_reproduces_recorded_node_requests(tmp_path: Path) -> None:
-    pytest.importorskip("rclpy")
+    import rclpy  # a hard dependency: its absence is a failure, never a skip
+
     import uav_planner.client as client_mod  # first-party: an import error is a failure, never a skip
     dom = _domain()
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(dom))

@@ -19,7 +19,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["main", "init_ros", "spin"]
+__all__ = ["init_ros", "main", "spin"]
 
 
 def _params_files(args: list[str]) -> list[int]:

@@ -1,5 +1,5 @@
 """Latency benchmark (not a test): ``goal_pose`` -> published ``plan`` for DV = 10, B = 1e3
-(30 000 evaluations) after warm-up; the SPEC §7 target is <= 1 s.
+(30 000 evaluations) after warm-up; the target (docs/requirements.md: Performance) is <= 1 s.
 
 Starts the node as a subprocess on loopback, waits for its READY status (warm-up done),
 then publishes ``--repeats`` goals one after the other and times each from publishing

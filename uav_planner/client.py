@@ -29,7 +29,7 @@ from uav_planner.node import COST_QOS, LATCHED
 
 _CLIENT_IDS = itertools.count()
 
-__all__ = ["PlannerClient", "cost_values", "make_pose", "summary", "init_context"]
+__all__ = ["PlannerClient", "cost_values", "init_context", "make_pose", "summary"]
 
 
 def cost_values(msg: DiagnosticArray) -> dict[str, str]:
@@ -181,7 +181,8 @@ def init_context(domain_id: int | None = None) -> Context:
 
 _ORDER = ("status", "error_msg", "optimizer", "seed", "instance", "waypoints", "total", "F1_length",
           "F1_length_weighted", "F2_threat", "F2_threat_weighted", "F3_altitude", "F3_altitude_weighted",
-          "F4_smoothness", "F4_smoothness_weighted", "feasible", "collisions", "nfev", "budget", "evals_at_best", "stop_reason",
+          "F4_smoothness", "F4_smoothness_weighted", "feasible", "collisions", "nfev", "budget", "evals_at_best",
+          "stop_reason",
           "planning_time", "recording")
 
 

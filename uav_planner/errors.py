@@ -24,22 +24,22 @@ from uavcore.errors import (
 )
 
 __all__ = [
-    "PlanStatus",
-    "PlannerError",
+    "FrameError",
+    "GoalAltitudeError",
+    "GoalOccupiedError",
+    "GoalOutsideMapError",
+    "InvalidConfigError",
     "InvalidMapError",
     "InvalidThreatsError",
-    "InvalidConfigError",
-    "FrameError",
-    "StartOutsideMapError",
-    "GoalOutsideMapError",
-    "StartOccupiedError",
-    "GoalOccupiedError",
     "NoValidPathError",
-    "PlanPreemptedError",
     "NotReadyError",
-    "GoalAltitudeError",
     "PlanCancelledError",
+    "PlanPreemptedError",
+    "PlanStatus",
+    "PlannerError",
     "QueueFullError",
+    "StartOccupiedError",
+    "StartOutsideMapError",
     "status_of",
 ]
 

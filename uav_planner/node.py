@@ -76,7 +76,7 @@ from uav_planner.planner import (
 )
 from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
 
-__all__ = ["PlannerNode", "LATCHED", "GET_PLAN_QUEUE_MAX", "EXECUTOR_THREADS"]
+__all__ = ["EXECUTOR_THREADS", "GET_PLAN_QUEUE_MAX", "LATCHED", "PlannerNode"]
 
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

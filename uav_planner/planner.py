@@ -42,7 +42,7 @@ from uav_planner.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 from uavcore.route.seed import no_path_message
 
-__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanRequest", "PlanOutcome", "plan", "load_environment", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "load_environment", "plan", "warm_up"]
 
 INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
                                          if f.name in ("drone_size", "danger_dist", "j_pen")}

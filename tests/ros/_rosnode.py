@@ -16,12 +16,11 @@ import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy  # a hard dependency: its absence is a failure, never a skip
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 
-from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-
-from uav_planner.client import PlannerClient, init_context  # noqa: E402
+from uav_planner.client import PlannerClient, init_context
 
 _counter = itertools.count()
 

@@ -8,9 +8,8 @@ from collections.abc import Iterator
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-pytest.importorskip("rclpy")
 
-from _rosnode import FAST, RunningNode, close_node, start_node  # noqa: E402
+from _rosnode import FAST, RunningNode, close_node, start_node
 
 
 @pytest.fixture(scope="module")

@@ -48,7 +48,7 @@ class Lifecycle:
 def _refused(node: RunningNode, state: str) -> None:
     """A goal and a get_plan call are both refused with NOT_READY naming ``state``; no plan is published."""
     n_plans = len(node.client.plans)
-    plan, vals = node.client.send_goal(*GOAL, timeout=20.0)
+    _plan, vals = node.client.send_goal(*GOAL, timeout=20.0)
     assert vals is not None, "no status for a goal sent while not active"
     assert vals["status"] == "NOT_READY" and vals["source"] == "goal_pose", vals
     assert vals["lifecycle_state"] == state and f"the node is {state}" in vals["error_msg"], vals

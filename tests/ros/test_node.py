@@ -85,7 +85,7 @@ def test_goal_outside_map(planner: RunningNode) -> None:
 
 def test_goal_below_terrain_and_other_frame(planner: RunningNode) -> None:
     _expect_error(planner, "GOAL_OUTSIDE_MAP", "below the terrain", z=-10.0)
-    plan, vals = planner.client.send_goal(*GOAL, frame_id="odom")
+    _plan, vals = planner.client.send_goal(*GOAL, frame_id="odom")
     assert vals["status"] == "TF_ERROR" and "odom" in vals["error_msg"]
 
 
@@ -101,7 +101,7 @@ def test_start_inside_threat_and_outside_map(planner: RunningNode) -> None:
         _expect_error(planner, "START_OUTSIDE_MAP", "outside the map")
     finally:
         _start(planner, *START)
-    plan, vals = planner.client.send_goal(*GOAL)
+    _plan, vals = planner.client.send_goal(*GOAL)
     assert vals["status"] == "OK"
 
 
@@ -116,7 +116,7 @@ def test_unknown_optimizer_and_zero_budget_rejected_on_set(planner: RunningNode)
     assert not r[0].successful and "altitude_min < altitude_max" in r[0].reason
     r = planner.set_params(instance="uav56-v1/03")
     assert not r[0].successful and "read-only" in r[0].reason
-    plan, vals = planner.client.send_goal(*GOAL)  # still serving with the old values
+    _plan, vals = planner.client.send_goal(*GOAL)  # still serving with the old values
     assert vals["status"] == "OK" and vals["optimizer"] == "EA4eig"
 
 
@@ -168,7 +168,7 @@ def test_bad_heightmaps_rejected_and_node_keeps_serving(planner: RunningNode, im
                                                  if cost_values(m).get("input") == "heightmap"), None), 15.0)
     assert vals is not None and vals["status"] == "INVALID_MAP" and words in vals["error_msg"], vals
     planner.set_params(max_map_cells=4_000_000)
-    plan, vals = planner.client.send_goal(*GOAL)
+    _plan, vals = planner.client.send_goal(*GOAL)
     assert vals["status"] == "OK" and vals["instance"] == "uav56-v1/00"
 
 
@@ -198,9 +198,9 @@ def test_bad_threats_rejected(planner: RunningNode, marker: Marker, words: str) 
     vals = planner.client.wait_for(lambda: next((cost_values(m) for m in planner.client.costs[n:]
                                                  if cost_values(m).get("input") == "threats"), None), 15.0)
     assert vals is not None and vals["status"] == "INVALID_THREATS" and words in vals["error_msg"], vals
-    plan, vals = planner.client.send_goal(*GOAL)  # the instance's threats are untouched
+    _plan, vals = planner.client.send_goal(*GOAL)  # the instance's threats are untouched
     assert vals["status"] == "OK"
-    plan, vals = planner.client.send_goal(*THREAT_CENTRE)
+    _plan, vals = planner.client.send_goal(*THREAT_CENTRE)
     assert vals["status"] == "GOAL_OCCUPIED"
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from uavcore.model.options import PLANNER_J_PEN
 
 __all__ = ["PEERS", "STUDY", "BudgetSpent", "BudgetedObjective", "peer_table", "run_method", "run_peer_benchmark"]
