@@ -119,3 +119,24 @@ def wait_status(node: RunningNode, pred, timeout: float = 15.0) -> dict[str, str
 def now() -> float:
     """Monotonic seconds."""
     return time.monotonic()
+
+
+def publish_threats(node: RunningNode, *cyls: tuple[int, float, float, float], ns: str = "threats") -> None:
+    """Replace the node's threats by vertical cylinders ``(id, x, y, radius)`` (map metres; a
+    DELETEALL first), then give the node half a second to take them in."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    clear = Marker(action=Marker.DELETEALL)
+    clear.header.frame_id = "map"
+    ms = [clear]
+    for mid, x, y, r in cyls:
+        m = Marker()
+        m.header.frame_id = "map"
+        m.ns, m.id, m.type, m.action = ns, mid, Marker.CYLINDER, Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 500.0
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 2 * r
+        m.scale.z = 1000.0
+        ms.append(m)
+    node.client.threats_pub.publish(MarkerArray(markers=ms))
+    node.client.wait_for(lambda: False, 0.5)

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _rosnode import RunningNode, close_node, start_node
-from visualization_msgs.msg import Marker, MarkerArray
+from _rosnode import RunningNode, close_node, publish_threats, start_node
 
 import uavcore
 
@@ -34,23 +33,6 @@ def _flat(tmp: Path) -> Path:
     return inst.save(tmp / "flat_ring.npz")
 
 
-def _publish_threats(node: RunningNode, centres: list[tuple[float, float]]) -> None:
-    clear = Marker(action=Marker.DELETEALL)
-    clear.header.frame_id = "map"
-    ms = [clear]
-    for i, (x, y) in enumerate(centres):
-        m = Marker()
-        m.header.frame_id = "map"
-        m.ns, m.id, m.type, m.action = "ring", i, Marker.CYLINDER, Marker.ADD
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 500.0
-        m.pose.orientation.w = 1.0
-        m.scale.x = m.scale.y = 2 * RADIUS
-        m.scale.z = 1000.0
-        ms.append(m)
-    node.client.threats_pub.publish(MarkerArray(markers=ms))
-    node.client.wait_for(lambda: False, 0.5)
-
-
 @pytest.fixture(scope="module")
 def ring_node(tmp_path_factory: pytest.TempPathFactory) -> RunningNode:
     tmp = tmp_path_factory.mktemp("ring")
@@ -61,13 +43,13 @@ def ring_node(tmp_path_factory: pytest.TempPathFactory) -> RunningNode:
 
 
 def test_enclosed_start_is_no_route_and_an_open_scene_is_planned(ring_node: RunningNode) -> None:
-    _publish_threats(ring_node, RING)
+    publish_threats(ring_node, *((i, x, y, RADIUS) for i, (x, y) in enumerate(RING)))
     _, v = ring_node.client.send_goal(*GOAL)
     assert v is not None and v["status"] == "NO_VALID_PATH", v
     assert "no threat-free route exists" in v["error_msg"] and v["feasible"] == "false", v
     assert int(v["collisions"]) > 0
 
-    _publish_threats(ring_node, [])
+    publish_threats(ring_node)
     _, v = ring_node.client.send_goal(*GOAL)
     assert v is not None and v["status"] == "OK", v
     assert v["feasible"] == "true" and v["collisions"] == "0" and v["optimizer"] == "EA4eig", v

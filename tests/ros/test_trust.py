@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _rosnode import RunningNode, close_node, start_node, wait_status
+from _rosnode import RunningNode, close_node, publish_threats, start_node, wait_status
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
-from visualization_msgs.msg import Marker, MarkerArray
 
 import uavcore
 from uav_planner.client import PlannerClient, cost_values, make_pose
@@ -49,23 +48,6 @@ def _set_start(node: RunningNode, x: float, y: float) -> None:
     s.pose.pose.position.x, s.pose.pose.position.y = x, y
     node.client.start_pub.publish(s)
     node.client.wait_for(lambda: False, 0.4)
-
-
-def _threats(node: RunningNode, *cyls: tuple[int, float, float, float]) -> None:
-    clear = Marker(action=Marker.DELETEALL)
-    clear.header.frame_id = "map"
-    ms = [clear]
-    for mid, x, y, r in cyls:
-        m = Marker()
-        m.header.frame_id = "map"
-        m.ns, m.id, m.type, m.action = "threats", mid, Marker.CYLINDER, Marker.ADD
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 500.0
-        m.pose.orientation.w = 1.0
-        m.scale.x = m.scale.y = 2 * r
-        m.scale.z = 1000.0
-        ms.append(m)
-    node.client.threats_pub.publish(MarkerArray(markers=ms))
-    node.client.wait_for(lambda: False, 0.5)
 
 
 def _min_distance(pts: np.ndarray, centre: tuple[float, float]) -> float:
@@ -104,7 +86,7 @@ def test_off_map_threat_is_kept_avoided_and_counted(flat: RunningNode) -> None:
     centre, R, D = (-5.0, 450.0), 350.0, 1.0
     try:
         # one threat centred off the map reaching 345 m into it, one that cannot reach the map
-        _threats(flat, (0, *centre, R), (1, -500.0, 450.0, 100.0))
+        publish_threats(flat, (0, *centre, R), (1, -500.0, 450.0, 100.0))
         _set_start(flat, 145.0, 100.0)
         plan, v = flat.client.send_goal(145.0, 800.0)  # the straight line runs 150 m from the axis
         assert v["status"] == "OK" and v["feasible"] == "true" and v["collisions"] == "0", v
@@ -118,7 +100,7 @@ def test_off_map_threat_is_kept_avoided_and_counted(flat: RunningNode) -> None:
         _, v = flat.client.send_goal(100.0, 450.0)  # inside the off-map threat's cylinder
         assert v["status"] == "GOAL_OCCUPIED" and "threats/0" in v["error_msg"], v
     finally:
-        _threats(flat)
+        publish_threats(flat)
         _set_start(flat, 100.0, 100.0)
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from uavcore.bench.jsonl import done_keys
 from uavcore.model.options import PLANNER_J_PEN
 
 __all__ = ["PEERS", "STUDY", "BudgetSpent", "BudgetedObjective", "peer_table", "run_method", "run_peer_benchmark"]
@@ -190,11 +191,7 @@ def run_peer_benchmark(out: str | Path, methods: Sequence[str], instances: Itera
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    done = set()
-    if out.exists():
-        for line in out.read_text().splitlines():
-            d = json.loads(line)
-            done.add((d["instance"], d["method"], d["seed"], d["dv"], d["budget"]))
+    done = done_keys(out, ("instance", "method", "seed", "dv", "budget"))
     with out.open("a") as fh:
         for i in instances:
             inst = uavcore.load_instance(i)

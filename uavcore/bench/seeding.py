@@ -16,6 +16,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from uavcore.bench.jsonl import done_keys
 from uavcore.model.options import PLANNER_J_PEN
 
 __all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
@@ -46,11 +47,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    done = set()
-    if out.exists():
-        for line in out.read_text().splitlines():
-            d = json.loads(line)
-            done.add((d["dv"], d["instance"], d["config"], d["optimizer"], d["seed"]))
+    done = done_keys(out, ("dv", "instance", "config", "optimizer", "seed"))
     with out.open("a") as fh:
         for dv in dvs:
             for i in instances:

@@ -171,6 +171,25 @@ def prepare_threats(threats, heights, p):
 
 
 @nb.njit(cache=True, inline="always")
+def _clearance_violations(px, py, za, N, H, rows, cols, p):  # noqa: ANN001, ANN202
+    """Extended mode: the segments of the decoded path (absolute altitudes ``za``) with a sample
+    below the terrain + margin (``P_CLEAR_SAMPLES`` interior samples per segment)."""
+    ns = int(p[P_CLEAR_SAMPLES])
+    margin = p[P_CLEAR_MARGIN]
+    n_bad = 0
+    for j in range(N - 1):
+        for s in range(1, ns + 1):
+            t = s / (ns + 1.0)
+            sx = px[j] + t * (px[j + 1] - px[j])
+            sy = py[j] + t * (py[j + 1] - py[j])
+            sz = za[j] + t * (za[j + 1] - za[j])
+            if sz < H[_mround_index(sy, rows), _mround_index(sx, cols)] + margin:
+                n_bad += 1
+                break
+    return n_bad
+
+
+@nb.njit(cache=True, inline="always")
 def _climb(dz: float, dn: float) -> float:
     return math.atan2(dz, dn) * RAD2DEG
 
@@ -273,17 +292,8 @@ def _row_terms(x, H, start, goal, T, p, cos_turn, cos_climb, sc, qbuf, out4):
 
     # extended mode: terrain clearance along each segment (J_pen per offending segment)
     if p[P_CLEARANCE] != 0.0:
-        ns = int(p[P_CLEAR_SAMPLES])
-        margin = p[P_CLEAR_MARGIN]
-        for j in range(N - 1):
-            for s in range(1, ns + 1):
-                t = s / (ns + 1.0)
-                sx = px[j] + t * (px[j + 1] - px[j])
-                sy = py[j] + t * (py[j + 1] - py[j])
-                sz = za[j] + t * (za[j + 1] - za[j])
-                if sz < H[_mround_index(sy, rows), _mround_index(sx, cols)] + margin:
-                    f2 += jpen
-                    break
+        for _ in range(_clearance_violations(px, py, za, N, H, rows, cols, p)):
+            f2 += jpen  # one J_pen per offending segment, added in segment order
 
     # F3: altitude (waypoints only, relative z)
     zmid = 0.5 * (p[P_ZMAX] + p[P_ZMIN])
@@ -461,17 +471,7 @@ def _row_collisions(x, H, start, goal, T, p, px, py, pz, za):
             if dist < T[T_IN, k]:
                 count += 1
     if p[P_CLEARANCE] != 0.0:
-        ns = int(p[P_CLEAR_SAMPLES])
-        margin = p[P_CLEAR_MARGIN]
-        for j in range(N - 1):
-            for s in range(1, ns + 1):
-                t = s / (ns + 1.0)
-                sx = px[j] + t * (px[j + 1] - px[j])
-                sy = py[j] + t * (py[j + 1] - py[j])
-                sz = za[j] + t * (za[j + 1] - za[j])
-                if sz < H[_mround_index(sy, rows), _mround_index(sx, cols)] + margin:
-                    count += 1
-                    break
+        count += _clearance_violations(px, py, za, N, H, rows, cols, p)
     return count
 
 

@@ -75,6 +75,16 @@ class LocalResult:
     stopped: str
 
 
+def _check_fd_and_cap(fd: str, max_evals: int) -> None:
+    """The checks both backends make: a known finite-difference type and a positive cap."""
+    if fd not in FD_TYPES:
+        msg = f"finite-difference type must be one of {FD_TYPES}, got {fd!r}"
+        raise InvalidOptionError(msg)
+    if max_evals < 1:
+        msg = f"max_evals must be >= 1, got {max_evals}"
+        raise InvalidOptionError(msg)
+
+
 def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
                         method: str = "trust-constr", max_evals: int = 3000, max_iter: int = 1000,
                         tol: float = 1e-6, step_tol: float = 1e-10,
@@ -109,12 +119,7 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
     if method not in LOCAL_METHODS:
         msg = f"local search method must be one of {LOCAL_METHODS}, got {method!r}"
         raise InvalidOptionError(msg)
-    if fd not in FD_TYPES:
-        msg = f"finite-difference type must be one of {FD_TYPES}, got {fd!r}"
-        raise InvalidOptionError(msg)
-    if max_evals < 1:
-        msg = f"max_evals must be >= 1, got {max_evals}"
-        raise InvalidOptionError(msg)
+    _check_fd_and_cap(fd, max_evals)
     lo = np.asarray(lower, dtype=np.float64)
     hi = np.asarray(upper, dtype=np.float64)
     x_start = np.clip(np.asarray(x0, dtype=np.float64), lo, hi)
@@ -243,12 +248,7 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     from uavcore.optim.local_kernels import ST_OUT, ST_TARGET, bounded_qn_jit, bounded_qn_py
 
     del method
-    if fd not in FD_TYPES:
-        msg = f"finite-difference type must be one of {FD_TYPES}, got {fd!r}"
-        raise InvalidOptionError(msg)
-    if max_evals < 1:
-        msg = f"max_evals must be >= 1, got {max_evals}"
-        raise InvalidOptionError(msg)
+    _check_fd_and_cap(fd, max_evals)
     lo = np.ascontiguousarray(lower, dtype=np.float64)
     hi = np.ascontiguousarray(upper, dtype=np.float64)
     x_start = np.clip(np.asarray(x0, dtype=np.float64), lo, hi)
