@@ -12,7 +12,7 @@ import pytest
 import uavcore
 from uavcore.cli import main
 from uavcore.records import RecordWriter, RunRecord, read_runs
-from uavcore.records.replay import compare_paths, replay_plan
+from uavcore.records.replay import LEGACY_PARAMETERS, compare_paths, replay_plan
 from uavcore.stats import (
     Results,
     improvement_table,
@@ -116,7 +116,10 @@ def test_replay_offline_plan_and_compare(tmp_path: Path, capsys: pytest.CaptureF
     items, skipped = replay_plan([node, sweep])
     assert len(items) == 1 and len(skipped) == 1 and "not a node request" in skipped[0]
     it = items[0]
-    assert it.parameters == {"optimizer": "RS", "waypoints": 5, "seed": 4}  # the seed actually used
+    # the seed actually used; a record from before the route-seeded node default names neither the
+    # encoding nor seeding nor the penalty: the replay sets what that node ran with
+    assert it.parameters == {"optimizer": "RS", "waypoints": 5, "seed": 4, **LEGACY_PARAMETERS}
+    assert LEGACY_PARAMETERS == {"free_heading": False, "seed_route": False, "collision_penalty": 1e4}
     assert it.goal == (870.0, 810.0, 0.0) and it.start == (140.0, 120.0, 0.0)
     np.testing.assert_allclose(it.expected[:, :2], node.path[:, :2] - 0.5)
     assert compare_paths(it.expected, it.expected.copy()).match

@@ -14,7 +14,7 @@ import numpy as np
 
 from uavcore.records.record import RunRecord
 
-__all__ = ["REPLAY_PARAMETERS", "PathComparison", "ReplayItem", "compare_paths", "replay_plan"]
+__all__ = ["LEGACY_PARAMETERS", "REPLAY_PARAMETERS", "PathComparison", "ReplayItem", "compare_paths", "replay_plan"]
 
 REPLAY_PARAMETERS = ("optimizer", "waypoints", "budget_base", "budget_evaluations", "seed", "time_limit",
                      "altitude_min", "altitude_max", "default_altitude", "terrain_clearance",
