@@ -57,7 +57,7 @@ def _build() -> Any:
 
     # the CPU kernel's functions, compiled again for the device, calling each other there
     ns = dict(K.__dict__)
-    for name in ("_clip", "_mround_index", "_climb"):
+    for name in ("_clip", "_mround_index", "_climb", "_clearance_violations"):
         ns[name] = cuda.jit(device=True, inline=True)(_rebind(getattr(K, name), ns))
     ns["decode_into"] = cuda.jit(device=True)(_rebind(K.decode_into, ns))
     row_terms = cuda.jit(device=True)(_rebind(K._row_terms, ns))
