@@ -32,8 +32,9 @@ run: setup
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(PY) -m uav_planner.demo --record-dir out/node_bag $(if $(MANAGED),--managed)
 
 ## The tests (default: everything but the long benchmarks and sweeps).
+## TEST_ARGS: extra pytest arguments, e.g. TEST_ARGS="-m 'not slow and not install'"
 test: setup
-	bash scripts/run_tests.sh $(PY)
+	bash scripts/run_tests.sh $(PY) $(TEST_ARGS)
 
 test-slow: setup
 	$(PY) -m pytest -m slow

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 from _launch import FAST, build_wheel, clean_env, copy_sources, launch, plan_once
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.install]
 
 PKG = "uav_planner"
 EXECUTABLES = ("uav_planner_node", "uav_planner_lifecycle_node")
