@@ -45,7 +45,10 @@ from uav_planner.geometry import MAP_FRAME
 from uav_planner.node import PlannerNode
 from uav_planner.parameters import apply_changes, validate_changes
 
-__all__ = ["LifecyclePlannerNode", "main"]
+__all__ = ["FINALIZE_GRACE_S", "LifecyclePlannerNode", "main"]
+
+FINALIZE_GRACE_S = 1.0
+"""Seconds between the shutdown transition and the end of the process (its answer goes out first)."""
 
 
 class LifecyclePlannerNode(PlannerNode, LifecycleNode):
@@ -168,8 +171,11 @@ class LifecyclePlannerNode(PlannerNode, LifecycleNode):
         with self._lc_lock:
             self._release()
         self._lc_state = "finalized"
-        self._finalized.set()
         self.get_logger().info(f"shut down from {state.label}: finalized")
+        # rclpy publishes the transition and answers ~/change_state only after this returns; the
+        # process ends (context shut down) once `finalized` is set, so set it a moment later
+        # (FINALIZE_GRACE_S) for that answer to go out even on a loaded machine
+        threading.Timer(FINALIZE_GRACE_S, self._finalized.set).start()
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
