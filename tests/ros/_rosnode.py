@@ -140,3 +140,14 @@ def publish_threats(node: RunningNode, *cyls: tuple[int, float, float, float], n
         ms.append(m)
     node.client.threats_pub.publish(MarkerArray(markers=ms))
     node.client.wait_for(lambda: False, 0.5)
+
+
+def publish_start(node: RunningNode, x: float, y: float, settle: float = 0.4) -> None:
+    """Set the node's start (``initialpose`` in ``map``), then wait ``settle`` s for it to arrive."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    s = PoseWithCovarianceStamped()
+    s.header.frame_id = "map"
+    s.pose.pose.position.x, s.pose.pose.position.y = x, y
+    node.client.start_pub.publish(s)
+    node.client.wait_for(lambda: False, settle)

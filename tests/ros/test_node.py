@@ -10,8 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from _rosnode import FAST, RunningNode, close_node, next_domain_id, start_node, wait_status
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from _rosnode import FAST, RunningNode, close_node, next_domain_id, publish_start, start_node, wait_status
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -23,14 +22,6 @@ pytestmark = pytest.mark.ros
 START = (145.5, 117.5)  # the default instance's start (cell 146, 118) in map metres
 GOAL = (800.0, 800.0)
 THREAT_CENTRE = (487.5, 491.5)  # threat 1 of uav56-v1/00 (cell 488, 492, R = 86)
-
-
-def _start(node: RunningNode, x: float, y: float) -> None:
-    s = PoseWithCovarianceStamped()
-    s.header.frame_id = "map"
-    s.pose.pose.position.x, s.pose.pose.position.y = x, y
-    node.client.start_pub.publish(s)
-    node.client.wait_for(lambda: False, 0.3)
 
 
 def _expect_error(node: RunningNode, status: str, words: str, **goal: float) -> dict[str, str]:
@@ -95,12 +86,12 @@ def test_goal_inside_threat(planner: RunningNode) -> None:
 
 def test_start_inside_threat_and_outside_map(planner: RunningNode) -> None:
     try:
-        _start(planner, *THREAT_CENTRE)
+        publish_start(planner, *THREAT_CENTRE)
         _expect_error(planner, "START_OCCUPIED", "start lies inside threat threats/1")
-        _start(planner, 2000.0, 5.0)
+        publish_start(planner, 2000.0, 5.0)
         _expect_error(planner, "START_OUTSIDE_MAP", "outside the map")
     finally:
-        _start(planner, *START)
+        publish_start(planner, *START)
     _plan, vals = planner.client.send_goal(*GOAL)
     assert vals["status"] == "OK"
 
@@ -257,7 +248,7 @@ def test_heightmap_and_threats_replace_environment(tmp_path) -> None:  # noqa: A
         clear.header.frame_id = "map"
         node.client.threats_pub.publish(MarkerArray(markers=[clear]))
         assert node.client.wait_for(lambda: False, 0.5) is None
-        _start(node, 30.0, 30.0)
+        publish_start(node, 30.0, 30.0)
         plan1, v1 = node.client.send_goal(370.0, 370.0)
         assert v1["status"] == "OK", v1
         p1 = path_msg_to_array(plan1)
@@ -303,7 +294,7 @@ def test_bad_startup_parameters_reported_and_sigint_exits_zero(tmp_path) -> None
         assert "missing.npz does not exist" in vals["error_msg"]
         plan, v = node.client.send_goal(*GOAL)  # no scene yet, but the node serves
         assert v["status"] == "NOT_READY" and len(plan.poses) == 0
-        _start(node, 5.0, 5.0)  # remembered until a scene exists
+        publish_start(node, 5.0, 5.0)  # remembered until a scene exists
         node.client.heightmap_pub.publish(heightmap_to_image(np.zeros((30, 30))))
         assert node.client.wait_for(lambda: False, 0.5) is None
         plan, v = node.client.send_goal(25.0, 25.0)  # serves with the defaults for what was rejected

@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _rosnode import RunningNode, close_node, publish_threats, start_node, wait_status
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from _rosnode import RunningNode, close_node, publish_start, publish_threats, start_node, wait_status
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 
@@ -40,14 +39,6 @@ def _flat_instance(tmp: Path, size: int, start: tuple[float, float]) -> Path:
     inst = uavcore.Instance(H=np.zeros((size, size)), threats=None, start=[start[0] + 0.5, start[1] + 0.5, 150.0],
                             goal=[size - 1.0, size - 1.0, 150.0], id=f"flat{size}")
     return inst.save(tmp / f"flat{size}.npz")
-
-
-def _set_start(node: RunningNode, x: float, y: float) -> None:
-    s = PoseWithCovarianceStamped()
-    s.header.frame_id = "map"
-    s.pose.pose.position.x, s.pose.pose.position.y = x, y
-    node.client.start_pub.publish(s)
-    node.client.wait_for(lambda: False, 0.4)
 
 
 def _min_distance(pts: np.ndarray, centre: tuple[float, float]) -> float:
@@ -87,21 +78,21 @@ def test_off_map_threat_is_kept_avoided_and_counted(flat: RunningNode) -> None:
     try:
         # one threat centred off the map reaching 345 m into it, one that cannot reach the map
         publish_threats(flat, (0, *centre, R), (1, -500.0, 450.0, 100.0))
-        _set_start(flat, 145.0, 100.0)
+        publish_start(flat, 145.0, 100.0)
         plan, v = flat.client.send_goal(145.0, 800.0)  # the straight line runs 150 m from the axis
         assert v["status"] == "OK" and v["feasible"] == "true" and v["collisions"] == "0", v
         assert v["threats"] == "1" and v["dropped_threat_count"] == "1" and v["dropped_threats"] == "threats/1"
         d = _min_distance(path_msg_to_array(plan), centre)
         assert d >= R + D, f"the path comes within {d:.2f} m of the axis (R + D = {R + D})"
         # where the straight path already clears the danger zone, it keeps R + D + S and more
-        _set_start(flat, 380.0, 100.0)
+        publish_start(flat, 380.0, 100.0)
         plan, v = flat.client.send_goal(380.0, 800.0)
         assert v["status"] == "OK" and _min_distance(path_msg_to_array(plan), centre) >= R + 10.0
         _, v = flat.client.send_goal(100.0, 450.0)  # inside the off-map threat's cylinder
         assert v["status"] == "GOAL_OCCUPIED" and "threats/0" in v["error_msg"], v
     finally:
         publish_threats(flat)
-        _set_start(flat, 100.0, 100.0)
+        publish_start(flat, 100.0, 100.0)
 
 
 # ------------------------------------------------------------------ 3. the newest goal wins

@@ -59,6 +59,14 @@ def decode(x: Sequence[float], start: Sequence[float], goal: Sequence[float],
     return pts
 
 
+def _ground(H, px: float, py: float) -> float:  # noqa: ANN001
+    """Terrain height at the MATLAB-rounded cell of ``(px, py)``, clamped to the map."""
+    rows, cols = H.shape
+    r = min(max(matlab_round(py), 1), rows)
+    c = min(max(matlab_round(px), 1), cols)
+    return float(H[r - 1, c - 1])
+
+
 def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> list[float]:
     """The four unweighted terms [F1, F2, F3, F4] of one decision vector."""
     opt = options or ModelOptions()
@@ -70,12 +78,7 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
     pts = decode(x, instance.start, instance.goal, (1.0, float(cols), 1.0, float(rows)), zmin, zmax)
     N = len(pts)
 
-    def ground(px: float, py: float) -> float:
-        r = min(max(matlab_round(py), 1), rows)
-        c = min(max(matlab_round(px), 1), cols)
-        return float(H[r - 1, c - 1])
-
-    z_abs = [p[2] + ground(p[0], p[1]) for p in pts]
+    z_abs = [p[2] + _ground(H, p[0], p[1]) for p in pts]
 
     J1 = 0.0
     for i in range(N - 1):
@@ -105,7 +108,7 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
                 sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
                 sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
                 sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
-                if sz < ground(sx, sy) + opt.clearance_margin:
+                if sz < _ground(H, sx, sy) + opt.clearance_margin:
                     J2 += jpen
                     break
 
@@ -150,12 +153,7 @@ def collisions(x: Sequence[float], instance, options: ModelOptions | None = None
     rows, cols = H.shape
     pts = decode(x, instance.start, instance.goal, (1.0, float(cols), 1.0, float(rows)), instance.zmin, instance.zmax)
 
-    def ground(px: float, py: float) -> float:
-        r = min(max(matlab_round(py), 1), rows)
-        c = min(max(matlab_round(px), 1), cols)
-        return float(H[r - 1, c - 1])
-
-    z_abs = [q[2] + ground(q[0], q[1]) for q in pts]
+    z_abs = [q[2] + _ground(H, q[0], q[1]) for q in pts]
     n = 0
     for j in range(len(pts) - 1):
         low = min(z_abs[j], z_abs[j + 1])
@@ -172,7 +170,7 @@ def collisions(x: Sequence[float], instance, options: ModelOptions | None = None
                 sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
                 sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
                 sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
-                if sz < ground(sx, sy) + opt.clearance_margin:
+                if sz < _ground(H, sx, sy) + opt.clearance_margin:
                     n += 1
                     break
     return n
