@@ -13,6 +13,7 @@ from uavcore.model.options import ModelOptions
 from uavcore.model.problem import Problem
 from uavcore.route import collision_count, decision_route, fit_polyline, planar_route, route_is_clear
 from uavcore.route.fit import RouteFitError
+from uavcore.route.oracle import terrain_route
 from uavcore.route.seed import no_path_message, route_seed, with_route_seed
 
 
@@ -176,3 +177,46 @@ def test_sweep_task_with_seed_route_is_marked_and_within_budget() -> None:
     seeded = run_task(task, 7, options={"seed_route": True})
     assert "seed_route" not in plain.config and seeded.config["seed_route"] is True
     assert seeded.status == "ok" and seeded.nfev <= task.budget, seeded.error
+
+
+def ridge_scene() -> Instance:
+    """Flat map with a 400 m ridge across the straight line (x in [75, 125], y in [70, 200]); the
+    valley below y = 70 is flat. No threats: the shortest planar route crosses the ridge."""
+    inst = scene([])
+    H = np.zeros((200, 200))
+    H[69:, 74:125] = 400.0  # rows are y - 1, columns x - 1
+    return Instance(H=H, threats=inst.threats, start=inst.start, goal=inst.goal, id="ridge")
+
+
+def test_terrain_route_follows_the_valley() -> None:
+    inst = ridge_scene()
+    prob = Problem(inst, 6, ModelOptions(free_heading=True))
+    shortest = decision_route(prob)
+    terrain = terrain_route(prob)
+    assert shortest.exists and terrain.exists and terrain.method == "terrain"
+    assert int(prob.collisions(terrain.x)[0]) == 0
+    # the shortest route climbs over the ridge, the terrain-aware one goes round it through the valley
+    assert np.any(np.abs(prob.decode(shortest.x)[:, 2] - 550.0) < 1.0)
+    assert np.all(prob.decode(terrain.x)[:, 2] < 500.0)
+    f1 = lambda x: float(prob.breakdown(x)[0, 0])  # noqa: E731 - the length term
+    assert f1(terrain.x) < f1(shortest.x)
+    assert prob.cost(terrain.x) < prob.cost(shortest.x)
+
+
+def test_terrain_route_on_flat_terrain_is_a_shortest_lattice_route() -> None:
+    """With zero heights the weighted search is the oracle's planar lattice search."""
+    prob = Problem(wall(8.0), 5)
+    lat = decision_route(prob, resolution=prob.upper[0] / 8)
+    ter = terrain_route(prob, resolution=prob.upper[0] / 8)
+    assert ter.exists and lat.exists and ter.length == pytest.approx(lat.length)
+    assert int(prob.collisions(ter.x)[0]) == 0
+
+
+def test_route_seed_puts_the_terrain_route_first() -> None:
+    prob = Problem(ridge_scene(), 6, ModelOptions(free_heading=True))
+    X = route_seed(prob, cache=False)
+    assert X is not None and 1 <= len(X) <= 4
+    assert np.array_equal(X[0], np.clip(terrain_route(prob, clearance=float(prob.instance.danger_dist)).x,
+                                        prob.lower, prob.upper))
+    assert len({x.tobytes() for x in X}) == len(X)  # no duplicate rows
+    assert np.all((X >= prob.lower) & (X <= prob.upper))

@@ -185,8 +185,14 @@ def _phi_ok(dx: float, dy: float, phi_lo: float, phi_hi: float) -> bool:
 @numba.njit(cache=True, nogil=True)
 def layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, sx: float, sy: float, gx: float, gy: float,
                    n_steps: int, r_max: float, phi_lo: float, phi_hi: float,
-                   cx: np.ndarray, cy: np.ndarray, rr: np.ndarray):
+                   cx: np.ndarray, cy: np.ndarray, rr: np.ndarray,
+                   hz: np.ndarray, hs: float, hg: float):
     """Shortest route of exactly ``n_steps`` decision steps on the lattice, then a free segment to the goal.
+
+    Lengths are ``sqrt(dx^2 + dy^2 + dh^2)`` with ``dh`` the difference of ``hz`` (per lattice node,
+    shape of ``free``; ``hs`` at the start, ``hg`` at the goal) between a step's end points: all zeros
+    give the planar length (the oracle), terrain heights give the length of a path flying at a constant
+    height above the terrain at its waypoints (the terrain-aware seed).
 
     A step from ``p`` goes to a *virtual* lattice point ``q = p + (di hx, dj hy)`` (which may lie outside
     the map) with ``|q - p| <= r_max`` and compass angle ``atan2(dx, dy)`` in ``[phi_lo, phi_hi]``;
@@ -237,7 +243,7 @@ def layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, sx: float, 
                 continue
             ax = xs[ci]
             ay = ys[cj]
-            c = math.sqrt((ax - sx) ** 2 + (ay - sy) ** 2)
+            c = math.sqrt((ax - sx) ** 2 + (ay - sy) ** 2 + (hz[cj, ci] - hs) ** 2)
             v = cj * nx + ci
             if c < cost[1, v] and seg_clear(sx, sy, ax, ay, cx, cy, rr):
                 cost[1, v] = c
@@ -267,7 +273,7 @@ def layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, sx: float, 
                 v = cj * nx + ci
                 if v == u:
                     continue
-                c = cu + math.sqrt((xs[ci] - xs[ui]) ** 2 + (ys[cj] - ys[uj]) ** 2)
+                c = cu + math.sqrt((xs[ci] - xs[ui]) ** 2 + (ys[cj] - ys[uj]) ** 2 + (hz[cj, ci] - hz[uj, ui]) ** 2)
                 if c >= cost[k + 1, v]:
                     continue
                 if edge[u, e] == 0:
@@ -285,13 +291,13 @@ def layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, sx: float, 
             continue
         uj = u // nx
         ui = u - uj * nx
-        c = cu + math.sqrt((gx - xs[ui]) ** 2 + (gy - ys[uj]) ** 2)
+        c = cu + math.sqrt((gx - xs[ui]) ** 2 + (gy - ys[uj]) ** 2 + (hg - hz[uj, ui]) ** 2)
         if c < best_c and seg_clear(xs[ui], ys[uj], gx, gy, cx, cy, rr):
             best = u
             best_c = c
     # all n steps "stay" at the start, then straight to the goal
     if start_ok:
-        c = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
+        c = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2 + (hg - hs) ** 2)
         if c < best_c and seg_clear(sx, sy, gx, gy, cx, cy, rr):
             best = -1 - 1  # marker: stay at start
             best_c = c

@@ -44,6 +44,7 @@ __all__ = [
     "collision_count",
     "planar_route",
     "route_is_clear",
+    "terrain_route",
     "threat_discs",
 ]
 
@@ -251,6 +252,9 @@ DS_LATTICE_STEPS = (16, 32)
 """Default decision-space lattices, coarse to fine: ``resolution = max(2, r_max / k)`` cells for each
 ``k`` until one finds a route (the finer one costs about 16x the coarse one)."""
 
+TERRAIN_LATTICE_STEPS = (8, 16)
+"""Lattices of :func:`terrain_route` (a warm start, so coarser and faster than the oracle's)."""
+
 
 @dataclass
 class DecisionResult:
@@ -324,9 +328,7 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
     from uavcore.route.fit import RouteFitError, fit_polyline
 
     inst = problem.instance
-    n = problem.n_waypoints
     r_max = float(problem.upper[0])
-    phi_lo, phi_hi = float(problem.lower[2]), float(problem.upper[2])
     if planar is None:
         planar = planar_route(inst, clearance=clearance)
     if planar.status == "none":
@@ -343,13 +345,41 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
                 return DecisionResult("exists", "the planar route fits the encoding", x, path, length,
                                       "planar-fit", 0.0, clearance)
     levels = [float(resolution)] if resolution is not None else [max(2.0, r_max / k) for k in DS_LATTICE_STEPS]
+    return _layered(problem, levels, clearance, terrain=False)
+
+
+def _node_heights(instance: Instance, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Terrain height at every lattice node (MATLAB-rounded cell, clamped to the map), ``(ny, nx)``."""
+    H = np.asarray(instance.H, dtype=np.float64)
+    rows, cols = H.shape
+    c = np.clip(np.floor(xs + 0.5).astype(np.int64), 1, cols) - 1
+    r = np.clip(np.floor(ys + 0.5).astype(np.int64), 1, rows) - 1
+    return H[np.ix_(r, c)]
+
+
+def _layered(problem, levels: list[float], clearance: float, terrain: bool) -> DecisionResult:
+    """The layered lattice search of :func:`decision_route` over ``levels`` (coarse first).
+
+    ``terrain=False`` minimises the planar length; ``terrain=True`` the length of the path flying at
+    the start's height above the terrain at every waypoint (the terrain-aware seed)."""
+    inst = problem.instance
+    n = problem.n_waypoints
+    r_max = float(problem.upper[0])
+    phi_lo, phi_hi = float(problem.lower[2]), float(problem.upper[2])
     s, g = inst.start[:2].astype(np.float64), inst.goal[:2].astype(np.float64)
     cx, cy, rr = threat_discs(inst, clearance + SAFETY)
     for h in levels:
         xs, ys = _lattice(inst, h)
         free = G.free_nodes(xs, ys, cx, cy, rr)
+        if terrain:
+            hz = _node_heights(inst, xs, ys)
+            hs = float(_node_heights(inst, s[:1], s[1:])[0, 0])
+            hg = float(_node_heights(inst, g[:1], g[1:])[0, 0])
+        else:
+            hz, hs, hg = np.zeros((ys.size, xs.size)), 0.0, 0.0
         best, _total, par_node, par_vi, par_vj = G.layered_search(
-            xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr)
+            xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr,
+            hz, hs, hg)
         if best != -1:
             break
     if best == -1:
@@ -390,4 +420,19 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
                               clearance=clearance)
     length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     return DecisionResult("exists", f"a route of {n} steps on the {h:.3g}-cell lattice", x, path, length,
-                          "lattice", h, clearance)
+                          "terrain" if terrain else "lattice", h, clearance)
+
+
+def terrain_route(problem, clearance: float = 0.0, resolution: float | None = None) -> DecisionResult:
+    """A threat-free route within ``problem``'s decision space that suits the terrain.
+
+    The layered lattice search of :func:`decision_route`, with every step weighted by the length of a
+    path flying at the start's height above the terrain at its waypoints (what the length term F1
+    charges a path that keeps its relative altitude), instead of the planar length: the shortest planar
+    route hugs threats across ridges, this one follows valleys. A warm start for the optimizer
+    (:func:`uavcore.route.seed.route_seed`), not part of the oracle's answers. The lattice is
+    ``resolution`` cells (default ``max(2, r_max / 8)``, then ``r_max / 16``).
+    """
+    r_max = float(problem.upper[0])
+    levels = [float(resolution)] if resolution is not None else [max(2.0, r_max / k) for k in TERRAIN_LATTICE_STEPS]
+    return _layered(problem, levels, clearance, terrain=True)

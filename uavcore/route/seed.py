@@ -1,10 +1,11 @@
 """Route-seeded planning and the cached oracle report.
 
-:func:`route_seed` returns start points ``x0`` for ``minimize(..., x0=...)``: the oracle's route in
-the problem's decision space, fitted to its ``n`` waypoints -- once keeping the danger zone ``S``
-clear (F2 = 0) when such a route exists, and once keeping only ``R + D`` clear. The oracle evaluates
-no cost; the optimizer evaluates the returned rows inside its budget, so seeding costs one budget
-evaluation per row.
+:func:`route_seed` returns start points ``x0`` for ``minimize(..., x0=...)``: routes in the
+problem's decision space -- the terrain-aware lattice route (shortest for a path that keeps its
+height above the terrain, so it follows valleys) and the oracle's shortest route fitted to the ``n``
+waypoints, each once keeping the danger zone ``S`` clear (F2 = 0) when such a route exists and once
+keeping only ``R + D`` clear. No cost is evaluated to build them; the optimizer evaluates the
+returned rows inside its budget, so seeding costs one budget evaluation per row.
 
 :func:`oracle_report` is the oracle's answer for an instance and a DV (planar and in-decision-space),
 cached next to the suite cache (``<suite cache>/route/``) keyed by suite version, instance index and
@@ -22,7 +23,7 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
-from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, planar_route
+from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, planar_route, terrain_route
 
 __all__ = ["ORACLE_REVISION", "no_path_message", "oracle_report", "route_seed"]
 
@@ -89,17 +90,29 @@ def decision_result(rep: dict[str, Any]) -> DecisionResult:
 
 
 def route_seed(problem, cache: bool = True) -> np.ndarray | None:
-    """Warm-start rows ``(k, dim)`` (k <= 2) for ``minimize(problem, ..., x0=...)``, or ``None`` when
-    the oracle found no route in the decision space (the optimizer then starts as usual)."""
+    """Warm-start rows ``(k, dim)`` (k <= 4) for ``minimize(problem, ..., x0=...)``, or ``None`` when
+    the oracle found no route in the decision space (the optimizer then starts as usual).
+
+    First the terrain-aware routes (:func:`uavcore.route.oracle.terrain_route`: the decision-space
+    lattice route that is shortest for a path keeping its height above the terrain), then the oracle's
+    shortest routes; each keeping the danger zone ``S`` clear and keeping only ``R + D`` clear.
+    Duplicate rows are dropped. The terrain-aware route is computed afresh (a fraction of a second);
+    the oracle's answers come from its cache.
+    """
     rep = oracle_report(problem, cache=cache)
-    rows = [DecisionResult.from_dict(rep[k]).x for k in ("decision_S", "decision_RD")]
-    rows = [r for r in rows if r is not None]
-    if not rows:
+    shortest = [DecisionResult.from_dict(rep[k]).x for k in ("decision_S", "decision_RD")]
+    if all(r is None for r in shortest):
         return None
-    X = np.clip(np.array(rows), problem.lower, problem.upper)
-    if len(X) == 2 and np.array_equal(X[0], X[1]):
-        X = X[:1]
-    return X
+    danger = float(problem.instance.danger_dist)
+    terrain = [terrain_route(problem, clearance=c).x for c in (danger, 0.0)]
+    rows: list[np.ndarray] = []
+    for r in terrain + shortest:
+        if r is None:
+            continue
+        r = np.clip(np.asarray(r, dtype=np.float64), problem.lower, problem.upper)
+        if not any(np.array_equal(r, q) for q in rows):
+            rows.append(r)
+    return np.array(rows)
 
 
 def no_path_message(problem, cache: bool = True) -> str:
