@@ -14,8 +14,10 @@ pytestmark = pytest.mark.ros
 
 
 def _domain() -> int:
-    """A ROS domain id unlikely to collide with parallel test processes (valid ids: 0..101)."""
-    return 10 + os.getpid() % 90
+    """A ROS domain id unlikely to collide with parallel test processes, inside the run's range
+    ``UAV_TEST_DOMAINS="lo-hi"`` (as tests/ros/_rosnode.py; default 1-100)."""
+    lo, _, hi = os.environ.get("UAV_TEST_DOMAINS", "1-100").partition("-")
+    return int(lo) + os.getpid() % (int(hi) - int(lo) + 1)
 
 
 def _node(args: list[str], env: dict[str, str]) -> subprocess.Popen[bytes]:

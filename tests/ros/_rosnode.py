@@ -25,9 +25,17 @@ from uav_planner.client import PlannerClient, init_context
 _counter = itertools.count()
 
 
+def domain_range() -> tuple[int, int]:
+    """The ROS domain ids this test run may use: ``UAV_TEST_DOMAINS="lo-hi"`` (inclusive; CI gives
+    test runs that go on at the same time disjoint ranges) or 1-100."""
+    lo, _, hi = os.environ.get("UAV_TEST_DOMAINS", "1-100").partition("-")
+    return int(lo), int(hi)
+
+
 def next_domain_id() -> int:
-    """A domain id in 1..100 derived from the pid and a per-process counter."""
-    return 1 + (os.getpid() * 7 + next(_counter) * 13) % 100
+    """A domain id in :func:`domain_range` derived from the pid and a per-process counter."""
+    lo, hi = domain_range()
+    return lo + (os.getpid() * 7 + next(_counter) * 13) % (hi - lo + 1)
 
 
 @dataclass

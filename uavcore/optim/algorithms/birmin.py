@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.optim.algorithms._birmin_select import find_po
+from uavcore.optim.algorithms._birmin_select import GroupMinima
 from uavcore.optim.algorithms._direct import bisect, grow, hull_mask
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
@@ -196,12 +196,16 @@ class BIRMIN(Optimizer):
             s = (d - m) * 4.0 ** -k + m * 4.0 ** -(k + 1)
             return round((2.0 / 3.0) * math.sqrt(s), 12)
 
+        minima = GroupMinima()
+        changed = np.zeros(0, dtype=np.int64)
         while not ev.done:
             it += 1
             while len(diam) < n_groups:
                 diam.append(diameter(len(diam)))
-            # Find_po compiled (the same result as ``self._select`` on ``group_argmin``)
-            rows = find_po(FM, G, n, n_groups, np.asarray(diam[:n_groups]), f_gen, not_impr, d, float(self.ep))
+            # Find_po compiled, on group minima kept up to date (the same result as
+            # ``self._select`` on ``group_argmin``)
+            rows = minima.select(FM, G, n, changed, n_groups, np.asarray(diam[:n_groups]), f_gen, not_impr, d,
+                                 float(self.ep))
             rows = rows[G[rows] < self.max_level]
             if rows.size == 0:
                 ev.converged()
@@ -220,6 +224,7 @@ class BIRMIN(Optimizer):
             FM[rows] = np.minimum(F1[rows], F2[rows])
             FM[right] = np.minimum(F1[right], F2[right])
             n_groups = max(n_groups, int(G[rows].max()) + 1)
+            changed = np.concatenate([rows, right])
             # Arewedone: improvement bookkeeping and local search (the partition's best can
             # only change to one of the divided rectangles' children)
             cand = np.concatenate([[ib], rows, right])
