@@ -12,7 +12,8 @@ from uavcore.errors import InvalidOptionError
 from uavcore.model.problem import Problem
 from uavcore.optim import Evaluator, FunctionProblem, make_optimizer
 from uavcore.optim.local import capped_local_search, compiled_local_search, local_search
-from uavcore.optim.local_kernels import ST_CONVERGED, ST_OUT, compile_bounded_qn
+from uavcore.optim.local_kernels import ST_CONVERGED, ST_OUT, bounded_qn_compiled
+from uavcore.optim.problems import CompiledObjective
 from uavcore.suite import load_instance
 
 # ---------------------------------------------------------------- smooth test functions (numpy)
@@ -97,7 +98,7 @@ def _nb_rosen_batch(X, args, out):
 
 def test_compiled_core_equals_python_core_on_rosenbrock() -> None:
     """The Numba-compiled core and the Python run of the same code take the same iterates."""
-    jit = compile_bounded_qn(_nb_rosen, _nb_rosen_batch)
+    jit = bounded_qn_compiled(CompiledObjective(_nb_rosen, _nb_rosen_batch))
     prob, _ = _problem("rosenbrock")
     lo, hi = prob.lower.astype(float), prob.upper.astype(float)
     x0 = _starts(1, -2.0, 2.0)[0]

@@ -11,7 +11,9 @@ import numpy as np
 from uavcore.errors import InvalidOptionError, NonFiniteCostWarning
 from uavcore.model import _kernels as K
 from uavcore.model.instance import Instance
+from uavcore.model.objective import uav_objective
 from uavcore.model.options import FAITHFUL, P_JPEN, ModelOptions
+from uavcore.optim.problems import CompiledObjective
 
 __all__ = ["TERM_NAMES", "Problem"]
 
@@ -117,6 +119,15 @@ class Problem:
     def kernel_args(self) -> tuple[np.ndarray, ...]:
         """``(H, start, goal, threats, heights, params)`` for :func:`_kernels.cost_one` in Numba code."""
         return self._H, self._start, self._goal, self._threats, self._heights, self.params
+
+    def compiled_objective(self) -> CompiledObjective:
+        """The cost as Numba kernels for the optimizers' compiled drivers (NM, exact SPSO, the
+        compiled local search): :mod:`uavcore.model.objective` on :attr:`kernel_args`.
+
+        Always the CPU kernels, also with ``device="cuda"`` (the drivers evaluate one point
+        at a time).
+        """
+        return uav_objective(self.kernel_args)
 
     def _as_batch(self, X: np.ndarray) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)

@@ -233,8 +233,9 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     (SLSQP's ``ftol``), a step ``<= step_tol·(1 + ||x0||)``, ``max_iter`` iterations, the cap,
     or the run's stop criteria.
 
-    On a :class:`uavcore.Problem` the whole search runs compiled on the cost kernel (the
-    gradient batch through the serial batch kernel) and its points are handed to the
+    On a problem with a compiled objective (``compiled_objective()``; a :class:`uavcore.Problem`:
+    the cost kernel) the whole search runs compiled on it (the gradient batch through its
+    serial batch kernel) and its points are handed to the
     evaluator afterwards (:meth:`Evaluator.tell_external`: counted, best and history
     updated exactly as if evaluated one by one); the time of the compiled call is counted as
     kernel time, as for NM. The wall-time limit and ``should_stop`` are checked before the
@@ -245,7 +246,7 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
         InvalidOptionError: unknown ``fd`` or non-positive ``max_evals``.
     """
     from uavcore.optim._scalar import scalar_objective
-    from uavcore.optim.local_kernels import ST_OUT, ST_TARGET, bounded_qn_jit, bounded_qn_py
+    from uavcore.optim.local_kernels import ST_OUT, ST_TARGET, bounded_qn_compiled, bounded_qn_py
 
     del method
     _check_fd_and_cap(fd, max_evals)
@@ -259,12 +260,12 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     obj = scalar_objective(ev.problem, ev, use_numba)
     central = fd == "central"
     d = x_start.size
-    if obj.jit:
+    if obj.compiled is not None:
+        run = bounded_qn_compiled(obj.compiled)
         Xrec, frec = np.empty((cap, d)), np.empty(cap)
         t = time.perf_counter()
-        cnt, _, status, bx, bf = bounded_qn_jit(obj.args, x_start, lo, hi, central, int(max_iter), float(tol),
-                                                float(tol), float(step_tol), bool(relative_tol), cap, target,
-                                                Xrec, frec, True)
+        cnt, _, status, bx, bf = run(obj.args, x_start, lo, hi, central, int(max_iter), float(tol), float(tol),
+                                     float(step_tol), bool(relative_tol), cap, target, Xrec, frec, True)
         ev.kernel_time += time.perf_counter() - t
         ev.tell_external(Xrec[:cnt], frec[:cnt])
     else:

@@ -6,14 +6,14 @@ This is the default local search of BIRMIN and EBOwithCMAR (the stand-in for MAT
 almost all Python: scipy's solver loop and one evaluator call per point.
 
 Written once, as plain Python calling two module-level names, ``_objective(x, args)``
-(one point) and ``_objective_batch(X, args, out)`` (rows of ``X`` into ``out``), like
-:mod:`uavcore.optim.algorithms._nm_core`:
+(one point) and ``_objective_batch(X, args, out)`` (rows of ``X`` into ``out``), unbound
+here, like :mod:`uavcore.optim.algorithms._nm_core` (see :mod:`uavcore.optim._scalar`):
 
-* :func:`bounded_qn_jit` is that code compiled (and cached) with the UAV cost kernel
-  (:func:`uavcore.optim._scalar.uav_cost` and the serial batch kernel);
+* :func:`bounded_qn_compiled` is that code compiled (and cached) on a problem's
+  :class:`~uavcore.optim.problems.CompiledObjective` (its scalar and serial batch kernels;
+  one specialisation per objective);
 * :func:`bounded_qn_py` runs the *same code object* as Python with both names rebound to
-  any callables (generic problems; they evaluate through the run's evaluator);
-* :func:`compile_bounded_qn` compiles the same code on other Numba objectives (tests).
+  any callables (generic problems; they evaluate through the run's evaluator).
 
 The method (one iteration):
 
@@ -57,18 +57,18 @@ evaluations (``cap``), 2 target reached.
 from __future__ import annotations
 
 import math
-import types
 from collections.abc import Callable
 from typing import Any
 
 import numba as nb
 import numpy as np
 
-from uavcore.model._kernels import cost_batch_serial
-from uavcore.optim._scalar import uav_cost as _objective
+from uavcore.optim._scalar import rebind, specialise
+from uavcore.optim._scalar import unbound_objective as _objective
+from uavcore.optim._scalar import unbound_objective_batch as _objective_batch
+from uavcore.optim.problems import CompiledObjective
 
-__all__ = ["ST_CONVERGED", "ST_OUT", "ST_TARGET", "bounded_qn_jit", "bounded_qn_py", "compile_bounded_qn",
-           "uav_cost_batch"]
+__all__ = ["ST_CONVERGED", "ST_OUT", "ST_TARGET", "bounded_qn_compiled", "bounded_qn_py"]
 
 ST_CONVERGED = 0
 ST_OUT = 1
@@ -78,16 +78,6 @@ _BIG = 1e300
 _C1 = 1e-4  # Armijo constant (SLSQP uses 0.1, which stopped far too early here)
 _SQRT_EPS = math.sqrt(2.220446049250313e-16)
 _CBRT_EPS = 2.220446049250313e-16 ** (1.0 / 3.0)
-
-
-@nb.njit(cache=True)
-def uav_cost_batch(X, args, out):
-    """UAV cost of every row of ``X`` into ``out`` (one thread); ``args = Problem.kernel_args``."""
-    H, start, goal, threats, heights, p = args
-    cost_batch_serial(X, H, start, goal, threats, heights, p, out, np.empty((0, 4)))
-
-
-_objective_batch = uav_cost_batch
 
 
 @nb.njit(cache=True)
@@ -386,19 +376,10 @@ def _bounded_qn(args, x0, lo, hi, central, max_iter, ftol, gtol_rel, step_tol, r
     return cnt, it, status, best_x.copy(), best_f
 
 
-bounded_qn_jit = nb.njit(cache=True)(_bounded_qn)
-"""The bounded quasi-Newton search compiled on the UAV cost kernel (``args = Problem.kernel_args``)."""
-
-
-def _rebound(objective: Callable[..., float], objective_batch: Callable[..., None],
-             helpers_py: bool) -> types.FunctionType:
-    g = dict(_bounded_qn.__globals__)
-    g["_objective"] = objective
-    g["_objective_batch"] = objective_batch
-    if helpers_py:
-        g["_fin"] = _fin.py_func
-        g["_chol_solve"] = _chol_solve.py_func
-    return types.FunctionType(_bounded_qn.__code__, g, "bounded_qn_rebound")
+def bounded_qn_compiled(objective: CompiledObjective) -> Any:
+    """The search compiled on ``objective``: call it as ``(objective.args, x0, lo, hi, ...)``
+    with the arguments of ``_bounded_qn``."""
+    return specialise(_bounded_qn, objective)
 
 
 def bounded_qn_py(objective: Callable[..., float], objective_batch: Callable[..., None], args: Any, x0: np.ndarray,
@@ -409,12 +390,7 @@ def bounded_qn_py(objective: Callable[..., float], objective_batch: Callable[...
 
     Arguments and result as in the compiled version (see ``_bounded_qn``).
     """
-    run = _rebound(objective, objective_batch, True)
+    run = rebind(_bounded_qn, {"_objective": objective, "_objective_batch": objective_batch,
+                               "_fin": _fin.py_func, "_chol_solve": _chol_solve.py_func}, "bounded_qn_py")
     return run(args, x0, lo, hi, central, max_iter, ftol, gtol, step_tol, relative_tol, cap, target,
                Xrec, frec, record)
-
-
-def compile_bounded_qn(objective: Any, objective_batch: Any) -> Any:
-    """The same search compiled with other Numba objectives (``@njit`` functions ``f(x, args)``
-    and ``f_batch(X, args, out)``); used by the tests on smooth test functions. Not cached."""
-    return nb.njit(cache=False)(_rebound(objective, objective_batch, False))

@@ -1,19 +1,38 @@
-"""What an optimizer sees of a problem (:class:`BoxProblem`) and generic box problems
-(sphere, ellipsoid, ...) for optimizer tests."""
+"""What an optimizer sees of a problem (:class:`BoxProblem`, with its optional compiled
+objective) and generic box problems (sphere, ellipsoid, ...) for optimizer tests.
+
+The optimizers know nothing of any particular model: a problem is its box and its batch
+objective, and optionally
+
+* ``compiled_objective() -> CompiledObjective | None`` (:class:`SupportsCompiledObjective`):
+  the objective as Numba kernels. The per-point optimizers (NM, exact SPSO) and the compiled
+  local search (BIRMIN, EBOwithCMAR) then run compiled on those kernels, with no Python per
+  evaluation (:mod:`uavcore.optim._scalar`); without it (or when it returns ``None``) they
+  run the same code as Python through the evaluator;
+* ``name`` (a string, the result's ``problem``).
+
+:class:`uavcore.Problem` has both; :class:`CompiledProblem` is a box problem made
+from a :class:`CompiledObjective` alone.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["BoxProblem", "FunctionProblem", "rotated_ellipsoid", "sphere"]
+__all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
+           "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
 class BoxProblem(Protocol):
-    """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``."""
+    """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``.
+
+    Optional members (see the module docstring): ``compiled_objective()``, ``name``.
+    """
 
     lower: np.ndarray
     upper: np.ndarray
@@ -21,6 +40,40 @@ class BoxProblem(Protocol):
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X."""
+        ...
+
+
+@dataclass(frozen=True)
+class CompiledObjective:
+    """A problem's objective as Numba kernels, for the optimizers' compiled drivers.
+
+    Attributes:
+        scalar: an ``@numba.njit`` function ``scalar(x, args) -> float``, the cost of one
+            point ``x[dim]`` (float64, inside the box).
+        batch: an ``@numba.njit`` function ``batch(X, args, out) -> None`` writing the cost
+            of every row of ``X[pop, dim]`` into ``out[pop]`` on one thread (the gradient
+            batches of the compiled local search); row by row equal to ``scalar``.
+        args: the second argument of both: the problem's data (a tuple of arrays and
+            numbers, as Numba takes it).
+
+    Both kernels must give exactly the values of the problem's ``evaluate`` (the compiled
+    and the Python paths of an optimizer then agree). A driver is compiled once per pair
+    ``(scalar, batch)`` and cached on disk under a name made of their module and qualified
+    names, so define the kernels at module level (``cache=True`` is then worth setting on
+    them too); kernels made inside a function (closures) are compiled in every process.
+    """
+
+    scalar: Any
+    batch: Any
+    args: Any = ()
+
+
+@runtime_checkable
+class SupportsCompiledObjective(Protocol):
+    """A problem whose objective the compiled drivers can call directly."""
+
+    def compiled_objective(self) -> CompiledObjective | None:
+        """The objective as Numba kernels, or ``None`` to run through the evaluator."""
         ...
 
 
@@ -44,6 +97,35 @@ class FunctionProblem:
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X."""
         return np.asarray(self.fun(np.atleast_2d(X)), dtype=np.float64)
+
+
+class CompiledProblem(FunctionProblem):
+    """A box problem from a :class:`CompiledObjective`: ``evaluate`` runs its batch kernel,
+    and the compiled drivers run on its kernels (``compiled_objective()``).
+
+    Args:
+        objective: the compiled objective.
+        lower, upper: box bounds.
+        name: the problem's name.
+    """
+
+    def __init__(self, objective: CompiledObjective, lower: np.ndarray, upper: np.ndarray,
+                 name: str = "compiled") -> None:
+        super().__init__(self._batch, lower, upper, name)
+        self.objective = objective
+
+    def _batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            msg = f"X must have shape (pop, {self.dim}), got {X.shape}"
+            raise ValueError(msg)
+        out = np.empty(X.shape[0])
+        self.objective.batch(X, self.objective.args, out)
+        return out
+
+    def compiled_objective(self) -> CompiledObjective:
+        """The objective the problem was made from."""
+        return self.objective
 
 
 def sphere(dim: int, shift: float = 0.3, lo: float = -5.0, hi: float = 5.0) -> FunctionProblem:

@@ -1,9 +1,10 @@
 """The fminsearch clone (Lagarias et al. 1998, MATLAB ``fminsearch``) used by :mod:`.nm`.
 
-Written once, as plain Python calling the module-level name ``_objective(x, args)``:
+Written once, as plain Python calling the module-level name ``_objective(x, args)``
+(unbound here; see :mod:`uavcore.optim._scalar`):
 
-* :func:`fminsearch_jit` is that code compiled (and cached) by Numba with ``_objective =``
-  :func:`uavcore.optim._scalar.uav_cost` (the UAV cost kernel);
+* :func:`fminsearch_compiled` is that code compiled (and cached) by Numba on a problem's
+  :class:`~uavcore.optim.problems.CompiledObjective` (one specialisation per objective);
 * :func:`fminsearch` runs the *same code object* as ordinary Python with ``_objective``
   rebound to any Python callable (generic problems, the scipy comparison test).
 """
@@ -11,14 +12,16 @@ Written once, as plain Python calling the module-level name ``_objective(x, args
 from __future__ import annotations
 
 import math
-import types
+from typing import Any
 
 import numba as nb
 import numpy as np
 
-from uavcore.optim._scalar import uav_cost as _objective
+from uavcore.optim._scalar import rebind, specialise
+from uavcore.optim._scalar import unbound_objective as _objective
+from uavcore.optim.problems import CompiledObjective
 
-__all__ = ["fminsearch", "fminsearch_jit"]
+__all__ = ["fminsearch", "fminsearch_compiled"]
 
 _EPS = 2.220446049250313e-16
 
@@ -178,8 +181,10 @@ def _fminsearch(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec
     return cnt, itercount, best_x.copy(), best_f
 
 
-fminsearch_jit = nb.njit(cache=True)(_fminsearch)
-"""``fminsearch`` compiled on the UAV cost kernel: ``fminsearch_jit(Problem.kernel_args, x0, ...)``."""
+def fminsearch_compiled(objective: CompiledObjective) -> Any:
+    """``fminsearch`` compiled on ``objective``: call it as ``(objective.args, x0, lo, hi, ...)``
+    with the arguments of ``_fminsearch``."""
+    return specialise(_fminsearch, objective)
 
 
 def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record):
@@ -187,8 +192,6 @@ def fminsearch(fun, args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, 
 
     Arguments and result as in the compiled version (see ``_fminsearch``).
     """
-    g = dict(_fminsearch.__globals__)
-    g["_objective"] = fun
-    g["_seen"] = _seen.py_func  # plain Python book-keeping too
-    run = types.FunctionType(_fminsearch.__code__, g, "fminsearch_py")
+    # plain Python book-keeping too
+    run = rebind(_fminsearch, {"_objective": fun, "_seen": _seen.py_func}, "fminsearch_py")
     return run(args, x0, lo, hi, tolx, tolf, maxfev, maxiter, cap, target, Xrec, frec, record)

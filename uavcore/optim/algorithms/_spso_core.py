@@ -1,19 +1,21 @@
 """One asynchronous SPSO iteration (Phung & Ha 2021, ``SPSO_MAIN.m``), used by :mod:`.spso`.
 
-Plain Python calling the module-level ``_objective(x, args)``: compiled and cached by
-Numba on the UAV cost kernel (:func:`spso_async_iteration_jit`), or the same code object
-run as Python with ``_objective`` rebound (:func:`spso_async_iteration`).
+Plain Python calling the module-level ``_objective(x, args)`` (unbound here; see
+:mod:`uavcore.optim._scalar`): compiled and cached by Numba on a problem's
+:class:`~uavcore.optim.problems.CompiledObjective` (:func:`spso_async_iteration_compiled`),
+or the same code object run as Python with ``_objective`` rebound
+(:func:`spso_async_iteration`).
 """
 
 from __future__ import annotations
 
-import types
+from typing import Any
 
-import numba as nb
+from uavcore.optim._scalar import rebind, specialise
+from uavcore.optim._scalar import unbound_objective as _objective
+from uavcore.optim.problems import CompiledObjective
 
-from uavcore.optim._scalar import uav_cost as _objective
-
-__all__ = ["spso_async_iteration", "spso_async_iteration_jit"]
+__all__ = ["spso_async_iteration", "spso_async_iteration_compiled"]
 
 
 def _spso_async_iteration(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record):
@@ -58,13 +60,13 @@ def _spso_async_iteration(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xre
     return cnt
 
 
-spso_async_iteration_jit = nb.njit(cache=True)(_spso_async_iteration)
-"""Compiled on the UAV cost kernel: ``spso_async_iteration_jit(Problem.kernel_args, pos, ...)``."""
+def spso_async_iteration_compiled(objective: CompiledObjective) -> Any:
+    """The iteration compiled on ``objective``: call it as ``(objective.args, swarm, w, ...)``
+    with the arguments of ``_spso_async_iteration``."""
+    return specialise(_spso_async_iteration, objective)
 
 
 def spso_async_iteration(fun, args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record):
     """The same iteration run as Python with the objective ``fun(x, args)``."""
-    g = dict(_spso_async_iteration.__globals__)
-    g["_objective"] = fun
-    run = types.FunctionType(_spso_async_iteration.__code__, g, "spso_async_iteration_py")
+    run = rebind(_spso_async_iteration, {"_objective": fun}, "spso_async_iteration_py")
     return run(args, swarm, w, c1, c2, vmax, lo, hi, R1, R2, cap, Xrec, frec, record)

@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavcore.optim._scalar import scalar_objective
-from uavcore.optim.algorithms._nm_core import fminsearch, fminsearch_jit
+from uavcore.optim.algorithms._nm_core import fminsearch, fminsearch_compiled
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -31,7 +31,8 @@ class NelderMead(Optimizer):
     last restart is capped at the remaining budget (the reference overshoots by up to
     1000·D evaluations).
 
-    On a :class:`uavcore.Problem` the simplex runs compiled with Numba on the cost kernel;
+    On a problem with a compiled objective (``compiled_objective()``, e.g. a
+    :class:`uavcore.Problem`: the cost kernel) the simplex runs compiled with Numba on it;
     the wall-time limit and ``should_stop`` are then checked between restarts (a target is
     checked at every evaluation). Other problems run the same code in Python through the
     evaluator.
@@ -42,7 +43,7 @@ class NelderMead(Optimizer):
     Attributes:
         tol: TolX and TolFun.
         maxfev_per_dim: per-restart ``MaxFunEvals = MaxIter = maxfev_per_dim * D``.
-        use_numba: allow the compiled path on UAV problems.
+        use_numba: allow the compiled path on problems with a compiled objective.
     """
 
     warm_start: ClassVar[str] = "restart"
@@ -65,7 +66,8 @@ class NelderMead(Optimizer):
         obj = scalar_objective(problem, ev, self.use_numba)
         target = -math.inf if ev.target is None else float(ev.target)
         restarts = 0
-        if obj.jit:
+        if obj.compiled is not None:
+            run = fminsearch_compiled(obj.compiled)
             size = min(ev.remaining, maxfev + D + 2)
             Xrec, frec = np.empty((size, D)), np.empty(size)
         else:
@@ -75,10 +77,10 @@ class NelderMead(Optimizer):
             x0 = starts[restarts].copy() if restarts < starts.shape[0] else lo + (hi - lo) * rng.random(D)
             cap = ev.remaining
             restarts += 1
-            if obj.jit:
+            if obj.compiled is not None:
                 t = time.perf_counter()
-                cnt, _, _, _ = fminsearch_jit(obj.args, x0, lo, hi, self.tol, self.tol, maxfev, maxfev,
-                                              min(cap, Xrec.shape[0]), target, Xrec, frec, True)
+                cnt, _, _, _ = run(obj.args, x0, lo, hi, self.tol, self.tol, maxfev, maxfev,
+                                   min(cap, Xrec.shape[0]), target, Xrec, frec, True)
                 ev.kernel_time += time.perf_counter() - t
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
             else:

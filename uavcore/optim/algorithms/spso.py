@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavcore.optim._scalar import scalar_objective
-from uavcore.optim.algorithms._spso_core import spso_async_iteration, spso_async_iteration_jit
+from uavcore.optim.algorithms._spso_core import spso_async_iteration, spso_async_iteration_compiled
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 from uavcore.optim.ops.population import initial_population, uniform_population
 from uavcore.optim.optimizer import Optimizer, check_option
@@ -42,8 +42,9 @@ class SPSO(Optimizer):
     Modes:
         ``"async"`` (default, exact): particles move in turn and gbest is updated as soon as
         a particle improves it, so later particles of the same iteration follow the new
-        gbest - this is ``SPSO_MAIN.m``. Not batchable; on UAV problems it runs compiled
-        on the cost kernel (time limit / cancellation checked between iterations).
+        gbest - this is ``SPSO_MAIN.m``. Not batchable; on problems with a compiled
+        objective (a :class:`uavcore.Problem`: the cost kernel) it runs compiled on it
+        (time limit / cancellation checked between iterations).
         ``"sync"``: the whole swarm moves with the gbest of the previous iteration and is
         evaluated as one batch (a documented deviation, for large populations / GPUs).
 
@@ -53,7 +54,7 @@ class SPSO(Optimizer):
         c1, c2: personal and global learning coefficients.
         vmax_fraction: velocity limit as a fraction of each variable's range.
         mode: ``"async"`` or ``"sync"``.
-        use_numba: allow the compiled path for ``"async"`` on UAV problems.
+        use_numba: allow the compiled path for ``"async"`` on problems with a compiled objective.
     """
 
     warm_start: ClassVar[str] = "population"
@@ -94,7 +95,9 @@ class SPSO(Optimizer):
         w = float(self.w)
         it = 0
         obj = scalar_objective(problem, ev, self.use_numba) if self.mode == "async" else None
-        Xrec, frec = np.empty((NP if obj is not None and obj.jit else 0, D)), np.empty(NP)
+        compiled = obj.compiled if obj is not None else None
+        step = spso_async_iteration_compiled(compiled) if compiled is not None else None
+        Xrec, frec = np.empty((NP if compiled is not None else 0, D)), np.empty(NP)
         while not ev.done:
             R1 = rng.random((NP, D))
             R2 = rng.random((NP, D))
@@ -112,10 +115,10 @@ class SPSO(Optimizer):
                 ib = int(np.argmin(pbestval))
                 if pbestval[ib] < gbestval[0]:
                     gbest, gbestval[0] = pbest[ib].copy(), pbestval[ib]
-            elif obj.jit:
+            elif step is not None:
                 t = time.perf_counter()
-                cnt = spso_async_iteration_jit(obj.args, (pos, vel, pbest, pbestval, gbest, gbestval), w,
-                                               self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, True)
+                cnt = step(obj.args, (pos, vel, pbest, pbestval, gbest, gbestval), w,
+                           self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, True)
                 ev.kernel_time += time.perf_counter() - t
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
             else:
