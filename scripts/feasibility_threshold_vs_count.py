@@ -22,8 +22,8 @@ for o, i, s in plan:
     inst = uavcore.load_instance(i)
     prob = Problem(inst, 5, parallel=False)
     res = uavcore.minimize(prob, o, budget=3 * 5 * 1000, seed=s)
-    rows.append({"opt": o, "inst": i, "seed": s, "f": res.f, "collisions": res.collisions,
-                 "threshold": bool(res.f < prob.j_pen), "count": res.collisions == 0})
+    rows.append({"opt": o, "inst": i, "seed": s, "f": res.f, "collisions": res.extra["collisions"],
+                 "threshold": bool(res.f < prob.j_pen), "count": res.extra["collisions"] == 0})
     print(json.dumps(rows[-1]), flush=True)
 diff = [r for r in rows if r["threshold"] != r["count"]]
 print(json.dumps({"runs": len(rows), "differ": diff, "seconds": time.time() - t0,

@@ -29,14 +29,14 @@ def _flat_long() -> Problem:
 def test_result_feasible_comes_from_the_count() -> None:
     prob = _flat_long()
     res = uavcore.minimize(prob, "RS", budget=300, seed=1)
-    assert res.f > res.j_pen  # 5 * length alone exceeds 1e4
-    assert res.collisions == 0 and res.feasible
+    assert res.f > res.extra["j_pen"] == prob.j_pen  # 5 * length alone exceeds 1e4
+    assert res.extra["collisions"] == 0 and res.feasible
     assert res.to_dict()["collisions"] == 0
     inst = uavcore.load_instance(0)
     crossing = Problem(inst, 1)
     res2 = uavcore.minimize(crossing, "RS", budget=5, seed=3)
-    assert res2.collisions == int(crossing.collisions(res2.x)[0])
-    assert res2.feasible == (res2.collisions == 0)
+    assert res2.extra["collisions"] == int(crossing.collisions(res2.x)[0])
+    assert res2.feasible == (res2.extra["collisions"] == 0)
 
 
 def test_new_record_carries_the_count_and_reads_back(tmp_path: Path) -> None:
@@ -64,8 +64,8 @@ def test_older_record_is_recounted_when_the_suite_instance_resolves() -> None:
     rec = RunRecord.from_result(prob, res)
     # an old record that said "feasible" by the threshold although the path collides (forged verdict)
     old = RunRecord.from_json(json.dumps(_old_style(rec, feasible=not res.feasible)))
-    assert old.feasible_basis == "recounted" and old.collisions == res.collisions
-    assert old.feasible == (res.collisions == 0)
+    assert old.feasible_basis == "recounted" and old.collisions == res.extra["collisions"]
+    assert old.feasible == (res.extra["collisions"] == 0)
 
 
 def test_older_record_falls_back_and_says_so(caplog: pytest.LogCaptureFixture) -> None:

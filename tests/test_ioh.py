@@ -65,11 +65,11 @@ def test_box_problem_counts_exactly_with_truncated_batches():
     box = IOHBoxProblem(p)
     res = uavcore.minimize(box, "RS", budget=1234, seed=1, batch_size=500)  # last batch truncated to 234
     assert res.nfev == 1234 == p.state.evaluations
-    assert res.breakdown is not None and res.problem == "uav56-v1/00@DV3"
+    assert "breakdown" in res.extra and res.problem == "uav56-v1/00@DV3"
     assert np.isclose(res.f, p.uav.cost(res.x)) and np.isclose(res.f, p.state.current_best.y)
     bbob = ioh.get_problem(3, 1, 5, ioh.ProblemClass.BBOB)  # any ioh minimisation problem works too
     res = uavcore.minimize(IOHBoxProblem(bbob), "RS", budget=700, seed=2, batch_size=300)
-    assert res.nfev == 700 == bbob.state.evaluations and res.breakdown is None
+    assert res.nfev == 700 == bbob.state.evaluations and res.extra == {}
 
 
 def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):

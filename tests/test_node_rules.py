@@ -41,7 +41,7 @@ def test_off_map_threat_is_planned_with_and_makes_the_goal_occupied() -> None:
     params = PlannerParams(optimizer="DE", waypoints=5, budget_evaluations=3000)
     out = plan(_env(), params, PlanRequest(goal=(40.0, 190.0, 0.0)))
     assert out.status == PlanStatus.OK and out.n_threats == 1 and out.dropped_threats == []
-    assert out.result.collisions == 0
+    assert out.result.extra["collisions"] == 0
     occ = plan(_env(), params, PlanRequest(goal=(20.0, 100.0, 0.0)))
     assert occ.status == PlanStatus.GOAL_OCCUPIED and "t/0" in occ.message
 
@@ -62,8 +62,8 @@ def test_no_valid_path_names_the_collisions() -> None:
     env = Environment(H=np.zeros((40, 40)), geom=g, threats=wall, start=(5.0, 20.0, 0.0), source="w", constants=CONST)
     params = PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300)
     out = plan(env, params, PlanRequest(goal=(35.0, 20.0, 0.0)))
-    assert out.status == PlanStatus.NO_VALID_PATH and out.result.collisions > 0
-    assert f"{out.result.collisions} collision(s)" in out.message
+    assert out.status == PlanStatus.NO_VALID_PATH and out.result.extra["collisions"] > 0
+    assert f"{out.result.extra['collisions']} collision(s)" in out.message
 
 
 def test_optimizer_names_are_canonical_and_sets_are_checked_whole() -> None:

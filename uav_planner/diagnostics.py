@@ -36,11 +36,11 @@ def result_values(res: uavcore.OptimizeResult, weights: Sequence[float] | None =
     """
     w = tuple(weights) if weights is not None else uavcore.FAITHFUL.weights
     values: dict[str, Any] = {"total": res.f}
-    if res.breakdown is not None:
-        for name, term, wi in zip(uavcore.TERM_NAMES, res.breakdown, w):
+    if "breakdown" in res.extra:
+        for name, term, wi in zip(uavcore.TERM_NAMES, res.extra["breakdown"], w):
             values[name] = float(term)
             values[f"{name}_weighted"] = float(term * wi)
-    values.update({"feasible": res.feasible, "collisions": res.collisions, "nfev": res.nfev,
+    values.update({"feasible": res.feasible, "collisions": res.extra.get("collisions"), "nfev": res.nfev,
                    "budget": res.budget, "evals_at_best": res.evals_at_best,
                    "stop_reason": res.stop_reason.value, "optimizer_time": res.wall_time})
     return values

@@ -300,9 +300,9 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         n_thr = prob.instance.n_threats
         if not res.feasible:
             # the route oracle tells "no threat-free route exists" (proved) from "none found"
-            verdict = no_path_message(prob, cache=False)
+            verdict, n_coll = no_path_message(prob, cache=False), res.extra.get("collisions")
             return PlanOutcome(PlanStatus.NO_VALID_PATH,
-                               f"{verdict}: best path still has {res.collisions} collision(s) (segment within R + D "
+                               f"{verdict}: best path still has {n_coll} collision(s) (segment within R + D "
                                f"of a threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
                                f"after {res.nfev} evaluations", res, points, prob, time.perf_counter() - t0,
                                seed, config, dropped, n_thr)

@@ -129,7 +129,8 @@ class IOHBoxProblem:
         problem: any ioh real single-objective **minimisation** problem (a
             :class:`UAVIOHProblem`, a BBOB function, ...).
 
-    A :class:`UAVIOHProblem` also gets ``breakdown`` (not counted) and ``j_pen``.
+    A :class:`UAVIOHProblem` also gets the UAV problem's ``describe`` (breakdown, collision
+    count and ``j_pen`` of the best point for the result's ``extra``; not counted).
     """
 
     def __init__(self, problem: Any) -> None:
@@ -144,9 +145,8 @@ class IOHBoxProblem:
         uav = getattr(problem, "uav", None)
         if uav is not None:
             self.name = uav.name
-            self.j_pen = uav.j_pen
-            self.breakdown = uav.breakdown  # post-run breakdown of the best point, not an evaluation
-            self.collisions = uav.collisions  # post-run collision count of the best point (feasibility)
+            # post-run breakdown and collision count (feasibility) of the best point, not evaluations
+            self.describe = uav.describe
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X, each evaluated (and logged) by ioh."""

@@ -34,7 +34,7 @@ def _run(args: argparse.Namespace) -> int:
     res = minimize(prob, args.optimizer, budget=budget, seed=args.seed)
     print(res)
     print("cost breakdown (unweighted x weight):")
-    print("\n".join(breakdown_lines(res.breakdown, prob.options.weights)))
+    print("\n".join(breakdown_lines(res.extra.get("breakdown"), prob.options.weights)))
     out = Path(args.out)
     png = out / f"{inst.id.replace('/', '_')}_{res.optimizer}_DV{args.waypoints}.png"
     plot_paths(inst, prob.decode(res.x), [f"{res.optimizer} f={res.f:.1f}"], out=png,

@@ -109,10 +109,10 @@ def _run(args: argparse.Namespace) -> int:
     res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit, x0=x0)
     print(res)
     print(f"  options: {json.dumps(res.options)}")
-    print(f"  collisions: {res.collisions} (feasible means none: no threat within R + D of the path)")
-    if res.breakdown is not None:
+    print(f"  collisions: {res.extra.get('collisions')} (feasible means none: no threat within R + D of the path)")
+    if "breakdown" in res.extra:
         print("cost breakdown (unweighted x weight):")
-        print("\n".join(breakdown_lines(res.breakdown, prob.options.weights)))
+        print("\n".join(breakdown_lines(res.extra["breakdown"], prob.options.weights)))
     out = Path(args.out) if args.out else (
         Path("out/solve") / f"{inst.id.replace('/', '_')}_{res.optimizer}_DV{args.waypoints}_s{args.seed}.png")
     if res.nfev > 0 and res.x is not None:

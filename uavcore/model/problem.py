@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import numba
 import numpy as np
@@ -128,6 +129,32 @@ class Problem:
         at a time).
         """
         return uav_objective(self.kernel_args)
+
+    def describe(self, x: np.ndarray) -> dict[str, Any]:
+        """What an optimizer's result carries about its best point ``x[dim]``
+        (:attr:`uavcore.OptimizeResult.extra`; not counted as evaluations).
+
+        Returns:
+            ``breakdown``: the four unweighted terms (:meth:`breakdown`, float64 ``[4]``);
+            ``collisions``: the collision count (:meth:`collisions`; the result is feasible
+            when it is 0); ``j_pen``: the collision penalty; ``summary``: the terms as one
+            line of text (printed by ``str(result)``).
+
+        Raises:
+            ValueError: ``x`` is not ``(dim,)`` (or ``(1, dim)``).
+        """
+        X = self._as_batch(x)
+        if X.shape[0] != 1:
+            msg = f"describe takes one point, got {X.shape[0]}"
+            raise ValueError(msg)
+        b = self.breakdown(X)[0]
+        return {
+            "breakdown": b,
+            "collisions": int(self.collisions(X)[0]),
+            "j_pen": self.j_pen,
+            "summary": (f"F1 length = {b[0]:.4f}, F2 threat = {b[1]:.4f}, F3 altitude = {b[2]:.4f}, "
+                        f"F4 smoothness = {b[3]:.4f}"),
+        }
 
     def _as_batch(self, X: np.ndarray) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)

@@ -154,9 +154,8 @@ class Optimizer(ABC):
             f = math.inf
         else:
             x, f = ev.best_x, ev.best_f
-        bd = None
-        if hasattr(problem, "breakdown") and ev.best_x is not None:
-            bd = np.asarray(problem.breakdown(x[None, :]))[0]
+        describe = getattr(problem, "describe", None)
+        extra = dict(describe(x)) if callable(describe) and ev.best_x is not None else {}
         if ev.callback is not None and ev.best_x is not None:
             ev.callback(x, f, ev.nfev)
         return OptimizeResult(
@@ -164,10 +163,7 @@ class Optimizer(ABC):
             stop_reason=reason, message=STOP_MESSAGES[reason], wall_time=ev.elapsed,
             kernel_time=ev.kernel_time, optimizer=self.name, options=self.options(),
             seed=seed_repr(seed), nit=int(nit or 0), budget=ev.budget,
-            problem=str(getattr(problem, "name", "")), breakdown=bd,
-            j_pen=float(getattr(problem, "j_pen", math.inf)),
-            collisions=(int(np.asarray(problem.collisions(x[None, :]))[0])
-                        if hasattr(problem, "collisions") and ev.best_x is not None else None),
+            problem=str(getattr(problem, "name", "")), extra=extra,
         )
 
 

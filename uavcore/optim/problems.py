@@ -1,5 +1,6 @@
 """What an optimizer sees of a problem (:class:`BoxProblem`, with its optional compiled
-objective) and generic box problems (sphere, ellipsoid, ...) for optimizer tests.
+objective and result description) and generic box problems (sphere, ellipsoid, ...) for
+optimizer tests.
 
 The optimizers know nothing of any particular model: a problem is its box and its batch
 objective, and optionally
@@ -9,29 +10,33 @@ objective, and optionally
   local search (BIRMIN, EBOwithCMAR) then run compiled on those kernels, with no Python per
   evaluation (:mod:`uavcore.optim._scalar`); without it (or when it returns ``None``) they
   run the same code as Python through the evaluator;
+* ``describe(x) -> Mapping[str, Any]`` (:class:`SupportsDescribe`): facts about the best
+  point that :class:`~uavcore.optim.result.OptimizeResult` carries as ``extra`` (computed
+  after the run, not counted in ``nfev``);
 * ``name`` (a string, the result's ``problem``).
 
-:class:`uavcore.Problem` has both; :class:`CompiledProblem` is a box problem made
+:class:`uavcore.Problem` has all of them; :class:`CompiledProblem` is a box problem made
 from a :class:`CompiledObjective` alone.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 __all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
-           "rotated_ellipsoid", "sphere"]
+           "SupportsDescribe", "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
 class BoxProblem(Protocol):
     """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``.
 
-    Optional members (see the module docstring): ``compiled_objective()``, ``name``.
+    Optional members (see the module docstring): ``compiled_objective()``, ``describe(x)``,
+    ``name``.
     """
 
     lower: np.ndarray
@@ -74,6 +79,22 @@ class SupportsCompiledObjective(Protocol):
 
     def compiled_objective(self) -> CompiledObjective | None:
         """The objective as Numba kernels, or ``None`` to run through the evaluator."""
+        ...
+
+
+@runtime_checkable
+class SupportsDescribe(Protocol):
+    """A problem that describes a point for the result (``OptimizeResult.extra``)."""
+
+    def describe(self, x: np.ndarray) -> Mapping[str, Any]:
+        """Facts about the point ``x[dim]``.
+
+        Keys the optimizers read: ``"collisions"`` (an integer count of violated
+        constraints; the result is ``feasible`` when it is 0), ``"j_pen"`` (without a
+        count: the penalty threshold, ``feasible`` when ``f < j_pen``) and ``"summary"``
+        (one line of text that ``str(result)`` prints). Any other key is the problem's own
+        (e.g. the UAV cost's ``"breakdown"``).
+        """
         ...
 
 

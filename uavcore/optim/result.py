@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -38,8 +39,6 @@ class OptimizeResult:
     Attributes:
         x: best decision vector found.
         f: its cost.
-        breakdown: the four unweighted cost terms of ``x`` (``None`` for non-UAV problems);
-            computed after the run and not counted in ``nfev``.
         nfev: evaluations used (``<= budget``).
         evals_at_best: evaluation count at which ``x`` was found.
         history: ``(k, 2)`` array of ``(nfev, best f)`` at every improvement.
@@ -47,6 +46,10 @@ class OptimizeResult:
         wall_time: seconds for the whole run; ``kernel_time``: seconds inside the cost.
         optimizer, options, seed: what ran; ``nit``: iterations (generations).
         budget: the evaluation budget; ``problem``: the problem's name.
+        extra: what the problem says about ``x`` (its ``describe(x)`` as a dict, not to be
+            changed; empty for problems without one, or when nothing was evaluated), computed
+            after the run and not counted in ``nfev``. A :class:`uavcore.Problem` gives ``breakdown`` (the
+            four unweighted cost terms), ``collisions``, ``j_pen`` and ``summary``.
     """
 
     x: np.ndarray
@@ -64,29 +67,27 @@ class OptimizeResult:
     nit: int
     budget: int
     problem: str = ""
-    breakdown: np.ndarray | None = None
-    j_pen: float = math.inf
-    collisions: int | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
-        """True when the best path has no collision (``collisions == 0``, counted by the problem).
-
-        Problems without a collision count (not UAV problems) fall back to ``f < j_pen``.
-        """
-        if self.collisions is not None:
-            return self.collisions == 0
-        return bool(self.f < self.j_pen)
+        """True when ``x`` violates no constraint: ``extra["collisions"] == 0`` when the problem
+        counts them (a :class:`uavcore.Problem`: no collision), else ``f < extra["j_pen"]``
+        (``f < inf`` for problems that give neither)."""
+        count = self.extra.get("collisions")
+        if count is not None:
+            return int(count) == 0
+        return bool(self.f < float(self.extra.get("j_pen", math.inf)))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly dict."""
+        """JSON-friendly dict: the fields, ``feasible`` and the entries of ``extra`` (arrays as lists)."""
         return {
             "x": self.x.tolist(), "f": self.f, "nfev": self.nfev, "evals_at_best": self.evals_at_best,
             "history": self.history.tolist(), "stop_reason": self.stop_reason.value, "message": self.message,
             "wall_time": self.wall_time, "kernel_time": self.kernel_time, "optimizer": self.optimizer,
             "options": self.options, "seed": self.seed, "nit": self.nit, "budget": self.budget,
-            "problem": self.problem, "feasible": self.feasible, "collisions": self.collisions,
-            "breakdown": None if self.breakdown is None else self.breakdown.tolist(),
+            "problem": self.problem, "feasible": self.feasible,
+            **{k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in self.extra.items()},
         }
 
     def __str__(self) -> str:
@@ -97,8 +98,7 @@ class OptimizeResult:
             f"stop: {self.message}",
             f"  wall {self.wall_time:.3f} s (cost kernel {self.kernel_time:.3f} s), seed = {self.seed}",
         ]
-        if self.breakdown is not None:
-            b = self.breakdown
-            lines.append(f"  F1 length = {b[0]:.4f}, F2 threat = {b[1]:.4f}, F3 altitude = {b[2]:.4f}, "
-                         f"F4 smoothness = {b[3]:.4f}")
+        summary = self.extra.get("summary")
+        if summary:
+            lines.append(f"  {summary}")
         return "\n".join(lines)

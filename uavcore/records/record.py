@@ -196,6 +196,8 @@ class RunRecord:
         created = time.time_ns()
         config = {"n_threats": int(inst.n_threats), **(config or {})}
         x = np.asarray(result.x, dtype=np.float64)
+        breakdown = result.extra.get("breakdown")
+        collisions = result.extra.get("collisions")
         path = problem.decode(x) if x.size == problem.dim and np.all(np.isfinite(x)) else np.empty((0, 3))
         return cls(
             run_id=run_id or f"{source}-{created}", source=source, instance_id=inst.id,
@@ -203,9 +205,9 @@ class RunRecord:
             optimizer=result.optimizer, options=dict(result.options), seed=result.seed, base_budget=base_budget,
             time_limit=time_limit, model=problem.options.to_dict(), config=config,
             versions=package_versions(), status="ok", error=None, f=result.f,
-            breakdown=None if result.breakdown is None else [float(b) for b in result.breakdown],
-            feasible=result.feasible, collisions=result.collisions,
-            feasible_basis="count" if result.collisions is not None else "threshold: no collision count",
+            breakdown=None if breakdown is None else [float(b) for b in breakdown],
+            feasible=result.feasible, collisions=collisions,
+            feasible_basis="count" if collisions is not None else "threshold: no collision count",
             nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
             nit=int(result.nit), stop_reason=result.stop_reason.value, wall_time=float(result.wall_time),
             kernel_time=float(result.kernel_time), x=x, history=result.history, path=path,
