@@ -5,7 +5,7 @@ import pytest
 
 import uavcore
 from uavcore.errors import InvalidOptionError
-from uavcore.optim.algorithms.vardim import embed_steps, split_counts, stage_waypoints
+from uavcore.optim.algorithms.vardim import embed_steps, split_counts, stage_waypoints, waypoint_count
 from uavcore.optim.problems import sphere
 
 
@@ -68,6 +68,33 @@ def test_vd_on_a_box_problem_is_its_inner_optimizer():
     a = uavcore.minimize(p, "VD", budget=3000, seed=2, inner="DE")
     b = uavcore.minimize(p, "DE", budget=3000, seed=2)
     assert np.array_equal(a.x, b.x) and a.nfev == b.nfev == 3000
+
+
+class _Waypoints:
+    """Any box problem with the waypoint structure (``n_waypoints``): here a UAV problem behind
+    a plain evaluate, so VD must find the structure by the protocol, not by the class."""
+
+    def __init__(self, prob: uavcore.Problem) -> None:
+        self._prob = prob
+        self.lower, self.upper, self.dim = prob.lower, prob.upper, prob.dim
+        self.n_waypoints, self.name = prob.n_waypoints, "wrapped"
+
+    def evaluate(self, X: np.ndarray) -> np.ndarray:
+        return self._prob.evaluate(X)
+
+
+def test_vd_finds_the_waypoint_structure_by_protocol(inst):
+    prob = uavcore.Problem(inst, 10)
+    assert waypoint_count(prob) == 10 and waypoint_count(sphere(6)) is None
+    wrapped = _Waypoints(prob)
+    assert waypoint_count(wrapped) == 10
+    wrapped.n_waypoints = 7  # dim != 3 * n_waypoints: no waypoint structure
+    assert waypoint_count(wrapped) is None
+    wrapped.n_waypoints = 10
+    a = uavcore.minimize(wrapped, "VD", budget=3001, seed=5)
+    b = uavcore.minimize(prob, "VD", budget=3001, seed=5)
+    assert np.array_equal(a.x, b.x) and a.f == b.f and a.nfev == b.nfev == 3001
+    assert not np.array_equal(a.x, uavcore.minimize(wrapped, "LSHADE", budget=3001, seed=5).x)  # staged
 
 
 def test_vd_stops_on_cancellation(inst):

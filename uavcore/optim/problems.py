@@ -13,7 +13,9 @@ objective, and optionally
 * ``describe(x) -> Mapping[str, Any]`` (:class:`SupportsDescribe`): facts about the best
   point that :class:`~uavcore.optim.result.OptimizeResult` carries as ``extra`` (computed
   after the run, not counted in ``nfev``);
-* ``name`` (a string, the result's ``problem``).
+* ``name`` (a string, the result's ``problem``) and ``n_waypoints`` (an integer with
+  ``dim == 3 * n_waypoints``: a path of interleaved spherical steps, which the
+  variable-dimension optimizer ``VD`` refines stage by stage).
 
 :class:`uavcore.Problem` has all of them; :class:`CompiledProblem` is a box problem made
 from a :class:`CompiledObjective` alone.
@@ -36,7 +38,7 @@ class BoxProblem(Protocol):
     """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``.
 
     Optional members (see the module docstring): ``compiled_objective()``, ``describe(x)``,
-    ``name``.
+    ``name``, ``n_waypoints``.
     """
 
     lower: np.ndarray

@@ -23,8 +23,10 @@ increasing waypoint count ``m1 < m2 < ... < n`` (``n`` = the problem's DV), all 
   (``stage_budget="dim"``) or an equal share (``"equal"``); the last stage gets whatever is
   left.
 
-On problems that are not :class:`uavcore.Problem` (no waypoint structure) ``VD`` simply
-runs ``inner``.
+The waypoint structure is what a :class:`uavcore.Problem` declares: an integer
+``n_waypoints`` with ``dim == 3 * n_waypoints``, the decision vector being the interleaved
+spherical steps ``(r, psi, phi)`` (see :mod:`uavcore.optim.problems`). On problems without
+it ``VD`` simply runs ``inner``.
 """
 
 from __future__ import annotations
@@ -34,13 +36,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavcore.model.problem import Problem
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
 
-__all__ = ["VariableDimension", "embed_steps", "split_counts", "stage_waypoints"]
+__all__ = ["VariableDimension", "embed_steps", "split_counts", "stage_waypoints", "waypoint_count"]
+
+
+def waypoint_count(problem: BoxProblem) -> int | None:
+    """The problem's ``n_waypoints`` when it has the waypoint structure (an integer with
+    ``dim == 3 * n_waypoints``), else ``None``."""
+    n = getattr(problem, "n_waypoints", None)
+    if isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1 and problem.dim == 3 * int(n):
+        return int(n)
+    return None
 
 
 def stage_waypoints(n: int, start: int, growth: float) -> list[int]:
@@ -131,9 +141,9 @@ class VariableDimension(Optimizer):
 
     def _run(self, problem: BoxProblem, ev: Evaluator, rng: np.random.Generator) -> int:
         inner = make_optimizer(self.inner)
-        if not isinstance(problem, Problem):
+        n = waypoint_count(problem)
+        if n is None:
             return inner._run(problem, ev, rng)  # no waypoint structure: plain inner optimizer
-        n = problem.n_waypoints
         stages = stage_waypoints(n, self.start_waypoints, self.growth)
         weights = np.array([3.0 * m if self.stage_budget == "dim" else 1.0 for m in stages])
         shares = np.floor(ev.remaining * weights / weights.sum()).astype(np.int64)
@@ -154,7 +164,7 @@ class VariableDimension(Optimizer):
                 lo, hi = np.maximum(lo, c - half), np.minimum(hi, c + half)
             warm = c if (c is not None and self.seed_stages and type(inner).warm_start != "evaluated") else None
             stage = _Stage(ev, split_counts(m, n), lo, hi, problem.lower, problem.upper,
-                           f"{problem.name}/stage{i}:DV{m}")
+                           f"{getattr(problem, 'name', 'problem')}/stage{i}:DV{m}")
             budget = ev.remaining if i == len(stages) - 1 else int(min(shares[i], ev.remaining))
             if budget < 1:
                 continue
