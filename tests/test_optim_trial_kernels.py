@@ -28,7 +28,7 @@ from scipy import stats
 
 from uavcore.optim.algorithms._ebo_kernels import ebo_trials
 from uavcore.optim.algorithms.apgsk_imode import imode_trials
-from uavcore.optim.algorithms.ea4eig import ea_cobide_trials, ea_jso_trials
+from uavcore.optim.algorithms.ea4eig import ea_cobide_trials, ea_ide_trials, ea_jso_trials
 from uavcore.optim.ops.mutation import current_to_pbest_bin, de_rand1_bin
 from uavcore.optim.ops.rng import generator_handle
 
@@ -239,6 +239,67 @@ def test_ea_cobide_trials_in_distribution() -> None:
     B = np.array([_cobide_plain(rp, P, CBF, CBCR, lo, hi) for _ in range(REPS)])
     _assert_same(A, B, "ea_cobide_trials")
     W = np.array([_cobide_plain(rp, P, CBF * 0.5, CBCR, lo, hi) for _ in range(REPS)])
+    assert _differs(A, W)
+
+
+def _truncated_normal(rng, mu, lo_open: bool):
+    """``N(mu, 0.1)`` redrawn until it lies in ``(0, 1]`` (``lo_open``) or ``[0, 1]``."""
+    x = mu + 0.1 * rng.standard_normal(mu.shape)
+    while True:
+        bad = ~((x > 0.0) & (x <= 1.0)) if lo_open else ~((x >= 0.0) & (x <= 1.0))
+        if not bad.any():
+            return x
+        x[bad] = mu[bad] + 0.1 * rng.standard_normal(int(bad.sum()))
+
+
+def _ide_plain(rng, P, CBCR, B, lo, hi, ps, stage2, *, keep_inferior: bool = False, fo_rank_of_i: bool = False):
+    """IDE's trials (Tang, Dong & Liu 2015, as EA4eig runs them) on the fitness-sorted ``P``:
+    rank ``j`` is row ``j``. ``keep_inferior`` and ``fo_rank_of_i`` are wrong versions (no
+    redraw of an inferior ``r1``; ``Fo`` centred on the rank of ``i`` instead of ``o``)."""
+    n, d = P.shape
+    rows = np.arange(n)
+    if stage2:  # o, r1, r2, r3 distinct and != i
+        R = distinct_indices(rng, n, (n, n, n, n))
+        o, r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2], R[:, 3]
+    else:  # o = i; r1, r2, r3 distinct and != i
+        R = distinct_indices(rng, n, (n, n, n))
+        o, r1, r2, r3 = rows, R[:, 0], R[:, 1], R[:, 2]
+    high = int(np.floor(ps * n))
+    inferior = (o + 1 > high) & (r1 + 1 > high)
+    if not keep_inferior:  # an inferior pair: r1 from the first high - 1 ranks
+        r1 = np.where(inferior, rng.integers(0, max(high - 1, 1), n), r1)
+    Fo = _truncated_normal(rng, ((rows if fo_rank_of_i else o) + 1.0) / n, lo_open=True)[:, None]
+    base = np.where(stage2 & (rng.random(n) < 0.5), rows, o)
+    X3 = np.where(rng.random((n, d)) < 0.1 * ps, lo + rng.random((n, d)) * (hi - lo), P[r3])
+    V = P[base] + Fo * (P[r1] - P[o]) + Fo * (P[r2] - X3)
+    if B.shape[0]:  # eigen crossover with CoBiDE's CR, then zrcad
+        return mirror(_ea_binomial(rng, P @ B, V @ B, CBCR) @ B.T, lo, hi)
+    CR = _truncated_normal(rng, (rows + 1.0) / n, lo_open=False)
+    U = binomial_crossover(rng, P, V, CR)
+    out = (U < lo) | (U > hi)
+    return np.where(out, lo + rng.random((n, d)) * (hi - lo), U)  # random reset of what left the box
+
+
+@pytest.mark.parametrize(("stage2", "ps", "eig"), [(False, 0.3, False), (True, 0.5, False), (True, 0.3, True)])
+def test_ea_ide_trials_in_distribution(stage2: bool, ps: float, eig: bool) -> None:
+    n, d = 8, 3
+    P = _population(15, n, d)
+    lo, hi = np.zeros(d), np.ones(d)
+    CBCR = np.linspace(0.1, 0.9, n)
+    B = np.linalg.qr(np.random.default_rng(16).standard_normal((d, d)))[0] if eig else np.empty((0, 0))
+    rk = np.random.default_rng(70)  # the handle is valid while rk lives
+    h = generator_handle(rk)
+    rp = np.random.default_rng(71)
+    A = np.array([ea_ide_trials(h, P, CBCR, B, lo, hi, False, ps, stage2) for _ in range(REPS)])
+    Bp = np.array([_ide_plain(rp, P, CBCR, B, lo, hi, ps, stage2) for _ in range(REPS)])
+    what = f"ea_ide_trials (stage {2 if stage2 else 1}, ps = {ps}, {'eigen' if eig else 'binomial'} crossover)"
+    _assert_same(A, Bp, what)
+    assert np.all((A >= lo) & (A <= hi))
+    # the comparison has power: each wrong version is told apart
+    if not stage2:  # with ps = 0.3 most pairs (i, r1) are inferior: r1 must come from rank 1
+        W = np.array([_ide_plain(rp, P, CBCR, B, lo, hi, ps, stage2, keep_inferior=True) for _ in range(REPS)])
+    else:
+        W = np.array([_ide_plain(rp, P, CBCR, B, lo, hi, ps, stage2, fo_rank_of_i=True) for _ in range(REPS)])
     assert _differs(A, W)
 
 
