@@ -1,19 +1,45 @@
-"""What an optimizer sees of a problem (:class:`BoxProblem`) and generic box problems
-(sphere, ellipsoid, ...) for optimizer tests."""
+"""What an optimizer sees of a problem (:class:`BoxProblem`, with its optional compiled
+objective and result description) and generic box problems (sphere, ellipsoid, ...) for
+optimizer tests.
+
+The optimizers know nothing of any particular model: a problem is its box and its batch
+objective, and optionally
+
+* ``compiled_objective() -> CompiledObjective | None`` (:class:`SupportsCompiledObjective`):
+  the objective as Numba kernels. The per-point optimizers (NM, exact SPSO) and the compiled
+  local search (BIRMIN, EBOwithCMAR) then run compiled on those kernels, with no Python per
+  evaluation (:mod:`uavcore.optim._scalar`); without it (or when it returns ``None``) they
+  run the same code as Python through the evaluator;
+* ``describe(x) -> Mapping[str, Any]`` (:class:`SupportsDescribe`): facts about the best
+  point that :class:`~uavcore.optim.result.OptimizeResult` carries as ``extra`` (computed
+  after the run, not counted in ``nfev``);
+* ``name`` (a string, the result's ``problem``) and ``n_waypoints`` (an integer with
+  ``dim == 3 * n_waypoints``: a path of interleaved spherical steps, which the
+  variable-dimension optimizer ``VD`` refines stage by stage).
+
+:class:`uavcore.Problem` has all of them; :class:`CompiledProblem` is a box problem made
+from a :class:`CompiledObjective` alone.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["BoxProblem", "FunctionProblem", "rotated_ellipsoid", "sphere"]
+__all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
+           "SupportsDescribe", "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
 class BoxProblem(Protocol):
-    """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``."""
+    """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``.
+
+    Optional members (see the module docstring): ``compiled_objective()``, ``describe(x)``,
+    ``name``, ``n_waypoints``.
+    """
 
     lower: np.ndarray
     upper: np.ndarray
@@ -21,6 +47,56 @@ class BoxProblem(Protocol):
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X."""
+        ...
+
+
+@dataclass(frozen=True)
+class CompiledObjective:
+    """A problem's objective as Numba kernels, for the optimizers' compiled drivers.
+
+    Attributes:
+        scalar: an ``@numba.njit`` function ``scalar(x, args) -> float``, the cost of one
+            point ``x[dim]`` (float64, inside the box).
+        batch: an ``@numba.njit`` function ``batch(X, args, out) -> None`` writing the cost
+            of every row of ``X[pop, dim]`` into ``out[pop]`` on one thread (the gradient
+            batches of the compiled local search); row by row equal to ``scalar``.
+        args: the second argument of both: the problem's data (a tuple of arrays and
+            numbers, as Numba takes it).
+
+    Both kernels must give exactly the values of the problem's ``evaluate`` (the compiled
+    and the Python paths of an optimizer then agree). A driver is compiled once per pair
+    ``(scalar, batch)`` and cached on disk under a name made of their module and qualified
+    names, so define the kernels at module level (``cache=True`` is then worth setting on
+    them too); kernels made inside a function (closures) are compiled in every process.
+    """
+
+    scalar: Any
+    batch: Any
+    args: Any = ()
+
+
+@runtime_checkable
+class SupportsCompiledObjective(Protocol):
+    """A problem whose objective the compiled drivers can call directly."""
+
+    def compiled_objective(self) -> CompiledObjective | None:
+        """The objective as Numba kernels, or ``None`` to run through the evaluator."""
+        ...
+
+
+@runtime_checkable
+class SupportsDescribe(Protocol):
+    """A problem that describes a point for the result (``OptimizeResult.extra``)."""
+
+    def describe(self, x: np.ndarray) -> Mapping[str, Any]:
+        """Facts about the point ``x[dim]``.
+
+        Keys the optimizers read: ``"collisions"`` (an integer count of violated
+        constraints; the result is ``feasible`` when it is 0), ``"j_pen"`` (without a
+        count: the penalty threshold, ``feasible`` when ``f < j_pen``) and ``"summary"``
+        (one line of text that ``str(result)`` prints). Any other key is the problem's own
+        (e.g. the UAV cost's ``"breakdown"``).
+        """
         ...
 
 
@@ -44,6 +120,35 @@ class FunctionProblem:
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X."""
         return np.asarray(self.fun(np.atleast_2d(X)), dtype=np.float64)
+
+
+class CompiledProblem(FunctionProblem):
+    """A box problem from a :class:`CompiledObjective`: ``evaluate`` runs its batch kernel,
+    and the compiled drivers run on its kernels (``compiled_objective()``).
+
+    Args:
+        objective: the compiled objective.
+        lower, upper: box bounds.
+        name: the problem's name.
+    """
+
+    def __init__(self, objective: CompiledObjective, lower: np.ndarray, upper: np.ndarray,
+                 name: str = "compiled") -> None:
+        super().__init__(self._batch, lower, upper, name)
+        self.objective = objective
+
+    def _batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            msg = f"X must have shape (pop, {self.dim}), got {X.shape}"
+            raise ValueError(msg)
+        out = np.empty(X.shape[0])
+        self.objective.batch(X, self.objective.args, out)
+        return out
+
+    def compiled_objective(self) -> CompiledObjective:
+        """The objective the problem was made from."""
+        return self.objective
 
 
 def sphere(dim: int, shift: float = 0.3, lo: float = -5.0, hi: float = 5.0) -> FunctionProblem:
