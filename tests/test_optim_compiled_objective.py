@@ -267,11 +267,10 @@ def _imports(path: Path, pkg: str) -> list[tuple[int, str]]:
     return out
 
 
-# What uavcore/optim may import of uavcore: itself, the errors and the RNG helpers; and, in
-# registry.minimize(seed_route=True) only, the route oracle's warm start (a UAV feature kept
-# behind an explicit flag and a function-level import).
+# What uavcore/optim may import of uavcore: itself, the errors and the RNG helpers (route
+# seeding is the problem's own seed_points(), so optim imports neither the model nor the oracle).
 _ALLOWED = ("uavcore.optim", "uavcore.errors", "uavcore.rng")
-_ALLOWED_EXCEPTIONS = {("uavcore/optim/registry.py", "uavcore.route.seed.with_route_seed")}
+_ALLOWED_EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def test_optim_does_not_import_the_model() -> None:

@@ -130,6 +130,15 @@ class Problem:
         """
         return uav_objective(self.kernel_args)
 
+    def seed_points(self, x0: Any = None) -> np.ndarray | None:
+        """Warm-start rows for ``minimize(..., seed_route=True)``: the route oracle's routes in this
+        decision space (:func:`uavcore.route.seed.route_seed`) in front of ``x0`` (``x0``
+        unchanged when the oracle found none). No cost is evaluated; the optimizer evaluates the
+        rows inside its budget."""
+        from uavcore.route.seed import with_route_seed
+
+        return with_route_seed(self, x0)
+
     def describe(self, x: np.ndarray) -> dict[str, Any]:
         """What an optimizer's result carries about its best point ``x[dim]``
         (:attr:`uavcore.OptimizeResult.extra`; not counted as evaluations).
