@@ -163,3 +163,26 @@ def test_direct_time_limit_and_cancel_stop_early() -> None:
         calls["n"] = 0
         r = minimize(prob, name, budget=10**6, should_stop=stop)
         assert r.stop_reason.value == "cancelled" and r.nfev < 10**6
+
+
+def test_two_step_selection_is_the_python_composition() -> None:
+    """The compiled selection equals group_argmin + pareto_front_groups + the level filter."""
+    from uavcore.optim.algorithms._direct import group_argmin
+    from uavcore.optim.algorithms.idtcgl import two_step_selection
+
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        n, n_groups, d = int(rng.integers(1, 300)), int(rng.integers(1, 12)), 4
+        G = rng.integers(0, n_groups, n)
+        F = np.round(rng.random(n), 1)  # many ties: the newest rectangle must win
+        dist = np.round(rng.random(n), 1)
+        if trial % 7 == 0:
+            F[rng.integers(0, n)] = np.nan
+        L = rng.integers(0, 5, (n, d)).astype(np.uint8)
+        s1 = pareto_front_groups(*group_argmin(F, G, n, n_groups, True))
+        seen = set(s1)
+        s2 = [i for i in pareto_front_groups(*group_argmin(dist, G, n, n_groups, True)) if i not in seen]
+        want = np.asarray(s1[::-1] + s2[::-1], dtype=np.int64)
+        want = want[L[want].min(axis=1) < 3] if want.size else want
+        got = two_step_selection(F, dist, G, L, n, n_groups, 3)
+        assert np.array_equal(got, want), trial

@@ -27,15 +27,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
-from uavcore.optim.algorithms._direct import group_argmin, grow, sq_dist_rows, trisect
+from uavcore.optim.algorithms._direct import grow, sq_dist_rows, trisect
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
-__all__ = ["IDTCGL", "pareto_front_groups"]
+__all__ = ["IDTCGL", "pareto_front_groups", "two_step_selection"]
 
 
 def pareto_front_groups(idx: np.ndarray, val: np.ndarray) -> list[int]:
@@ -51,6 +52,73 @@ def pareto_front_groups(idx: np.ndarray, val: np.ndarray) -> list[int]:
             out.append(int(idx[t]))
             run = val[t]
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.ndarray, n: int, n_groups: int,
+                       max_level: int) -> np.ndarray:  # pragma: no cover - numba
+    """I-DTC-GL's two-step selection in one pass: the rectangles to divide, in division order.
+
+    The same as, in Python: ``s1 = pareto_front_groups(*group_argmin(F, G, n, n_groups, True))``,
+    ``s2`` the same on ``dist`` without the members of ``s1``, ``sel = s1[::-1] + s2[::-1]``, then
+    only the rectangles whose least-divided side is below ``max_level`` -- with both group minima
+    found in one pass over the partition (tie: the newest rectangle, as ``group_argmin``).
+    """
+    idx = np.full(n_groups, -1, dtype=np.int64)
+    val = np.full(n_groups, np.inf)
+    idx2 = np.full(n_groups, -1, dtype=np.int64)
+    val2 = np.full(n_groups, np.inf)
+    for i in range(n):
+        g = G[i]
+        k = F[i]
+        if idx[g] < 0 or k < val[g] or k == val[g]:
+            idx[g] = i
+            val[g] = k
+        k = dist[i]
+        if idx2[g] < 0 or k < val2[g] or k == val2[g]:
+            idx2[g] = i
+            val2[g] = k
+    s1 = np.empty(n_groups, dtype=np.int64)
+    m1 = 0
+    run = np.inf
+    for t in range(n_groups):
+        if idx[t] >= 0 and val[t] < run:
+            s1[m1] = idx[t]
+            m1 += 1
+            run = val[t]
+    s2 = np.empty(n_groups, dtype=np.int64)
+    m2 = 0
+    run = np.inf
+    for t in range(n_groups):
+        if idx2[t] >= 0 and val2[t] < run:
+            run = val2[t]
+            dup = False
+            for q in range(m1):
+                if s1[q] == idx2[t]:
+                    dup = True
+                    break
+            if not dup:
+                s2[m2] = idx2[t]
+                m2 += 1
+    out = np.empty(m1 + m2, dtype=np.int64)
+    m = 0
+    for q in range(m1 - 1, -1, -1):
+        out[m] = s1[q]
+        m += 1
+    for q in range(m2 - 1, -1, -1):
+        out[m] = s2[q]
+        m += 1
+    keep = 0
+    for q in range(m):
+        r = out[q]
+        lmin = L[r, 0]
+        for j in range(1, L.shape[1]):
+            if L[r, j] < lmin:
+                lmin = L[r, j]
+        if lmin < max_level:
+            out[keep] = r
+            keep += 1
+    return out[:keep]
 
 
 @register("I-DTC-GL", family="DIRECT", batchable=True, deterministic=True,
@@ -107,16 +175,10 @@ class IDTCGL(Optimizer):
         it = 0
         while not ev.done:
             it += 1
-            idx, val = group_argmin(F, G, n, n_groups, True)
-            s1 = pareto_front_groups(idx, val)
-            idx2, val2 = group_argmin(dist, G, n, n_groups, True)
-            seen = set(s1)
-            s2 = [i for i in pareto_front_groups(idx2, val2) if i not in seen]
-            # division order as DIRECTGO's POH = [S, D], each sorted by size ascending: it
-            # matters for the least-divided-coordinate counts of the tie-break
-            sel = s1[::-1] + s2[::-1]
-            sel_a = np.asarray(sel, dtype=np.int64)
-            sel_a = sel_a[L[sel_a].min(axis=1) < self.max_level]
+            # the Pareto groups on cost, then on distance to the best; division order as DIRECTGO's
+            # POH = [S, D], each sorted by size ascending: it matters for the least-divided-coordinate
+            # counts of the tie-break (compiled: two_step_selection)
+            sel_a = two_step_selection(F, dist, G, L, n, n_groups, self.max_level)
             if sel_a.size == 0:
                 ev.converged()
                 break
