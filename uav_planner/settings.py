@@ -131,8 +131,9 @@ class PlannerParams:
     free_heading: bool = _param(True, "extended model: any heading for every step (the turning penalty smooths), "
                                 "so every planar route is expressible; false: the study's cone of +-45 deg around "
                                 "the start-goal direction")
-    seed_route: bool = _param(True, "warm-start each request from the route oracle's threat-free route fitted to the "
-                              "waypoints (its evaluations count in the budget); also lets NO_VALID_PATH say whether "
+    seed_route: bool = _param(True, "warm-start each request from threat-free routes of the decision space: the "
+                              "terrain-aware one (follows valleys) and the route oracle's shortest, fitted to the "
+                              "waypoints (their evaluations count in the budget); also lets NO_VALID_PATH say whether "
                               "a route exists")
     collision_penalty: float = _param(PLANNER_J_PEN, "cost of one collision (J_pen): the planner's default makes a "
                                       "colliding path costlier than any threat-free one; the study's value is 1e4",

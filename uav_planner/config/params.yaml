@@ -22,7 +22,7 @@
     terrain_clearance: false    # extended cost model switches
     finite_height_threats: false
     free_heading: true          # any heading per step (false: the study's +-45 deg cone)
-    seed_route: true            # warm start from the route oracle's threat-free route
+    seed_route: true            # warm start from threat-free routes (terrain-aware and shortest)
     collision_penalty: 1000000.0  # J_pen per collision (the study's: 1e4)
     parallel_kernel: false      # true: large batches on all Numba threads
     warm_start: false           # true: same start, goal and DV re-planned from the previous best path

@@ -44,8 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
     add_json(p, "the result as JSON")
     p.add_argument("--seed-route", action="store_true",
-                   help="warm-start from the route oracle's threat-free route fitted to the waypoints "
-                        "(see docs/route-oracle.md); its evaluations count in the budget")
+                   help="warm-start from threat-free routes of the decision space, the terrain-aware one and the "
+                        "route oracle's shortest (see docs/route-oracle.md); their evaluations count in the budget")
     p.add_argument("--x0", default=None, metavar="FILE",
                    help="warm start: a result JSON written by --json (its best x), or a .npy/.txt array of "
                         "one point or k points (k x 3n), inside the box; continues an earlier run")
