@@ -308,3 +308,17 @@ def test_overhead_bench_times_the_scipy_path_beside() -> None:
     assert by["BIRMIN"]["options"]["ls_backend"] == "compiled"
     text = format_overhead(rows)
     assert "BIRMIN [scipy LS]" in text and f"<= {TARGET_BATCHABLE}" in text and f"<= {TARGET_ALL}" in text
+
+
+def test_sweep_rate_bench_counts_the_grid_and_compares_with_the_kernel() -> None:
+    from uavcore.bench.overhead import TARGET_SWEEP, bench_sweep_rate, format_sweep_rate
+    from uavcore.optim.registry import study_optimizers
+
+    row = bench_sweep_rate((2,), waypoints=2, budget_base=40, min_time=0.05)
+    assert row["runs"] == len(study_optimizers()) == 12
+    assert row["evaluations"] == 12 * 3 * 2 * 40
+    assert row["evals_per_s"] == pytest.approx(row["evaluations"] / row["wall_s"])
+    assert row["ratio"] == pytest.approx(row["evals_per_s"] / row["kernel_evals_per_s"])
+    assert 0 < row["ratio"] and row["target"] == TARGET_SWEEP
+    text = format_sweep_rate(row)
+    assert "% of the serial kernel" in text and ("NOT met" in text) == (row["ratio"] < TARGET_SWEEP)

@@ -30,12 +30,15 @@ from uavcore.model.problem import Problem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer
 from uavcore.suite import load_instance
 
-__all__ = ["TARGET_ALL", "TARGET_BATCHABLE", "bench_overhead", "format_overhead"]
+__all__ = ["TARGET_ALL", "TARGET_BATCHABLE", "TARGET_SWEEP", "bench_overhead", "bench_sweep_rate", "format_overhead",
+           "format_sweep_rate"]
 
 TARGET_ALL = 2.0
 """Target ratio wall / kernel for every optimizer (DV 10, B = 1e3, pop 100, one thread)."""
 TARGET_BATCHABLE = 1.5
 """Target ratio for the optimizers that evaluate whole populations as batches."""
+TARGET_SWEEP = 0.70
+"""Target of a sweep worker: evaluations/s of the study's twelve over the serial kernel's rate."""
 
 
 def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 0, waypoints: int = 10,
@@ -127,3 +130,60 @@ def format_overhead(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(f"all optimizers: {n_ok}/{len(rows)} at ratio <= {TARGET_ALL}; max {worst['ratio']:.2f} "
                      f"({worst['name']})")
     return "\n".join(lines)
+
+
+def bench_sweep_rate(instances: Sequence[int] = (1, 2, 29, 30), *, waypoints: int = 10, budget_base: int = 1000,
+                     batch: int = 100, min_time: float = 0.5) -> dict[str, Any]:
+    """What one sweep worker achieves: the study's twelve on ``instances`` (one run each, master
+    seed 0), through the sweep's own task function (problem, run, run record) in this process,
+    against the serial kernel's rate on ``batch``-row batches measured in the same process.
+
+    Every optimizer runs once first, on the first instance at budget base 100 (Numba's cache is
+    loaded, as in a worker that has done a few tasks); the timed pass is the steady state.
+
+    Returns:
+        ``runs, evaluations, wall_s, evals_per_s, kernel_evals_per_s, ratio`` (evals_per_s /
+        kernel_evals_per_s) and ``target`` (:data:`TARGET_SWEEP`).
+    """
+    from uavcore.bench.sweep import SweepTask, run_task
+    from uavcore.optim.registry import study_optimizers
+
+    names = study_optimizers()
+    for name in names:  # warm-up: compiled kernels loaded, instances cached in the worker
+        run_task(SweepTask(name, int(instances[0]), waypoints, 100, 0, ""), 0)
+    tasks = [SweepTask(name, int(i), waypoints, budget_base, 0, "") for name in names for i in instances]
+    t0 = time.perf_counter()
+    records = [run_task(t, 0) for t in tasks]
+    wall = time.perf_counter() - t0
+    failed = [r for r in records if r.status != "ok"]
+    if failed:
+        msg = f"{len(failed)} sweep run(s) failed: {failed[0].error}"
+        raise RuntimeError(msg)
+    evals = sum(t.budget for t in tasks)
+    # the serial kernel on the same instances, each with the same share of the evaluations (as in
+    # the sweep): evaluations / (sum of the per-instance times for equal numbers of rows)
+    seconds_per_eval = []
+    for i in instances:
+        prob = Problem(load_instance(int(i)), waypoints, parallel=False)
+        X = prob.random(batch, np.random.default_rng(0))
+        prob.evaluate(X)
+        n, t1 = 0, time.perf_counter()
+        while time.perf_counter() - t1 < min_time / len(instances):
+            prob.evaluate(X)
+            n += batch
+        seconds_per_eval.append((time.perf_counter() - t1) / n)
+    kernel_rate = 1.0 / float(np.mean(seconds_per_eval))
+    rate = evals / wall
+    return {"runs": len(tasks), "evaluations": evals, "wall_s": wall, "evals_per_s": rate,
+            "kernel_evals_per_s": kernel_rate, "ratio": rate / kernel_rate, "target": TARGET_SWEEP,
+            "instances": [int(i) for i in instances], "waypoints": waypoints, "budget_base": budget_base}
+
+
+def format_sweep_rate(row: dict[str, Any]) -> str:
+    """One paragraph for :func:`bench_sweep_rate`."""
+    verdict = "met" if row["ratio"] >= row["target"] else "NOT met"
+    return (f"Sweep worker, the study's twelve on instances {', '.join(map(str, row['instances']))}, DV "
+            f"{row['waypoints']}, B = {row['budget_base']} ({row['runs']} runs, {row['evaluations']:,} evaluations, "
+            f"records included): {row['evals_per_s']:,.0f} evals/s = {100 * row['ratio']:.0f} % of the serial "
+            f"kernel's {row['kernel_evals_per_s']:,.0f} evals/s on batches of 100 (target >= "
+            f"{100 * row['target']:.0f} %: {verdict})")

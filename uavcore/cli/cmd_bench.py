@@ -36,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
             "2. Terrain: one 900 x 900 McClure terrain, fast vs the naive reference, and optionally\n"
             "   the whole suite cold and cached (uavcore.bench.terrain).\n"
             "3. Optimizer overhead: wall time / time inside the cost kernel per optimizer, pop 100,\n"
-            "   DV 10 (uavcore.bench.overhead).\n\n"
+            "   DV 10 (uavcore.bench.overhead), and one sweep worker's throughput: the study's twelve\n"
+            "   through the sweep's task function, as a fraction of the serial kernel's rate.\n\n"
             "Not a test: nothing fails when a target is missed; the table says 'NOT met'."),
         epilog="examples:\n  uav-bench bench\n  uav-bench bench --quick --skip-terrain --skip-overhead\n"
                "  uav-bench bench --threads 1,2 --json out/bench.json",
@@ -64,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     g.add_argument("--skip-overhead", action="store_true", help="skip the optimizer-overhead timings")
     g.add_argument("--overhead-optimizers", default=None,
                    help="comma-separated optimizer names (default: all registered)")
+    g.add_argument("--skip-sweep-rate", action="store_true",
+                   help="skip the sweep-worker throughput (the study's twelve on instances 1, 2, 29, 30 through "
+                        "the sweep's task function, against the serial kernel rate)")
     g.add_argument("--overhead-budget-base", type=int, default=1000,
                    help="B of the overhead runs; budget 3 * DV * B (default 1000)")
     p.add_argument("--quick", action="store_true",
@@ -126,6 +130,10 @@ def _run(args: argparse.Namespace) -> int:
                   f"{getattr(mod, 'TARGET_ALL', 2.0)} for every optimizer; the scipy local-search path "
                   "is timed beside the compiled one")
             print(mod.format_overhead(rows))
+            if not args.skip_sweep_rate and args.overhead_optimizers is None:
+                sw = mod.bench_sweep_rate(waypoints=args.waypoints, budget_base=args.overhead_budget_base)
+                report["sweep_rate"] = sw
+                print(mod.format_sweep_rate(sw))
     if args.json is not None:
         from uavcore.cli._common import write_json
 
