@@ -32,7 +32,8 @@ def sweep_lines(logs: list[Path]) -> list[str]:
     out = []
     for log in logs:
         text = log.read_text(errors="replace").replace("\r", "\n")
-        found = [ln.strip() for ln in text.splitlines() if re.match(r"\s*sweep: \d+ run", ln)]
+        # the closing line ("sweep: N run(s) in T s ..."), not the opening one ("sweep: N run(s), E evaluations")
+        found = [ln.strip() for ln in text.splitlines() if re.match(r"\s*sweep: \d+ run\(s\) in ", ln)]
         out.append(f"`{log.name}`: " + (f"`{found[-1]}`" if found else "(no closing line: not finished)"))
     return out
 
