@@ -111,6 +111,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--terrain-suite": (None, "bench"),
     "--skip-terrain-reference": (None, "bench"),
     "--skip-overhead": (None, "bench"),
+    "--skip-sweep-rate": (None, "bench"),
     "--overhead-optimizers": (None, "bench"),
     "--overhead-budget-base": (None, "bench: B of the overhead timings"),
     "--quick": (None, "bench: short run"),
