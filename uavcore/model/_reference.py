@@ -67,6 +67,20 @@ def _ground(H, px: float, py: float) -> float:  # noqa: ANN001
     return float(H[r - 1, c - 1])
 
 
+def _below_terrain(H, pts, z_abs, j: int, opt: ModelOptions) -> bool:  # noqa: ANN001
+    """True when one of segment ``j``'s ``clearance_samples`` interior points (linear in x, y and
+    absolute z) is below the terrain plus ``clearance_margin``."""
+    ns = opt.clearance_samples
+    for s in range(1, ns + 1):
+        t = s / (ns + 1.0)
+        sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
+        sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
+        sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
+        if sz < _ground(H, sx, sy) + opt.clearance_margin:
+            return True
+    return False
+
+
 def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> list[float]:
     """The four unweighted terms [F1, F2, F3, F4] of one decision vector."""
     opt = options or ModelOptions()
@@ -101,16 +115,9 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
                 c = (R + D + S) - d
             J2 += c
     if opt.terrain_clearance:
-        ns = opt.clearance_samples
         for j in range(N - 1):
-            for s in range(1, ns + 1):
-                t = s / (ns + 1.0)
-                sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
-                sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
-                sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
-                if sz < _ground(H, sx, sy) + opt.clearance_margin:
-                    J2 += jpen
-                    break
+            if _below_terrain(H, pts, z_abs, j, opt):
+                J2 += jpen
 
     J3 = 0.0
     for i in range(1, N - 1):
@@ -163,16 +170,8 @@ def collisions(x: Sequence[float], instance, options: ModelOptions | None = None
                 continue
             if dist_p2s((tx, ty), pts[j][:2], pts[j + 1][:2]) < R + instance.drone_size:
                 n += 1
-        if opt.terrain_clearance:
-            ns = opt.clearance_samples
-            for s in range(1, ns + 1):
-                t = s / (ns + 1.0)
-                sx = pts[j][0] + t * (pts[j + 1][0] - pts[j][0])
-                sy = pts[j][1] + t * (pts[j + 1][1] - pts[j][1])
-                sz = z_abs[j] + t * (z_abs[j + 1] - z_abs[j])
-                if sz < _ground(H, sx, sy) + opt.clearance_margin:
-                    n += 1
-                    break
+        if opt.terrain_clearance and _below_terrain(H, pts, z_abs, j, opt):
+            n += 1
     return n
 
 
