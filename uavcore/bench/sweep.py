@@ -197,8 +197,15 @@ class SweepSpec:
         return sum(t.budget for t in self.tasks())
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=8)
 def _instance(i: int) -> Any:
+    """The suite instance ``i``, kept for the worker's next tasks.
+
+    Loading one costs ~10-15 ms (the 900 x 900 heightmap is read and its digest verified),
+    as much as a short run. Tasks come optimizer-major, so a worker meets the same few
+    instances again for every optimizer; eight (~50 MB of heightmaps) cover a slice's
+    rotation without reloading. Instances are immutable, so sharing them is safe.
+    """
     from uavcore.suite import load_instance
 
     return load_instance(i)
