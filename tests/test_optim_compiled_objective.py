@@ -303,3 +303,32 @@ def test_the_import_scan_sees_what_it_must_reject(tmp_path: Path) -> None:
                     "uavcore.optim.algorithms._scalar"]
     assert _package(ROOT / "uavcore" / "optim" / "algorithms" / "nm.py") == "uavcore.optim.algorithms"
     assert _package(ROOT / "uavcore" / "optim" / "__init__.py") == "uavcore.optim"
+
+
+@pytest.mark.parametrize(("instance", "dv"), [(1, 10), (8, 5), (30, 20)])
+def test_uav_objective_equals_evaluate_bit_for_bit(instance: int, dv: int) -> None:
+    """The drivers' UAV kernels (threat table, cosines and scratch prepared once per run) give
+    exactly the batch kernel's values, on random points, corners of the box and NaN rows."""
+    prob = uavcore.Problem(uavcore.load_instance(instance), dv, parallel=False)
+    rng = np.random.default_rng(instance)
+    X = np.vstack([prob.random(300, rng), prob.lower, prob.upper, 0.5 * (prob.lower + prob.upper)])
+    obj = prob.compiled_objective()
+    one = np.array([obj.scalar(x, obj.args) for x in X])
+    batch = np.empty(len(X))
+    obj.batch(X, obj.args, batch)
+    ref = prob.evaluate(X)
+    assert np.array_equal(one, ref) and np.array_equal(batch, ref)
+    bad = X[0].copy()
+    bad[4] = np.nan
+    assert np.isnan(obj.scalar(bad, obj.args))  # the drivers map NaN to +inf themselves
+    assert obj.scalar(X[1], obj.args) == ref[1]  # a NaN point leaves nothing behind in the scratch
+
+
+def test_every_uav_objective_owns_its_scratch() -> None:
+    """Two runs on one problem (e.g. concurrent requests of the node) never share writable
+    buffers: each compiled_objective() call prepares its own scratch; the data are shared."""
+    prob = uavcore.Problem(uavcore.load_instance(0), 10, parallel=False)
+    a, b = prob.compiled_objective(), prob.compiled_objective()
+    assert a.args[0] is b.args[0]  # the terrain is shared, read-only
+    sa, sb = a.args[-1], b.args[-1]
+    assert all(x is not y and not np.shares_memory(x, y) for x, y in zip(sa, sb))

@@ -126,9 +126,9 @@ class Problem:
         compiled local search): :mod:`uavcore.model.objective` on :attr:`kernel_args`.
 
         Always the CPU kernels, also with ``device="cuda"`` (the drivers evaluate one point
-        at a time).
+        at a time). Every call returns its own scratch buffers (a run's driver owns them).
         """
-        return uav_objective(self.kernel_args)
+        return uav_objective(self.kernel_args, self.dim)
 
     def seed_points(self, x0: Any = None) -> np.ndarray | None:
         """Warm-start rows for ``minimize(..., seed_route=True)``: the route oracle's routes in this
