@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["group_argmin", "grow", "sq_dist_rows"]
+__all__ = ["INITIAL_ROWS", "group_argmin", "grow", "sq_dist_rows"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -54,6 +54,12 @@ def sq_dist_rows(P: np.ndarray, lo: int, hi: int, x: np.ndarray, out: np.ndarray
             v = P[i, j] - x[j]
             s += v * v
         out[i] = s
+
+
+INITIAL_ROWS = 1 << 16
+"""Rows the DIRECT-type methods allocate first (then :func:`grow` doubles). Enough for a
+whole DV 10, B = 1e3 run, so short runs never copy; ``np.empty`` only reserves the
+memory, whose pages are touched as the partition fills them."""
 
 
 def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:

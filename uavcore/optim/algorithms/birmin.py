@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._birmin_select import GroupMinima
-from uavcore.optim.algorithms._direct import bisect, grow, hull_mask
+from uavcore.optim.algorithms._direct import INITIAL_ROWS, bisect, grow, hull_mask
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
 from uavcore.optim.optimizer import Optimizer, check_option
@@ -167,7 +167,7 @@ class BIRMIN(Optimizer):
         span = hi - lo
         d = problem.dim
         cap_max = ev.budget // 2 + 2
-        cap = min(cap_max, 4096)
+        cap = min(cap_max, INITIAL_ROWS)
         P1 = np.empty((cap, d))
         P2 = np.empty((cap, d))
         F1 = np.empty(cap)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from uavcore.optim.algorithms._direct import grow, sq_dist_rows, trisect
+from uavcore.optim.algorithms._direct import INITIAL_ROWS, grow, sq_dist_rows, trisect
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -157,7 +157,7 @@ class IDTCGL(Optimizer):
         span = np.asarray(problem.upper, dtype=np.float64) - lo
         d = problem.dim
         cap_max = ev.budget + 1
-        cap = min(cap_max, 4096)
+        cap = min(cap_max, INITIAL_ROWS)
         C = np.empty((cap, d))
         L = np.empty((cap, d), dtype=np.uint8)
         F = np.empty(cap)
