@@ -165,3 +165,24 @@ def test_vd_warm_starts_refinement_stages_from_the_previous_best(inst, monkeypat
         # it costs what that stage found, so a stage never ends worse than its predecessor
         assert float(prob.evaluate(stage.embed(x0))[0]) == pytest.approx(prev_res.f, rel=1e-12)
         assert res.f <= prev_res.f + 1e-9
+
+
+def test_compiled_embedding_is_numpys_clip_of_the_split_bit_for_bit() -> None:
+    """The stages' compiled embedding equals ``np.clip(embed_steps(...))`` exactly, for uneven
+    splits, values outside the target box, NaN and signed zeros on the bounds."""
+    from uavcore.optim.algorithms.vardim import embed_clipped
+
+    rng = np.random.default_rng(3)
+    for m, n in ((5, 10), (3, 7), (7, 7), (1, 4)):
+        k = split_counts(m, n)
+        lo = np.tile([0.0, -1.0, -0.5], n)
+        hi = np.tile([2.0, 1.0, 0.5], n)
+        Z = rng.uniform(-3.0, 3.0, size=(40, 3 * m))
+        Z[0, 0] = np.nan
+        Z[1, 1] = -0.0
+        Z[2, 0] = -0.0
+        Z[3, 3 % (3 * m)] = 2.0 * k[1 % m] if m > 1 else 2.0
+        ref = np.clip(embed_steps(Z, k), lo, hi)
+        got = embed_clipped(Z, k, lo, hi)
+        assert got.shape == ref.shape
+        assert np.array_equal(got.view(np.int64), ref.view(np.int64))  # bits, so NaN and -0.0 count

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from uavcore.optim.evaluator import Evaluator
@@ -41,7 +42,7 @@ from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer, register
 
-__all__ = ["VariableDimension", "embed_steps", "split_counts", "stage_waypoints", "waypoint_count"]
+__all__ = ["VariableDimension", "embed_clipped", "embed_steps", "split_counts", "stage_waypoints", "waypoint_count"]
 
 
 def waypoint_count(problem: BoxProblem) -> int | None:
@@ -83,6 +84,29 @@ def embed_steps(Z: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return np.repeat(S, counts, axis=1).reshape(pop, 3 * int(counts.sum()))
 
 
+@nb.njit(cache=True)
+def embed_clipped(Z: np.ndarray, counts: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """``np.clip(embed_steps(Z, counts), lo, hi)`` in one compiled pass (bit for bit, NaN and
+    signed zeros included: ``max`` then ``min`` as NumPy's ``clip`` takes them)."""
+    pop = Z.shape[0]
+    m = counts.size
+    out = np.empty((pop, lo.size))
+    for i in range(pop):
+        c = 0
+        for j in range(m):
+            k = counts[j]
+            step = (Z[i, 3 * j] / k, Z[i, 3 * j + 1], Z[i, 3 * j + 2])
+            for _ in range(k):
+                for q in range(3):
+                    v = step[q]
+                    if not math.isnan(v):
+                        v = v if v > lo[c] else lo[c]
+                        v = v if v < hi[c] else hi[c]
+                    out[i, c] = v
+                    c += 1
+    return out
+
+
 class _Stage:
     """The box problem of one stage: ``3 m`` variables, evaluated on the target problem."""
 
@@ -97,7 +121,8 @@ class _Stage:
 
     def embed(self, Z: np.ndarray) -> np.ndarray:
         # uneven splits can leave r / k above the target's r bound: clip (target box)
-        return np.clip(embed_steps(np.atleast_2d(Z), self._counts), self._tl, self._tu)
+        Z = np.ascontiguousarray(np.atleast_2d(Z), dtype=np.float64)
+        return embed_clipped(Z, self._counts, self._tl, self._tu)
 
     def evaluate(self, Z: np.ndarray) -> np.ndarray:
         return self._ev(self.embed(Z))
