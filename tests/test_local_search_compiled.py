@@ -320,5 +320,13 @@ def test_sweep_rate_bench_counts_the_grid_and_compares_with_the_kernel() -> None
     assert row["evals_per_s"] == pytest.approx(row["evaluations"] / row["wall_s"])
     assert row["ratio"] == pytest.approx(row["evals_per_s"] / row["kernel_evals_per_s"])
     assert 0 < row["ratio"] and row["target"] == TARGET_SWEEP
+    assert row["kernel_evals_per_s"] == pytest.approx(
+        0.5 * (row["kernel_evals_per_s_before"] + row["kernel_evals_per_s_after"]))
+    per = row["per_optimizer"]
+    assert sorted(per) == sorted(study_optimizers())
+    assert all(d["evaluations"] == 3 * 2 * 40 for d in per.values())
+    assert sum(d["share"] for d in per.values()) == pytest.approx(1.0, rel=0.05)  # the rest is the loop itself
     text = format_sweep_rate(row)
     assert "% of the serial kernel" in text and ("NOT met" in text) == (row["ratio"] < TARGET_SWEEP)
+    assert all(0 < d["kernel_share"] <= 1.0 for d in per.values()) and 0 < row["kernel_share"] < 1
+    assert "by optimizer: " in text and all(name in text for name in per)

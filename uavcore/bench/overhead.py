@@ -138,52 +138,97 @@ def bench_sweep_rate(instances: Sequence[int] = (1, 2, 29, 30), *, waypoints: in
     seed 0), through the sweep's own task function (problem, run, run record) in this process,
     against the serial kernel's rate on ``batch``-row batches measured in the same process.
 
-    Every optimizer runs once first, on the first instance at budget base 100 (Numba's cache is
-    loaded, as in a worker that has done a few tasks); the timed pass is the steady state.
+    Every optimizer runs once first, on the first instance at the same budget (every compiled
+    kernel, local searches included, is loaded from Numba's cache, as in a worker that has
+    done a few tasks); the timed pass is the steady state. The kernel's rate is the mean of
+    two measurements, just before and just after the timed pass.
 
     Returns:
         ``runs, evaluations, wall_s, evals_per_s, kernel_evals_per_s, ratio`` (evals_per_s /
-        kernel_evals_per_s) and ``target`` (:data:`TARGET_SWEEP`).
+        kernel_evals_per_s), ``kernel_evals_per_s_before`` / ``_after``, ``target``
+        (:data:`TARGET_SWEEP`), ``kernel_share`` (the runs' own kernel time over the wall time)
+        and ``per_optimizer`` (``wall_s, kernel_s, evaluations, share, kernel_share`` each).
     """
     from uavcore.bench.sweep import SweepTask, run_task
     from uavcore.optim.registry import study_optimizers
 
     names = study_optimizers()
     for name in names:  # warm-up: compiled kernels loaded, instances cached in the worker
-        run_task(SweepTask(name, int(instances[0]), waypoints, 100, 0, ""), 0)
+        run_task(SweepTask(name, int(instances[0]), waypoints, budget_base, 0, ""), 0)
     tasks = [SweepTask(name, int(i), waypoints, budget_base, 0, "") for name in names for i in instances]
+    # the serial kernel's rate is measured just before and just after the timed pass (a load
+    # that changes during the pass shows as a gap between the two), half the time each
+    before = _kernel_rate(instances, waypoints, batch, min_time / 2)
     t0 = time.perf_counter()
-    records = [run_task(t, 0) for t in tasks]
+    records, walls = [], []
+    for t in tasks:
+        t1 = time.perf_counter()
+        records.append(run_task(t, 0))
+        walls.append(time.perf_counter() - t1)
     wall = time.perf_counter() - t0
+    after = _kernel_rate(instances, waypoints, batch, min_time / 2)
     failed = [r for r in records if r.status != "ok"]
     if failed:
         msg = f"{len(failed)} sweep run(s) failed: {failed[0].error}"
         raise RuntimeError(msg)
     evals = sum(t.budget for t in tasks)
-    # the serial kernel on the same instances, each with the same share of the evaluations (as in
-    # the sweep): evaluations / (sum of the per-instance times for equal numbers of rows)
+    kernel_rate = 0.5 * (before + after)
+    rate = evals / wall
+    # where the worker's time goes: each optimizer's share of the wall time, and the part of
+    # its time inside the cost (the runs' own kernel time, on the points they evaluated: those
+    # cost ~10-20 % more than the random rows of the reference rate)
+    per: dict[str, dict[str, float]] = {}
+    for t, w, rec in zip(tasks, walls, records):
+        d = per.setdefault(t.optimizer, {"wall_s": 0.0, "kernel_s": 0.0, "evaluations": 0})
+        d["wall_s"] += w
+        d["kernel_s"] += float(rec.kernel_time)
+        d["evaluations"] += t.budget
+    for d in per.values():
+        d["share"] = d["wall_s"] / wall
+        d["kernel_share"] = d["kernel_s"] / d["wall_s"]
+    kernel_share = sum(d["kernel_s"] for d in per.values()) / wall
+    return {"runs": len(tasks), "evaluations": evals, "wall_s": wall, "evals_per_s": rate,
+            "kernel_evals_per_s": kernel_rate, "kernel_evals_per_s_before": before,
+            "kernel_evals_per_s_after": after, "ratio": rate / kernel_rate, "target": TARGET_SWEEP,
+            "kernel_share": kernel_share,
+            "instances": [int(i) for i in instances], "waypoints": waypoints, "budget_base": budget_base,
+            "per_optimizer": per}
+
+
+def _kernel_rate(instances: Sequence[int], waypoints: int, batch: int, seconds: float) -> float:
+    """Evaluations/s of the serial kernel on ``batch``-row batches, each instance with an equal
+    share of the evaluations (as in the sweep): evaluations / the sum of the per-instance
+    times for equal numbers of rows."""
     seconds_per_eval = []
     for i in instances:
         prob = Problem(load_instance(int(i)), waypoints, parallel=False)
         X = prob.random(batch, np.random.default_rng(0))
         prob.evaluate(X)
         n, t1 = 0, time.perf_counter()
-        while time.perf_counter() - t1 < min_time / len(instances):
+        while time.perf_counter() - t1 < seconds / len(instances):
             prob.evaluate(X)
             n += batch
         seconds_per_eval.append((time.perf_counter() - t1) / n)
-    kernel_rate = 1.0 / float(np.mean(seconds_per_eval))
-    rate = evals / wall
-    return {"runs": len(tasks), "evaluations": evals, "wall_s": wall, "evals_per_s": rate,
-            "kernel_evals_per_s": kernel_rate, "ratio": rate / kernel_rate, "target": TARGET_SWEEP,
-            "instances": [int(i) for i in instances], "waypoints": waypoints, "budget_base": budget_base}
+    return 1.0 / float(np.mean(seconds_per_eval))
 
 
 def format_sweep_rate(row: dict[str, Any]) -> str:
-    """One paragraph for :func:`bench_sweep_rate`."""
+    """One paragraph for :func:`bench_sweep_rate`: the verdict, then each optimizer's share of
+    the worker's time and its own rate as a fraction of the kernel's."""
     verdict = "met" if row["ratio"] >= row["target"] else "NOT met"
-    return (f"Sweep worker, the study's twelve on instances {', '.join(map(str, row['instances']))}, DV "
+    per = sorted(row.get("per_optimizer", {}).items(), key=lambda kv: -kv[1]["share"])
+    detail = ", ".join(f"{name} {100 * d['share']:.0f} % ({100 * d['kernel_share']:.0f} % in the cost)"
+                       for name, d in per)
+    spread = ""
+    if "kernel_evals_per_s_before" in row:
+        spread = (f" (kernel measured before / after the pass: {row['kernel_evals_per_s_before']:,.0f} / "
+                  f"{row['kernel_evals_per_s_after']:,.0f})")
+    head = (f"Sweep worker, the study's twelve on instances {', '.join(map(str, row['instances']))}, DV "
             f"{row['waypoints']}, B = {row['budget_base']} ({row['runs']} runs, {row['evaluations']:,} evaluations, "
             f"records included): {row['evals_per_s']:,.0f} evals/s = {100 * row['ratio']:.0f} % of the serial "
             f"kernel's {row['kernel_evals_per_s']:,.0f} evals/s on batches of 100 (target >= "
-            f"{100 * row['target']:.0f} %: {verdict})")
+            f"{100 * row['target']:.0f} %: {verdict}){spread}")
+    if "kernel_share" in row:
+        head += (f"\n  time inside the cost (the runs' own kernel time; NM's and exact SPSO's whole compiled "
+                 f"loops count): {100 * row['kernel_share']:.0f} % of the worker's wall time")
+    return head + (f"\n  share of the worker's time by optimizer: {detail}" if detail else "")
