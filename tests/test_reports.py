@@ -216,3 +216,27 @@ def test_same_key_different_content_is_kept_with_a_warning_naming_the_files(tmp_
     assert len(res.cell("A", "uav56-v1/00", 5, 10)) == 2
     assert len(res.warnings) == 1
     assert "one_0.mcap" in res.warnings[0] and "two_0.mcap" in res.warnings[0] and "kept as repeats" in res.warnings[0]
+
+
+def test_runtime_table_medians_and_wall_over_kernel() -> None:
+    """Per method and DV: the median wall time of a run and sum(wall) / sum(kernel), failed
+    runs left out; methods without runs at that budget have no row."""
+    from dataclasses import replace
+
+    from uavcore.stats import runtime_table
+
+    runs = []
+    for inst, (w, k) in enumerate([(1.0, 0.5), (2.0, 0.5), (6.0, 1.0)]):
+        runs.append(replace(_rec("A", inst, 5, 10, 0, 100.0), wall_time=w, kernel_time=k))
+        runs.append(replace(_rec("A", inst, 10, 10, 0, 100.0), wall_time=2 * w, kernel_time=2 * w))
+        runs.append(replace(_rec("B", inst, 5, 100, 0, 100.0), wall_time=w, kernel_time=k))
+    runs.append(_rec("A", 3, 5, 10, 0, math.inf, ok=False))
+    res = Results(runs)
+    t = runtime_table(res, 10)
+    assert t.columns == ["method", "DV 5: s / run", "DV 10: s / run", "DV 5: wall / kernel", "DV 10: wall / kernel",
+                         "runs"]
+    (row,) = t.rows  # B has no runs at B = 10
+    assert row[0] == "A" and row[1] == 2.0 and row[2] == 4.0
+    assert row[3] == pytest.approx(9.0 / 2.0) and row[4] == pytest.approx(1.0) and row[5] == 6
+    assert "Run time per method, B = 10" in t.to_markdown()
+    assert math.isnan(runtime_table(res, 100).rows[0][2])  # B ran no DV 10 at B = 100

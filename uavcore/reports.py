@@ -38,6 +38,7 @@ from uavcore.stats.tables import (
     base_budget_of,
     improvement_table,
     node_table,
+    runtime_table,
     summary_table,
     variable_dimension_by_method,
     variable_dimension_table,
@@ -131,6 +132,10 @@ def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[T
             by_method = variable_dimension_by_method(res, B, agg=agg)
             if by_method.rows:
                 tables.append(by_method)
+    for B in res.budgets:
+        rt = runtime_table(res, B)
+        if rt.rows:
+            tables.append(rt)
     if res.node_runs:
         tables.append(node_table(res))
     return tables

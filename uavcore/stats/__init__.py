@@ -23,6 +23,7 @@ from uavcore.stats.tables import (
     Table,
     base_budget_of,
     improvement_table,
+    runtime_table,
     summary_table,
     variable_dimension_by_method,
     variable_dimension_table,
@@ -31,5 +32,6 @@ from uavcore.stats.tables import (
 __all__ = [
     "FriedmanResult", "Results", "Table", "WilcoxonRow", "as_matrix", "base_budget_of", "friedman_ranks",
     "friedman_test", "holm", "improvement_table", "mean_relative_error", "rank_matrix", "relative_error",
-    "summary_table", "variable_dimension_by_method", "variable_dimension_table", "wilcoxon_vs_best", "wins",
+    "runtime_table", "summary_table", "variable_dimension_by_method", "variable_dimension_table",
+    "wilcoxon_vs_best", "wins",
 ]

@@ -40,6 +40,7 @@ __all__ = [
     "improvement_table",
     "is_input_rejection",
     "node_table",
+    "runtime_table",
     "summary_table",
     "variable_dimension_by_method",
     "variable_dimension_table",
@@ -379,6 +380,37 @@ def improvement_table(res: Results, agg: str = "mean") -> Table:
     if not pairs:
         notes.append("Only one budget in the records: no improvement to report.")
     return Table("Improvement of the final cost when the budget grows", cols, rows, notes, name="improvement")
+
+
+def runtime_table(res: Results, B: int) -> Table:
+    """Where a sweep's time went at base budget ``B``: per method and DV, the median wall time
+    of a run (seconds) and the ratio of its runs' total wall time to their total time inside
+    the cost (``kernel_time``; 1.0 = the method costs nothing beside its evaluations), from
+    the records.
+
+    Wall times are those recorded: they depend on the machine and on what else ran on it, so
+    compare the ratios, which a shared machine moves much less than the seconds.
+    """
+    dims = res.dims
+    cols = ["method", *[f"DV {d}: s / run" for d in dims], *[f"DV {d}: wall / kernel" for d in dims], "runs"]
+    rows: list[list[Any]] = []
+    for m in res.optimizers:
+        med, ratio, n = [], [], 0
+        for d in dims:
+            runs = [r for i in res.instances for r in res.cell(m, i, d, B) if r.ok]
+            n += len(runs)
+            wall = sum(r.wall_time for r in runs)
+            kern = sum(r.kernel_time for r in runs)
+            med.append(float(np.median([r.wall_time for r in runs])) if runs else math.nan)
+            ratio.append(wall / kern if kern > 0 else math.nan)
+        if n:
+            rows.append([m, *med, *ratio, n])
+    notes = ["Median wall time of one run and (sum of wall times) / (sum of times inside the cost) over the "
+             "method's runs at that DV, as recorded (machine load included: compare the ratios).",
+             "For NM and exact SPSO, whose loops run compiled around the cost, the time inside the cost is the "
+             "whole compiled loop, so their ratio is close to 1 by construction; likewise the compiled local "
+             "searches of BIRMIN and EBOwithCMAR count as cost time."]
+    return Table(f"Run time per method, B = {B}", cols, rows, notes, name=f"runtime_B{B}")
 
 
 def variable_dimension_table(res: Results, B: int, method: str | None = None, agg: str = "mean") -> tuple[Table, Table]:
