@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["INITIAL_ROWS", "group_argmin", "grow", "sq_dist_rows"]
+__all__ = ["INITIAL_ROWS", "birmin_bisect_points", "birmin_record", "group_argmin", "grow", "sq_dist_rows"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -144,6 +144,75 @@ def bisect(P1: np.ndarray, P2: np.ndarray, F2: np.ndarray, G: np.ndarray, sel: n
         for j in range(d):
             new_pts[2 * q, j] = P1[s, j]
             new_pts[2 * q + 1, j] = P2[r, j]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _np_minimum(a: float, b: float) -> float:  # pragma: no cover - numba
+    """``np.minimum(a, b)`` for two floats (a NaN wins, the first one if both)."""
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a <= b else b
+
+
+@nb.njit(cache=True, nogil=True)
+def birmin_bisect_points(P1: np.ndarray, P2: np.ndarray, F2: np.ndarray, G: np.ndarray, rows: np.ndarray, n: int,
+                         lo: np.ndarray, span: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
+    """:func:`bisect` of ``rows`` and the new points in the problem's box, ``lo + new_pts * span``
+    (one row per new point, in :func:`bisect`'s order): one call per BIRMIN iteration."""
+    m = rows.size
+    d = P1.shape[1]
+    new_pts = np.empty((2 * m, d))
+    bisect(P1, P2, F2, G, rows, n, new_pts)
+    X = np.empty((2 * m, d))
+    for i in range(2 * m):
+        for j in range(d):
+            X[i, j] = lo[j] + new_pts[i, j] * span[j]
+    return X
+
+
+@nb.njit(cache=True, nogil=True)
+def birmin_record(F1: np.ndarray, F2: np.ndarray, FM: np.ndarray, G: np.ndarray, rows: np.ndarray, n: int,
+                  fn: np.ndarray, ib: int) -> tuple[int, np.ndarray, int]:  # pragma: no cover - numba
+    """Store the costs ``fn`` of :func:`birmin_bisect_points`' points and update the partition's
+    best: the rectangles ``n .. n + m - 1`` (right children) get ``F1``, the divided ``rows``
+    their new ``F2``, both ``FM = min(F1, F2)`` (``np.minimum``); the best rectangle is the
+    ``np.argmin`` of ``FM`` over ``[ib, rows, right]`` (the best can only move to a child).
+
+    Returns:
+        ``(deepest group among rows, changed = rows then right, new ib)``.
+    """
+    m = rows.size
+    for q in range(m):
+        F1[n + q] = fn[2 * q]
+    for q in range(m):
+        F2[rows[q]] = fn[2 * q + 1]
+    for q in range(m):
+        r = rows[q]
+        FM[r] = _np_minimum(F1[r], F2[r])
+    for q in range(m):
+        FM[n + q] = _np_minimum(F1[n + q], F2[n + q])
+    gmax = G[rows[0]]
+    for q in range(1, m):
+        gmax = max(gmax, G[rows[q]])
+    changed = np.empty(2 * m, dtype=np.int64)
+    for q in range(m):
+        changed[q] = rows[q]
+        changed[m + q] = n + q
+    # np.argmin(FM[[ib, *changed]]): the first NaN, else the first minimum
+    best = ib
+    bv = FM[ib]
+    if bv == bv:
+        for q in range(2 * m):
+            v = FM[changed[q]]
+            if v != v:
+                best = changed[q]
+                break
+            if v < bv:
+                best = changed[q]
+                bv = v
+    return gmax, changed, best
 
 
 @nb.njit(cache=True, nogil=True)

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._birmin_select import GroupMinima
-from uavcore.optim.algorithms._direct import INITIAL_ROWS, bisect, grow, hull_mask
+from uavcore.optim.algorithms._direct import INITIAL_ROWS, birmin_bisect_points, birmin_record, grow, hull_mask
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
 from uavcore.optim.optimizer import Optimizer, check_option
@@ -198,14 +198,17 @@ class BIRMIN(Optimizer):
 
         minima = GroupMinima()
         changed = np.zeros(0, dtype=np.int64)
+        diam_arr = np.zeros(0)
+        lo_c, span_c = np.ascontiguousarray(lo), np.ascontiguousarray(span)
         while not ev.done:
             it += 1
-            while len(diam) < n_groups:
-                diam.append(diameter(len(diam)))
+            if len(diam) < n_groups:
+                while len(diam) < n_groups:
+                    diam.append(diameter(len(diam)))
+                diam_arr = np.asarray(diam)
             # Find_po compiled, on group minima kept up to date (the same result as
             # ``self._select`` on ``group_argmin``)
-            rows = minima.select(FM, G, n, changed, n_groups, np.asarray(diam[:n_groups]), f_gen, not_impr, d,
-                                 float(self.ep))
+            rows = minima.select(FM, G, n, changed, n_groups, diam_arr, f_gen, not_impr, d, float(self.ep))
             rows = rows[G[rows] < self.max_level]
             if rows.size == 0:
                 ev.converged()
@@ -214,21 +217,14 @@ class BIRMIN(Optimizer):
             need = n + m
             if need > P1.shape[0]:
                 P1, P2, F1, F2, G, FM = (grow(a, need, cap_max) for a in (P1, P2, F1, F2, G, FM))
-            new_pts = np.empty((2 * m, d))
-            bisect(P1, P2, F2, G, rows, n, new_pts)
-            fn = ev(lo + new_pts * span)
-            right = np.arange(n, n + m)
-            F1[right] = fn[0::2]
-            F2[rows] = fn[1::2]
+            # one compiled call divides and maps the new points into the box, one evaluation,
+            # one compiled call stores the costs and finds the partition's best
+            fn = ev(birmin_bisect_points(P1, P2, F2, G, rows, n, lo_c, span_c))
+            gmax, changed, ib = birmin_record(F1, F2, FM, G, rows, n, fn, ib)
             n += m
-            FM[rows] = np.minimum(F1[rows], F2[rows])
-            FM[right] = np.minimum(F1[right], F2[right])
-            n_groups = max(n_groups, int(G[rows].max()) + 1)
-            changed = np.concatenate([rows, right])
+            n_groups = max(n_groups, int(gmax) + 1)
             # Arewedone: improvement bookkeeping and local search (the partition's best can
-            # only change to one of the divided rectangles' children)
-            cand = np.concatenate([[ib], rows, right])
-            ib = int(cand[np.argmin(FM[cand])])
+            # only change to one of the divided rectangles' children: birmin_record)
             minval = float(FM[ib])
             if abs(minval - f_before) < 0.01 * abs(minval):
                 not_impr += 1
