@@ -186,3 +186,37 @@ def test_two_step_selection_is_the_python_composition() -> None:
         want = want[L[want].min(axis=1) < 3] if want.size else want
         got = two_step_selection(F, dist, G, L, n, n_groups, 3)
         assert np.array_equal(got, want), trial
+
+
+def test_birmin_record_is_the_numpy_bookkeeping() -> None:
+    """BIRMIN's compiled bookkeeping equals the NumPy composition it replaced: F1 of the right
+    children, F2 of the divided rows, FM = np.minimum, the deepest group, the changed rows and
+    the new best as np.argmin over [ib, rows, right] -- with ties, infinities and NaN."""
+    from uavcore.optim.algorithms._direct import birmin_record
+
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        n = int(rng.integers(3, 40))
+        cap = n + 20
+        F1, F2 = rng.choice([1.0, 2.0, 3.0, np.inf], size=cap), rng.choice([1.0, 2.0, 3.0, np.inf], size=cap)
+        FM = np.minimum(F1, F2)
+        G = rng.integers(0, 6, size=cap)
+        rows = rng.choice(n, size=int(rng.integers(1, min(n, 8) + 1)), replace=False).astype(np.int64)
+        m = rows.size
+        fn = rng.choice([0.5, 1.0, 2.0, np.inf, np.nan] if trial % 3 == 0 else [0.5, 1.0, 2.0, np.inf], size=2 * m)
+        ib = int(rng.integers(0, n))
+        if trial % 7 == 0:
+            FM[ib] = np.nan
+        want = [a.copy() for a in (F1, F2, FM)]
+        right = np.arange(n, n + m)
+        want[0][right] = fn[0::2]
+        want[1][rows] = fn[1::2]
+        want[2][rows] = np.minimum(want[0][rows], want[1][rows])
+        want[2][right] = np.minimum(want[0][right], want[1][right])
+        cand = np.concatenate([[ib], rows, right])
+        want_ib = int(cand[np.argmin(want[2][cand])])
+        gmax, changed, new_ib = birmin_record(F1, F2, FM, G, rows, n, fn, ib)
+        for got, w in zip((F1, F2, FM), want):
+            np.testing.assert_array_equal(got, w)
+        assert gmax == G[rows].max() and new_ib == want_ib
+        np.testing.assert_array_equal(changed, np.concatenate([rows, right]))
