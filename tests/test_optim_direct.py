@@ -220,3 +220,34 @@ def test_birmin_record_is_the_numpy_bookkeeping() -> None:
             np.testing.assert_array_equal(got, w)
         assert gmax == G[rows].max() and new_ib == want_ib
         np.testing.assert_array_equal(changed, np.concatenate([rows, right]))
+
+
+def test_idtcgl_record_is_the_numpy_bookkeeping() -> None:
+    """I-DTC-GL's compiled bookkeeping equals the NumPy composition it replaced: the new costs,
+    the deepest group, the new best (np.argmin, taken only when strictly better) and the
+    squared distances (all rows when the best moved, else the new rows)."""
+    from uavcore.optim.algorithms._direct import sq_dist_rows
+    from uavcore.optim.algorithms.idtcgl import record_trisection
+
+    rng = np.random.default_rng(9)
+    for trial in range(300):
+        n, m, d = int(rng.integers(2, 30)), int(rng.integers(1, 5)), 4
+        cap = n + 2 * m
+        C = rng.random((cap, d))
+        F = rng.choice([1.0, 2.0, np.inf], size=cap)
+        G = rng.integers(0, 5, size=cap)
+        dist = rng.random(cap)
+        sel = rng.choice(n, size=min(m, n), replace=False).astype(np.int64)
+        fn = rng.choice([0.5, 1.0, 2.0, np.inf, np.nan] if trial % 4 == 0 else [0.5, 1.0, 2.0, np.inf], size=2 * m)
+        best, n_groups = int(rng.integers(0, n)), int(rng.integers(1, 6))
+        F2, dist2 = F.copy(), dist.copy()
+        new = slice(n, n + 2 * m)
+        F2[new] = fn
+        want_groups = max(n_groups, int(G[n + 2 * m - 1]) + 1, int(G[sel].max()) + 1)
+        nb_ = n + int(np.argmin(F2[new]))
+        want_best = nb_ if F2[nb_] < F2[best] else best
+        sq_dist_rows(C, 0 if want_best != best else n, n + 2 * m, C[want_best], dist2)
+        got = record_trisection(C, F, G, dist, sel, n, fn, best, n_groups)
+        assert got == (want_best, want_groups)
+        np.testing.assert_array_equal(F, F2)
+        np.testing.assert_array_equal(dist, dist2)

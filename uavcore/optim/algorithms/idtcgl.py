@@ -121,6 +121,55 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
     return out[:keep]
 
 
+@nb.njit(cache=True, nogil=True)
+def trisect_points(C: np.ndarray, L: np.ndarray, G: np.ndarray, count: np.ndarray, sel: np.ndarray, n: int,
+                   least_divided: bool, lo: np.ndarray, span: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """:func:`trisect` of ``sel`` and its ``2 m`` new centres in the problem's box, ``lo + C[new] *
+    span``: one call per iteration."""
+    trisect(C, L, G, count, sel, n, least_divided)
+    m2 = 2 * sel.size
+    d = C.shape[1]
+    X = np.empty((m2, d))
+    for i in range(m2):
+        for j in range(d):
+            X[i, j] = lo[j] + C[n + i, j] * span[j]
+    return X
+
+
+@nb.njit(cache=True, nogil=True)
+def record_trisection(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np.ndarray, sel: np.ndarray, n: int,
+                      fn: np.ndarray, best: int, n_groups: int) -> tuple[int, int]:  # pragma: no cover
+    """Store the costs ``fn`` of the rectangles ``n .. n + 2m - 1`` and update the best rectangle
+    (``np.argmin`` of the new costs, taken when strictly below the best's) and the squared
+    distances to it: of every rectangle when the best moved, else of the new ones.
+
+    Returns:
+        ``(best, n_groups)``.
+    """
+    m2 = fn.size
+    for i in range(m2):
+        F[n + i] = fn[i]
+    hi = n + m2
+    gmax = max(n_groups, G[hi - 1] + 1)
+    for q in range(sel.size):
+        gmax = max(gmax, G[sel[q]] + 1)
+    k = 0  # np.argmin: the first NaN, else the first minimum
+    for i in range(m2):
+        v = fn[i]
+        if v != v:
+            k = i
+            break
+        if v < fn[k]:
+            k = i
+    nb_ = n + k
+    if F[nb_] < F[best]:
+        best = nb_
+        sq_dist_rows(C, 0, hi, C[best], dist)
+    else:
+        sq_dist_rows(C, n, hi, C[best], dist)
+    return best, gmax
+
+
 @register("I-DTC-GL", family="DIRECT", batchable=True, deterministic=True,
           reference="Stripinis & Paulavičius 2022; DIRECTGO v1.1 I_DTC_GL.m (MIT)",
           summary="DIRECT with 1-D trisection and two-step (global/local) Pareto selection")
@@ -153,8 +202,9 @@ class IDTCGL(Optimizer):
         costs ``F`` and size groups ``G`` of the ``n`` final rectangles (for inspection and
         tests); :meth:`minimize` calls this and keeps only the evaluator's best point.
         """
-        lo = np.asarray(problem.lower, dtype=np.float64)
-        span = np.asarray(problem.upper, dtype=np.float64) - lo
+        lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
+        span = np.ascontiguousarray(np.asarray(problem.upper, dtype=np.float64) - lo)
+        least_divided = self.tie_break == "least_divided"
         d = problem.dim
         cap_max = ev.budget + 1
         cap = min(cap_max, INITIAL_ROWS)
@@ -186,15 +236,9 @@ class IDTCGL(Optimizer):
             need = n + 2 * m
             if need > C.shape[0]:
                 C, L, F, G, dist = (grow(a, need, cap_max) for a in (C, L, F, G, dist))
-            trisect(C, L, G, count, sel_a, n, self.tie_break == "least_divided")
+            # one compiled call divides and maps the new centres into the box, one evaluation,
+            # one compiled call stores the costs, the best and the distances to it
+            fn = ev(trisect_points(C, L, G, count, sel_a, n, least_divided, lo, span))
+            best, n_groups = record_trisection(C, F, G, dist, sel_a, n, fn, best, n_groups)
             n += 2 * m
-            new = slice(n - 2 * m, n)
-            F[new] = ev(lo + C[new] * span)
-            n_groups = max(n_groups, int(G[n - 1]) + 1, int(G[sel_a].max()) + 1)
-            nb_ = n - 2 * m + int(np.argmin(F[new]))
-            if F[nb_] < F[best]:
-                best = nb_
-                sq_dist_rows(C, 0, n, C[best], dist)
-            else:
-                sq_dist_rows(C, n - 2 * m, n, C[best], dist)
         return it, {"C": C[:n], "L": L[:n], "F": F[:n], "G": G[:n]}
