@@ -251,3 +251,35 @@ def test_idtcgl_record_is_the_numpy_bookkeeping() -> None:
         assert got == (want_best, want_groups)
         np.testing.assert_array_equal(F, F2)
         np.testing.assert_array_equal(dist, dist2)
+
+
+def test_partition_reserve_and_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The DIRECT-type methods reserve their whole partition when it fits (no copies while it
+    grows) and start small when the system refuses the reservation; growing from a small start
+    gives the same results."""
+    from uavcore.optim.algorithms import _direct
+
+    assert _direct.initial_rows(30_001, 30) == 30_001 + 1024
+    assert _direct.initial_rows(10, 30) == 10 + 1024  # a short run reserves only what it can use
+    assert _direct.initial_rows(10**9, 60) == _direct.RESERVE_BYTES // (8 * 60)
+    prob = rotated_ellipsoid(6)
+    want = {n: minimize(prob, n, budget=3000, seed=1) for n in ("BIRMIN", "I-DTC-GL")}
+
+    real_empty = np.empty
+
+    def refuse(shape, dtype=float):  # noqa: ANN001, ANN202 - np.empty under strict overcommit
+        if isinstance(shape, tuple) and shape[0] > 100:
+            raise MemoryError("refused")
+        return real_empty(shape, dtype=dtype)
+
+    with monkeypatch.context() as m:
+        m.setattr(_direct, "INITIAL_ROWS", 64)
+        m.setattr(_direct.np, "empty", refuse)
+        assert _direct.empty_rows(500, (3,)).shape == (64, 3)
+    with monkeypatch.context() as m:  # a small start: the partitions grow many times
+        m.setattr(_direct, "INITIAL_ROWS", 16)
+        m.setattr(_direct, "RESERVE_BYTES", 8)
+        assert _direct.initial_rows(3001, 6) == 16
+        for n, r in want.items():
+            again = minimize(prob, n, budget=3000, seed=1)
+            assert again.f == r.f and again.nfev == r.nfev and np.array_equal(again.x, r.x)

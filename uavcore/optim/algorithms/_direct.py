@@ -14,7 +14,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["INITIAL_ROWS", "birmin_bisect_points", "birmin_record", "group_argmin", "grow", "sq_dist_rows"]
+__all__ = ["INITIAL_ROWS", "RESERVE_BYTES", "birmin_bisect_points", "birmin_record", "empty_rows", "group_argmin",
+           "grow", "initial_rows", "sq_dist_rows"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -57,9 +58,32 @@ def sq_dist_rows(P: np.ndarray, lo: int, hi: int, x: np.ndarray, out: np.ndarray
 
 
 INITIAL_ROWS = 1 << 16
-"""Rows the DIRECT-type methods allocate first (then :func:`grow` doubles). Enough for a
-whole DV 10, B = 1e3 run, so short runs never copy; ``np.empty`` only reserves the
-memory, whose pages are touched as the partition fills them."""
+"""Rows the DIRECT-type methods allocate at least when their partition may grow beyond the
+reservation (or the reservation is refused)."""
+
+RESERVE_BYTES = 2 << 30
+"""Address space (bytes, per array of ``d`` float64 columns) the DIRECT-type methods reserve for
+their partition up front. ``np.empty`` only maps it: pages are touched as the partition fills
+them, so a run uses the memory of its final partition, but never copies it while it grows (with
+doubling from a small start the copies and the fresh pages of the intermediate arrays were a
+fifth of a DV 10, 150 000-evaluation I-DTC-GL run)."""
+
+
+def initial_rows(cap_max: int, d: int) -> int:
+    """Rows to allocate first for a partition of ``cap_max`` rows of ``d`` coordinates (plus 1 024
+    for the last iteration, whose divisions may overshoot a budget the evaluator truncates): all
+    of them when they fit in :data:`RESERVE_BYTES`, else as many as fit (then :func:`grow`
+    doubles), and at least :data:`INITIAL_ROWS`."""
+    return int(min(cap_max + 1024, max(INITIAL_ROWS, RESERVE_BYTES // (8 * max(int(d), 1)))))
+
+
+def empty_rows(rows: int, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
+    """``np.empty((rows, *shape))``, or :data:`INITIAL_ROWS` rows when the system refuses to map
+    that much (strict overcommit): the partition then grows from there."""
+    try:
+        return np.empty((rows, *shape), dtype=dtype)
+    except MemoryError:
+        return np.empty((min(rows, INITIAL_ROWS), *shape), dtype=dtype)
 
 
 def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:

@@ -48,7 +48,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcore.optim.algorithms._birmin_select import GroupMinima
-from uavcore.optim.algorithms._direct import INITIAL_ROWS, birmin_bisect_points, birmin_record, grow, hull_mask
+from uavcore.optim.algorithms._direct import (
+    birmin_bisect_points,
+    birmin_record,
+    empty_rows,
+    grow,
+    hull_mask,
+    initial_rows,
+)
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
 from uavcore.optim.optimizer import Optimizer, check_option
@@ -167,8 +174,8 @@ class BIRMIN(Optimizer):
         span = hi - lo
         d = problem.dim
         cap_max = ev.budget // 2 + 2
-        cap = min(cap_max, INITIAL_ROWS)
-        P1 = np.empty((cap, d))
+        P1 = empty_rows(initial_rows(cap_max, d), (d,))  # reserved, touched as it fills
+        cap = P1.shape[0]
         P2 = np.empty((cap, d))
         F1 = np.empty(cap)
         F2 = np.empty(cap)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from uavcore.optim.algorithms._direct import INITIAL_ROWS, grow, sq_dist_rows, trisect
+from uavcore.optim.algorithms._direct import empty_rows, grow, initial_rows, sq_dist_rows, trisect
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -207,8 +207,8 @@ class IDTCGL(Optimizer):
         least_divided = self.tie_break == "least_divided"
         d = problem.dim
         cap_max = ev.budget + 1
-        cap = min(cap_max, INITIAL_ROWS)
-        C = np.empty((cap, d))
+        C = empty_rows(initial_rows(cap_max, d), (d,))  # reserved, touched as it fills
+        cap = C.shape[0]
         L = np.empty((cap, d), dtype=np.uint8)
         F = np.empty(cap)
         G = np.empty(cap, dtype=np.int64)
