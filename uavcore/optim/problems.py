@@ -61,7 +61,10 @@ class CompiledObjective:
             of every row of ``X[pop, dim]`` into ``out[pop]`` on one thread (the gradient
             batches of the compiled local search); row by row equal to ``scalar``.
         args: the second argument of both: the problem's data (a tuple of arrays and
-            numbers, as Numba takes it).
+            numbers, as Numba takes it). It may also hold scratch buffers that the kernels
+            write (the UAV cost keeps one point's work arrays there); the drivers use one
+            ``CompiledObjective`` per run, serially, so a problem that does this returns fresh
+            buffers from every ``compiled_objective()`` call.
 
     Both kernels must give exactly the values of the problem's ``evaluate`` (the compiled
     and the Python paths of an optimizer then agree). A driver is compiled once per pair
