@@ -283,3 +283,27 @@ def test_partition_reserve_and_fallback(monkeypatch: pytest.MonkeyPatch) -> None
         for n, r in want.items():
             again = minimize(prob, n, budget=3000, seed=1)
             assert again.f == r.f and again.nfev == r.nfev and np.array_equal(again.x, r.x)
+
+
+@pytest.mark.parametrize("lazy_from", [0, 3000, 2**62])
+def test_idtcgl_lazy_distances_select_what_recomputing_selects(lazy_from: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """I-DTC-GL's lazy distances (bounds from stale distances, exact recomputation only where a
+    rectangle may be its group's nearest) give the very partition and result of recomputing
+    every distance when the best moves: lazy from the start, switched on mid-run, or never --
+    on a smooth function and on UAV instances at DV 5 and 20."""
+    import uavcore
+    from uavcore.optim.algorithms import idtcgl
+    from uavcore.optim.algorithms.idtcgl import IDTCGL
+
+    problems = [(rotated_ellipsoid(8), 6000), (uavcore.Problem(uavcore.load_instance(3), 5, parallel=False), 9000),
+                (uavcore.Problem(uavcore.load_instance(40), 20, parallel=False), 6000)]
+    for prob, budget in problems:
+        ref_it, ref = IDTCGL().partition(prob, Evaluator(prob, budget))  # the default: recomputing here
+        with monkeypatch.context() as m:
+            m.setattr(idtcgl, "LAZY_FROM", lazy_from)
+            ev = Evaluator(prob, budget)
+            it, part = IDTCGL().partition(prob, ev)
+        assert it == ref_it
+        for k in ("C", "L", "F", "G"):
+            assert np.array_equal(part[k], ref[k]), k
+        assert ev.nfev == budget

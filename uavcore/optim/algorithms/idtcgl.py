@@ -18,9 +18,12 @@ Follows DIRECTGO v1.1 ``I_DTC_GL.m`` (Stripinis & Paulavičius 2022, MIT) for be
 * all new centres of one iteration are evaluated as one batch through the evaluator
   (the last batch may be truncated by the budget: those points keep ``f = inf``).
 
-Cost per iteration is O(N) (one pass per selection step over the N rectangles, in
-Numba) plus O(N·D) when the best centre moves (distances are recomputed); memory is
-about ``N·D·9`` bytes (float64 centres + uint8 levels) for N evaluations.
+Cost per iteration is O(N) (one pass over the N rectangles for both selection steps, in
+Numba). When the best centre moves, the reference recomputes every distance to it, O(N·D);
+from :data:`LAZY_FROM` (N·D) on, distances are kept lazily instead (bounds from stale ones,
+exact recomputation only where a rectangle may be its group's nearest: the same selections,
+2.4× faster at DV 20 and 1.2 M evaluations). Memory is about ``N·(9·D + 36)`` bytes (float64
+centres, uint8 levels, costs, groups, distances) for N evaluations.
 """
 
 from __future__ import annotations
@@ -36,7 +39,8 @@ from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
-__all__ = ["IDTCGL", "pareto_front_groups", "two_step_selection"]
+__all__ = ["IDTCGL", "pareto_front_groups", "record_trisection", "record_trisection_lazy", "two_step_selection",
+           "two_step_selection_lazy"]
 
 
 def pareto_front_groups(idx: np.ndarray, val: np.ndarray) -> list[int]:
@@ -63,6 +67,10 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
     ``s2`` the same on ``dist`` without the members of ``s1``, ``sel = s1[::-1] + s2[::-1]``, then
     only the rectangles whose least-divided side is below ``max_level`` -- with both group minima
     found in one pass over the partition (tie: the newest rectangle, as ``group_argmin``).
+
+    ``dist`` holds every rectangle's squared distance to the best centre. The run itself uses
+    :func:`two_step_selection_lazy`, which selects the same rectangles without keeping every
+    distance current; this one is its reference.
     """
     idx = np.full(n_groups, -1, dtype=np.int64)
     val = np.full(n_groups, np.inf)
@@ -78,6 +86,13 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
         if idx2[g] < 0 or k < val2[g] or k == val2[g]:
             idx2[g] = i
             val2[g] = k
+    return _fronts(idx, val, idx2, val2, L, n_groups, max_level)
+
+
+@nb.njit(cache=True, nogil=True)
+def _fronts(idx, val, idx2, val2, L, n_groups, max_level):  # pragma: no cover - numba
+    """The two Pareto fronts from the group minima on cost ``(idx, val)`` and on distance
+    ``(idx2, val2)``, in division order, without the rectangles at ``max_level``."""
     s1 = np.empty(n_groups, dtype=np.int64)
     m1 = 0
     run = np.inf
@@ -119,6 +134,148 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
             out[keep] = r
             keep += 1
     return out[:keep]
+
+
+# Lazy distances. The distance Pareto step needs, per size group, only the rectangle nearest
+# to the best centre. When the best moves, the reference recomputes every distance (O(N·D):
+# most of a long run). Instead each rectangle keeps its exact squared distance ``dist`` to the
+# best centre of the epoch ``ep`` it was computed in, and ``rt = sqrt(dist)``; ``bests[e]`` is
+# the best centre of epoch ``e`` and ``shift[e]`` an upper bound on its distance to the current
+# one. By the triangle inequality a stale distance gives bounds on the current one; a rectangle
+# is recomputed (with the reference's formula, so bit for bit the same value) only when its lower
+# bound does not exceed the group's smallest upper bound. The others are strictly farther than
+# the group's nearest rectangle (with margins far above the rounding errors), so they can be
+# neither the minimum nor tied with it: the group minima, the fronts and every result are those
+# of :func:`two_step_selection` on fully recomputed distances (tested on whole runs).
+_REL = 1e-12  # relative slack of the bounds (rounding errors are ~1e-14)
+_PRUNE = 1e-9  # a rectangle is skipped only when its lower bound beats the group's bound by this
+
+LAZY_FROM = 1 << 22
+"""Partition size (rectangles × dimension) from which I-DTC-GL keeps its distances lazily. Below
+it the arrays sit in the caches and recomputing every distance is cheaper than the bounds'
+bookkeeping (DV 10, B = 1e3: 2.2× the kernel time recomputing, 2.4× lazy from the start); above
+it the recomputation is memory-bound and dominates. Measured on one run each, recomputing /
+lazy: DV 20, 1.2 M evaluations 29.7 / 12.4 s; DV 15, 450 000: 3.7 / 2.7 s; DV 10, 600 000: 5.5 /
+3.9 s; DV 5, 750 000: 4.4 / 4.4 s."""
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _sq_dist(C, i, x):  # pragma: no cover - numba
+    """``||C[i] - x||^2`` with :func:`sq_dist_rows`' operations in its order."""
+    s = 0.0
+    for j in range(C.shape[1]):
+        v = C[i, j] - x[j]
+        s += v * v
+    return s
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _bounds(r, s):  # pragma: no cover - numba
+    """Lower and upper bounds on a squared distance from a stale distance ``r`` and a shift ``s``."""
+    a = r * (1.0 - _REL) - s
+    lb = a * a * (1.0 - _REL) if a > 0.0 else 0.0
+    b = r * (1.0 + _REL) + s
+    return lb, b * b * (1.0 + _REL)
+
+
+@nb.njit(cache=True, nogil=True)
+def two_step_selection_lazy(F: np.ndarray, G: np.ndarray, L: np.ndarray, n: int, n_groups: int, max_level: int,
+                            C: np.ndarray, dist: np.ndarray, rt: np.ndarray, ep: np.ndarray, E: int,
+                            bests: np.ndarray, shift: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
+    """:func:`two_step_selection` with lazy distances (see above): the same rectangles, in the
+    same order. Recomputes, in place, the distances it needs (``dist``, ``rt``, ``ep = E``)."""
+    idx = np.full(n_groups, -1, dtype=np.int64)
+    val = np.full(n_groups, np.inf)
+    idx2 = np.full(n_groups, -1, dtype=np.int64)
+    val2 = np.full(n_groups, np.inf)
+    ub = np.full(n_groups, np.inf)
+    lbmin = np.full(n_groups, np.inf)
+    for i in range(n):
+        g = G[i]
+        k = F[i]
+        if idx[g] < 0 or k < val[g] or k == val[g]:
+            idx[g] = i
+            val[g] = k
+        if ep[i] == E:
+            k = dist[i]
+            if idx2[g] < 0 or k < val2[g] or k == val2[g]:
+                idx2[g] = i
+                val2[g] = k
+            if k < ub[g]:
+                ub[g] = k
+        else:
+            lb, u = _bounds(rt[i], shift[ep[i]])
+            if u < ub[g]:
+                ub[g] = u
+            if lb < lbmin[g]:
+                lbmin[g] = lb
+    again = np.zeros(n_groups, dtype=np.bool_)
+    any_again = False
+    for g in range(n_groups):
+        if not (lbmin[g] > ub[g] * (1.0 + _PRUNE)):  # some stale rectangle may be the nearest
+            again[g] = lbmin[g] < np.inf
+            any_again = any_again or again[g]
+    if any_again:
+        x = bests[E]
+        for i in range(n):
+            g = G[i]
+            if ep[i] != E and again[g]:
+                lb, _ = _bounds(rt[i], shift[ep[i]])
+                if not (lb > ub[g] * (1.0 + _PRUNE)):
+                    k = _sq_dist(C, i, x)
+                    dist[i] = k
+                    rt[i] = np.sqrt(k)
+                    ep[i] = E
+                    # the scan's rule: the smallest value, the newest rectangle on ties
+                    if idx2[g] < 0 or k < val2[g] or (k == val2[g] and i > idx2[g]):
+                        idx2[g] = i
+                        val2[g] = k
+    return _fronts(idx, val, idx2, val2, L, n_groups, max_level)
+
+
+@nb.njit(cache=True, nogil=True)
+def record_trisection_lazy(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np.ndarray, rt: np.ndarray,
+                           ep: np.ndarray, sel: np.ndarray, n: int, fn: np.ndarray, best: int, n_groups: int,
+                           E: int, bests: np.ndarray, shift: np.ndarray) -> tuple[int, int, int]:  # pragma: no cover
+    """:func:`record_trisection` with lazy distances: when the best moves, a new epoch starts
+    (``bests[E]``, ``shift``) instead of recomputing every distance; the new rectangles get
+    exact distances to the current best. ``bests`` and ``shift`` need room for ``E + 1``.
+
+    Returns:
+        ``(best, n_groups, E)``.
+    """
+    m2 = fn.size
+    for i in range(m2):
+        F[n + i] = fn[i]
+    hi = n + m2
+    gmax = max(n_groups, G[hi - 1] + 1)
+    for q in range(sel.size):
+        gmax = max(gmax, G[sel[q]] + 1)
+    k = 0  # np.argmin: the first NaN, else the first minimum
+    for i in range(m2):
+        v = fn[i]
+        if v != v:
+            k = i
+            break
+        if v < fn[k]:
+            k = i
+    nb_ = n + k
+    if F[nb_] < F[best]:
+        best = nb_
+        E += 1
+        d = C.shape[1]
+        for j in range(d):
+            bests[E, j] = C[best, j]
+        for e in range(E):
+            shift[e] = np.sqrt(_sq_dist(bests, e, bests[E])) * (1.0 + _REL)
+        shift[E] = 0.0
+    x = bests[E]
+    for i in range(n, hi):
+        v = _sq_dist(C, i, x)
+        dist[i] = v
+        rt[i] = np.sqrt(v)
+        ep[i] = E
+    return best, gmax, E
 
 
 @nb.njit(cache=True, nogil=True)
@@ -212,7 +369,11 @@ class IDTCGL(Optimizer):
         L = np.empty((cap, d), dtype=np.uint8)
         F = np.empty(cap)
         G = np.empty(cap, dtype=np.int64)
-        dist = np.empty(cap)
+        dist = np.empty(cap)  # squared distance to the best centre (of epoch ep, once lazy: see above)
+        rt = np.empty(cap)
+        ep = np.empty(cap, dtype=np.int32)
+        bests = np.empty((1024, d))  # the best centre of each epoch
+        shift = np.empty(1024)
         count = np.zeros(d, dtype=np.int64)  # divisions per coordinate (whole run)
         C[0] = 0.5
         L[0] = 0
@@ -221,24 +382,43 @@ class IDTCGL(Optimizer):
         n = 1
         best = 0
         dist[0] = 0.0
+        E = 0
+        lazy = False  # from LAZY_FROM coordinates on (the same selections either way)
         n_groups = 1
         it = 0
         while not ev.done:
             it += 1
+            if not lazy and n * d >= LAZY_FROM:
+                # every distance is current: epoch 0 is the current best
+                lazy = True
+                rt[:n] = np.sqrt(dist[:n])
+                ep[:n] = E = 0
+                bests[0] = C[best]
+                shift[0] = 0.0
             # the Pareto groups on cost, then on distance to the best; division order as DIRECTGO's
             # POH = [S, D], each sorted by size ascending: it matters for the least-divided-coordinate
-            # counts of the tie-break (compiled: two_step_selection)
-            sel_a = two_step_selection(F, dist, G, L, n, n_groups, self.max_level)
+            # counts of the tie-break (compiled)
+            if lazy:
+                sel_a = two_step_selection_lazy(F, G, L, n, n_groups, self.max_level, C, dist, rt, ep, E, bests,
+                                                shift)
+            else:
+                sel_a = two_step_selection(F, dist, G, L, n, n_groups, self.max_level)
             if sel_a.size == 0:
                 ev.converged()
                 break
             m = int(sel_a.size)
             need = n + 2 * m
             if need > C.shape[0]:
-                C, L, F, G, dist = (grow(a, need, cap_max) for a in (C, L, F, G, dist))
+                C, L, F, G, dist, rt, ep = (grow(a, need, cap_max) for a in (C, L, F, G, dist, rt, ep))
+            if E + 2 > bests.shape[0]:
+                bests, shift = grow(bests, E + 2, 2 * bests.shape[0]), grow(shift, E + 2, 2 * shift.shape[0])
             # one compiled call divides and maps the new centres into the box, one evaluation,
-            # one compiled call stores the costs, the best and the distances to it
+            # one compiled call stores the costs, the best and the distances
             fn = ev(trisect_points(C, L, G, count, sel_a, n, least_divided, lo, span))
-            best, n_groups = record_trisection(C, F, G, dist, sel_a, n, fn, best, n_groups)
+            if lazy:
+                best, n_groups, E = record_trisection_lazy(C, F, G, dist, rt, ep, sel_a, n, fn, best, n_groups, E,
+                                                           bests, shift)
+            else:
+                best, n_groups = record_trisection(C, F, G, dist, sel_a, n, fn, best, n_groups)
             n += 2 * m
         return it, {"C": C[:n], "L": L[:n], "F": F[:n], "G": G[:n]}
