@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     body = a.report.read_text().split("\n", 1)[1].lstrip("\n")  # drop the report's own title
     # the report's image links are relative to its own folder: the page lists the figures itself
     body = "\n".join(ln for ln in body.splitlines() if not ln.startswith("!["))
+    body = re.sub(r"\n## Figures\s*(?=\n## |\Z)", "\n", body)  # the report's figure section, now empty
     rel = os.path.relpath(a.figures, a.out.parent)
     figs = sorted(p.name for p in a.figures.glob("*.png"))
     lines = [f"# {a.title}", "", "Regenerate with:", "", "```bash", "export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST",

@@ -26,3 +26,19 @@ def test_sweep_lines_take_the_closing_line_only(tmp_path: Path) -> None:
     lines = mod.sweep_lines([done, cut])
     assert lines[0] == "`done.log`: `sweep: 273 run(s) in 2850.9 s (0.10 runs/s, 2.16e+05 evals/s), 0 failed`"
     assert lines[1] == "`cut.log`: (no closing line: not finished)"
+
+
+def test_page_lists_the_figures_once_with_links_from_docs(tmp_path: Path) -> None:
+    """The report's own image links (relative to its folder) are dropped with their now empty
+    section; the page lists the figures once, relative to the page."""
+    mod = _module()
+    figs = tmp_path / "docs" / "img" / "x"
+    figs.mkdir(parents=True)
+    (figs / "a.png").write_bytes(b"png")
+    report = tmp_path / "report.md"
+    report.write_text("# report\n\n## Tables\n\n| a |\n|---|\n| 1 |\n\n## Figures\n![a](../../docs/img/x/a.png)\n")
+    out = tmp_path / "docs" / "page.md"
+    assert mod.main(["--report", str(report), "--figures", str(figs), "--title", "T", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert text.count("## Figures") == 1 and "![a](img/x/a.png)" in text and "../../docs" not in text
+    assert "| 1 |" in text
