@@ -79,7 +79,7 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
     for i in range(n):
         g = G[i]
         k = F[i]
-        if idx[g] < 0 or k < val[g] or k == val[g]:
+        if idx[g] < 0 or k < val[g] or k == val[g]:  # the newest rectangle on ties
             idx[g] = i
             val[g] = k
         k = dist[i]
@@ -184,6 +184,8 @@ def two_step_selection_lazy(F: np.ndarray, G: np.ndarray, L: np.ndarray, n: int,
                             bests: np.ndarray, shift: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
     """:func:`two_step_selection` with lazy distances (see above): the same rectangles, in the
     same order. Recomputes, in place, the distances it needs (``dist``, ``rt``, ``ep = E``)."""
+    # the group-minimum rule is written out as in two_step_selection: a helper called per
+    # rectangle made this pass 3-4x slower (the arrays' reference counting per call)
     idx = np.full(n_groups, -1, dtype=np.int64)
     val = np.full(n_groups, np.inf)
     idx2 = np.full(n_groups, -1, dtype=np.int64)
@@ -193,7 +195,7 @@ def two_step_selection_lazy(F: np.ndarray, G: np.ndarray, L: np.ndarray, n: int,
     for i in range(n):
         g = G[i]
         k = F[i]
-        if idx[g] < 0 or k < val[g] or k == val[g]:
+        if idx[g] < 0 or k < val[g] or k == val[g]:  # the newest rectangle on ties
             idx[g] = i
             val[g] = k
         if ep[i] == E:
@@ -234,6 +236,27 @@ def two_step_selection_lazy(F: np.ndarray, G: np.ndarray, L: np.ndarray, n: int,
 
 
 @nb.njit(cache=True, nogil=True)
+def _store_costs(F, G, sel, n, fn, n_groups):  # pragma: no cover - numba
+    """``F[n:n + 2m] = fn``; the group count after the division and the best new rectangle
+    (``n + np.argmin(fn)``: the first NaN, else the first minimum)."""
+    m2 = fn.size
+    for i in range(m2):
+        F[n + i] = fn[i]
+    gmax = max(n_groups, G[n + m2 - 1] + 1)
+    for q in range(sel.size):
+        gmax = max(gmax, G[sel[q]] + 1)
+    k = 0
+    for i in range(m2):
+        v = fn[i]
+        if v != v:
+            k = i
+            break
+        if v < fn[k]:
+            k = i
+    return gmax, n + k
+
+
+@nb.njit(cache=True, nogil=True)
 def record_trisection_lazy(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np.ndarray, rt: np.ndarray,
                            ep: np.ndarray, sel: np.ndarray, n: int, fn: np.ndarray, best: int, n_groups: int,
                            E: int, bests: np.ndarray, shift: np.ndarray) -> tuple[int, int, int]:  # pragma: no cover
@@ -244,22 +267,8 @@ def record_trisection_lazy(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np
     Returns:
         ``(best, n_groups, E)``.
     """
-    m2 = fn.size
-    for i in range(m2):
-        F[n + i] = fn[i]
-    hi = n + m2
-    gmax = max(n_groups, G[hi - 1] + 1)
-    for q in range(sel.size):
-        gmax = max(gmax, G[sel[q]] + 1)
-    k = 0  # np.argmin: the first NaN, else the first minimum
-    for i in range(m2):
-        v = fn[i]
-        if v != v:
-            k = i
-            break
-        if v < fn[k]:
-            k = i
-    nb_ = n + k
+    hi = n + fn.size
+    gmax, nb_ = _store_costs(F, G, sel, n, fn, n_groups)
     if F[nb_] < F[best]:
         best = nb_
         E += 1
@@ -303,22 +312,8 @@ def record_trisection(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np.ndar
     Returns:
         ``(best, n_groups)``.
     """
-    m2 = fn.size
-    for i in range(m2):
-        F[n + i] = fn[i]
-    hi = n + m2
-    gmax = max(n_groups, G[hi - 1] + 1)
-    for q in range(sel.size):
-        gmax = max(gmax, G[sel[q]] + 1)
-    k = 0  # np.argmin: the first NaN, else the first minimum
-    for i in range(m2):
-        v = fn[i]
-        if v != v:
-            k = i
-            break
-        if v < fn[k]:
-            k = i
-    nb_ = n + k
+    hi = n + fn.size
+    gmax, nb_ = _store_costs(F, G, sel, n, fn, n_groups)
     if F[nb_] < F[best]:
         best = nb_
         sq_dist_rows(C, 0, hi, C[best], dist)
