@@ -213,22 +213,19 @@ def _kernel_rate(instances: Sequence[int], waypoints: int, batch: int, seconds: 
 
 
 def format_sweep_rate(row: dict[str, Any]) -> str:
-    """One paragraph for :func:`bench_sweep_rate`: the verdict, then each optimizer's share of
-    the worker's time and its own rate as a fraction of the kernel's."""
+    """One paragraph for :func:`bench_sweep_rate`: the verdict, the time inside the cost, then
+    each optimizer's share of the worker's time and the part of it inside the cost."""
     verdict = "met" if row["ratio"] >= row["target"] else "NOT met"
-    per = sorted(row.get("per_optimizer", {}).items(), key=lambda kv: -kv[1]["share"])
+    per = sorted(row["per_optimizer"].items(), key=lambda kv: -kv[1]["share"])
     detail = ", ".join(f"{name} {100 * d['share']:.0f} % ({100 * d['kernel_share']:.0f} % in the cost)"
                        for name, d in per)
-    spread = ""
-    if "kernel_evals_per_s_before" in row:
-        spread = (f" (kernel measured before / after the pass: {row['kernel_evals_per_s_before']:,.0f} / "
-                  f"{row['kernel_evals_per_s_after']:,.0f})")
-    head = (f"Sweep worker, the study's twelve on instances {', '.join(map(str, row['instances']))}, DV "
+    spread = (f" (kernel measured before / after the pass: {row['kernel_evals_per_s_before']:,.0f} / "
+              f"{row['kernel_evals_per_s_after']:,.0f})")
+    return (f"Sweep worker, the study's twelve on instances {', '.join(map(str, row['instances']))}, DV "
             f"{row['waypoints']}, B = {row['budget_base']} ({row['runs']} runs, {row['evaluations']:,} evaluations, "
             f"records included): {row['evals_per_s']:,.0f} evals/s = {100 * row['ratio']:.0f} % of the serial "
             f"kernel's {row['kernel_evals_per_s']:,.0f} evals/s on batches of 100 (target >= "
-            f"{100 * row['target']:.0f} %: {verdict}){spread}")
-    if "kernel_share" in row:
-        head += (f"\n  time inside the cost (the runs' own kernel time; NM's and exact SPSO's whole compiled "
-                 f"loops count): {100 * row['kernel_share']:.0f} % of the worker's wall time")
-    return head + (f"\n  share of the worker's time by optimizer: {detail}" if detail else "")
+            f"{100 * row['target']:.0f} %: {verdict}){spread}"
+            f"\n  time inside the cost (the runs' own kernel time; NM's and exact SPSO's whole compiled "
+            f"loops count): {100 * row['kernel_share']:.0f} % of the worker's wall time"
+            f"\n  share of the worker's time by optimizer: {detail}")

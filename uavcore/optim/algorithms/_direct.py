@@ -185,14 +185,12 @@ def birmin_bisect_points(P1: np.ndarray, P2: np.ndarray, F2: np.ndarray, G: np.n
                          lo: np.ndarray, span: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
     """:func:`bisect` of ``rows`` and the new points in the problem's box, ``lo + new_pts * span``
     (one row per new point, in :func:`bisect`'s order): one call per BIRMIN iteration."""
-    m = rows.size
     d = P1.shape[1]
-    new_pts = np.empty((2 * m, d))
-    bisect(P1, P2, F2, G, rows, n, new_pts)
-    X = np.empty((2 * m, d))
-    for i in range(2 * m):
+    X = np.empty((2 * rows.size, d))
+    bisect(P1, P2, F2, G, rows, n, X)  # unit-cube points, mapped into the box in place
+    for i in range(X.shape[0]):
         for j in range(d):
-            X[i, j] = lo[j] + new_pts[i, j] * span[j]
+            X[i, j] = lo[j] + X[i, j] * span[j]
     return X
 
 

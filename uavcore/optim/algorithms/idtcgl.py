@@ -68,9 +68,9 @@ def two_step_selection(F: np.ndarray, dist: np.ndarray, G: np.ndarray, L: np.nda
     only the rectangles whose least-divided side is below ``max_level`` -- with both group minima
     found in one pass over the partition (tie: the newest rectangle, as ``group_argmin``).
 
-    ``dist`` holds every rectangle's squared distance to the best centre. The run itself uses
-    :func:`two_step_selection_lazy`, which selects the same rectangles without keeping every
-    distance current; this one is its reference.
+    ``dist`` holds every rectangle's squared distance to the best centre. Runs use it below
+    :data:`LAZY_FROM`; above, :func:`two_step_selection_lazy` selects the same rectangles
+    without keeping every distance current.
     """
     idx = np.full(n_groups, -1, dtype=np.int64)
     val = np.full(n_groups, np.inf)
