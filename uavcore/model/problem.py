@@ -200,14 +200,24 @@ class Problem:
         Raises:
             ValueError: ``X`` is not ``(pop, dim)`` (or ``(dim,)``).
         """
+        return self._evaluate(X, 3)[0]
+
+    def evaluate_min(self, X: np.ndarray) -> tuple[np.ndarray, float]:
+        """:meth:`evaluate` and the smallest cost (``+inf`` for no rows), from one reduction that
+        also finds the NaNs: the evaluator's fast path (a fresh array each call)."""
+        return self._evaluate(X, 3)
+
+    def _evaluate(self, X: np.ndarray, stacklevel: int) -> tuple[np.ndarray, float]:
         X = self._as_batch(X)
         f = self._run(X, self._no_terms)
-        nan = np.isnan(f)
-        if nan.any():
+        fmin = float(np.minimum.reduce(f, initial=math.inf))  # NaN if any cost is NaN
+        if fmin != fmin:
+            nan = np.isnan(f)
             warnings.warn(f"{int(nan.sum())} cost value(s) were NaN (non-finite input?); set to +inf",
-                          NonFiniteCostWarning, stacklevel=2)
+                          NonFiniteCostWarning, stacklevel=stacklevel)
             f[nan] = np.inf
-        return f
+            fmin = float(np.minimum.reduce(f, initial=math.inf))
+        return f, fmin
 
     __call__ = evaluate
 

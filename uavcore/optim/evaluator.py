@@ -116,6 +116,11 @@ class Evaluator:
         self._t0 = time.perf_counter()
         self._last_cb = -math.inf
         self._stop: StopReason | None = None
+        # the problem's optional fast path (SupportsEvaluateMin): a fresh array with NaN mapped
+        # to +inf, and its minimum -- saves a copy and two reductions per batch
+        fast = getattr(problem, "evaluate_min", None)
+        self._evaluate_min: Callable[[np.ndarray], tuple[np.ndarray, float]] | None = (
+            fast if callable(fast) else None)
 
     # ------------------------------------------------------------------ state
     @property
@@ -163,32 +168,39 @@ class Evaluator:
 
         Nothing is evaluated once the run is done (all rows ``+inf``).
         """
+        return self.evaluate_min(X)[0]
+
+    def evaluate_min(self, X: np.ndarray) -> tuple[np.ndarray, float]:
+        """:meth:`__call__` and the smallest of its values (``+inf`` when none was evaluated):
+        what a nested problem (a stage of ``VD``) hands to its own evaluator."""
         X = np.asarray(X, dtype=np.float64)
         if X.ndim == 1:
             X = X[None, :]
         pop = X.shape[0]
-        if self.done:
-            return np.full(pop, np.inf)
-        m = min(pop, self.remaining)
-        if m <= 0:
-            return np.full(pop, np.inf)
+        if self.stop_reason() is not None:
+            return np.full(pop, np.inf), math.inf
+        m = min(pop, self.budget - self.nfev)  # > 0: the budget is not spent
         Xm = X[:m] if m < pop else X
         t = time.perf_counter()
-        fm = np.array(self.problem.evaluate(Xm), dtype=np.float64)  # own copy: callers update it in place
-        self.kernel_time += time.perf_counter() - t
+        if self._evaluate_min is not None:
+            fm, fmin = self._evaluate_min(Xm)  # a fresh array, NaN already +inf, and its minimum
+            self.kernel_time += time.perf_counter() - t
+        else:
+            fm = np.array(self.problem.evaluate(Xm), dtype=np.float64)  # own copy: callers update it in place
+            self.kernel_time += time.perf_counter() - t
+            fmin = float(fm.min()) if fm.size else math.inf
+            if math.isnan(fmin):  # NaN (only) is mapped to +inf; one reduction checks both
+                fm = np.where(np.isnan(fm), np.inf, fm)
+                fmin = float(fm.min())
         if fm.shape != (m,):
             msg = f"problem.evaluate returned shape {fm.shape}, expected ({m},)"
             raise RuntimeError(msg)
-        fmin = float(fm.min()) if m else math.inf
-        if math.isnan(fmin):  # NaN (only) is mapped to +inf; one reduction checks both
-            fm = np.where(np.isnan(fm), np.inf, fm)
-            fmin = float(fm.min())
         self._account(Xm, fm, fmin)
         if m == pop:
-            return fm
+            return fm, fmin
         f = np.full(pop, np.inf)
         f[:m] = fm
-        return f
+        return f, fmin
 
     def tell_external(self, X: np.ndarray, f: np.ndarray) -> None:
         """Account for evaluations made outside :meth:`__call__` (e.g. inside a Numba loop

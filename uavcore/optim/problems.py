@@ -13,6 +13,10 @@ objective, and optionally
 * ``describe(x) -> Mapping[str, Any]`` (:class:`SupportsDescribe`): facts about the best
   point that :class:`~uavcore.optim.result.OptimizeResult` carries as ``extra`` (computed
   after the run, not counted in ``nfev``);
+* ``evaluate_min(X) -> (f, f_min)`` (:class:`SupportsEvaluateMin`): ``evaluate`` that returns a
+  fresh array with NaN already mapped to ``+inf``, and its minimum; the evaluator then takes both
+  as they are instead of copying the values and reducing them again (a few microseconds per
+  batch, which is most of the evaluator's own time);
 * ``name`` (a string, the result's ``problem``) and ``n_waypoints`` (an integer with
   ``dim == 3 * n_waypoints``: a path of interleaved spherical steps, which the
   variable-dimension optimizer ``VD`` refines stage by stage).
@@ -30,7 +34,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 __all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
-           "SupportsDescribe", "rotated_ellipsoid", "sphere"]
+           "SupportsDescribe", "SupportsEvaluateMin", "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
@@ -84,6 +88,16 @@ class SupportsCompiledObjective(Protocol):
 
     def compiled_objective(self) -> CompiledObjective | None:
         """The objective as Numba kernels, or ``None`` to run through the evaluator."""
+        ...
+
+
+@runtime_checkable
+class SupportsEvaluateMin(Protocol):
+    """A problem with the evaluator's fast path (see the module docstring)."""
+
+    def evaluate_min(self, X: np.ndarray) -> tuple[np.ndarray, float]:
+        """``(f, f_min)``: the values of the rows of ``X`` as a fresh float64 array (NaN mapped
+        to ``+inf``, nothing else changed) and their minimum (``+inf`` for no rows)."""
         ...
 
 

@@ -127,6 +127,10 @@ class _Stage:
     def evaluate(self, Z: np.ndarray) -> np.ndarray:
         return self._ev(self.embed(Z))
 
+    def evaluate_min(self, Z: np.ndarray) -> tuple[np.ndarray, float]:
+        # the stage's evaluator takes the run's values and minimum as they are (a fresh array)
+        return self._ev.evaluate_min(self.embed(Z))
+
 
 @register("VD", family="variable-dimension", batchable=True,
           reference="beyond the study: staged waypoint insertion around a registered optimizer",
