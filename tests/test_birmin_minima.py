@@ -44,8 +44,11 @@ def test_nan_values_fall_back_to_the_scan(monkeypatch: pytest.MonkeyPatch) -> No
     assert heap.nit == scan.nit and np.array_equal(heap.x, scan.x) and heap.nfev == scan.nfev
 
 
-def test_select_matches_find_po_step_by_step() -> None:
-    """Random divisions of a synthetic partition: every selection equals find_po's."""
+@pytest.mark.parametrize("pick", ["selected", "random"])
+def test_select_matches_find_po_step_by_step(pick: str) -> None:
+    """Random divisions of a synthetic partition: every selection equals find_po's. BIRMIN divides
+    selected rectangles (group minima); dividing random ones as well checks that the minima kept
+    for the groups no division touched stay right."""
     rng = np.random.default_rng(5)
     cap = 4000
     FM = np.empty(cap)
@@ -60,6 +63,8 @@ def test_select_matches_find_po_step_by_step() -> None:
         want = find_po(FM, G, n, n_groups, diam[:n_groups], 0.0, 0, d, 1e-4)
         assert np.array_equal(got, want)
         rows = got[: 3]
+        if pick == "random":
+            rows = np.unique(np.concatenate([rows, rng.integers(0, n, 4)]))
         m = rows.size
         if n + m > cap:
             break
@@ -71,3 +76,25 @@ def test_select_matches_find_po_step_by_step() -> None:
         n += m
         n_groups = max(n_groups, int(G[:n].max()) + 1)
         changed = np.concatenate([rows, right])
+
+
+def test_flat_heaps_pop_in_value_then_index_order() -> None:
+    """The per-group heaps give their entries back smallest value first, lowest index on ties (as
+    ``heapq`` on ``(value, index)`` tuples), across their growth from 16 entries."""
+    from uavcore.optim.algorithms._birmin_select import _build_heaps, _pop, _push
+
+    rng = np.random.default_rng(3)
+    n = 700
+    FM = np.round(rng.random(n), 2)
+    FM[::50] = np.inf
+    G = rng.integers(0, 3, n).astype(np.int64)
+    hs = np.zeros(4, dtype=np.int64)
+    hv, hi = _build_heaps(FM, G, n, np.zeros(1, dtype=np.bool_), hs)
+    _push(hv, hi, hs, 3, 0.5, n)  # a new group
+    for g in range(4):
+        want = sorted((FM[i], i) for i in range(n) if G[i] == g) + ([(0.5, n)] if g == 3 else [])
+        got = []
+        while hs[g] > 0:
+            got.append((hv[g][0], hi[g][0]))
+            _pop(hv[g], hi[g], hs, g)
+        assert got == want

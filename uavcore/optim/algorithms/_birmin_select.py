@@ -13,7 +13,6 @@ than the cost of the iteration's evaluations at DV 10.
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numba as nb
@@ -155,59 +154,134 @@ def _po_from_minima(idx, val, n_groups, diam, f_gen, not_impr, d, ep):
     return out
 
 
-_ENTRY = nb.types.Tuple((nb.float64, nb.int64))
+# One binary min-heap of (value, index) per size group, in flat arrays: ``hv[g]`` / ``hi[g]`` the
+# values and indices (grown by doubling), ``hs[g]`` the size. Ordered by value, then index; the keys
+# are distinct (a rectangle enters each group once) and never NaN (a NaN switches to the scan), so
+# the top is the group's smallest value with the lowest index whatever the heap's layout. Typed lists
+# of tuples with ``heapq`` cost 2.5 us per push and pop against 0.06 us for these arrays.
 
 
 @nb.njit(cache=True)
-def _push(heaps, g, v, i):
-    while len(heaps) <= g:
-        heaps.append(List.empty_list(_ENTRY))
-    heapq.heappush(heaps[g], (v, i))
+def _push(hv, hi, hs, g, v, i):
+    while len(hv) <= g:
+        hv.append(np.empty(16))
+        hi.append(np.empty(16, dtype=np.int64))
+    vals = hv[g]
+    idxs = hi[g]
+    size = hs[g]
+    if size == vals.size:
+        nv = np.empty(2 * size)
+        ni = np.empty(2 * size, dtype=np.int64)
+        nv[:size] = vals
+        ni[:size] = idxs
+        hv[g] = nv
+        hi[g] = ni
+        vals = nv
+        idxs = ni
+    pos = size
+    while pos > 0:
+        par = (pos - 1) >> 1
+        pv = vals[par]
+        pi = idxs[par]
+        if pv < v or (pv == v and pi < i):
+            break
+        vals[pos] = pv
+        idxs[pos] = pi
+        pos = par
+    vals[pos] = v
+    idxs[pos] = i
+    hs[g] = size + 1
 
 
 @nb.njit(cache=True)
-def _build_heaps(FM, G, n, nan_seen):
-    """One heap of ``(value, index)`` per size group holding the first ``n`` rectangles."""
-    heaps = List()
-    heaps.append(List.empty_list(_ENTRY))
+def _pop(vals, idxs, hs, g):
+    """Remove the top of group ``g``'s heap (``vals``, ``idxs``)."""
+    size = hs[g] - 1
+    hs[g] = size
+    lv = vals[size]
+    li = idxs[size]
+    pos = 0
+    while True:
+        c = 2 * pos + 1
+        if c >= size:
+            break
+        if c + 1 < size and (vals[c + 1] < vals[c] or (vals[c + 1] == vals[c] and idxs[c + 1] < idxs[c])):
+            c += 1
+        if lv < vals[c] or (lv == vals[c] and li < idxs[c]):
+            break
+        vals[pos] = vals[c]
+        idxs[pos] = idxs[c]
+        pos = c
+    vals[pos] = lv
+    idxs[pos] = li
+
+
+@nb.njit(cache=True)
+def _build_heaps(FM, G, n, nan_seen, hs):
+    """The heaps ``(hv, hi)`` of the first ``n`` rectangles (sizes into ``hs``, zero on entry)."""
+    hv = List()
+    hi = List()
+    hv.append(np.empty(16))
+    hi.append(np.empty(16, dtype=np.int64))
     for i in range(n):
         if math.isnan(FM[i]):
             nan_seen[0] = True
-        _push(heaps, G[i], FM[i], i)
-    return heaps
+        _push(hv, hi, hs, G[i], FM[i], i)
+    return hv, hi
 
 
 @nb.njit(cache=True)
-def _select_incremental(heaps, nan_seen, FM, G, n, changed, n_groups, diam, f_gen, not_impr, d, ep):
+def _select_incremental(hv, hi, hs, nan_seen, FM, G, n, changed, n_groups, diam, f_gen, not_impr, d, ep, idx, val,
+                        n_known):
     """Record the rectangles ``changed`` since the last call (divided: one group deeper with a new
     value; or new), then :func:`find_po` from the heaps' minima -- or from a full scan once a NaN
-    value was seen (a NaN breaks the heap order; ``group_argmin`` has numpy's NaN rule)."""
+    value was seen (a NaN breaks the heap order; ``group_argmin`` has numpy's NaN rule).
+
+    ``idx, val`` (room for ``n_groups``) hold the group minima of the last call for the groups
+    below ``n_known`` and are updated in place. Only a group that a changed rectangle entered or
+    left (its group, and the one above for a divided rectangle) can have a new minimum; the others
+    keep theirs, so only those heaps are read."""
     for q in range(changed.shape[0]):
         i = changed[q]
         v = FM[i]
         if math.isnan(v):
             nan_seen[0] = True
         if not nan_seen[0]:
-            _push(heaps, G[i], v, i)
+            _push(hv, hi, hs, G[i], v, i)
     if nan_seen[0]:
         return find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, ep)
-    idx = np.full(n_groups, -1, dtype=np.int64)
-    val = np.full(n_groups, np.inf)
-    for g in range(min(n_groups, len(heaps))):
-        h = heaps[g]
-        while len(h) > 0:
-            v, i = h[0]
-            if G[i] == g and FM[i] == v:  # a rectangle's value is fixed while it stays in a group
-                idx[g] = i
-                val[g] = v
-                break
-            heapq.heappop(h)  # stale: the rectangle was divided (it moved one group deeper)
-    return _po_from_minima(idx, val, n_groups, diam, f_gen, not_impr, d, ep)
+    dirty = np.zeros(n_groups, dtype=np.bool_)
+    for g in range(n_known, n_groups):
+        dirty[g] = True
+    for q in range(changed.shape[0]):
+        g = G[changed[q]]
+        dirty[g] = True
+        if g > 0:
+            dirty[g - 1] = True
+    for g in range(n_groups):
+        if not dirty[g]:
+            continue
+        idx[g] = -1
+        val[g] = np.inf
+        if g < len(hv):
+            vals = hv[g]
+            idxs = hi[g]
+            while hs[g] > 0:
+                v = vals[0]
+                i = idxs[0]
+                if G[i] == g and FM[i] == v:  # a rectangle's value is fixed while it stays in a group
+                    idx[g] = i
+                    val[g] = v
+                    break
+                _pop(vals, idxs, hs, g)  # stale: the rectangle was divided (it moved one group deeper)
+    return _po_from_minima(idx[:n_groups], val[:n_groups], n_groups, diam, f_gen, not_impr, d, ep)
 
 
-HEAP_FROM = 32768
-"""Partition size from which :class:`GroupMinima` keeps heaps (below it a full scan is cheaper
-than the heaps' bookkeeping: measured at DV 10, B = 1e3)."""
+HEAP_FROM = 8192
+"""Partition size from which :class:`GroupMinima` keeps heaps. Below it a full scan is as cheap
+(DV 10, B = 1e3: 50-52 ms per run either way, heaps from the start 55-57 ms); above it the heaps
+win: DV 5 with 60 000 evaluations 146 ms (from 8 192) against 176 ms (from 32 768) and 177-210 ms
+(never); DV 10 with 150 000, 320 / 340 / 420-450 ms."""
 
 
 class GroupMinima:
@@ -226,8 +300,21 @@ class GroupMinima:
 
     def __init__(self, heap_from: int = HEAP_FROM) -> None:
         self._heap_from = int(heap_from)
-        self._heaps = None
+        self._heaps = None  # (values, indices) per group, from heap_from rectangles on
         self._nan = np.zeros(1, dtype=np.bool_)
+        self._hs = np.zeros(0, dtype=np.int64)  # heap sizes per group
+        self._idx = np.empty(0, dtype=np.int64)  # the group minima of the last call (heap mode)
+        self._val = np.empty(0)
+        self._known = 0  # groups whose minima _idx / _val hold
+
+    def _grow(self, n_groups: int) -> None:
+        """Room for ``n_groups`` groups in the per-group arrays (new groups: empty, minima unknown)."""
+        if self._idx.size >= n_groups:
+            return
+        add = max(n_groups, 2 * self._idx.size, 64) - self._idx.size
+        self._hs = np.concatenate([self._hs, np.zeros(add, dtype=np.int64)])
+        self._idx = np.concatenate([self._idx, np.full(add, -1, dtype=np.int64)])
+        self._val = np.concatenate([self._val, np.full(add, np.inf)])
 
     def select(self, FM: np.ndarray, G: np.ndarray, n: int, changed: np.ndarray, n_groups: int,
                diam: np.ndarray, f_gen: float, not_impr: int, d: int, ep: float) -> np.ndarray:
@@ -236,7 +323,12 @@ class GroupMinima:
         if self._heaps is None:
             if n < self._heap_from:
                 return find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, ep)
-            self._heaps = _build_heaps(FM, G, n, self._nan)
+            self._grow(n_groups)
+            self._heaps = _build_heaps(FM, G, n, self._nan, self._hs)
             changed = changed[:0]
-        return _select_incremental(self._heaps, self._nan, FM, G, n, changed, n_groups, diam, f_gen, not_impr,
-                                   d, ep)
+        self._grow(n_groups)
+        hv, hi = self._heaps
+        rows = _select_incremental(hv, hi, self._hs, self._nan, FM, G, n, changed, n_groups, diam, f_gen, not_impr,
+                                   d, ep, self._idx, self._val, self._known)
+        self._known = n_groups
+        return rows
