@@ -285,6 +285,45 @@ def test_partition_reserve_and_fallback(monkeypatch: pytest.MonkeyPatch) -> None
             assert again.f == r.f and again.nfev == r.nfev and np.array_equal(again.x, r.x)
 
 
+def test_partitions_in_memory_maps_and_their_refusal(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Large partition arrays are anonymous memory maps (writable, the requested shape and type);
+    runs with every array mapped give the same results; a refused map is a MemoryError, and a
+    refused reservation starts small."""
+    import mmap
+
+    from uavcore.optim.algorithms import _direct
+
+    def mapped(x: np.ndarray) -> bool:
+        while isinstance(x, np.ndarray):
+            x = x.base
+        return isinstance(getattr(x, "obj", x), mmap.mmap)  # through NumPy's memoryview of the map
+
+    a = _direct.rows_like(_direct.MAP_FROM // 8, (), np.float64)
+    assert mapped(a) and a.flags.writeable and a.shape == (_direct.MAP_FROM // 8,)
+    b = _direct.rows_like(10, (3,), np.uint8)
+    assert b.shape == (10, 3) and b.dtype == np.uint8 and not mapped(b)
+    prob = rotated_ellipsoid(6)
+    want = {n: minimize(prob, n, budget=3000, seed=1) for n in ("BIRMIN", "I-DTC-GL")}
+    with monkeypatch.context() as m:
+        m.setattr(_direct, "MAP_FROM", 0)
+        c = _direct.grow(_direct.rows_like(4, (2,)), 9, 100)
+        assert mapped(c) and c.shape == (9, 2)
+        for n, r in want.items():
+            again = minimize(prob, n, budget=3000, seed=1)
+            assert again.f == r.f and again.nfev == r.nfev and np.array_equal(again.x, r.x)
+
+    def refuse(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - mmap under strict overcommit
+        raise OSError(12, "Cannot allocate memory")
+
+    with monkeypatch.context() as m:
+        m.setattr(_direct, "MAP_FROM", 4096)
+        m.setattr(_direct, "INITIAL_ROWS", 64)
+        m.setattr(_direct.mmap, "mmap", refuse)
+        with pytest.raises(MemoryError, match="cannot map"):
+            _direct.rows_like(500, (3,))
+        assert _direct.empty_rows(500, (3,)).shape == (64, 3)  # 64 rows: 1 536 bytes, below the map size
+
+
 @pytest.mark.parametrize("lazy_from", [0, 3000, 2**62])
 def test_idtcgl_lazy_distances_select_what_recomputing_selects(lazy_from: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """I-DTC-GL's lazy distances (bounds from stale distances, exact recomputation only where a

@@ -11,11 +11,13 @@ batching through the evaluator) lives in the algorithm modules.
 
 from __future__ import annotations
 
+import mmap
+
 import numba as nb
 import numpy as np
 
-__all__ = ["INITIAL_ROWS", "RESERVE_BYTES", "birmin_bisect_points", "birmin_record", "empty_rows", "group_argmin",
-           "grow", "initial_rows", "sq_dist_rows"]
+__all__ = ["INITIAL_ROWS", "MAP_FROM", "RESERVE_BYTES", "birmin_bisect_points", "birmin_record", "empty_rows",
+           "group_argmin", "grow", "initial_rows", "rows_like", "sq_dist_rows"]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -77,13 +79,48 @@ def initial_rows(cap_max: int, d: int) -> int:
     return int(min(cap_max + 1024, max(INITIAL_ROWS, RESERVE_BYTES // (8 * max(int(d), 1)))))
 
 
-def empty_rows(rows: int, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
-    """``np.empty((rows, *shape))``, or :data:`INITIAL_ROWS` rows when the system refuses to map
-    that much (strict overcommit): the partition then grows from there."""
+MAP_FROM = 32 << 20
+"""Arrays of this many bytes or more are fresh anonymous memory maps (see :func:`_new`)."""
+
+
+def _new(shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    """An uninitialised array for a partition. Large ones (:data:`MAP_FROM` bytes and up) are
+    anonymous memory maps with ordinary pages: NumPy asks the kernel for huge pages
+    (``MADV_HUGEPAGE``) on every large array, and where the kernel then compacts memory to find
+    them (``defrag`` = ``madvise``, as on the development machine) each first touch of 2 MiB
+    can stall. Measured there, one run each with NumPy's arrays / maps: BIRMIN DV 10 with 3 M
+    evaluations 9.4-10.3 / 7.8-8.4 s, I-DTC-GL DV 20 with 1.2 M 12.3-12.5 / 11.3-11.7 s (the maps
+    for the first array only). Smaller arrays come from ``np.empty``: the allocator reuses them
+    across runs, and at B = 1e3 they cause no page faults at all.
+
+    Raises:
+        MemoryError: the system refuses the memory.
+    """
+    dt = np.dtype(dtype)
+    count = int(np.prod(shape, dtype=np.int64))
+    nbytes = count * dt.itemsize
+    if nbytes < MAP_FROM:
+        return np.empty(shape, dtype=dt)
     try:
-        return np.empty((rows, *shape), dtype=dtype)
+        buf = mmap.mmap(-1, nbytes)
+    except OSError as exc:  # ENOMEM under strict overcommit
+        raise MemoryError(f"cannot map {nbytes} bytes: {exc}") from None
+    return np.frombuffer(buf, dtype=dt, count=count).reshape(shape)
+
+
+def empty_rows(rows: int, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
+    """An uninitialised ``(rows, *shape)`` array (:func:`_new`), or :data:`INITIAL_ROWS` rows when
+    the system refuses to map that much (strict overcommit): the partition then grows from there."""
+    try:
+        return _new((rows, *shape), dtype)
     except MemoryError:
-        return np.empty((min(rows, INITIAL_ROWS), *shape), dtype=dtype)
+        return _new((min(rows, INITIAL_ROWS), *shape), dtype)
+
+
+def rows_like(rows: int, shape: tuple[int, ...] = (), dtype: type = np.float64) -> np.ndarray:
+    """An uninitialised ``(rows, *shape)`` array (:func:`_new`): a partition's other arrays, with
+    exactly the rows :func:`empty_rows` gave the first one."""
+    return _new((rows, *shape), dtype)
 
 
 def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:
@@ -91,7 +128,7 @@ def grow(a: np.ndarray, need: int, cap_max: int) -> np.ndarray:
     if need <= a.shape[0]:
         return a
     new = min(max(need, 2 * a.shape[0]), max(cap_max, need))
-    out = np.empty((new, *a.shape[1:]), dtype=a.dtype)
+    out = _new((new, *a.shape[1:]), a.dtype)
     out[: a.shape[0]] = a
     return out
 

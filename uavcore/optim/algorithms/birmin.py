@@ -55,6 +55,7 @@ from uavcore.optim.algorithms._direct import (
     grow,
     hull_mask,
     initial_rows,
+    rows_like,
 )
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import FD_TYPES, LOCAL_METHODS, LS_BACKENDS, local_search
@@ -176,17 +177,17 @@ class BIRMIN(Optimizer):
         cap_max = ev.budget // 2 + 2
         P1 = empty_rows(initial_rows(cap_max, d), (d,))  # reserved, touched as it fills
         cap = P1.shape[0]
-        P2 = np.empty((cap, d))
-        F1 = np.empty(cap)
-        F2 = np.empty(cap)
-        G = np.empty(cap, dtype=np.int64)
+        P2 = rows_like(cap, (d,))
+        F1 = rows_like(cap)
+        F2 = rows_like(cap)
+        G = rows_like(cap, (), np.int64)
         P1[0] = 1.0 / 3.0
         P2[0] = 2.0 / 3.0
         f = ev(lo + np.vstack([P1[0], P2[0]]) * span)
         F1[0], F2[0] = f
         G[0] = 0
         n = 1
-        FM = np.empty(cap)
+        FM = rows_like(cap)
         FM[0] = min(F1[0], F2[0])
         f_before = f_loc = f_gen = float(FM[0])
         not_impr = 0

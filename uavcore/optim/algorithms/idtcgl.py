@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from uavcore.optim.algorithms._direct import empty_rows, grow, initial_rows, sq_dist_rows, trisect
+from uavcore.optim.algorithms._direct import empty_rows, grow, initial_rows, rows_like, sq_dist_rows, trisect
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -361,12 +361,12 @@ class IDTCGL(Optimizer):
         cap_max = ev.budget + 1
         C = empty_rows(initial_rows(cap_max, d), (d,))  # reserved, touched as it fills
         cap = C.shape[0]
-        L = np.empty((cap, d), dtype=np.uint8)
-        F = np.empty(cap)
-        G = np.empty(cap, dtype=np.int64)
-        dist = np.empty(cap)  # squared distance to the best centre (of epoch ep, once lazy: see above)
-        rt = np.empty(cap)
-        ep = np.empty(cap, dtype=np.int32)
+        L = rows_like(cap, (d,), np.uint8)
+        F = rows_like(cap)
+        G = rows_like(cap, (), np.int64)
+        dist = rows_like(cap)  # squared distance to the best centre (of epoch ep, once lazy: see above)
+        rt = rows_like(cap)
+        ep = rows_like(cap, (), np.int32)
         bests = np.empty((1024, d))  # the best centre of each epoch
         shift = np.empty(1024)
         count = np.zeros(d, dtype=np.int64)  # divisions per coordinate (whole run)
