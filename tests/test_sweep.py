@@ -48,6 +48,18 @@ def test_spec_validation() -> None:
     assert s.optimizers == ("RS",) and s.instances == (2, 3) and len(s) == len(s.tasks()) == 12
 
 
+def test_tasks_come_cell_by_cell() -> None:
+    """Instance-major, and every optimizer of a cell (instance, B, DV, repeat) in a row: a sweep
+    stopped after any whole number of cells has recorded complete cells."""
+    s = SweepSpec(optimizers=("RS", "DE", "PSO"), instances=(4, 1), dims=(5, 10), base_budgets=(10, 20), seeds=2)
+    tasks = s.tasks()
+    assert len(tasks) == len(s) == 3 * 2 * 2 * 2 * 2 and len({t.run_id for t in tasks}) == len(tasks)
+    cells = [(t.instance, t.base_budget, t.n_waypoints, t.repeat) for t in tasks]
+    for k in range(0, len(tasks), 3):
+        assert len(set(cells[k:k + 3])) == 1 and [t.optimizer for t in tasks[k:k + 3]] == ["RS", "DE", "PSO"]
+    assert [c[0] for c in cells[::3]] == [4] * 8 + [1] * 8  # the instances in the order given
+
+
 def test_invalid_option_fails_before_any_run(tmp_path: Path) -> None:
     for opts, match in (({"RS": {"batch_size": 0}}, "batch_size"), ({"RS": {"nonexistent": 1}}, "unknown option")):
         with pytest.raises(InvalidOptionError, match=match):

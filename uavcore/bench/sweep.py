@@ -183,10 +183,14 @@ class SweepSpec:
         return method_label(optimizer, self.optimizer_options.get(optimizer))
 
     def tasks(self) -> list[SweepTask]:
-        """All runs, in a fixed order (optimizer-major, then instance, DV, B, repeat)."""
+        """All runs, in a fixed order: instance-major, then B, DV, repeat and optimizer. The runs of
+        one cell (instance, B, DV, repeat) for every optimizer are neighbours, so a sweep that is
+        stopped part-way has recorded whole cells, which the statistics can rank, and long and
+        short methods alternate, so the progress bar's estimate means something. The results
+        do not depend on the order (every run's seed comes from its key)."""
         labels = {o: self.method(o) for o in self.optimizers}
-        return [SweepTask(o, i, d, b, r, labels[o]) for o in self.optimizers for i in self.instances
-                for d in self.dims for b in self.base_budgets for r in range(int(self.seeds))]
+        return [SweepTask(o, i, d, b, r, labels[o]) for i in self.instances for b in self.base_budgets
+                for d in self.dims for r in range(int(self.seeds)) for o in self.optimizers]
 
     def __len__(self) -> int:
         return (len(self.optimizers) * len(self.instances) * len(self.dims) * len(self.base_budgets)
@@ -202,9 +206,10 @@ def _instance(i: int) -> Any:
     """The suite instance ``i``, kept for the worker's next tasks.
 
     Loading one costs ~10-15 ms (the 900 x 900 heightmap is read and its digest verified),
-    as much as a short run. Tasks come optimizer-major, so a worker meets the same few
-    instances again for every optimizer; eight (~50 MB of heightmaps) cover a slice's
-    rotation without reloading. Instances are immutable, so sharing them is safe.
+    as much as a short run. Tasks come instance-major (:meth:`SweepSpec.tasks`), so a worker
+    meets the same instance in consecutive tasks; eight (~50 MB of heightmaps) also cover
+    orders that rotate over instances (e.g. ``bench_sweep_rate``'s, optimizer-major).
+    Instances are immutable, so sharing them is safe.
     """
     from uavcore.suite import load_instance
 
