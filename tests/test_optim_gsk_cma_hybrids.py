@@ -207,3 +207,31 @@ def test_ea4eig_zrcad_flag_evaluates_outside_a_zero_bounded_box() -> None:
     seen.clear()
     minimize(prob, "EA4eig", budget=6000, seed=0, faithful_bugs=("zrcad_modulo",))
     assert np.vstack(seen).min() < 0.0
+
+
+def test_ebowithcmar_reseeds_cmar_when_its_step_size_overflows(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a linear function over [0, 1]², CMAR's samples are reflected into the box, keep
+    succeeding, and its step size grows until it overflows to inf. CMAR is then re-seeded as
+    at the sharing step, so no NaN point is ever evaluated (before, 18 % of this run's
+    evaluations were NaN rows)."""
+    from uavcore.optim.algorithms import ebowithcmar
+
+    states: list[bool] = []
+    finite = ebowithcmar._CMAR.finite
+
+    def spy(self: object) -> bool:
+        ok = finite(self)
+        states.append(ok)
+        return ok
+
+    monkeypatch.setattr(ebowithcmar._CMAR, "finite", spy)
+    rows_finite: list[bool] = []
+
+    def f(X: np.ndarray) -> np.ndarray:
+        rows_finite.append(bool(np.isfinite(X).all()))
+        return X.sum(axis=1)
+
+    res = minimize(FunctionProblem(f, np.zeros(2), np.ones(2)), "EBOwithCMAR", budget=200_000, seed=1)
+    assert not all(states), "the step size never overflowed: the test no longer reaches the guard"
+    assert all(rows_finite)
+    assert res.nfev == 200_000 and res.f == 0.0

@@ -168,6 +168,21 @@ def cmar_samples(h, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_p
 
 
 @nb.njit(cache=True)
+def _finite_state(mean, sigma, C):
+    """Whether a CMAR state can still sample: ``0 < σ < inf`` and a finite mean and ``C``."""
+    if not (0.0 < sigma < math.inf):
+        return False
+    for k in range(mean.shape[0]):
+        if not math.isfinite(mean[k]):
+            return False
+    for r in range(C.shape[0]):
+        for q in range(C.shape[1]):
+            if not math.isfinite(C[r, q]):
+                return False
+    return True
+
+
+@nb.njit(cache=True)
 def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, first, lo, hi, upper_bug):
     """One CMAR update (``_CMAR.update`` of EBOwithCMAR, the reference's scout CMA-ES).
 
@@ -186,7 +201,8 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
     ``diagD`` and ``BD`` are updated in place.
 
     Returns:
-        ``(mean, sigma)``.
+        ``(mean, sigma, finite)``: ``finite`` is False once the state cannot sample any more
+        (σ overflowed to inf or underflowed to 0, or the mean or ``C`` is not finite).
     """
     ps, pc, C, B, diagD, BD = arrays
     mu, mueff, cs, cc, c1, cmu, damps, chi_n = consts
@@ -241,7 +257,7 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
         for r in range(n):
             for q in range(n):
                 if not math.isfinite(S[r, q]):
-                    return new, sigma
+                    return new, sigma, False
         d, V = np.linalg.eigh(S)
         if d.min() <= 0.0:
             d = np.maximum(d, 0.0)
@@ -261,4 +277,4 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
         for r in range(n):
             for k in range(n):
                 BD[r, k] = V[r, k] * diagD[k]
-    return new, sigma
+    return new, sigma, _finite_state(new, sigma, C)

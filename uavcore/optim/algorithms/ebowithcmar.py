@@ -19,6 +19,10 @@ Follows Kůdela's ``alg_EBOwithCMAR.m`` for behaviour:
 * CMAR step: non-Gaussian samples (``√π(asin U + asin(-U))`` or ``√π·asin(2U - 1)``),
   ``σ0 = 0.3``, recombination weights = the μ best raw costs normalised and flipped,
   ``han_boun`` method 2 (reflection of the current CMAR rows) after 50 % of the budget;
+* deviation: when CMAR's step size overflows to infinity (its reflected samples keep
+  succeeding, so σ grows at every step; seen at B = 1e5 after ~8 000 steps), CMAR is
+  re-seeded as at the sharing step. The reference's ``eig`` stops with an error on the
+  non-finite covariance there; carried on, CMAR would sample NaN points to the end;
 * LS2: after 75 % of the budget, w.p. ``p_ls`` (0.1; 0.1 after a success, 0.01 after a
   failure) a bounded SQP (the compiled projected-BFGS search by default, scipy ``SLSQP`` with
   ``ls_backend="scipy"``; capped at ``ceil(0.02·MaxFES)`` evaluations, finite differences
@@ -81,6 +85,7 @@ class _CMAR:
         self.n = n
         self.mean = X.mean(axis=0)
         self.sigma = 0.3
+        self._finite = True
         self.pc = np.zeros(n)
         self.ps = np.zeros(n)
         self.B = np.eye(n)
@@ -100,18 +105,36 @@ class _CMAR:
         self.damps = (0.5 + 0.5 * min(1.0, (0.27 * n2 / me - 1) ** 2) + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1)
                       + self.cs)
 
+    def finite(self) -> bool:
+        """Whether the state can still sample: a finite, positive step size and a finite mean
+        and covariance (as the last :meth:`update` found them)."""
+        return self._finite
+
     def update(self, arx: np.ndarray, arz: np.ndarray, f_sorted: np.ndarray, it: int,
                first: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, upper_bug: bool) -> None:
         """One update from the sorted samples (``arx``, their ``arz`` and costs); the new
         mean is repaired against ``first`` (the first current CMAR row) unless it is None.
         See :func:`._ebo_kernels.cmar_update`."""
         repair = first is not None
-        self.mean, self.sigma = cmar_update(
+        self.mean, self.sigma, self._finite = cmar_update(
             self.mean, float(self.sigma), (self.ps, self.pc, self.C, self.B, self.diagD, self.BD),
             (self.mu, self.mueff, self.cs, self.cc, self.c1, self.cmu, self.damps, self.chiN),
             (np.ascontiguousarray(arx), np.ascontiguousarray(arz), np.ascontiguousarray(f_sorted)),
             int(it), math.fmod(it, 1 / (self.c1 + self.cmu) / self.n / 10) < 1, repair, first if repair else lo, lo, hi,
             upper_bug)
+
+
+def _reseed_cmar(rng: np.random.Generator, E1: np.ndarray, f1: np.ndarray, E2: np.ndarray, f2: np.ndarray,
+                 ps2: int, used: float) -> _CMAR:
+    """The sharing step's restart of CMAR: random EBO members replace the first rows of
+    ``E2`` / ``f2`` (in place), and CMAR starts again on ``E2`` with ``σ0·(1 - used)``,
+    ``used`` being the fraction of the budget spent."""
+    ps1 = len(E1)
+    sel = rng.permutation(ps1)[: min(ps2, ps1)]
+    E2[: len(sel)], f2[: len(sel)] = E1[sel], f1[sel]
+    cma = _CMAR(E2, ps2)
+    cma.sigma *= 1 - used
+    return cma
 
 
 @register("EBOwithCMAR", family="CMA-hybrid", batchable=True,
@@ -205,10 +228,7 @@ class EBOwithCMAR(Optimizer):
                 indx = -1 if probs[0] == probs[1] else int(np.argmax(probs))
             elif cy == 2 * CS:
                 if indx == 0:
-                    sel = rng.permutation(ps1)[: min(ps2, ps1)]
-                    E2[: len(sel)], f2[: len(sel)] = E1[sel], f1[sel]
-                    cma = _CMAR(E2, ps2)
-                    cma.sigma *= 1 - ev.nfev / max_fes
+                    cma = _reseed_cmar(rng, E1, f1, E2, f2, ps2, ev.nfev / max_fes)
                 elif feasible(E2[0]):
                     E1[-1], f1[-1] = E2[0], f2[0]
                     o = np.argsort(f1, kind="stable")
@@ -247,6 +267,11 @@ class EBOwithCMAR(Optimizer):
                     bestold, bestx = float(fs[0]), arxv[0].copy()
                 cma.update(arx, arz, fs, it, E2[0].copy() if bounded else None, lo, hi, "han_boun_upper" in bugs)
                 E2, f2 = arxv, fs
+                if not cma.finite():
+                    # The step size overflowed (or the state went NaN): the reference's eig fails
+                    # on the non-finite C here, and kept as it is, CMAR would sample NaN points
+                    # for the rest of the run. Re-seed it as the sharing step does.
+                    cma = _reseed_cmar(rng, E1, f1, E2, f2, ps2, ev.nfev / max_fes)
             # ------------------------------------------------------------ LS2
             if (self.local_search and not ev.done and ev.nfev > self.ls_start * max_fes
                     and rng.random() < prob_ls):
