@@ -275,3 +275,46 @@ def test_dask_warns_while_no_worker_joined() -> None:
         _run_dask([(SweepTask("RS", 0, 3, 5, 0), 0, None, None)], FakeClient(), "tcp://h:8786", lambda r: None,
                   worker_wait=0.1, warn=said.append)
     assert said and "no Dask worker has joined the scheduler tcp://h:8786" in said[0] and "dask worker" in said[0]
+
+
+def test_nan_costs_are_counted_per_run_named_and_reported(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each sweep record carries how many of its evaluations had a NaN cost; a run with any is
+    named in a warning, and the report sums them per method."""
+    import numpy as np
+
+    from uavcore.errors import NonFiniteCostWarning
+    from uavcore.reports import write_report
+
+    spec = SweepSpec(optimizers=("RS",), instances=(0,), dims=(5,), base_budgets=(10,), seeds=2)
+    real = uavcore.minimize
+
+    def nan_rows_first(prob: uavcore.Problem, name: str, **kw: object) -> object:
+        prob.evaluate(np.full((3, prob.dim), np.nan))  # as an optimizer whose state went non-finite
+        return real(prob, name, **kw)
+
+    with monkeypatch.context() as m:
+        m.setattr(uavcore, "minimize", nan_rows_first)
+        with pytest.warns(NonFiniteCostWarning, match=r"RS\|uav56-v1/00\|DV5\|B10\|r[01]: 3 of 150 evaluations"):
+            run_sweep(spec, tmp_path / "nan", backend="serial", progress=False)
+    assert [r.config["nonfinite_evaluations"] for r in read_runs(tmp_path / "nan")] == [3, 3]
+    run_sweep(SweepSpec(optimizers=("DE",), instances=(0,), dims=(5,), base_budgets=(10,)), tmp_path / "nan",
+              backend="serial", progress=False)
+    de = [r for r in read_runs(tmp_path / "nan") if r.optimizer == "DE"]
+    assert [r.config["nonfinite_evaluations"] for r in de] == [0]
+    write_report(tmp_path / "nan", tmp_path / "rep", figures=False)
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "in the 3 run(s) that count them: RS 2 run(s), 6 evaluation(s)." in text
+
+
+def test_count_nonfinite_passes_other_warnings_on() -> None:
+    import warnings
+
+    from uavcore.bench.sweep import count_nonfinite
+    from uavcore.errors import NonFiniteCostWarning
+
+    with pytest.warns(RuntimeWarning, match="something else"):
+        with count_nonfinite() as n:
+            warnings.warn(NonFiniteCostWarning("x", 4), stacklevel=1)
+            warnings.warn(NonFiniteCostWarning("x", 4), stacklevel=1)  # the same message twice: both count
+            warnings.warn("something else", RuntimeWarning, stacklevel=1)
+    assert n == [8]

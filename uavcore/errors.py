@@ -54,4 +54,12 @@ class PlanningCancelled(UavcoreError):
 
 
 class NonFiniteCostWarning(UserWarning):
-    """A cost evaluated to NaN; it was replaced by +inf."""
+    """A cost evaluated to NaN; it was replaced by +inf.
+
+    Attributes:
+        count: how many rows of the batch had a NaN cost (0 when not given).
+    """
+
+    def __init__(self, message: str, count: int = 0) -> None:
+        super().__init__(message)
+        self.count = int(count)

@@ -243,6 +243,25 @@ def _digest(inst: Any) -> str:
     return _DIGEST_CACHE[inst.id]
 
 
+def _nonfinite_lines(runs: Sequence[RunRecord]) -> list[str]:
+    """The report's line on evaluations whose cost was NaN (points an optimizer made non-finite),
+    from the count the sweep records per run (``config["nonfinite_evaluations"]``); nothing when
+    no run carries the count (records made before it)."""
+    counted = [r for r in runs if r.ok and "nonfinite_evaluations" in (r.config or {})]
+    if not counted:
+        return []
+    hit: dict[str, list[int]] = {}
+    for r in counted:
+        n = int(r.config["nonfinite_evaluations"])
+        if n:
+            hit.setdefault(Results.method(r), []).append(n)
+    head = f"Evaluations with a NaN cost (counted as +inf), in the {len(counted)} run(s) that count them: "
+    if not hit:
+        return [head + "none.", ""]
+    parts = [f"{m} {len(v)} run(s), {sum(v)} evaluation(s)" for m, v in sorted(hit.items())]
+    return [head + "; ".join(parts) + ".", ""]
+
+
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
                  max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS,
@@ -336,6 +355,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
              + (f"; {len(res.node_runs)} planner-node request(s), scored apart" if res.node_runs else "")
              + (f"; {len(res.rejected)} run(s) whose input was rejected (not optimizer failures)"
                 if res.rejected else "") + ".", ""]
+    lines += _nonfinite_lines(res.runs)
     if errors:
         lines += ["Warnings (truncated files keep their complete runs; records of one run that differ are kept as "
                   "repeats):", ""] + [f"- {e}" for e in errors] + [""]

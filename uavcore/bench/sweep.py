@@ -35,20 +35,22 @@ budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
 import time
 import traceback
+import warnings
 import zlib
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavcore.errors import InvalidOptionError, UavcoreError
+from uavcore.errors import InvalidOptionError, NonFiniteCostWarning, UavcoreError
 from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
 
 __all__ = [
@@ -216,6 +218,22 @@ def _instance(i: int) -> Any:
     return load_instance(i)
 
 
+@contextlib.contextmanager
+def count_nonfinite() -> Iterator[list[int]]:
+    """Count the evaluations whose cost was NaN inside the block (each
+    :class:`NonFiniteCostWarning` brings its batch's count); the total is in the yielded
+    list's one element once the block has ended. Other warnings are passed on as they came."""
+    total = [0]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonFiniteCostWarning)  # every batch, not once per message
+        yield total
+    for w in caught:
+        if issubclass(w.category, NonFiniteCostWarning):
+            total[0] += getattr(w.message, "count", 0)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+
+
 def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
              options: dict[str, Any] | None = None) -> RunRecord:
     """Run one task and return its record; an exception becomes a ``failed`` record.
@@ -234,9 +252,15 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
     try:
         prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)
         cpu0 = time.process_time()
-        res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
-                               **(options or {}))
+        with count_nonfinite() as nonfinite:
+            res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
+                                   **(options or {}))
         cfg["cpu_time"] = time.process_time() - cpu0  # this process's CPU seconds (robust to a loaded machine)
+        cfg["nonfinite_evaluations"] = nonfinite[0]  # evaluations whose cost was NaN (counted as +inf)
+        if nonfinite[0]:
+            warnings.warn(NonFiniteCostWarning(f"{task.run_id}: {nonfinite[0]} of {res.nfev} evaluations had a NaN "
+                                               "cost (non-finite points?), counted as +inf", nonfinite[0]),
+                          stacklevel=1)
         return RunRecord.from_result(prob, res, config=cfg, source="sweep", run_id=task.run_id,
                                      base_budget=task.base_budget, time_limit=time_limit)
     except Exception as exc:

@@ -213,8 +213,9 @@ class Problem:
         fmin = float(np.minimum.reduce(f, initial=math.inf))  # NaN if any cost is NaN
         if fmin != fmin:
             nan = np.isnan(f)
-            warnings.warn(f"{int(nan.sum())} cost value(s) were NaN (non-finite input?); set to +inf",
-                          NonFiniteCostWarning, stacklevel=stacklevel)
+            n = int(nan.sum())
+            warnings.warn(NonFiniteCostWarning(f"{n} cost value(s) were NaN (non-finite input?); set to +inf", n),
+                          stacklevel=stacklevel)
             f[nan] = np.inf
             fmin = float(np.minimum.reduce(f, initial=math.inf))
         return f, fmin
