@@ -101,6 +101,18 @@ def test_points_stay_inside_asymmetric_box(name: str) -> None:
     assert res.nfev == rec.count
 
 
+@pytest.mark.parametrize("name", ALL)
+def test_boundary_optima_and_flat_costs_keep_every_point_finite(name: str) -> None:
+    # a linear cost (optimum at a corner), a corner-seeking one and a flat one on [0, 1]²: step
+    # sizes and success-based parameters are driven to their extremes, and no point may become
+    # non-finite or leave the box (the Recorder checks every row)
+    funs = (lambda X: X.sum(axis=1), lambda X: -np.abs(X - 0.5).sum(axis=1), lambda X: np.zeros(len(X)))
+    for fun in funs:
+        rec = Recorder(FunctionProblem(fun, np.zeros(2), np.ones(2), "edge"))
+        res = minimize(rec, name, budget=20_000, seed=2)
+        assert res.nfev == rec.count and math.isfinite(res.f)
+
+
 # ------------------------------------------------------------------ stop reasons
 @pytest.mark.parametrize("name", ALL)
 def test_should_stop_cancels(name: str) -> None:

@@ -217,17 +217,31 @@ def _np_minimum(a: float, b: float) -> float:  # pragma: no cover - numba
     return a if a <= b else b
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def into_box(u: float, lo: float, span: float, hi: float) -> float:  # pragma: no cover - numba
+    """``lo + u * span`` for a unit-cube coordinate ``u``, kept in ``[lo, hi]``: a centre deep
+    in the partition next to a face (a side below the spacing of doubles there) rounds onto or
+    past the face, and ``lo + 1 * span`` can round past ``hi``."""
+    x = lo + u * span
+    if x > hi:
+        return hi
+    if x < lo:
+        return lo
+    return x
+
+
 @nb.njit(cache=True, nogil=True)
 def birmin_bisect_points(P1: np.ndarray, P2: np.ndarray, F2: np.ndarray, G: np.ndarray, rows: np.ndarray, n: int,
-                         lo: np.ndarray, span: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
+                         lo: np.ndarray, span: np.ndarray, hi: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
     """:func:`bisect` of ``rows`` and the new points in the problem's box, ``lo + new_pts * span``
-    (one row per new point, in :func:`bisect`'s order): one call per BIRMIN iteration."""
+    kept in ``[lo, hi]`` (:func:`into_box`; one row per new point, in :func:`bisect`'s order): one
+    call per BIRMIN iteration."""
     d = P1.shape[1]
     X = np.empty((2 * rows.size, d))
     bisect(P1, P2, F2, G, rows, n, X)  # unit-cube points, mapped into the box in place
     for i in range(X.shape[0]):
         for j in range(d):
-            X[i, j] = lo[j] + X[i, j] * span[j]
+            X[i, j] = into_box(X[i, j], lo[j], span[j], hi[j])
     return X
 
 

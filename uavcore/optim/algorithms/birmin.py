@@ -207,7 +207,7 @@ class BIRMIN(Optimizer):
         minima = GroupMinima()
         changed = np.zeros(0, dtype=np.int64)
         diam_arr = np.zeros(0)
-        lo_c, span_c = np.ascontiguousarray(lo), np.ascontiguousarray(span)
+        lo_c, span_c, hi_c = np.ascontiguousarray(lo), np.ascontiguousarray(span), np.ascontiguousarray(hi)
         while not ev.done:
             it += 1
             if len(diam) < n_groups:
@@ -227,7 +227,7 @@ class BIRMIN(Optimizer):
                 P1, P2, F1, F2, G, FM = (grow(a, need, cap_max) for a in (P1, P2, F1, F2, G, FM))
             # one compiled call divides and maps the new points into the box, one evaluation,
             # one compiled call stores the costs and finds the partition's best
-            fn = ev(birmin_bisect_points(P1, P2, F2, G, rows, n, lo_c, span_c))
+            fn = ev(birmin_bisect_points(P1, P2, F2, G, rows, n, lo_c, span_c, hi_c))
             gmax, changed, ib = birmin_record(F1, F2, FM, G, rows, n, fn, ib)
             n += m
             n_groups = max(n_groups, int(gmax) + 1)

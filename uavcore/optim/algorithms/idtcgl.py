@@ -33,7 +33,15 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from uavcore.optim.algorithms._direct import empty_rows, grow, initial_rows, rows_like, sq_dist_rows, trisect
+from uavcore.optim.algorithms._direct import (
+    empty_rows,
+    grow,
+    initial_rows,
+    into_box,
+    rows_like,
+    sq_dist_rows,
+    trisect,
+)
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -289,16 +297,17 @@ def record_trisection_lazy(C: np.ndarray, F: np.ndarray, G: np.ndarray, dist: np
 
 @nb.njit(cache=True, nogil=True)
 def trisect_points(C: np.ndarray, L: np.ndarray, G: np.ndarray, count: np.ndarray, sel: np.ndarray, n: int,
-                   least_divided: bool, lo: np.ndarray, span: np.ndarray) -> np.ndarray:  # pragma: no cover
+                   least_divided: bool, lo: np.ndarray, span: np.ndarray,
+                   hi: np.ndarray) -> np.ndarray:  # pragma: no cover
     """:func:`trisect` of ``sel`` and its ``2 m`` new centres in the problem's box, ``lo + C[new] *
-    span``: one call per iteration."""
+    span`` kept in ``[lo, hi]`` (:func:`._direct.into_box`): one call per iteration."""
     trisect(C, L, G, count, sel, n, least_divided)
     m2 = 2 * sel.size
     d = C.shape[1]
     X = np.empty((m2, d))
     for i in range(m2):
         for j in range(d):
-            X[i, j] = lo[j] + C[n + i, j] * span[j]
+            X[i, j] = into_box(C[n + i, j], lo[j], span[j], hi[j])
     return X
 
 
@@ -355,7 +364,8 @@ class IDTCGL(Optimizer):
         tests); :meth:`minimize` calls this and keeps only the evaluator's best point.
         """
         lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
-        span = np.ascontiguousarray(np.asarray(problem.upper, dtype=np.float64) - lo)
+        hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
+        span = np.ascontiguousarray(hi - lo)
         least_divided = self.tie_break == "least_divided"
         d = problem.dim
         cap_max = ev.budget + 1
@@ -409,7 +419,7 @@ class IDTCGL(Optimizer):
                 bests, shift = grow(bests, E + 2, 2 * bests.shape[0]), grow(shift, E + 2, 2 * shift.shape[0])
             # one compiled call divides and maps the new centres into the box, one evaluation,
             # one compiled call stores the costs, the best and the distances
-            fn = ev(trisect_points(C, L, G, count, sel_a, n, least_divided, lo, span))
+            fn = ev(trisect_points(C, L, G, count, sel_a, n, least_divided, lo, span, hi))
             if lazy:
                 best, n_groups, E = record_trisection_lazy(C, F, G, dist, rt, ep, sel_a, n, fn, best, n_groups, E,
                                                            bests, shift)
