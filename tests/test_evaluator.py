@@ -107,3 +107,18 @@ def test_generic_problem_nan_is_mapped_by_the_evaluator() -> None:
     ev = Evaluator(prob, 10)
     f, fmin = ev.evaluate_min(np.array([[0.5], [-0.5], [0.2]]))
     assert f.tolist() == [math.inf, 0.25, math.inf] and fmin == 0.25 == ev.best_f
+
+
+def test_all_infinite_costs_keep_the_first_point_as_best() -> None:
+    """While every cost is +inf, all tie and the best point is the first evaluated (never NaN),
+    with no record in the history; the first finite cost then replaces it as usual."""
+    prob = FunctionProblem(lambda X: np.where(X[:, 0] > 0, X[:, 0], np.inf), [-1.0], [1.0])
+    ev = Evaluator(prob, 10)
+    ev(np.array([[-0.5], [-0.2]]))
+    assert ev.best_x.tolist() == [-0.5] and ev.best_f == math.inf and ev.evals_at_best == 1
+    assert ev.history.shape == (0, 2)
+    ev(np.array([[-0.1], [0.3]]))
+    assert ev.best_x.tolist() == [0.3] and ev.best_f == 0.3 and ev.evals_at_best == 4
+    assert ev.history.tolist() == [[4.0, 0.3]]
+    res = uavcore.minimize(FunctionProblem(lambda X: np.full(len(X), np.inf), [-1.0], [1.0]), "DE", budget=50, seed=1)
+    assert math.isinf(res.f) and np.isfinite(res.x).all() and res.evals_at_best == 1

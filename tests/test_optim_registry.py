@@ -102,15 +102,20 @@ def test_points_stay_inside_asymmetric_box(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_boundary_optima_and_flat_costs_keep_every_point_finite(name: str) -> None:
-    # a linear cost (optimum at a corner), a corner-seeking one and a flat one on [0, 1]²: step
-    # sizes and success-based parameters are driven to their extremes, and no point may become
-    # non-finite or leave the box (the Recorder checks every row)
-    funs = (lambda X: X.sum(axis=1), lambda X: -np.abs(X - 0.5).sum(axis=1), lambda X: np.zeros(len(X)))
+def test_boundary_optima_flat_and_infinite_costs_keep_every_point_finite(name: str) -> None:
+    # on [0, 1]²: a linear cost (optimum at a corner), a corner-seeking one, a flat one, and two
+    # with +inf regions (an infeasible half; everything but a disc at a corner). Step sizes,
+    # success-based parameters and partitions are driven to their extremes; the run must end
+    # normally, and no point may become non-finite or leave the box (the Recorder checks every row)
+    funs = (lambda X: X.sum(axis=1), lambda X: -np.abs(X - 0.5).sum(axis=1), lambda X: np.zeros(len(X)),
+            lambda X: np.where(X[:, 0] > 0.5, np.inf, X.sum(axis=1)),
+            lambda X: np.where((X ** 2).sum(axis=1) > 0.01, np.inf, 1.0))
     for fun in funs:
         rec = Recorder(FunctionProblem(fun, np.zeros(2), np.ones(2), "edge"))
         res = minimize(rec, name, budget=20_000, seed=2)
-        assert res.nfev == rec.count and math.isfinite(res.f)
+        assert res.nfev == rec.count
+        assert np.isfinite(res.x).all() and np.all(res.x >= 0) and np.all(res.x <= 1)
+        assert res.f == min(float(v.min()) for v in rec.values)  # +inf when no finite cost was found
 
 
 # ------------------------------------------------------------------ stop reasons

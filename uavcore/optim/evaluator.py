@@ -232,6 +232,11 @@ class Evaluator:
             self.best_f = float(f[i])
             self.best_x = X[i].copy()
             self.evals_at_best = n0 + i + 1
+        elif self.best_x is None and len(f):
+            # every cost so far is +inf: they all tie, and the best point is the first one
+            # evaluated (a real point of the box, never NaN); no record enters the history
+            self.best_x = X[0].copy()
+            self.evals_at_best = n0 + 1
         if self.callback is not None:
             now = time.perf_counter()
             if now - self._last_cb >= self.callback_interval and self.best_x is not None:

@@ -78,9 +78,14 @@ def find_po(FM, G, n, n_groups, diam, f_gen, not_impr, d, ep):
     return _po_from_minima(idx, val, n_groups, diam, f_gen, not_impr, d, ep)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _po_from_minima(idx, val, n_groups, diam, f_gen, not_impr, d, ep):
-    """:func:`find_po` from the per-group minima ``(idx, val)`` (as :func:`group_argmin`)."""
+    """:func:`find_po` from the per-group minima ``(idx, val)`` (as :func:`group_argmin`).
+
+    Divisions follow IEEE (and NumPy's and MATLAB's) rules, ``x / 0 = ±inf`` or NaN
+    (``error_model="numpy"``): deep in a partition the group diameters, rounded to 12 decimals as
+    the reference rounds them, become equal or 0, and Numba's default would raise
+    ``ZeroDivisionError`` there."""
     jj = -1
     for g in range(n_groups):
         if idx[g] >= 0:
