@@ -222,7 +222,10 @@ def _instance(i: int) -> Any:
 def count_nonfinite() -> Iterator[list[int]]:
     """Count the evaluations whose cost was NaN inside the block (each
     :class:`NonFiniteCostWarning` brings its batch's count); the total is in the yielded
-    list's one element once the block has ended. Other warnings are passed on as they came."""
+    list's one element once the block has ended. Other warnings are passed on as they came.
+
+    Warning filters belong to the process, so this counts one run per process at a time (as the
+    sweep's workers run: one thread each)."""
     total = [0]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonFiniteCostWarning)  # every batch, not once per message

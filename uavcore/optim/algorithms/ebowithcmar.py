@@ -20,7 +20,7 @@ Follows Kůdela's ``alg_EBOwithCMAR.m`` for behaviour:
   ``σ0 = 0.3``, recombination weights = the μ best raw costs normalised and flipped,
   ``han_boun`` method 2 (reflection of the current CMAR rows) after 50 % of the budget;
 * deviation: when CMAR's step size overflows to infinity (its reflected samples keep
-  succeeding, so σ grows at every step; seen at B = 1e5 after ~8 000 steps), CMAR is
+  succeeding, so σ grows at every step; seen at B = 1e5 after ~7 600 generations), CMAR is
   re-seeded as at the sharing step. The reference's ``eig`` stops with an error on the
   non-finite covariance there; carried on, CMAR would sample NaN points to the end;
 * LS2: after 75 % of the budget, w.p. ``p_ls`` (0.1; 0.1 after a success, 0.01 after a
