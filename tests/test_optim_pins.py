@@ -6,11 +6,15 @@ cost (exact float, as ``repr``), ``nfev``, ``evals_at_best`` and hashes of the b
 of the convergence history must equal the values in ``tests/data/optim_pins.json``.
 
 A refactoring of the optimizer internals must leave every pin unchanged. A deliberate change
-of an algorithm's results regenerates the file with::
+of an algorithm's results bumps the optimizer's ``revision`` in its ``register(...)`` call (run
+records carry it, so results of the old code are never pooled with the new), regenerates the
+file with::
 
     .venv/bin/python tests/test_optim_pins.py --write
 
-and says in its commit which optimizers changed and why.
+and says in its commit which optimizers changed and why. The file also holds the revision of
+every optimizer it was made with; ``--write`` refuses changed pins of an optimizer whose
+revision did not go up.
 """
 
 from __future__ import annotations
@@ -71,7 +75,11 @@ def _pin(name: str, inst: int | None, n: int, seed: int) -> dict[str, Any]:
 
 
 def _load() -> dict[str, Any]:
-    return json.loads(PINS.read_text())
+    return json.loads(PINS.read_text())["pins"]
+
+
+def _revisions() -> dict[str, int]:
+    return {n: int(OPTIMIZERS[n].revision) for n in OPTIMIZERS}
 
 
 @pytest.mark.parametrize("name", list(OPTIMIZERS))
@@ -86,7 +94,8 @@ def test_optimizer_results_match_pins(name: str) -> None:
         got = _pin(*c)
         if got != pins[key]:
             diffs.append(f"{key}: pinned {pins[key]}, got {got}")
-    assert not diffs, "results changed:\n" + "\n".join(diffs)
+    assert not diffs, ("results changed (if on purpose: bump the optimizer's revision and regenerate the pins, "
+                       "see this module's docstring):\n" + "\n".join(diffs))
 
 
 def test_pins_cover_every_registered_optimizer() -> None:
@@ -94,9 +103,45 @@ def test_pins_cover_every_registered_optimizer() -> None:
     assert pinned == set(OPTIMIZERS), f"pinned {sorted(pinned)} != registered {sorted(OPTIMIZERS)}"
 
 
+def test_pins_were_made_by_the_registered_revisions() -> None:
+    stored = json.loads(PINS.read_text())["revisions"]
+    assert stored == _revisions(), (f"the pins were made with optimizer revisions {stored}, the registry has "
+                                    f"{_revisions()}; regenerate the pins (see this module's docstring)")
+
+
+def unrevised_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Optimizers whose pins differ between two pin files while their revision is the same."""
+    out = []
+    for name, rev in new["revisions"].items():
+        if old.get("revisions", {}).get(name) != rev:
+            continue  # new optimizer or bumped revision: its pins may change
+        keys = {k for k in set(old["pins"]) | set(new["pins"]) if k.split("|")[0] == name}
+        if any(old["pins"].get(k) != new["pins"].get(k) for k in keys):
+            out.append(name)
+    return sorted(out)
+
+
+def test_write_refuses_changed_pins_without_a_new_revision() -> None:
+    old = {"revisions": {"DE": 1, "PSO": 1}, "pins": {"DE|a": {"f": "1.0"}, "PSO|a": {"f": "2.0"}}}
+    same = {"revisions": {"DE": 1, "PSO": 1}, "pins": {"DE|a": {"f": "1.0"}, "PSO|a": {"f": "2.0"}}}
+    assert unrevised_changes(old, same) == []
+    changed = {"revisions": {"DE": 1, "PSO": 1}, "pins": {"DE|a": {"f": "1.5"}, "PSO|a": {"f": "2.0"}}}
+    assert unrevised_changes(old, changed) == ["DE"]
+    bumped = {"revisions": {"DE": 2, "PSO": 1}, "pins": {"DE|a": {"f": "1.5"}, "PSO|a": {"f": "2.0"}}}
+    assert unrevised_changes(old, bumped) == []
+    added = {"revisions": {"DE": 1, "PSO": 1, "NEW": 1}, "pins": {**old["pins"], "NEW|a": {"f": "0"}}}
+    assert unrevised_changes(old, added) == []
+
+
 if __name__ == "__main__":
     if sys.argv[1:] != ["--write"]:
         sys.exit("usage: python tests/test_optim_pins.py --write")
-    table = {_key(*c): _pin(*c) for c in _cases()}
+    table = {"revisions": _revisions(), "pins": {_key(*c): _pin(*c) for c in _cases()}}
+    if PINS.exists():
+        bad = unrevised_changes(json.loads(PINS.read_text()), table)
+        if bad:
+            sys.exit(f"the results of {', '.join(bad)} changed but their revision did not: bump `revision=` in "
+                     "their register(...) call (so records of the old code are not pooled with the new), then "
+                     "write again")
     PINS.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {len(table)} pins to {PINS}")
+    print(f"wrote {len(table['pins'])} pins of {len(table['revisions'])} optimizers to {PINS}")

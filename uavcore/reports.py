@@ -262,10 +262,33 @@ def _nonfinite_lines(runs: Sequence[RunRecord]) -> list[str]:
     return [head + "; ".join(parts) + ".", ""]
 
 
+def _superseded_lines(res: Results, kept: bool) -> list[str]:
+    """The report's line on records made by older optimizer revisions (left out, or scored apart)."""
+    from uavcore.records.key import current_revision
+
+    counts = res.superseded_counts() if not kept else {}
+    if kept:
+        for r in res.all_runs:
+            m = Results.method(r)
+            if "@rev" in m:
+                counts[m] = counts.get(m, 0) + 1
+    if not counts:
+        return []
+    parts = []
+    for m, n in sorted(counts.items()):
+        opt = m.split("@rev", 1)[0].split("[", 1)[0]
+        parts.append(f"{m} {n} record(s) (current revision {current_revision(opt)})")
+    if kept:
+        return ["Records of older optimizer revisions, scored as methods of their own: " + "; ".join(parts) + ".", ""]
+    return ["Left out as results of older optimizer code (their optimizer's results have changed since; "
+            "`uav-bench score --keep-old-revisions` scores them as methods of their own, and a resumed sweep "
+            "runs them again): " + "; ".join(parts) + ".", ""]
+
+
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
                  max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS,
-                 figures_dir: str | os.PathLike[str] | None = None) -> ReportSummary:
+                 figures_dir: str | os.PathLike[str] | None = None, keep_superseded: bool = False) -> ReportSummary:
     """Score the records under ``paths`` and write tables and figures into ``out_dir``.
 
     Args:
@@ -279,6 +302,8 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
         targets: relative-error targets of the fixed-target views (ECDF, ERT).
         figures_dir: where the figures go (default ``<out_dir>/figures``; e.g. a docs folder, so one
             command regenerates the committed figures); ``report.md`` links them relatively.
+        keep_superseded: score records of older optimizer revisions as methods of their own
+            (``EBOwithCMAR@rev1``) instead of leaving them out (the report says which either way).
 
     Raises:
         FileNotFoundError: a path does not exist.
@@ -295,7 +320,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     for p in paths:
         record_files(p, require=True)
     errors: list[str] = []
-    res = Results.load([Path(p) for p in paths], errors)
+    res = Results.load([Path(p) for p in paths], errors, keep_superseded=keep_superseded)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = ReportSummary(out_dir=out, runs=len(res), errors=errors)
@@ -356,6 +381,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
              + (f"; {len(res.rejected)} run(s) whose input was rejected (not optimizer failures)"
                 if res.rejected else "") + ".", ""]
     lines += _nonfinite_lines(res.runs)
+    lines += _superseded_lines(res, keep_superseded)
     if errors:
         lines += ["Warnings (truncated files keep their complete runs; records of one run that differ are kept as "
                   "repeats):", ""] + [f"- {e}" for e in errors] + [""]

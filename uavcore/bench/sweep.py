@@ -285,6 +285,8 @@ class SweepSummary:
         file: the record file written by this session (``None`` when nothing ran);
         evaluations: evaluations made by this session's runs.
         sealed: truncated files of an interrupted session rewritten as complete files.
+        superseded: runs of the grid recorded by an older revision of their optimizer's code
+            (their optimizer's results have changed since), run again by this session.
     """
 
     total: int
@@ -296,6 +298,7 @@ class SweepSummary:
     file: Path | None
     evaluations: int
     sealed: int = 0
+    superseded: int = 0
 
     @property
     def runs_per_second(self) -> float:
@@ -306,7 +309,9 @@ class SweepSummary:
         return (f"sweep: {self.ran} run(s) in {self.wall_time:.1f} s ({self.runs_per_second:.2f} runs/s, "
                 f"{self.evaluations / max(self.wall_time, 1e-9):.3g} evals/s), {self.failed} failed, "
                 f"{self.skipped} already recorded, {self.total} in the grid -> {self.out_dir}"
-                + (f" ({self.sealed} truncated file(s) sealed)" if self.sealed else ""))
+                + (f" ({self.sealed} truncated file(s) sealed)" if self.sealed else "")
+                + (f"; {self.superseded} run(s) recorded by older optimizer revisions were run again"
+                   if self.superseded else ""))
 
 
 def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
@@ -328,6 +333,17 @@ def _recorded(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -
         if rid not in out or (r.ok and not out[rid].ok):
             out[rid] = r
     return out
+
+
+def _superseded_in(recorded: dict[str, RunRecord], ids: set[str]) -> int:
+    """How many of the run ids ``ids`` are recorded only by older optimizer revisions (their
+    recorded ids carry ``@rev<k>`` after the method label)."""
+    n = 0
+    for rid in recorded:
+        head, sep, rest = rid.partition("|")
+        if "@rev" in head and (head.rsplit("@rev", 1)[0] + sep + rest) in ids:
+            n += 1
+    return n
 
 
 def check_resume(spec: SweepSpec, recorded: dict[str, RunRecord], tasks: Sequence[SweepTask] | None = None) -> None:
@@ -418,7 +434,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     todo = [t for t in tasks if t.run_id not in done]
     skipped = len(tasks) - len(todo)
     summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
-                           file=None, evaluations=0, sealed=len(sealed))
+                           file=None, evaluations=0, sealed=len(sealed),
+                           superseded=_superseded_in(recorded, {t.run_id for t in todo}))
     if not todo:
         summary.wall_time = time.perf_counter() - t0
         return summary

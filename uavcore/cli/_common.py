@@ -80,6 +80,8 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--dask": (None, "sweep: run on a Dask LocalCluster"),
     "--scheduler": (None, "sweep: address of a running Dask scheduler"),
     "--retry-failed": (None, "sweep: re-run runs recorded as failed"),
+    "--keep-old-revisions": (None, "score: records of older optimizer revisions as methods of their own"),
+    "--sample": (None, "verify: re-run a random sample of this many records"),
     "--formats": (None, "score: table formats"),
     "--no-figures": (None, "score: tables only"),
     "--alpha": (None, "score: significance level"),
@@ -257,6 +259,24 @@ def add_instances(p: Any, default: str) -> None:
     """``--instances/-i`` (the one selector)."""
     flag(p, "--instances", type=instance_selector, default=default, metavar="SEL",
          help=f"'all', indices and ranges like '0-3,7', or ids like 'uav56-v1/07' (default {default})")
+
+
+def optimizer_names(text: str) -> list[str]:
+    """``'study'``, ``'all'`` or comma-separated registry names -> registered names (a clear error otherwise)."""
+    from uavcore.errors import InvalidOptionError
+    from uavcore.optim import OPTIMIZERS
+    from uavcore.optim.registry import study_optimizers
+
+    key = text.strip().lower()
+    if key == "study":
+        return study_optimizers()
+    if key == "all":
+        return list(OPTIMIZERS)
+    try:
+        return [OPTIMIZERS[s.strip()].name for s in text.split(",") if s.strip()]
+    except Exception as exc:
+        msg = f"--optimizers: {exc}"
+        raise InvalidOptionError(msg) from None
 
 
 def add_workers(p: Any, default: int | None, what: str = "worker processes") -> None:

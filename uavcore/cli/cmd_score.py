@@ -30,7 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "--out. A method is an optimizer with its non-default options (DE[pop_size=20]); runs are "
                     "identified by their whole configuration, so folders can be scored together without merging "
                     "runs. Planner-node requests are scored apart (their own table); rejected inputs are not "
-                    "optimizer failures. Truncated files keep their complete runs.",
+                    "optimizer failures; records made by an older revision of an optimizer's code (one whose "
+                    "results have changed since) are left out and counted. Truncated files keep their "
+                    "complete runs.",
         example=EXAMPLE)
     p.add_argument("paths", nargs="+", help="record files (.mcap) or folders holding them")
     add_out(p, "out/report", "output folder (default out/report)")
@@ -45,6 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
          help="path figures for at most N instances (default 4; 0 for none)")
     flag(p, "--targets", type=_targets, default=None, metavar="TAU[,TAU...]",
          help="relative-error targets of the ECDF/ERT (default 10, 10^0.5, ..., 10^-3)")
+    flag(p, "--keep-old-revisions", action="store_true",
+         help="score records made by older revisions of an optimizer's code as methods of their own "
+              "(EBOwithCMAR@rev1); by default they are left out and the report counts them")
     p.set_defaults(func=_run)
 
 
@@ -58,7 +63,8 @@ def _run(args: argparse.Namespace) -> int:
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     summary = write_report(args.paths, args.out, formats=formats, figures=not args.no_figures, alpha=args.alpha,
                            agg=args.agg, targets=args.targets or DEFAULT_TARGETS,
-                           figures_dir=args.figures_dir, max_trajectories=max(0, args.trajectories))
+                           figures_dir=args.figures_dir, max_trajectories=max(0, args.trajectories),
+                           keep_superseded=args.keep_old_revisions)
     print(summary)
     if summary.report is not None:
         text = summary.report.read_text()

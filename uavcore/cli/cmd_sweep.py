@@ -13,6 +13,7 @@ from uavcore.cli._common import (
     add_workers,
     command,
     flag,
+    optimizer_names,
     positive_int,
     positive_ints,
 )
@@ -74,24 +75,11 @@ def _parse_options(items: list[str]) -> dict[str, dict[str, Any]]:
 
 def _run(args: argparse.Namespace) -> int:
     from uavcore.bench.sweep import SweepSpec, run_sweep
-    from uavcore.optim import OPTIMIZERS
-    from uavcore.optim.registry import study_optimizers
-
-    key = args.optimizers.strip().lower()
-    if key == "study":
-        names = study_optimizers()
-    elif key == "all":
-        names = list(OPTIMIZERS)
-    else:
-        names = [s.strip() for s in args.optimizers.split(",") if s.strip()]
     from uavcore.errors import InvalidOptionError
+    from uavcore.optim import OPTIMIZERS
     from uavcore.optim.registry import make_optimizer
 
-    try:
-        names = [OPTIMIZERS[n].name for n in names]
-    except Exception as exc:
-        msg = f"--optimizers: {exc}"
-        raise InvalidOptionError(msg) from None
+    names = optimizer_names(args.optimizers)
     opts = _parse_options(args.option)
     try:
         opts = {OPTIMIZERS[k].name: v for k, v in opts.items()}

@@ -39,6 +39,13 @@ class OptimizerInfo:
         summary: one line for listings.
         in_study: one of the twelve optimizers of the study (False for the random-search
             baseline and for methods beyond the study); ``study_optimizers()`` lists them.
+        revision: the revision of the implementation's **results**, starting at 1. It goes up by
+            one with every change that alters any result of this optimizer (a deliberate fix),
+            and never for a change that keeps every result bit for bit. Run records carry it, and
+            a record of another revision is a different method (``EBOwithCMAR@rev1``): a resumed
+            sweep runs it again and scoring leaves it out, so results of different code never mix
+            (``docs/records-and-stats.md``). ``tests/test_optim_pins.py`` refuses new pins for an
+            optimizer whose revision did not change.
     """
 
     name: str
@@ -49,6 +56,7 @@ class OptimizerInfo:
     summary: str
     cls: type[Optimizer]
     in_study: bool = True
+    revision: int = 1
 
 
 class Registry(Mapping[str, OptimizerInfo]):
@@ -113,15 +121,19 @@ OPTIMIZERS = Registry("uavcore.optim.algorithms")
 
 
 def register(name: str, *, family: str, batchable: bool, deterministic: bool = False,
-             reference: str = "", summary: str = "", in_study: bool = True) -> Callable[[T], T]:
-    """Class decorator registering an :class:`Optimizer` subclass under ``name``."""
+             reference: str = "", summary: str = "", in_study: bool = True, revision: int = 1) -> Callable[[T], T]:
+    """Class decorator registering an :class:`Optimizer` subclass under ``name``
+    (the arguments are the :class:`OptimizerInfo` attributes)."""
+    if isinstance(revision, bool) or not isinstance(revision, int) or revision < 1:
+        msg = f"revision of optimizer {name!r} must be an integer >= 1, got {revision!r}"
+        raise ValueError(msg)
 
     def deco(cls: T) -> T:
         cls.name = name
         OPTIMIZERS.add(OptimizerInfo(name=name, family=family, batchable=batchable,
                                      deterministic=deterministic, reference=reference,
                                      summary=summary or (cls.__doc__ or "").strip().splitlines()[0], cls=cls,
-                                     in_study=in_study))
+                                     in_study=in_study, revision=revision))
         return cls
 
     return deco

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavcore.records.key import method_label, run_key
+from uavcore.records.key import method_label, record_revision, run_key
 
 __all__ = ["IOH_FUNCTIONS", "ExportSummary", "export_ioh", "ioh_function_of"]
 
@@ -121,6 +121,8 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         out.skipped["node requests"] = len(res.node_runs)
     if res.rejected:
         out.skipped["input rejections"] = len(res.rejected)
+    if res.superseded:
+        out.skipped["runs of older optimizer revisions"] = len(res.superseded)
     budgets = sorted({base_budget_of(r) for r in res.runs})
     groups: dict[str, list[tuple[Any, tuple[int, str, int]]]] = {}
     for r in res.runs:
@@ -131,7 +133,7 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         if fn is None:
             out.skipped["runs on non-suite instances"] = out.skipped.get("runs on non-suite instances", 0) + 1
             continue
-        label = method_label(r.optimizer, r.options)
+        label = method_label(r.optimizer, r.options, record_revision(r))
         algo = label if len(budgets) == 1 else f"{label}@B{base_budget_of(r)}"
         groups.setdefault(algo, []).append((r, fn))
     root_p = Path(root)

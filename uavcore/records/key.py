@@ -15,7 +15,14 @@ the optimizer's defaults are dropped, the rest sorted by name, values written as
 JSON), so option variants are separate methods in every table and figure, and a default
 run is labelled by the bare name (``DE``) exactly as records written before labels existed.
 
-Everything is computed from fields every record has always held (``optimizer``, ``options``,
+A record made by another **revision** of the optimizer's code than the registered one
+(:attr:`uavcore.optim.OptimizerInfo.revision`, bumped whenever a change alters its results) is
+a different method: its label ends in ``@rev<k>`` (``EBOwithCMAR@rev1``, ``DE[pop_size=20]@rev1``),
+so its run id is not the current task's (a resumed sweep runs it again) and scoring never pools
+it with the current code's runs. Records written before records carried a revision are read as
+:data:`BASELINE_REVISION`.
+
+Everything else is computed from fields every record has always held (``optimizer``, ``options``,
 ``instance_id``, ``n_waypoints``, ``budget``, ``seed``, ``config["repeat"]``, ``source``),
 so folders written by older code get the same keys.
 """
@@ -26,7 +33,12 @@ import functools
 import json
 from typing import Any, NamedTuple
 
-__all__ = ["RunKey", "canonical_value", "method_label", "non_default_options", "run_key", "sweep_run_id"]
+__all__ = ["BASELINE_REVISION", "RunKey", "canonical_value", "current_revision", "is_superseded", "method_label",
+           "non_default_options", "record_revision", "run_key", "sweep_run_id"]
+
+BASELINE_REVISION = 1
+"""The revision of records that carry none: every optimizer's first revision (the code up to the
+commit that started recording revisions)."""
 
 
 class RunKey(NamedTuple):
@@ -75,8 +87,37 @@ def non_default_options(optimizer: str, options: dict[str, Any] | None) -> dict[
     return out
 
 
-def method_label(optimizer: str, options: dict[str, Any] | None = None) -> str:
-    """``DE`` for default options, ``DE[pop_size=20]`` (``,``-separated, sorted) otherwise.
+def current_revision(optimizer: str) -> int | None:
+    """The registered revision of ``optimizer``'s results (``None`` when it is not registered)."""
+    try:
+        from uavcore.optim import OPTIMIZERS
+
+        return int(OPTIMIZERS[optimizer].revision)
+    except Exception:
+        return None
+
+
+def record_revision(run: Any) -> int:
+    """The optimizer revision a record was made by (:data:`BASELINE_REVISION` when it carries none)."""
+    rev = getattr(run, "revision", None)
+    return BASELINE_REVISION if rev is None else int(rev)
+
+
+def _revision_suffix(optimizer: str, revision: int | None) -> str:
+    cur = current_revision(optimizer)
+    if revision is None or cur is None or int(revision) == cur:
+        return ""
+    return f"@rev{int(revision)}"
+
+
+def is_superseded(run: Any) -> bool:
+    """True for a record of another revision of its (registered) optimizer than the current one."""
+    return bool(_revision_suffix(run.optimizer, record_revision(run)))
+
+
+def method_label(optimizer: str, options: dict[str, Any] | None = None, revision: int | None = None) -> str:
+    """``DE`` for default options, ``DE[pop_size=20]`` (``,``-separated, sorted) otherwise; with
+    ``@rev<k>`` appended when ``revision`` is given and is not the registered one.
 
     Example:
         >>> method_label("DE", {"pop_size": 100, "F": 0.5, "CR": 0.9})
@@ -85,9 +126,8 @@ def method_label(optimizer: str, options: dict[str, Any] | None = None) -> str:
         'DE[pop_size=20]'
     """
     nd = non_default_options(optimizer, options)
-    if not nd:
-        return optimizer
-    return f"{optimizer}[{','.join(f'{k}={v}' for k, v in nd.items())}]"
+    base = optimizer if not nd else f"{optimizer}[{','.join(f'{k}={v}' for k, v in nd.items())}]"
+    return base + _revision_suffix(optimizer, revision)
 
 
 def _repeat(run: Any) -> int | None:
@@ -110,22 +150,27 @@ def _repeat_key(run: Any) -> str:
 
 def run_key(run: Any) -> RunKey:
     """The :class:`RunKey` of a :class:`~uavcore.records.RunRecord`."""
-    return RunKey(method_label(run.optimizer, run.options), run.instance_id, int(run.n_waypoints), int(run.budget),
-                  "" if run.seed is None else str(run.seed), _repeat_key(run), str(run.source))
+    return RunKey(method_label(run.optimizer, run.options, record_revision(run)), run.instance_id,
+                  int(run.n_waypoints), int(run.budget), "" if run.seed is None else str(run.seed), _repeat_key(run),
+                  str(run.source))
 
 
 def sweep_run_id(run: Any) -> str | None:
     """The sweep run id a record answers, recomputed from its fields (``None`` for non-sweep records).
 
     ``"<method>|<instance>|DV<n>|B<b>|r<k>"`` with ``method`` from :func:`method_label`; for a
-    default-options run this is the id the sweep wrote, old code included.
+    default-options run this is the id the sweep wrote, old code included. A record of another
+    optimizer revision than the registered one answers ``"<method>@rev<k>|..."``, which no task of
+    the current code has.
     """
     if run.source != "sweep" or run.base_budget is None:
         return None
     rep = _repeat(run)
     if rep is None:
         return None
-    label = method_label(run.optimizer, run.options) if run.ok else _failed_label(run)
+    rev = record_revision(run)
+    label = (method_label(run.optimizer, run.options, rev) if run.ok
+             else _failed_label(run) + _revision_suffix(run.optimizer, rev))
     return f"{label}|{run.instance_id}|DV{int(run.n_waypoints)}|B{int(run.base_budget)}|r{rep}"
 
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from uavcore.model.problem import TERM_NAMES
 from uavcore.optim.base import OptimizeResult
+from uavcore.records.key import current_revision
 
 __all__ = [
     "FORMAT",
@@ -111,6 +112,9 @@ class RunRecord:
         model: the cost model options (``ModelOptions.to_dict()``).
         config: free-form extras (sweep: repeat, master seed; node: the request).
         versions: package versions (:func:`package_versions`).
+        revision: the revision of the optimizer's results that made the run
+            (:attr:`uavcore.optim.OptimizerInfo.revision`); ``None`` in records written before
+            records carried it (read as revision 1, :data:`uavcore.records.key.BASELINE_REVISION`).
     Result:
         status: ``"ok"`` or ``"failed"`` (then ``error`` says why and the result fields are empty).
         f, breakdown (``[F1, F2, F3, F4]`` unweighted), feasible, collisions, nfev, evals_at_best,
@@ -141,6 +145,7 @@ class RunRecord:
     model: dict[str, Any] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
+    revision: int | None = None
     status: str = "ok"
     error: str | None = None
     f: float = math.inf
@@ -174,6 +179,8 @@ class RunRecord:
         if self.breakdown is not None:
             self.breakdown = [float(b) for b in self.breakdown]
         self.origin = (float(self.origin[0]), float(self.origin[1]))
+        if self.revision is not None:
+            self.revision = int(self.revision)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -204,7 +211,8 @@ class RunRecord:
             instance_digest=_digest(inst), n_waypoints=problem.n_waypoints, budget=int(result.budget),
             optimizer=result.optimizer, options=dict(result.options), seed=result.seed, base_budget=base_budget,
             time_limit=time_limit, model=problem.options.to_dict(), config=config,
-            versions=package_versions(), status="ok", error=None, f=result.f,
+            versions=package_versions(), revision=current_revision(result.optimizer), status="ok", error=None,
+            f=result.f,
             breakdown=None if breakdown is None else [float(b) for b in breakdown],
             feasible=result.feasible, collisions=collisions,
             feasible_basis="count" if collisions is not None else "threshold: no collision count",
@@ -219,6 +227,7 @@ class RunRecord:
                optimizer: str, **kw: Any) -> RunRecord:
         """The record of a run that raised ``error`` (the sweep records it and goes on)."""
         kw.setdefault("versions", package_versions())
+        kw.setdefault("revision", current_revision(optimizer))
         return cls(run_id=run_id, source=source, status="failed", error=error, instance_id=instance_id,
                    instance_digest=kw.pop("instance_digest", ""), n_waypoints=n_waypoints, budget=budget,
                    optimizer=optimizer, **kw)
@@ -284,7 +293,8 @@ class RunRecord:
             kv += [(name, repr(v)) for name, v in zip(TERM_NAMES, self.breakdown)]
         kv += [("nfev", str(self.nfev)), ("budget", str(self.budget)), ("evals_at_best", str(self.evals_at_best)),
                ("planning_time", f"{self.wall_time:.6f}"), ("stop_reason", self.stop_reason),
-               ("optimizer", self.optimizer), ("seed", str(self.seed)), ("instance", self.instance_id),
+               ("optimizer", self.optimizer), ("revision", "" if self.revision is None else str(self.revision)),
+               ("seed", str(self.seed)), ("instance", self.instance_id),
                ("waypoints", str(self.n_waypoints)), ("source", self.source)]
         if self.error:
             kv.append(("error", self.error))

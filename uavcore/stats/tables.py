@@ -171,18 +171,29 @@ class Results:
       :attr:`node_runs` for their own table and never enter the per-(DV, B) statistics.
     * **Input rejections** (:func:`is_input_rejection`) are kept in :attr:`rejected` and are
       not optimizer failures.
+    * **Older code**: records made by another revision of their optimizer than the registered
+      one (:func:`uavcore.records.key.is_superseded`) are left out and kept in
+      :attr:`superseded` (:meth:`superseded_counts` says which), unless ``keep_superseded``:
+      then they are scored as methods of their own (``EBOwithCMAR@rev1``).
 
     Args:
         runs: the records.
         warnings: list that receives the duplicate-key warnings (also kept in :attr:`warnings`).
+        keep_superseded: score records of older optimizer revisions as their own methods
+            instead of leaving them out.
     """
 
-    def __init__(self, runs: Iterable[RunRecord], warnings: list[str] | None = None) -> None:
-        from uavcore.records.key import run_key
+    def __init__(self, runs: Iterable[RunRecord], warnings: list[str] | None = None, *,
+                 keep_superseded: bool = False) -> None:
+        from uavcore.records.key import is_superseded, run_key
 
         self.warnings: list[str] = warnings if warnings is not None else []
+        self.superseded: list[RunRecord] = []
         groups: dict[Any, list[RunRecord]] = {}
         for r in runs:
+            if not keep_superseded and is_superseded(r):
+                self.superseded.append(r)
+                continue
             groups.setdefault(run_key(r), []).append(r)
         kept: list[RunRecord] = []
         for key, recs in groups.items():
@@ -217,10 +228,18 @@ class Results:
 
     @staticmethod
     def method(run: RunRecord) -> str:
-        """The method label of a run (``DE``, ``DE[pop_size=20]``)."""
-        from uavcore.records.key import method_label
+        """The method label of a run (``DE``, ``DE[pop_size=20]``; ``DE@rev1`` for older code)."""
+        from uavcore.records.key import method_label, record_revision
 
-        return method_label(run.optimizer, run.options)
+        return method_label(run.optimizer, run.options, record_revision(run))
+
+    def superseded_counts(self) -> dict[str, int]:
+        """Records left out as older code: ``{"EBOwithCMAR@rev1": 224, ...}`` (label -> count)."""
+        out: dict[str, int] = {}
+        for r in self.superseded:
+            m = self.method(r)
+            out[m] = out.get(m, 0) + 1
+        return dict(sorted(out.items()))
 
     @property
     def methods(self) -> list[str]:
@@ -228,14 +247,15 @@ class Results:
         return self.optimizers
 
     @classmethod
-    def load(cls, paths: str | Path | Sequence[str | Path], errors: list[str] | None = None) -> Results:
+    def load(cls, paths: str | Path | Sequence[str | Path], errors: list[str] | None = None, *,
+             keep_superseded: bool = False) -> Results:
         """Records of every ``.mcap`` file under the given files/folders."""
         if isinstance(paths, (str, Path)):
             paths = [paths]
         runs: list[RunRecord] = []
         for p in paths:
             runs += read_runs(p, errors)
-        return cls(runs, errors)
+        return cls(runs, errors, keep_superseded=keep_superseded)
 
     def __len__(self) -> int:
         return len(self.all_runs)

@@ -1,0 +1,99 @@
+"""Optimizer revisions: records carry the revision of the code that made them, and records of
+another revision are a different method (resume runs them again, scoring leaves them out)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from uavcore.bench.sweep import SweepSpec, recorded_run_ids, run_sweep
+from uavcore.optim import OPTIMIZERS
+from uavcore.optim.registry import register
+from uavcore.records import RunRecord, read_runs
+from uavcore.records.key import BASELINE_REVISION, is_superseded, method_label, record_revision, run_key
+from uavcore.reports import write_report
+from uavcore.stats.tables import Results
+
+SPEC = {"instances": (0,), "dims": (2,), "base_budgets": (10,), "seeds": 2}
+
+
+def _bump(monkeypatch: pytest.MonkeyPatch, name: str, revision: int) -> None:
+    """Pretend the registered code of ``name`` is at ``revision`` (as after a results-changing fix)."""
+    info = OPTIMIZERS[name]
+    monkeypatch.setitem(OPTIMIZERS._items, info.name, dataclasses.replace(info, revision=revision))
+
+
+def test_every_registered_optimizer_has_a_revision() -> None:
+    for name in OPTIMIZERS:
+        rev = OPTIMIZERS[name].revision
+        assert isinstance(rev, int) and rev >= 1, name
+
+
+def test_register_rejects_a_bad_revision() -> None:
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="revision of optimizer 'X'"):
+            register("X", family="test", batchable=True, revision=bad)  # type: ignore[arg-type]
+
+
+def test_labels_name_other_revisions_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    cur = OPTIMIZERS["DE"].revision
+    assert method_label("DE", None, cur) == "DE"
+    assert method_label("DE", None) == "DE"  # no revision given: the label of the current code
+    assert method_label("DE", {"pop_size": 20}, cur + 1) == f"DE[pop_size=20]@rev{cur + 1}"
+    assert method_label("NOT_REGISTERED", None, 7) == "NOT_REGISTERED"  # nothing to compare with
+    _bump(monkeypatch, "DE", cur + 1)
+    assert method_label("DE", None, cur) == f"DE@rev{cur}"
+
+
+def test_records_carry_the_revision_and_old_records_read_as_the_baseline(tmp_path: Path) -> None:
+    spec = SweepSpec(optimizers=("RS",), **SPEC)
+    run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
+    runs = read_runs(tmp_path / "f")
+    assert runs and all(r.revision == OPTIMIZERS["RS"].revision for r in runs)
+    assert dict(runs[0].summary_keyvalues())["revision"] == str(OPTIMIZERS["RS"].revision)
+    d = json.loads(runs[0].to_json())
+    assert d["revision"] == OPTIMIZERS["RS"].revision
+    del d["revision"]  # a record written before records carried the revision
+    old = RunRecord.from_json(d)
+    assert old.revision is None and record_revision(old) == BASELINE_REVISION
+    assert run_key(old) == run_key(runs[0])  # the current code is still at the baseline revision
+    failed = RunRecord.failed(run_id="x", source="sweep", error="E: e", instance_id="uav56-v1/00", n_waypoints=2,
+                              budget=60, optimizer="RS")
+    assert failed.revision == OPTIMIZERS["RS"].revision
+
+
+def test_resume_reruns_and_scoring_leaves_out_records_of_an_older_revision(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = SweepSpec(optimizers=("RS", "DE"), **SPEC)
+    folder = tmp_path / "f"
+    first = run_sweep(spec, folder, backend="serial", progress=False)
+    assert first.ran == 4 and first.superseded == 0
+    rev = OPTIMIZERS["RS"].revision
+    _bump(monkeypatch, "RS", rev + 1)  # RS's results changed: its records are of older code now
+    old = read_runs(folder)
+    assert sorted(is_superseded(r) for r in old) == [False, False, True, True]
+    assert {f"RS@rev{rev}|uav56-v1/00|DV2|B10|r0", "DE|uav56-v1/00|DV2|B10|r0"} <= recorded_run_ids(folder)
+
+    again = run_sweep(spec, folder, backend="serial", progress=False)
+    assert (again.ran, again.skipped, again.superseded) == (2, 2, 2)  # RS again, DE kept
+    assert "2 run(s) recorded by older optimizer revisions were run again" in str(again)
+    assert run_sweep(spec, folder, backend="serial", progress=False).ran == 0
+    runs = read_runs(folder)
+    assert len(runs) == 6
+    assert sorted(r.revision for r in runs if r.optimizer == "RS") == [rev, rev, rev + 1, rev + 1]
+
+    res = Results(runs)
+    assert res.optimizers == ["DE", "RS"] and len(res.runs) == 4
+    assert res.superseded_counts() == {f"RS@rev{rev}": 2}
+    kept = Results(runs, keep_superseded=True)
+    assert kept.optimizers == ["DE", "RS", f"RS@rev{rev}"] and len(kept.runs) == 6 and not kept.superseded
+
+    s = write_report([folder], tmp_path / "rep", formats=("md",), figures=False)
+    text = s.report.read_text()
+    assert f"RS@rev{rev} 2 record(s) (current revision {rev + 1})" in text
+    assert "Left out as results of older optimizer code" in text
+    s2 = write_report([folder], tmp_path / "rep2", formats=("md",), figures=False, keep_superseded=True)
+    assert "scored as methods of their own" in s2.report.read_text()
