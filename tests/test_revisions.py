@@ -1,5 +1,6 @@
-"""Optimizer revisions: records carry the revision of the code that made them, and records of
-another revision are a different method (resume runs them again, scoring leaves them out)."""
+"""What is never pooled in a cell: records of another optimizer revision (records carry the
+revision of the code that made them; resume runs them again, scoring leaves them out) and
+records of another problem (instance content or cost model)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from uavcore.bench.sweep import SweepSpec, recorded_run_ids, run_sweep
 from uavcore.optim import OPTIMIZERS
 from uavcore.optim.registry import register
-from uavcore.records import RunRecord, read_runs
+from uavcore.records import RecordWriter, RunRecord, read_runs
 from uavcore.records.key import BASELINE_REVISION, is_superseded, method_label, record_revision, run_key
 from uavcore.reports import write_report
 from uavcore.stats.tables import Results
@@ -97,3 +98,26 @@ def test_resume_reruns_and_scoring_leaves_out_records_of_an_older_revision(
     assert "Left out as results of older optimizer code" in text
     s2 = write_report([folder], tmp_path / "rep2", formats=("md",), figures=False, keep_superseded=True)
     assert "scored as methods of their own" in s2.report.read_text()
+
+
+def test_records_of_another_problem_are_left_out_and_named(tmp_path: Path) -> None:
+    spec = SweepSpec(optimizers=("RS",), **SPEC)
+    run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
+    good = read_runs(tmp_path / "f")
+    other_terrain = dataclasses.replace(good[0], instance_digest="0" * 64, seed=1)
+    other_model = dataclasses.replace(good[1], model={**good[1].model, "turning_max": 60.0}, seed=2)
+    newer_model_key = dataclasses.replace(good[1], model={**good[1].model, "a_new_switch": True})
+    node = dataclasses.replace(good[0], source="node", instance_digest="1" * 64)  # its own start and goal
+    custom = [dataclasses.replace(good[0], instance_id="my-map", instance_digest=d * 64, seed=i)
+              for i, d in enumerate("ab")]
+    res = Results([*good, other_terrain, other_model, newer_model_key, node, *custom])
+    assert res.other_problem_counts() == {
+        "cost model differs from the sweeps' (turning_max)": 1,
+        "instance content differs from the suite's instance of that id (digest)": 1}
+    assert len(res.runs) == 4 and len(res.node_runs) == 1  # the good two, the new-key copy (same content), customs
+    assert any("my-map (not a suite instance) hold 2 different instance digests" in w for w in res.warnings)
+    with RecordWriter(tmp_path / "g") as w:
+        for r in (*good, other_terrain, other_model):
+            w.write_run(r)
+    text = write_report([tmp_path / "g"], tmp_path / "rep", formats=("md",), figures=False).report.read_text()
+    assert "Left out as runs of another problem than their cell's: 1 record(s): cost model differs" in text

@@ -382,6 +382,9 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
                 if res.rejected else "") + ".", ""]
     lines += _nonfinite_lines(res.runs)
     lines += _superseded_lines(res, keep_superseded)
+    if res.other_problem:
+        lines += ["Left out as runs of another problem than their cell's: "
+                  + "; ".join(f"{n} record(s): {why}" for why, n in res.other_problem_counts().items()) + ".", ""]
     if errors:
         lines += ["Warnings (truncated files keep their complete runs; records of one run that differ are kept as "
                   "repeats):", ""] + [f"- {e}" for e in errors] + [""]

@@ -123,6 +123,8 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         out.skipped["input rejections"] = len(res.rejected)
     if res.superseded:
         out.skipped["runs of older optimizer revisions"] = len(res.superseded)
+    if res.other_problem:
+        out.skipped["runs of another problem (instance content or cost model)"] = len(res.other_problem)
     budgets = sorted({base_budget_of(r) for r in res.runs})
     groups: dict[str, list[tuple[Any, tuple[int, str, int]]]] = {}
     for r in res.runs:

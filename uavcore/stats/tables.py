@@ -18,6 +18,7 @@ builders turn them into :class:`Table` objects (rendered as Markdown, CSV or LaT
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from collections import defaultdict
@@ -155,6 +156,55 @@ def _same_content(a: RunRecord, b: RunRecord) -> bool:
     return a.status == b.status and a.nfev == b.nfev and (a.f == b.f or (math.isnan(a.f) and math.isnan(b.f)))
 
 
+_SUITE_DIGESTS: dict[str, str | None] = {}
+
+
+def _suite_digest(instance_id: str) -> str | None:
+    """The digest of the suite's instance ``instance_id`` (``None`` for ids outside the suite)."""
+    if instance_id not in _SUITE_DIGESTS:
+        from uavcore.suite import load_instance
+
+        try:
+            _SUITE_DIGESTS[instance_id] = load_instance(instance_id).digest()
+        except Exception:
+            _SUITE_DIGESTS[instance_id] = None
+    return _SUITE_DIGESTS[instance_id]
+
+
+@functools.lru_cache(maxsize=1)
+def _sweep_model() -> dict[str, Any]:
+    from uavcore.model.options import ModelOptions
+
+    return ModelOptions().to_dict()
+
+
+def _other_problem(r: RunRecord, foreign: dict[str, set[str]]) -> str:
+    """Why a sweep record solved another problem than its cell's ("" when it did not)."""
+    if r.source != "sweep":
+        return ""
+    if r.instance_digest:
+        suite = _suite_digest(r.instance_id)
+        if suite is None:
+            foreign.setdefault(r.instance_id, set()).add(r.instance_digest)
+        elif suite != r.instance_digest:
+            return "instance content differs from the suite's instance of that id (digest)"
+    model = _sweep_model()
+    bad = sorted(k for k, v in (r.model or {}).items() if k in model and _canon(v) != _canon(model[k]))
+    if bad:
+        return f"cost model differs from the sweeps' ({', '.join(bad)})"
+    return ""
+
+
+def _canon(v: Any) -> Any:
+    if isinstance(v, (list, tuple)):
+        return [_canon(u) for u in v]
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return v
+    if isinstance(v, (int, float)):
+        return float(v)
+    return v
+
+
 class Results:
     """Run records indexed for scoring.
 
@@ -175,6 +225,12 @@ class Results:
       one (:func:`uavcore.records.key.is_superseded`) are left out and kept in
       :attr:`superseded` (:meth:`superseded_counts` says which), unless ``keep_superseded``:
       then they are scored as methods of their own (``EBOwithCMAR@rev1``).
+    * **Another problem**: a sweep record whose instance content (``instance_digest``) is not the
+      suite's instance of that id, or whose cost model differs from the one sweeps run
+      (:class:`uavcore.model.options.ModelOptions` defaults), solved another problem than its
+      cell's: it is left out and kept in :attr:`other_problem` with the reason
+      (:meth:`other_problem_counts`). Records of one non-suite instance id with several digests
+      get a warning.
 
     Args:
         runs: the records.
@@ -189,12 +245,23 @@ class Results:
 
         self.warnings: list[str] = warnings if warnings is not None else []
         self.superseded: list[RunRecord] = []
+        self.other_problem: list[tuple[RunRecord, str]] = []
         groups: dict[Any, list[RunRecord]] = {}
+        foreign_digests: dict[str, set[str]] = {}
         for r in runs:
+            why = _other_problem(r, foreign_digests)
+            if why:
+                self.other_problem.append((r, why))
+                continue
             if not keep_superseded and is_superseded(r):
                 self.superseded.append(r)
                 continue
             groups.setdefault(run_key(r), []).append(r)
+        for iid, digests in sorted(foreign_digests.items()):
+            if len(digests) > 1:
+                self.warnings.append(f"sweep records of instance {iid} (not a suite instance) hold {len(digests)} "
+                                     f"different instance digests ({', '.join(sorted(d[:12] for d in digests))}): "
+                                     "their cells pool runs on different instances")
         kept: list[RunRecord] = []
         for key, recs in groups.items():
             ok = [r for r in recs if r.ok]
@@ -232,6 +299,13 @@ class Results:
         from uavcore.records.key import method_label, record_revision
 
         return method_label(run.optimizer, run.options, record_revision(run))
+
+    def other_problem_counts(self) -> dict[str, int]:
+        """Records left out as runs of another problem: ``reason -> count``."""
+        out: dict[str, int] = {}
+        for _, why in self.other_problem:
+            out[why] = out.get(why, 0) + 1
+        return dict(sorted(out.items()))
 
     def superseded_counts(self) -> dict[str, int]:
         """Records left out as older code: ``{"EBOwithCMAR@rev1": 224, ...}`` (label -> count)."""
