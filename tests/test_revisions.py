@@ -111,6 +111,8 @@ def test_records_of_another_problem_are_left_out_and_named(tmp_path: Path) -> No
     custom = [dataclasses.replace(good[0], instance_id="my-map", instance_digest=d * 64, seed=i)
               for i, d in enumerate("ab")]
     res = Results([*good, other_terrain, other_model, newer_model_key, node, *custom])
+    alone = Results([other_terrain])  # one digest per id: nothing to pool it with, nothing to load
+    assert len(alone.runs) == 1 and not alone.other_problem
     assert res.other_problem_counts() == {
         "cost model differs from the sweeps' (turning_max)": 1,
         "instance content differs from the suite's instance of that id (digest)": 1}
@@ -121,3 +123,16 @@ def test_records_of_another_problem_are_left_out_and_named(tmp_path: Path) -> No
             w.write_run(r)
     text = write_report([tmp_path / "g"], tmp_path / "rep", formats=("md",), figures=False).report.read_text()
     assert "Left out as runs of another problem than their cell's: 1 record(s): cost model differs" in text
+
+
+def test_resume_reruns_records_of_another_problem(tmp_path: Path) -> None:
+    spec = SweepSpec(optimizers=("RS",), **SPEC)
+    run_sweep(spec, tmp_path / "src", backend="serial", progress=False)
+    good = read_runs(tmp_path / "src")
+    with RecordWriter(tmp_path / "f") as w:
+        w.write_run(dataclasses.replace(good[0], instance_digest="0" * 64))  # made on another terrain
+        w.write_run(good[1])
+    s = run_sweep(spec, tmp_path / "f", backend="serial", progress=False)
+    assert (s.ran, s.skipped, s.other_problem) == (1, 1, 1)
+    assert "1 run(s) recorded on another problem" in str(s)
+    assert len(Results(read_runs(tmp_path / "f")).runs) == 2

@@ -287,6 +287,8 @@ class SweepSummary:
         sealed: truncated files of an interrupted session rewritten as complete files.
         superseded: runs of the grid recorded by an older revision of their optimizer's code
             (their optimizer's results have changed since), run again by this session.
+        other_problem: runs of the grid recorded on another problem (the instance content or the
+            cost model differ from today's), run again by this session.
     """
 
     total: int
@@ -299,6 +301,7 @@ class SweepSummary:
     evaluations: int
     sealed: int = 0
     superseded: int = 0
+    other_problem: int = 0
 
     @property
     def runs_per_second(self) -> float:
@@ -311,7 +314,9 @@ class SweepSummary:
                 f"{self.skipped} already recorded, {self.total} in the grid -> {self.out_dir}"
                 + (f" ({self.sealed} truncated file(s) sealed)" if self.sealed else "")
                 + (f"; {self.superseded} run(s) recorded by older optimizer revisions were run again"
-                   if self.superseded else ""))
+                   if self.superseded else "")
+                + (f"; {self.other_problem} run(s) recorded on another problem (instance content or cost model) "
+                   "were run again" if self.other_problem else ""))
 
 
 def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
@@ -319,15 +324,31 @@ def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = 
     return set(_recorded(out_dir, include_failed=include_failed))
 
 
-def _recorded(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> dict[str, RunRecord]:
+def _recorded(out_dir: str | os.PathLike[str], *, include_failed: bool = True,
+              instances: Sequence[int] = (), other_problem: list[str] | None = None) -> dict[str, RunRecord]:
+    """Recorded runs by run id. Records of another problem than their id's answer no id (their
+    ids go into ``other_problem``): another cost model than the sweeps', or, on one of the suite
+    ``instances`` (the grid's), an instance digest that is not the instance's as loaded now
+    (loaded only for the ids that are recorded)."""
     from uavcore.records.key import sweep_run_id
+    from uavcore.stats.tables import other_model
+    from uavcore.suite import instance_id
 
     p = Path(out_dir)
     if not p.exists():
         return {}
     out: dict[str, RunRecord] = {}
+    grid = {instance_id(i): i for i in instances}
+    digests: dict[str, str] = {}
     for r in read_runs(p, errors=[]):
         if not (include_failed or r.ok):
+            continue
+        if r.instance_id in grid and r.instance_id not in digests:
+            digests[r.instance_id] = _instance(grid[r.instance_id]).digest()
+        d = digests.get(r.instance_id)
+        if other_model(r) or (d is not None and r.instance_digest and r.instance_digest != d):
+            if other_problem is not None:
+                other_problem.append(sweep_run_id(r) or r.run_id)
             continue
         rid = sweep_run_id(r) or r.run_id
         if rid not in out or (r.ok and not out[rid].ok):
@@ -428,14 +449,16 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     t0 = time.perf_counter()
     tasks = spec.tasks()
     sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbag2)
-    recorded = _recorded(out, include_failed=True)
+    other: list[str] = []
+    recorded = _recorded(out, include_failed=True, instances=spec.instances, other_problem=other)
     check_resume(spec, recorded, tasks)
     done = {k for k, r in recorded.items() if r.ok or not retry_failed}
     todo = [t for t in tasks if t.run_id not in done]
     skipped = len(tasks) - len(todo)
     summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
                            file=None, evaluations=0, sealed=len(sealed),
-                           superseded=_superseded_in(recorded, {t.run_id for t in todo}))
+                           superseded=_superseded_in(recorded, {t.run_id for t in todo}),
+                           other_problem=len({t.run_id for t in todo} & set(other)))
     if not todo:
         summary.wall_time = time.perf_counter() - t0
         return summary

@@ -156,19 +156,14 @@ def _same_content(a: RunRecord, b: RunRecord) -> bool:
     return a.status == b.status and a.nfev == b.nfev and (a.f == b.f or (math.isnan(a.f) and math.isnan(b.f)))
 
 
-_SUITE_DIGESTS: dict[str, str | None] = {}
-
-
 def _suite_digest(instance_id: str) -> str | None:
     """The digest of the suite's instance ``instance_id`` (``None`` for ids outside the suite)."""
-    if instance_id not in _SUITE_DIGESTS:
-        from uavcore.suite import load_instance
+    from uavcore.suite import load_instance
 
-        try:
-            _SUITE_DIGESTS[instance_id] = load_instance(instance_id).digest()
-        except Exception:
-            _SUITE_DIGESTS[instance_id] = None
-    return _SUITE_DIGESTS[instance_id]
+    try:
+        return load_instance(instance_id).digest()
+    except Exception:
+        return None
 
 
 @functools.lru_cache(maxsize=1)
@@ -178,21 +173,17 @@ def _sweep_model() -> dict[str, Any]:
     return ModelOptions().to_dict()
 
 
-def _other_problem(r: RunRecord, foreign: dict[str, set[str]]) -> str:
-    """Why a sweep record solved another problem than its cell's ("" when it did not)."""
+def other_model(r: RunRecord) -> str:
+    """Why a sweep record's cost model is not the one sweeps run ("" when it is): a key both
+    have with another value (a key the record lacks is not a difference)."""
     if r.source != "sweep":
         return ""
-    if r.instance_digest:
-        suite = _suite_digest(r.instance_id)
-        if suite is None:
-            foreign.setdefault(r.instance_id, set()).add(r.instance_digest)
-        elif suite != r.instance_digest:
-            return "instance content differs from the suite's instance of that id (digest)"
     model = _sweep_model()
     bad = sorted(k for k, v in (r.model or {}).items() if k in model and _canon(v) != _canon(model[k]))
-    if bad:
-        return f"cost model differs from the sweeps' ({', '.join(bad)})"
-    return ""
+    return f"cost model differs from the sweeps' ({', '.join(bad)})" if bad else ""
+
+
+OTHER_INSTANCE = "instance content differs from the suite's instance of that id (digest)"
 
 
 def _canon(v: Any) -> Any:
@@ -225,12 +216,13 @@ class Results:
       one (:func:`uavcore.records.key.is_superseded`) are left out and kept in
       :attr:`superseded` (:meth:`superseded_counts` says which), unless ``keep_superseded``:
       then they are scored as methods of their own (``EBOwithCMAR@rev1``).
-    * **Another problem**: a sweep record whose instance content (``instance_digest``) is not the
-      suite's instance of that id, or whose cost model differs from the one sweeps run
-      (:class:`uavcore.model.options.ModelOptions` defaults), solved another problem than its
-      cell's: it is left out and kept in :attr:`other_problem` with the reason
-      (:meth:`other_problem_counts`). Records of one non-suite instance id with several digests
-      get a warning.
+    * **Another problem**: a sweep record whose cost model differs from the one sweeps run
+      (:class:`uavcore.model.options.ModelOptions` defaults), or whose instance content
+      (``instance_digest``) is not the suite's instance of that id while other records of the
+      id hold the suite's, solved another problem than its cell's: it is left out and kept in
+      :attr:`other_problem` with the reason (:meth:`other_problem_counts`). The suite's instance
+      is only loaded for an id recorded with several digests; several digests of a non-suite
+      id give a warning.
 
     Args:
         runs: the records.
@@ -247,9 +239,25 @@ class Results:
         self.superseded: list[RunRecord] = []
         self.other_problem: list[tuple[RunRecord, str]] = []
         groups: dict[Any, list[RunRecord]] = {}
-        foreign_digests: dict[str, set[str]] = {}
+        runs = list(runs)
+        digests: dict[str, set[str]] = {}
         for r in runs:
-            why = _other_problem(r, foreign_digests)
+            if r.source == "sweep" and r.instance_digest:
+                digests.setdefault(r.instance_id, set()).add(r.instance_digest)
+        # only an id recorded with several digests needs the suite's instance to tell which is right
+        wrong: dict[str, set[str]] = {}
+        for iid, ds in sorted(digests.items()):
+            if len(ds) > 1:
+                suite = _suite_digest(iid)
+                if suite is None:
+                    self.warnings.append(f"sweep records of instance {iid} (not a suite instance) hold {len(ds)} "
+                                         f"different instance digests ({', '.join(sorted(d[:12] for d in ds))}): "
+                                         "their cells pool runs on different instances")
+                else:
+                    wrong[iid] = ds - {suite}
+        for r in runs:
+            why = other_model(r) or (OTHER_INSTANCE if r.source == "sweep" and r.instance_digest
+                                     in wrong.get(r.instance_id, ()) else "")
             if why:
                 self.other_problem.append((r, why))
                 continue
@@ -257,11 +265,6 @@ class Results:
                 self.superseded.append(r)
                 continue
             groups.setdefault(run_key(r), []).append(r)
-        for iid, digests in sorted(foreign_digests.items()):
-            if len(digests) > 1:
-                self.warnings.append(f"sweep records of instance {iid} (not a suite instance) hold {len(digests)} "
-                                     f"different instance digests ({', '.join(sorted(d[:12] for d in digests))}): "
-                                     "their cells pool runs on different instances")
         kept: list[RunRecord] = []
         for key, recs in groups.items():
             ok = [r for r in recs if r.ok]
