@@ -133,8 +133,9 @@ def test_optimizers_command_lists_the_registry(capsys):
     vd = next(r for r in rows if r["name"] == "VD")
     assert vd["options"]["inner"] == "LSHADE" and vd["options"]["seed_stages"] is True
     assert {r["name"]: r["warm_start"] for r in rows}["NM"] == "restart"
+    assert all(r["revision"] == uavcore.OPTIMIZERS[r["name"]].revision for r in rows)
     assert main(["optimizers"]) == 0
-    assert "[batchable, in_study, x0: population]" in capsys.readouterr().out
+    assert "[batchable, in_study, x0: population, revision 1]" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("seed_stages", [True, False])
