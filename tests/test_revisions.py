@@ -136,3 +136,14 @@ def test_resume_reruns_records_of_another_problem(tmp_path: Path) -> None:
     assert (s.ran, s.skipped, s.other_problem) == (1, 1, 1)
     assert "1 run(s) recorded on another problem" in str(s)
     assert len(Results(read_runs(tmp_path / "f")).runs) == 2
+
+
+def test_replay_explains_a_mismatch_of_an_older_revision(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from uavcore.cli.cmd_replay import _revision_note
+
+    run_sweep(SweepSpec(optimizers=("RS",), **SPEC), tmp_path / "f", backend="serial", progress=False)
+    rec = read_runs(tmp_path / "f")[0]
+    assert _revision_note(rec) == ""
+    rev = OPTIMIZERS["RS"].revision
+    _bump(monkeypatch, "RS", rev + 1)
+    assert f"recorded by revision {rev} of RS, this code has revision {rev + 1}" in _revision_note(rec)

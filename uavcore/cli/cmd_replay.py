@@ -63,6 +63,16 @@ def _pose(xyz: tuple[float, float, float] | None) -> Any:
     return ps
 
 
+def _revision_note(run: Any) -> str:
+    """Why a mismatch may be expected: the record was made by another revision of its optimizer."""
+    from uavcore.records.key import current_revision, is_superseded, record_revision
+
+    if not is_superseded(run):
+        return ""
+    return (f"; recorded by revision {record_revision(run)} of {run.optimizer}, this code has revision "
+            f"{current_revision(run.optimizer)}: its results have changed since, so a difference is expected")
+
+
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -134,7 +144,8 @@ def _run(args: argparse.Namespace) -> int:
             got = np.array([(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in res.plan.poses])
             cmp = compare_paths(it.expected, got, atol=args.atol)
             n_match += cmp.match
-            print(f"  {it.run.run_id}: {cmp} (answered in {dt:.2f} s; recorded f = {it.run.f:.6g})")
+            print(f"  {it.run.run_id}: {cmp} (answered in {dt:.2f} s; recorded f = {it.run.f:.6g})"
+                  + ("" if cmp.match else _revision_note(it.run)))
     finally:
         node.destroy_node()
         ex.shutdown(timeout_sec=1.0)
