@@ -95,7 +95,7 @@ def test_resume_reruns_and_scoring_leaves_out_records_of_an_older_revision(
     s = write_report([folder], tmp_path / "rep", formats=("md",), figures=False)
     text = s.report.read_text()
     assert f"RS@rev{rev} 2 record(s) (current revision {rev + 1})" in text
-    assert "Left out as results of older optimizer code" in text
+    assert "Left out as results of another revision of their optimizer's code" in text
     s2 = write_report([folder], tmp_path / "rep2", formats=("md",), figures=False, keep_superseded=True)
     assert "scored as methods of their own" in s2.report.read_text()
 

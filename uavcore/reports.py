@@ -279,10 +279,10 @@ def _superseded_lines(res: Results, kept: bool) -> list[str]:
         opt = m.split("@rev", 1)[0].split("[", 1)[0]
         parts.append(f"{m} {n} record(s) (current revision {current_revision(opt)})")
     if kept:
-        return ["Records of older optimizer revisions, scored as methods of their own: " + "; ".join(parts) + ".", ""]
-    return ["Left out as results of older optimizer code (their optimizer's results have changed since; "
-            "`uav-bench score --keep-old-revisions` scores them as methods of their own, and a resumed sweep "
-            "runs them again): " + "; ".join(parts) + ".", ""]
+        return ["Records of other optimizer revisions, scored as methods of their own: " + "; ".join(parts) + ".", ""]
+    return ["Left out as results of another revision of their optimizer's code (whose results differ from the "
+            "current code's; `uav-bench score --keep-old-revisions` scores them as methods of their own, and a "
+            "resumed sweep runs them again): " + "; ".join(parts) + ".", ""]
 
 
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
