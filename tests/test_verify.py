@@ -90,3 +90,16 @@ def test_cli_exit_codes_and_csv(folder: Path, tmp_path: Path, capsys: pytest.Cap
     assert main(["verify", str(folder), "-n", "7", "--serial", "--no-progress"]) == 1  # nothing selected
     assert "no re-runnable sweep record" in capsys.readouterr().out
     assert main(["verify", str(folder), "-a", "NOPE"]) == 2
+
+
+def test_csv_rows_are_on_disk_as_checks_come(folder: Path, tmp_path: Path) -> None:
+    from uavcore.bench.verify import CheckCSV
+
+    p = tmp_path / "v.csv"
+    seen: list[int] = []
+    with CheckCSV(p) as out:
+        def on_check(c: object) -> None:
+            out(c)  # type: ignore[arg-type]
+            seen.append(p.read_text().count("\n"))  # what a killed verify would leave
+        verify_records(folder, optimizers=["RS"], serial=True, progress=False, on_check=on_check)
+    assert seen == [2, 3]

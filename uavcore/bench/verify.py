@@ -28,7 +28,7 @@ import numpy as np
 
 from uavcore.records.record import RunRecord
 
-__all__ = ["Check", "VerifyReport", "plan_checks", "verify_records"]
+__all__ = ["Check", "CheckCSV", "VerifyReport", "plan_checks", "verify_records"]
 
 # what a check found
 SAME, DIFFERS, CHANGED_BY_REVISION, SAME_ACROSS_REVISION = "same", "differs", "changed by a revision", \
@@ -128,20 +128,42 @@ class VerifyReport:
         return "\n".join(lines)
 
     def write_csv(self, path: str | os.PathLike[str]) -> Path:
-        """One row per check."""
+        """One row per check (:class:`CheckCSV`)."""
+        with CheckCSV(path) as out:
+            for c in self.checks:
+                out(c)
+        return out.path
+
+
+class CheckCSV:
+    """A CSV file that gets one row per :class:`Check` as it is made, flushed at once, so a verify
+    that is stopped part-way keeps what it checked. Use as a context manager; call it with a check.
+    """
+
+    HEADER = ("run_id", "method", "outcome", "fields", "f_recorded", "f_now", "rel_diff", "nfev_recorded",
+              "nfev_now", "collisions_recorded", "collisions_now", "wall_time", "file")
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+
+    def __enter__(self) -> CheckCSV:
         import csv
 
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with p.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["run_id", "method", "outcome", "fields", "f_recorded", "f_now", "rel_diff", "nfev_recorded",
-                        "nfev_now", "collisions_recorded", "collisions_now", "wall_time", "file"])
-            for c in self.checks:
-                w.writerow([c.run_id, c.method, c.outcome, " ".join(c.what), repr(c.f_recorded), repr(c.f_now),
-                            repr(c.rel_diff), c.nfev_recorded, c.nfev_now, c.collisions_recorded, c.collisions_now,
-                            f"{c.wall_time:.3f}", c.file])
-        return p
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = self.path.open("w", newline="")
+        self._w = csv.writer(self._fh)
+        self._w.writerow(self.HEADER)
+        self._fh.flush()
+        return self
+
+    def __call__(self, c: Check) -> None:
+        self._w.writerow([c.run_id, c.method, c.outcome, " ".join(c.what), repr(c.f_recorded), repr(c.f_now),
+                          repr(c.rel_diff), c.nfev_recorded, c.nfev_now, c.collisions_recorded, c.collisions_now,
+                          f"{c.wall_time:.3f}", c.file])
+        self._fh.flush()
+
+    def __exit__(self, *exc: object) -> None:
+        self._fh.close()
 
 
 def _task_of(r: RunRecord) -> tuple[Any, int, dict[str, Any] | None] | str:

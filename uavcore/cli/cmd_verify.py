@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     flag(p, "--seed", type=int, default=0, help="seed of the --sample draw (default 0)")
     add_workers(p, None, "worker processes (default: all cores)")
     flag(p, "--serial", action="store_true", help="run in this process (debugging)")
-    add_out(p, None, "also write one CSV row per re-run record to this file")
+    add_out(p, None, "also write one CSV row per re-run record to this file (written as the runs finish)")
     flag(p, "--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -52,10 +52,15 @@ def _run(args: argparse.Namespace) -> int:
 
     for p in args.paths:
         record_files(p, require=True)
+    import contextlib
+
+    from uavcore.bench.verify import CheckCSV
+
     names = optimizer_names(args.optimizers) if args.optimizers else None
-    report = verify_records(args.paths, optimizers=names, dims=args.dims, instances=args.instances,
-                            sample=args.sample, seed=args.seed, workers=args.workers, serial=args.serial,
-                            progress=not args.no_progress)
+    with CheckCSV(args.out) if args.out else contextlib.nullcontext() as csv_out:  # rows as they come
+        report = verify_records(args.paths, optimizers=names, dims=args.dims, instances=args.instances,
+                                sample=args.sample, seed=args.seed, workers=args.workers, serial=args.serial,
+                                progress=not args.no_progress, on_check=csv_out)
     if not report.checks:
         print("verify: no re-runnable sweep record matches the selection"
               + (" (" + "; ".join(f"{n} {why}" for why, n in sorted(report.skipped.items())) + ")"
@@ -63,7 +68,7 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     print(report.to_markdown())
     if args.out:
-        print(f"wrote {report.write_csv(args.out)}")
+        print(f"wrote {args.out}")
     n_bad = len(report.failures)
     print(f"verify: {len(report.checks)} run(s) re-run, {n_bad} of the current code differ"
           + ("" if n_bad else " (all reproduce)"))
