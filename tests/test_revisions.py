@@ -98,6 +98,11 @@ def test_resume_reruns_and_scoring_leaves_out_records_of_an_older_revision(
     assert "Left out as results of another revision of their optimizer's code" in text
     s2 = write_report([folder], tmp_path / "rep2", formats=("md",), figures=False, keep_superseded=True)
     assert "scored as methods of their own" in s2.report.read_text()
+    from uavcore.cli import main
+
+    assert main(["score", str(folder), "-o", str(tmp_path / "rep3"), "--no-figures", "--formats", "md",
+                 "--keep-old-revisions"]) == 0
+    assert f"| RS@rev{rev} |" in (tmp_path / "rep3" / "report.md").read_text()
 
 
 def test_records_of_another_problem_are_left_out_and_named(tmp_path: Path) -> None:
