@@ -103,3 +103,22 @@ def test_csv_rows_are_on_disk_as_checks_come(folder: Path, tmp_path: Path) -> No
             seen.append(p.read_text().count("\n"))  # what a killed verify would leave
         verify_records(folder, optimizers=["RS"], serial=True, progress=False, on_check=on_check)
     assert seen == [2, 3]
+
+
+def test_resume_continues_the_csv(folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv_path = tmp_path / "v.csv"
+    assert main(["verify", str(folder), "-a", "RS", "--serial", "--no-progress", "-o", str(csv_path)]) == 0
+    first = csv_path.read_text()
+    with csv_path.open("a") as fh:
+        fh.write("DE|uav56-v1/00|DV2|B10|r0,DE,same,,1")  # a row cut short by a kill
+    capsys.readouterr()
+    assert main(["verify", str(folder), "--serial", "--no-progress", "-o", str(csv_path), "--resume"]) == 0
+    out = capsys.readouterr().out
+    assert "2 checked before (in the CSV)" in out and "6 run(s) re-run" in out
+    text = csv_path.read_text()
+    assert text.startswith(first) and text.count("\n") == 7 and "B10|r0,DE,same,,1\n" not in text
+    # a difference found before keeps the exit code at 1 when resumed
+    bad = text.replace(",RS,same,", ",RS,differs,", 1)
+    csv_path.write_text(bad)
+    assert main(["verify", str(folder), "--serial", "--no-progress", "-o", str(csv_path), "--resume"]) == 1
+    assert main(["verify", str(folder), "--resume"]) == 2  # needs --out

@@ -143,18 +143,48 @@ class CheckCSV:
     HEADER = ("run_id", "method", "outcome", "fields", "f_recorded", "f_now", "rel_diff", "nfev_recorded",
               "nfev_now", "collisions_recorded", "collisions_now", "wall_time", "file")
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, append: bool = False) -> None:
         self.path = Path(path)
+        self.append = append
 
     def __enter__(self) -> CheckCSV:
         import csv
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = self.path.open("w", newline="")
+        cont = self.append and self.path.exists() and self.path.stat().st_size > 0
+        if cont:
+            with self.path.open("rb+") as fh:  # a row cut short by a kill: drop it
+                data = fh.read()
+                if not data.endswith(b"\n"):
+                    fh.truncate(data.rfind(b"\n") + 1)
+        self._fh = self.path.open("a" if cont else "w", newline="")
         self._w = csv.writer(self._fh)
-        self._w.writerow(self.HEADER)
+        if not cont:
+            self._w.writerow(self.HEADER)
         self._fh.flush()
         return self
+
+    @staticmethod
+    def read(path: str | os.PathLike[str]) -> list[Check]:
+        """The checks in a CSV written by this class (none when the file does not exist)."""
+        import csv
+
+        p = Path(path)
+        if not p.exists():
+            return []
+        out = []
+        with p.open(newline="") as fh:
+            for row in csv.DictReader(fh):
+                if any(row.get(k) is None for k in CheckCSV.HEADER):
+                    continue  # a row cut short by a kill: its run is checked again
+                coll = [None if row[k] in ("", "None") else int(row[k])
+                        for k in ("collisions_recorded", "collisions_now")]
+                out.append(Check(run_id=row["run_id"], method=row["method"], file=row["file"], outcome=row["outcome"],
+                                 what=row["fields"].split(), f_recorded=float(row["f_recorded"]),
+                                 f_now=float(row["f_now"]), nfev_recorded=int(row["nfev_recorded"]),
+                                 nfev_now=int(row["nfev_now"]), collisions_recorded=coll[0],
+                                 collisions_now=coll[1], wall_time=float(row["wall_time"])))
+        return out
 
     def __call__(self, c: Check) -> None:
         self._w.writerow([c.run_id, c.method, c.outcome, " ".join(c.what), repr(c.f_recorded), repr(c.f_now),
@@ -268,7 +298,8 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
                    optimizers: Sequence[str] | None = None, dims: Sequence[int] | None = None,
                    instances: Sequence[int] | None = None, sample: int | None = None, seed: int = 0,
                    workers: int | None = None, serial: bool = False, progress: bool = True,
-                   on_check: Callable[[Check], None] | None = None) -> VerifyReport:
+                   on_check: Callable[[Check], None] | None = None,
+                   done: Sequence[Check] = ()) -> VerifyReport:
     """Re-run the selected sweep records under ``paths`` and compare them with their records.
 
     Args:
@@ -277,6 +308,8 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
         workers: worker processes (default: all cores); ``serial`` runs in this process.
         progress: show a progress bar.
         on_check: called with each :class:`Check` as it is made.
+        done: checks made before (a resumed verify: :meth:`CheckCSV.read`); their records (same
+            run id and file) are not re-run, and they are part of the report.
 
     Returns:
         a :class:`VerifyReport` (``report.ok`` is False when a current-revision record differs).
@@ -293,7 +326,13 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
         runs += read_runs(p, errors=[])
     todo, skipped = plan_checks(runs, optimizers=optimizers, dims=dims, instances=instances, sample=sample,
                                 seed=seed)
-    report = VerifyReport(skipped=skipped)
+    report = VerifyReport(skipped=skipped, checks=list(done))
+    if done:
+        before = {(c.run_id, c.file) for c in done}
+        n0 = len(todo)
+        todo = [(r, t) for r, t in todo if (str(r.run_id), str(getattr(r, "file", None) or "")) not in before]
+        if n0 > len(todo):
+            report.skipped["checked before (in the CSV)"] = n0 - len(todo)
     now = package_versions()
     for r, _ in todo:
         for pkg, v in (r.versions or {}).items():

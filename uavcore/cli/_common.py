@@ -82,6 +82,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--retry-failed": (None, "sweep: re-run runs recorded as failed"),
     "--keep-old-revisions": (None, "score: records of older optimizer revisions as methods of their own"),
     "--sample": (None, "verify: re-run a random sample of this many records"),
+    "--resume": (None, "verify: continue the CSV of --out"),
     "--formats": (None, "score: table formats"),
     "--no-figures": (None, "score: tables only"),
     "--alpha": (None, "score: significance level"),

@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_workers(p, None, "worker processes (default: all cores)")
     flag(p, "--serial", action="store_true", help="run in this process (debugging)")
     add_out(p, None, "also write one CSV row per re-run record to this file (written as the runs finish)")
+    flag(p, "--resume", action="store_true",
+         help="continue the CSV of --out: records it already holds are not re-run and count in the result")
     flag(p, "--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -56,11 +58,15 @@ def _run(args: argparse.Namespace) -> int:
 
     from uavcore.bench.verify import CheckCSV
 
+    if args.resume and not args.out:
+        msg = "--resume continues the CSV of --out: give --out"
+        raise ValueError(msg)
     names = optimizer_names(args.optimizers) if args.optimizers else None
-    with CheckCSV(args.out) if args.out else contextlib.nullcontext() as csv_out:  # rows as they come
+    done = CheckCSV.read(args.out) if args.resume else []
+    with CheckCSV(args.out, append=args.resume) if args.out else contextlib.nullcontext() as csv_out:
         report = verify_records(args.paths, optimizers=names, dims=args.dims, instances=args.instances,
                                 sample=args.sample, seed=args.seed, workers=args.workers, serial=args.serial,
-                                progress=not args.no_progress, on_check=csv_out)
+                                progress=not args.no_progress, on_check=csv_out, done=done)
     if not report.checks:
         print("verify: no re-runnable sweep record matches the selection"
               + (" (" + "; ".join(f"{n} {why}" for why, n in sorted(report.skipped.items())) + ")"
