@@ -122,3 +122,16 @@ def test_resume_continues_the_csv(folder: Path, tmp_path: Path, capsys: pytest.C
     csv_path.write_text(bad)
     assert main(["verify", str(folder), "--serial", "--no-progress", "-o", str(csv_path), "--resume"]) == 1
     assert main(["verify", str(folder), "--resume"]) == 2  # needs --out
+
+
+def test_verify_on_dask(folder: Path, tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = subprocess.run([sys.executable, "-m", "uavcore.cli", "verify", str(folder), "-a", "DE", "--dask", "-j", "2",
+                          "--no-progress"], capture_output=True, text=True, timeout=240, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "4 run(s) re-run, 0 of the current code differ" in out.stdout

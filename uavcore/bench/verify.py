@@ -299,13 +299,18 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
                    instances: Sequence[int] | None = None, sample: int | None = None, seed: int = 0,
                    workers: int | None = None, serial: bool = False, progress: bool = True,
                    on_check: Callable[[Check], None] | None = None,
-                   done: Sequence[Check] = ()) -> VerifyReport:
+                   done: Sequence[Check] = (), backend: str | None = None, scheduler: str | None = None,
+                   connect_timeout: float = 5.0) -> VerifyReport:
     """Re-run the selected sweep records under ``paths`` and compare them with their records.
 
     Args:
         paths: record files or folders.
         optimizers, dims, instances, sample, seed: the selection (:func:`plan_checks`).
         workers: worker processes (default: all cores); ``serial`` runs in this process.
+        backend: ``"process"`` (default), ``"serial"`` or ``"dask"`` (a Dask ``LocalCluster``
+            of ``workers``, or the running ``scheduler``), as for sweeps.
+        scheduler: address of a running Dask scheduler (implies ``backend="dask"``).
+        connect_timeout: seconds to wait for the scheduler.
         progress: show a progress bar.
         on_check: called with each :class:`Check` as it is made.
         done: checks made before (a resumed verify: :meth:`CheckCSV.read`); their records (same
@@ -314,11 +319,17 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     Returns:
         a :class:`VerifyReport` (``report.ok`` is False when a current-revision record differs).
     """
-    from uavcore.bench.sweep import _progress, _run_pool, run_task
+    from uavcore.bench.sweep import _dask, _dask_client, _progress, _run_dask, _run_pool, run_task
     from uavcore.records import read_runs
     from uavcore.records.key import is_superseded, method_label, record_revision
     from uavcore.records.record import package_versions
 
+    backend = "dask" if scheduler else (backend or ("serial" if serial else "process"))
+    if backend not in ("process", "dask", "serial"):
+        msg = f"backend must be 'process', 'dask' or 'serial', got {backend!r}"
+        raise ValueError(msg)
+    if backend == "dask":
+        _dask()  # a clear error naming the extra when Dask is missing
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     runs: list[RunRecord] = []
@@ -361,11 +372,13 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     unique = {(t.run_id, ms): (t, ms, None, o) for _, (t, ms, o) in todo}
     args = list(unique.values())
     try:
-        if serial:
+        if backend == "serial":
             for a in args:
                 record(run_task(*a))
-        else:
+        elif backend == "process":
             _run_pool(args, workers or os.cpu_count() or 1, record)
+        elif args:
+            _run_dask(args, _dask_client(workers, scheduler, connect_timeout), scheduler, record, warn=bar.write)
     finally:
         bar.close()
     return report

@@ -77,8 +77,8 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--serial": (None, "run in this process / one thread"),
     "--help": ("-h", "help"),
     # command-specific
-    "--dask": (None, "sweep: run on a Dask LocalCluster"),
-    "--scheduler": (None, "sweep: address of a running Dask scheduler"),
+    "--dask": (None, "sweep, verify: run on a Dask LocalCluster"),
+    "--scheduler": (None, "sweep, verify: address of a running Dask scheduler"),
     "--retry-failed": (None, "sweep: re-run runs recorded as failed"),
     "--keep-old-revisions": (None, "score: records of older optimizer revisions as methods of their own"),
     "--sample": (None, "verify: re-run a random sample of this many records"),

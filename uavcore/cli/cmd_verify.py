@@ -40,7 +40,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
          help="re-run a random sample of N of the selected records (drawn with --seed; default all)")
     flag(p, "--seed", type=int, default=0, help="seed of the --sample draw (default 0)")
     add_workers(p, None, "worker processes (default: all cores)")
-    flag(p, "--serial", action="store_true", help="run in this process (debugging)")
+    g = p.add_mutually_exclusive_group()
+    flag(g, "--dask", action="store_true", help="run on a Dask LocalCluster")
+    flag(g, "--scheduler", default=None, metavar="ADDRESS",
+         help="run on a running Dask scheduler, e.g. tcp://h:8786 (workers with 'dask worker --nthreads 1')")
+    flag(g, "--serial", action="store_true", help="run in this process (debugging)")
     add_out(p, None, "also write one CSV row per re-run record to this file (written as the runs finish)")
     flag(p, "--resume", action="store_true",
          help="continue the CSV of --out: records it already holds are not re-run and count in the result")
@@ -66,7 +70,8 @@ def _run(args: argparse.Namespace) -> int:
     with CheckCSV(args.out, append=args.resume) if args.out else contextlib.nullcontext() as csv_out:
         report = verify_records(args.paths, optimizers=names, dims=args.dims, instances=args.instances,
                                 sample=args.sample, seed=args.seed, workers=args.workers, serial=args.serial,
-                                progress=not args.no_progress, on_check=csv_out, done=done)
+                                progress=not args.no_progress, on_check=csv_out, done=done,
+                                backend="dask" if args.dask else None, scheduler=args.scheduler)
     if not report.checks:
         print("verify: no re-runnable sweep record matches the selection"
               + (" (" + "; ".join(f"{n} {why}" for why, n in sorted(report.skipped.items())) + ")"
