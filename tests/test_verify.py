@@ -57,8 +57,8 @@ def test_older_revisions_are_reported_apart(folder: Path, tmp_path: Path, monkey
     monkeypatch.setitem(OPTIMIZERS._items, "DE", dataclasses.replace(info, revision=info.revision + 1))
     rep = verify_records([folder, bad], optimizers=["DE"], serial=True, progress=False)
     label = f"DE@rev{info.revision}"
-    assert rep.by_method() == {label: {"same (older revision)": 2, "changed by a revision": 1},
-                               f"DE[pop_size=8]@rev{info.revision}": {"same (older revision)": 2}}
+    assert rep.by_method() == {label: {"same (other revision)": 2, "changed by a revision": 1},
+                               f"DE[pop_size=8]@rev{info.revision}": {"same (other revision)": 2}}
     assert rep.ok  # expected differences of older code are not failures
 
 

@@ -32,7 +32,7 @@ __all__ = ["Check", "CheckCSV", "VerifyReport", "plan_checks", "verify_records"]
 
 # what a check found
 SAME, DIFFERS, CHANGED_BY_REVISION, SAME_ACROSS_REVISION = "same", "differs", "changed by a revision", \
-    "same (older revision)"
+    "same (other revision)"
 
 
 @dataclass
@@ -42,7 +42,7 @@ class Check:
     Attributes:
         run_id: the record's run id; method: its method label (``@rev<k>`` for older code).
         file: the record's file; outcome: ``"same"``, ``"differs"``, ``"changed by a revision"``
-            or ``"same (older revision)"``.
+            or ``"same (other revision)"``.
         what: the fields that differ (``f``, ``nfev``, ``history``, ``x``, ...), empty when same.
         f_recorded, f_now, nfev_recorded, nfev_now, collisions_recorded, collisions_now: the values.
         wall_time: seconds of the re-run.
