@@ -152,3 +152,11 @@ def test_replay_explains_a_mismatch_of_an_older_revision(tmp_path: Path, monkeyp
     rev = OPTIMIZERS["RS"].revision
     _bump(monkeypatch, "RS", rev + 1)
     assert f"recorded by revision {rev} of RS, this code has revision {rev + 1}" in _revision_note(rec)
+
+
+def test_a_duplicate_that_hit_its_time_limit_says_so(tmp_path: Path) -> None:
+    run_sweep(SweepSpec(optimizers=("RS",), **SPEC), tmp_path / "f", backend="serial", progress=False)
+    rec = read_runs(tmp_path / "f")[0]
+    capped = dataclasses.replace(rec, f=rec.f + 1.0, nfev=rec.nfev // 2, stop_reason="time_limit", time_limit=5.0)
+    res = Results([rec, capped])
+    assert len(res.warnings) == 1 and "stopped at its 5 s wall-time limit" in res.warnings[0]

@@ -276,7 +276,9 @@ class Results:
                 if not any(_same_content(r, d) for d in distinct):
                     distinct.append(r)
             if len(distinct) > 1:
-                files = ", ".join(f"{getattr(d, 'file', None) or '?'} (f = {d.f:.6g}, nfev = {d.nfev})"
+                files = ", ".join(f"{getattr(d, 'file', None) or '?'} (f = {d.f:.6g}, nfev = {d.nfev}"
+                                  + (f", stopped at its {d.time_limit:g} s wall-time limit"
+                                     if d.stop_reason == "time_limit" and d.time_limit is not None else "") + ")"
                                   for d in distinct)
                 self.warnings.append(f"{len(distinct)} records of run {key.method} {key.instance_id} DV"
                                      f"{key.n_waypoints} budget {key.budget} seed {key.seed} repeat {key.repeat} "
