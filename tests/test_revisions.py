@@ -160,3 +160,15 @@ def test_a_duplicate_that_hit_its_time_limit_says_so(tmp_path: Path) -> None:
     capped = dataclasses.replace(rec, f=rec.f + 1.0, nfev=rec.nfev // 2, stop_reason="time_limit", time_limit=5.0)
     res = Results([rec, capped])
     assert len(res.warnings) == 1 and "stopped at its 5 s wall-time limit" in res.warnings[0]
+
+
+def test_an_option_variant_of_an_older_revision_is_run_again(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = SweepSpec(optimizers=("DE",), optimizer_options={"DE": {"pop_size": 8}}, **SPEC)
+    folder = tmp_path / "f"
+    run_sweep(spec, folder, backend="serial", progress=False)
+    rev = OPTIMIZERS["DE"].revision
+    _bump(monkeypatch, "DE", rev + 1)
+    assert f"DE[pop_size=8]@rev{rev}|uav56-v1/00|DV2|B10|r0" in recorded_run_ids(folder)
+    s = run_sweep(spec, folder, backend="serial", progress=False)
+    assert (s.ran, s.superseded) == (2, 2)
+    assert Results(read_runs(folder)).optimizers == ["DE[pop_size=8]"]
