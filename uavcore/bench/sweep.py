@@ -488,19 +488,32 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
             on_record(rec)
 
     try:
-        if backend == "serial":
-            for a in args:
-                record(run_task(*a))
-        elif backend == "process":
-            _run_pool(args, workers or os.cpu_count() or 1, record)
-        else:
-            _run_dask(args, client, scheduler, record, worker_wait, bar.write)
+        run_tasks(args, record, backend=backend, workers=workers, client=client, scheduler=scheduler,
+                  worker_wait=worker_wait, warn=bar.write)
     finally:
         if writer is not None:
             writer.close()
         bar.close()
         summary.wall_time = time.perf_counter() - t0
     return summary
+
+
+def run_tasks(args: Sequence[tuple[Any, ...]], record: Callable[[RunRecord], None], *, backend: str = "process",
+              workers: int | None = None, client: Any = None, scheduler: str | None = None,
+              connect_timeout: float = 5.0, worker_wait: float = 60.0, warn: Callable[[str], None] = print) -> None:
+    """Run :func:`run_task` on each argument tuple on ``backend`` (``"serial"``, ``"process"`` or
+    ``"dask"``: ``client``, else a new client of ``scheduler`` or of a LocalCluster of ``workers``)
+    and hand every record to ``record`` in the calling process as it finishes (sweeps write it,
+    ``uav-bench verify`` compares it)."""
+    if backend == "serial":
+        for a in args:
+            record(run_task(*a))
+    elif backend == "process":
+        _run_pool(args, workers or os.cpu_count() or 1, record)
+    elif args:
+        if client is None:
+            client = _dask_client(workers, scheduler, connect_timeout)
+        _run_dask(args, client, scheduler, record, worker_wait, warn)
 
 
 def _run_pool(args: Sequence[tuple[Any, ...]], workers: int, record: Callable[[RunRecord], None]) -> None:

@@ -319,7 +319,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     Returns:
         a :class:`VerifyReport` (``report.ok`` is False when a current-revision record differs).
     """
-    from uavcore.bench.sweep import _dask, _dask_client, _progress, _run_dask, _run_pool, run_task
+    from uavcore.bench.sweep import _dask, _progress, run_tasks
     from uavcore.records import read_runs
     from uavcore.records.key import is_superseded, method_label, record_revision
     from uavcore.records.record import package_versions
@@ -372,13 +372,8 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     unique = {(t.run_id, ms): (t, ms, None, o) for _, (t, ms, o) in todo}
     args = list(unique.values())
     try:
-        if backend == "serial":
-            for a in args:
-                record(run_task(*a))
-        elif backend == "process":
-            _run_pool(args, workers or os.cpu_count() or 1, record)
-        elif args:
-            _run_dask(args, _dask_client(workers, scheduler, connect_timeout), scheduler, record, warn=bar.write)
+        run_tasks(args, record, backend=backend, workers=workers, scheduler=scheduler,
+                  connect_timeout=connect_timeout, warn=bar.write)
     finally:
         bar.close()
     return report

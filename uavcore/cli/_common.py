@@ -280,6 +280,19 @@ def optimizer_names(text: str) -> list[str]:
         raise InvalidOptionError(msg) from None
 
 
+def add_backend(p: Any, scheduler_help: str) -> None:
+    """``--dask`` / ``--scheduler ADDRESS`` / ``--serial`` (one of them; default: a local process pool)."""
+    g = p.add_mutually_exclusive_group()
+    flag(g, "--dask", action="store_true", help="run on a Dask LocalCluster")
+    flag(g, "--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)
+    flag(g, "--serial", action="store_true", help="run in this process (debugging)")
+
+
+def backend_of(args: argparse.Namespace) -> str:
+    """The backend the flags of :func:`add_backend` chose."""
+    return "serial" if args.serial else ("dask" if (args.dask or args.scheduler) else "process")
+
+
 def add_workers(p: Any, default: int | None, what: str = "worker processes") -> None:
     """``--workers/-j``."""
     flag(p, "--workers", type=positive_int, default=default, help=what)

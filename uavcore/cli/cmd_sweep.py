@@ -7,10 +7,12 @@ import json
 from typing import Any
 
 from uavcore.cli._common import (
+    add_backend,
     add_instances,
     add_option,
     add_out,
     add_workers,
+    backend_of,
     command,
     flag,
     optimizer_names,
@@ -47,11 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_option(p, qualified=True)
     add_out(p, None, "record folder (a rosbag2 bag directory)", required=True)
     add_workers(p, None, "worker processes (default: all cores)")
-    g = p.add_mutually_exclusive_group()
-    flag(g, "--dask", action="store_true", help="run on a Dask LocalCluster")
-    flag(g, "--scheduler", default=None, metavar="ADDRESS",
-         help="run on a running Dask scheduler, e.g. tcp://h:8786 (fails within a few seconds if none answers)")
-    flag(g, "--serial", action="store_true", help="run in this process (debugging)")
+    add_backend(p, "run on a running Dask scheduler, e.g. tcp://h:8786 (fails within a few seconds if none answers)")
     flag(p, "--retry-failed", action="store_true", help="re-run runs recorded as failed")
     flag(p, "--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -94,7 +92,7 @@ def _run(args: argparse.Namespace) -> int:
     spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,
                      base_budgets=args.budgets, seeds=args.seeds, master_seed=args.master_seed,
                      time_limit=args.time_limit, optimizer_options=opts)
-    backend = "serial" if args.serial else ("dask" if (args.dask or args.scheduler) else "process")
+    backend = backend_of(args)
     print(f"sweep: {len(spec)} run(s), {spec.total_evaluations():.3g} evaluations, backend {backend} -> {args.out}")
     summary = run_sweep(spec, args.out, workers=args.workers, backend=backend, scheduler=args.scheduler,
                         progress=not args.no_progress, retry_failed=args.retry_failed)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 
 from uavcore.cli._common import (
+    add_backend,
     add_instances,
     add_out,
     add_workers,
+    backend_of,
     command,
     flag,
     optimizer_names,
@@ -40,11 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
          help="re-run a random sample of N of the selected records (drawn with --seed; default all)")
     flag(p, "--seed", type=int, default=0, help="seed of the --sample draw (default 0)")
     add_workers(p, None, "worker processes (default: all cores)")
-    g = p.add_mutually_exclusive_group()
-    flag(g, "--dask", action="store_true", help="run on a Dask LocalCluster")
-    flag(g, "--scheduler", default=None, metavar="ADDRESS",
-         help="run on a running Dask scheduler, e.g. tcp://h:8786 (workers with 'dask worker --nthreads 1')")
-    flag(g, "--serial", action="store_true", help="run in this process (debugging)")
+    add_backend(p, "run on a running Dask scheduler, e.g. tcp://h:8786 (workers with 'dask worker --nthreads 1')")
     add_out(p, None, "also write one CSV row per re-run record to this file (written as the runs finish)")
     flag(p, "--resume", action="store_true",
          help="continue the CSV of --out: records it already holds are not re-run and count in the result")
@@ -69,9 +67,9 @@ def _run(args: argparse.Namespace) -> int:
     done = CheckCSV.read(args.out) if args.resume else []
     with CheckCSV(args.out, append=args.resume) if args.out else contextlib.nullcontext() as csv_out:
         report = verify_records(args.paths, optimizers=names, dims=args.dims, instances=args.instances,
-                                sample=args.sample, seed=args.seed, workers=args.workers, serial=args.serial,
+                                sample=args.sample, seed=args.seed, workers=args.workers,
                                 progress=not args.no_progress, on_check=csv_out, done=done,
-                                backend="dask" if args.dask else None, scheduler=args.scheduler)
+                                backend=backend_of(args), scheduler=args.scheduler)
     if not report.checks:
         print("verify: no re-runnable sweep record matches the selection"
               + (" (" + "; ".join(f"{n} {why}" for why, n in sorted(report.skipped.items())) + ")"
