@@ -43,19 +43,19 @@ def test_every_recorded_run_reproduces(folder: Path) -> None:
 
 def test_a_record_that_does_not_reproduce_is_named_with_its_fields(folder: Path, tmp_path: Path) -> None:
     bad = _tampered(folder, tmp_path / "bad", f=1.0, nfev=3)
-    rep = verify_records(bad, serial=True, progress=False)
+    rep = verify_records(bad, backend="serial", progress=False)
     assert not rep.ok and [c.outcome for c in rep.checks] == ["differs"]
     assert rep.failures[0].what == ["f", "nfev"]
     assert "| differs |" in rep.to_markdown()
     hist = _tampered(folder, tmp_path / "hist", history=np.array([[1.0, 2.0]]))
-    assert verify_records(hist, serial=True, progress=False).failures[0].what == ["history"]
+    assert verify_records(hist, backend="serial", progress=False).failures[0].what == ["history"]
 
 
 def test_older_revisions_are_reported_apart(folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     bad = _tampered(folder, tmp_path / "bad", f=1.0)
     info = OPTIMIZERS["DE"]
     monkeypatch.setitem(OPTIMIZERS._items, "DE", dataclasses.replace(info, revision=info.revision + 1))
-    rep = verify_records([folder, bad], optimizers=["DE"], serial=True, progress=False)
+    rep = verify_records([folder, bad], optimizers=["DE"], backend="serial", progress=False)
     label = f"DE@rev{info.revision}"
     assert rep.by_method() == {label: {"same (other revision)": 2, "changed by a revision": 1},
                                f"DE[pop_size=8]@rev{info.revision}": {"same (other revision)": 2}}
@@ -101,7 +101,7 @@ def test_csv_rows_are_on_disk_as_checks_come(folder: Path, tmp_path: Path) -> No
         def on_check(c: object) -> None:
             out(c)  # type: ignore[arg-type]
             seen.append(p.read_text().count("\n"))  # what a killed verify would leave
-        verify_records(folder, optimizers=["RS"], serial=True, progress=False, on_check=on_check)
+        verify_records(folder, optimizers=["RS"], backend="serial", progress=False, on_check=on_check)
     assert seen == [2, 3]
 
 

@@ -263,21 +263,17 @@ def _nonfinite_lines(runs: Sequence[RunRecord]) -> list[str]:
 
 
 def _superseded_lines(res: Results, kept: bool) -> list[str]:
-    """The report's line on records made by older optimizer revisions (left out, or scored apart)."""
-    from uavcore.records.key import current_revision
+    """The report's line on records made by other optimizer revisions (left out, or scored apart)."""
+    from uavcore.records.key import current_revision, is_superseded
 
-    counts = res.superseded_counts() if not kept else {}
-    if kept:
-        for r in res.all_runs:
-            m = Results.method(r)
-            if "@rev" in m:
-                counts[m] = counts.get(m, 0) + 1
+    recs = [r for r in res.all_runs if is_superseded(r)] if kept else res.superseded
+    counts: dict[str, tuple[str, int]] = {}  # label -> (optimizer, count)
+    for r in recs:
+        m = Results.method(r)
+        counts[m] = (r.optimizer, counts.get(m, ("", 0))[1] + 1)
     if not counts:
         return []
-    parts = []
-    for m, n in sorted(counts.items()):
-        opt = m.split("@rev", 1)[0].split("[", 1)[0]
-        parts.append(f"{m} {n} record(s) (current revision {current_revision(opt)})")
+    parts = [f"{m} {n} record(s) (current revision {current_revision(opt)})" for m, (opt, n) in sorted(counts.items())]
     if kept:
         return ["Records of other optimizer revisions, scored as methods of their own: " + "; ".join(parts) + ".", ""]
     return ["Left out as results of another revision of their optimizer's code (whose results differ from the "

@@ -297,7 +297,7 @@ def _compare(old: RunRecord, new: RunRecord) -> list[str]:
 def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *,
                    optimizers: Sequence[str] | None = None, dims: Sequence[int] | None = None,
                    instances: Sequence[int] | None = None, sample: int | None = None, seed: int = 0,
-                   workers: int | None = None, serial: bool = False, progress: bool = True,
+                   workers: int | None = None, progress: bool = True,
                    on_check: Callable[[Check], None] | None = None,
                    done: Sequence[Check] = (), backend: str | None = None, scheduler: str | None = None,
                    connect_timeout: float = 5.0) -> VerifyReport:
@@ -306,8 +306,8 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     Args:
         paths: record files or folders.
         optimizers, dims, instances, sample, seed: the selection (:func:`plan_checks`).
-        workers: worker processes (default: all cores); ``serial`` runs in this process.
-        backend: ``"process"`` (default), ``"serial"`` or ``"dask"`` (a Dask ``LocalCluster``
+        workers: worker processes (default: all cores).
+        backend: ``"process"`` (default), ``"serial"`` (this process) or ``"dask"`` (a Dask ``LocalCluster``
             of ``workers``, or the running ``scheduler``), as for sweeps.
         scheduler: address of a running Dask scheduler (implies ``backend="dask"``).
         connect_timeout: seconds to wait for the scheduler.
@@ -324,7 +324,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     from uavcore.records.key import is_superseded, method_label, record_revision
     from uavcore.records.record import package_versions
 
-    backend = "dask" if scheduler else (backend or ("serial" if serial else "process"))
+    backend = "dask" if scheduler else (backend or "process")
     if backend not in ("process", "dask", "serial"):
         msg = f"backend must be 'process', 'dask' or 'serial', got {backend!r}"
         raise ValueError(msg)
