@@ -172,3 +172,32 @@ def test_an_option_variant_of_an_older_revision_is_run_again(tmp_path: Path, mon
     s = run_sweep(spec, folder, backend="serial", progress=False)
     assert (s.ran, s.superseded) == (2, 2)
     assert Results(read_runs(folder)).optimizers == ["DE[pop_size=8]"]
+
+
+def test_runs_stopped_before_their_budget_are_counted_and_named(tmp_path: Path) -> None:
+    """A run a wall-time limit ended early is scored with the best cost it reached, and the sweep,
+    the Results and the report say which runs those are (their cells mix them with whole-budget runs)."""
+    from uavcore.stats.tables import stopped_early
+
+    s = run_sweep(SweepSpec(optimizers=("RS",), time_limit=1e-9, **SPEC), tmp_path / "f", backend="serial",
+                  progress=False)
+    recs = read_runs(tmp_path / "f")
+    assert all(r.stop_reason == "time_limit" and r.nfev < r.budget for r in recs)
+    assert s.stopped_early == len(recs) == 2 and "2 run(s) stopped at the wall-time limit" in str(s)
+    whole = run_sweep(SweepSpec(optimizers=("RS",), **SPEC), tmp_path / "g", backend="serial", progress=False)
+    assert whole.stopped_early == 0 and "wall-time limit" not in str(whole)
+    full = read_runs(tmp_path / "g")
+    assert not any(stopped_early(r) for r in full)
+    # at the budget's last evaluation a time limit ends nothing early; a failed run is not scored as stopped
+    assert not stopped_early(dataclasses.replace(recs[0], nfev=recs[0].budget))
+    assert not stopped_early(dataclasses.replace(recs[0], status="failed", error="boom"))
+    res = Results([*recs, *full])
+    assert [r.seed for r in res.stopped_early] == [r.seed for r in recs]
+    n, share = res.stopped_early_counts()["RS"]
+    assert n == 2 and 0.0 <= share < 1.0
+    text = write_report([tmp_path / "f", tmp_path / "g"], tmp_path / "rep", formats=("md",),
+                        figures=False).report.read_text()
+    assert "stopped before their budget (wall-time limit 1e-09 s), so 1 cell(s) compare them" in text
+    assert "RS uav56-v1/00 DV2 B10" in text and "RS 2 run(s) (median" in text
+    alone = write_report([tmp_path / "g"], tmp_path / "rep2", formats=("md",), figures=False).report.read_text()
+    assert "stopped before their budget" not in alone

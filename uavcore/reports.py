@@ -281,6 +281,22 @@ def _superseded_lines(res: Results, kept: bool) -> list[str]:
             "resumed sweep runs them again): " + "; ".join(parts) + ".", ""]
 
 
+def _stopped_early_lines(res: Results) -> list[str]:
+    """The report's line on scored runs that a wall-time limit (or a cancellation) ended before
+    their budget: their cells compare them with runs that had the whole budget."""
+    counts = res.stopped_early_counts()
+    if not counts:
+        return []
+    limits = sorted({r.time_limit for r in res.stopped_early if r.time_limit is not None})
+    cells = sorted({(Results.method(r), r.instance_id, r.n_waypoints, base_budget_of(r)) for r in res.stopped_early})
+    shown = ", ".join(f"{m} {i} DV{dv} B{b}" for m, i, dv, b in cells[:6]) + (", ..." if len(cells) > 6 else "")
+    parts = [f"{m} {n} run(s) (median {share:.0%} of the budget used)" for m, (n, share) in counts.items()]
+    return ["Scored with the best cost they reached although they stopped before their budget"
+            + (f" (wall-time limit {', '.join(f'{t:g} s' for t in limits)})" if limits else "")
+            + f", so {len(cells)} cell(s) compare them with runs that had the whole budget ({shown}): "
+            + "; ".join(parts) + ".", ""]
+
+
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
                  max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS,
@@ -378,6 +394,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
                 if res.rejected else "") + ".", ""]
     lines += _nonfinite_lines(res.runs)
     lines += _superseded_lines(res, keep_superseded)
+    lines += _stopped_early_lines(res)
     if res.other_problem:
         lines += ["Left out as runs of another problem than their cell's: "
                   + "; ".join(f"{n} record(s): {why}" for why, n in res.other_problem_counts().items()) + ".", ""]

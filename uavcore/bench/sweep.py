@@ -289,6 +289,8 @@ class SweepSummary:
             (their optimizer's results have changed since), run again by this session.
         other_problem: runs of the grid recorded on another problem (the instance content or the
             cost model differ from today's), run again by this session.
+        stopped_early: runs of this session that the wall-time limit ended before their budget
+            (recorded and scored with the best cost they reached; the report names them).
     """
 
     total: int
@@ -302,6 +304,7 @@ class SweepSummary:
     sealed: int = 0
     superseded: int = 0
     other_problem: int = 0
+    stopped_early: int = 0
 
     @property
     def runs_per_second(self) -> float:
@@ -316,7 +319,9 @@ class SweepSummary:
                 + (f"; {self.superseded} run(s) recorded by older optimizer revisions were run again"
                    if self.superseded else "")
                 + (f"; {self.other_problem} run(s) recorded on another problem (instance content or cost model) "
-                   "were run again" if self.other_problem else ""))
+                   "were run again" if self.other_problem else "")
+                + (f"; {self.stopped_early} run(s) stopped at the wall-time limit before their budget (scored with "
+                   "the best cost they reached; the report names them)" if self.stopped_early else ""))
 
 
 def recorded_run_ids(out_dir: str | os.PathLike[str], *, include_failed: bool = True) -> set[str]:
@@ -445,6 +450,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         raise InvalidOptionError(msg)
     if backend == "dask":
         _dask()  # fail before touching the output folder when Dask is missing
+    from uavcore.stats.tables import stopped_early
+
     out = Path(out_dir)
     t0 = time.perf_counter()
     tasks = spec.tasks()
@@ -481,6 +488,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         summary.ran += 1
         summary.failed += 0 if rec.ok else 1
         summary.evaluations += rec.nfev
+        summary.stopped_early += stopped_early(rec)
         bar.update(1)
         if not rec.ok:
             bar.write(f"run {rec.run_id} failed: {rec.error}")

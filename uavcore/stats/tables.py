@@ -33,6 +33,7 @@ from uavcore.records import RunRecord, read_runs
 from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
 
 __all__ = [
+    "EARLY_STOPS",
     "INPUT_REJECTIONS",
     "Results",
     "Table",
@@ -42,6 +43,7 @@ __all__ = [
     "is_input_rejection",
     "node_table",
     "runtime_table",
+    "stopped_early",
     "summary_table",
     "variable_dimension_by_method",
     "variable_dimension_table",
@@ -152,6 +154,16 @@ def is_input_rejection(run: RunRecord) -> bool:
     return str(run.error or "").split(":", 1)[0].strip() in _INPUT_ERRORS
 
 
+EARLY_STOPS = ("time_limit", "cancelled")
+"""Stop reasons that end a run from outside before its budget (not the algorithm's own)."""
+
+
+def stopped_early(run: RunRecord) -> bool:
+    """Whether a finished run was ended by a wall-time limit or a cancellation with evaluations
+    of its budget left (its cost is the best it reached by then, not at its budget)."""
+    return run.ok and run.stop_reason in EARLY_STOPS and run.nfev < run.budget
+
+
 def _same_content(a: RunRecord, b: RunRecord) -> bool:
     return a.status == b.status and a.nfev == b.nfev and (a.f == b.f or (math.isnan(a.f) and math.isnan(b.f)))
 
@@ -223,6 +235,11 @@ class Results:
       :attr:`other_problem` with the reason (:meth:`other_problem_counts`). The suite's instance
       is only loaded for an id recorded with several digests; several digests of a non-suite
       id give a warning.
+    * **Stopped before the budget**: a finished sweep run that a wall-time limit (or a
+      cancellation) ended before its evaluation budget is scored with the best cost it reached,
+      as its method's result under that limit. Its cell then compares it with runs that had the
+      whole budget, so such runs are listed in :attr:`stopped_early`
+      (:meth:`stopped_early_counts`) and the report names them.
 
     Args:
         runs: the records.
@@ -290,6 +307,7 @@ class Results:
         self.rejected: list[RunRecord] = [r for r in kept if r.source != "node" and is_input_rejection(r)]
         rej = {id(r) for r in self.rejected}
         self.runs: list[RunRecord] = [r for r in kept if r.source != "node" and id(r) not in rej]
+        self.stopped_early: list[RunRecord] = [r for r in self.runs if stopped_early(r)]
         self._cells: dict[tuple[str, str, int, int], list[RunRecord]] = defaultdict(list)
         for r in self.runs:
             self._cells[(self.method(r), r.instance_id, r.n_waypoints, base_budget_of(r))].append(r)
@@ -311,6 +329,14 @@ class Results:
         for _, why in self.other_problem:
             out[why] = out.get(why, 0) + 1
         return dict(sorted(out.items()))
+
+    def stopped_early_counts(self) -> dict[str, tuple[int, float]]:
+        """Scored runs that a wall-time limit or a cancellation stopped before their budget:
+        ``label -> (runs, median share of the budget they used)``."""
+        by: dict[str, list[float]] = {}
+        for r in self.stopped_early:
+            by.setdefault(self.method(r), []).append(r.nfev / r.budget if r.budget else math.nan)
+        return {m: (len(v), float(np.median(v))) for m, v in sorted(by.items())}
 
     def superseded_counts(self) -> dict[str, int]:
         """Records left out as older code: ``{"EBOwithCMAR@rev1": 224, ...}`` (label -> count)."""
