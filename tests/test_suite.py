@@ -196,7 +196,9 @@ def _load_digest(args):
 
 
 def test_concurrent_first_use(tmp_path):
-    with ProcessPoolExecutor(2) as ex:
+    import multiprocessing as mp
+
+    with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as ex:
         got = list(ex.map(_load_digest, [(str(tmp_path), 0), (str(tmp_path), 0)]))
     assert got == [PINNED[0], PINNED[0]]
     assert not list((tmp_path / suite.SUITE_VERSION).glob("*.tmp"))

@@ -322,7 +322,11 @@ def generate_suite(workers: int | None = None, progress: bool = False) -> None:
                 bar.update()
     else:
         todo.sort(key=lambda t: -terrain_points(t))  # largest first: balanced workers
-        with ProcessPoolExecutor(workers) as ex:
+        import multiprocessing as mp
+
+        # spawn, not fork: a caller may already run threads (Numba's pool, a ROS executor), and a
+        # forked child of a multi-threaded process can deadlock on a lock one of them held
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
             for fut in as_completed([ex.submit(_warm_terrain, t) for t in todo]):
                 fut.result()
                 if bar:

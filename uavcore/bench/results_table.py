@@ -213,7 +213,10 @@ def run_results_table(instances: Sequence[int] = DEFAULT_INSTANCES, *, n_waypoin
         results = map(_one, tasks)
         pool = None
     else:
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_one,
+        import multiprocessing as mp
+
+        # spawn: workers start clean (a fork of a process with Numba's threads can deadlock)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_one,
                                    initargs=((names[0], table.instances[0], table.n_waypoints, 10, 0),))
         results = pool.map(_one, tasks, chunksize=max(1, len(tasks) // (8 * workers)))
     try:
