@@ -94,7 +94,12 @@ def _run(args: argparse.Namespace) -> int:
         args.repeats = 1
         args.skip_terrain_reference = True
         args.overhead_budget_base = min(args.overhead_budget_base, 100)
-    report: dict[str, Any] = {}
+    from uavcore.bench.machine import busy_note, load_average, usable_cores
+
+    report: dict[str, Any] = {"load_average": load_average(), "usable_cores": usable_cores()}
+    if (note := busy_note(report["load_average"], report["usable_cores"])) is not None:
+        print(note + "\n")
+        report["busy"] = note
     if not args.skip_cost:
         ref = int(args.instance) if args.instance.isdigit() else args.instance
         res = bench_cost(instance=ref, waypoints=args.waypoints, batch=args.batch,

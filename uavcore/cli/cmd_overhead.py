@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -29,8 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _run(args: argparse.Namespace) -> int:
+    from uavcore.bench.machine import busy_note
     from uavcore.bench.overhead import bench_overhead, format_overhead
 
+    if (note := busy_note()) is not None:
+        print(note, file=sys.stderr)
     names = [s.strip() for s in args.optimizers.split(",") if s.strip()] if args.optimizers else None
     inst: int | str = int(args.instance) if args.instance.isdigit() else args.instance
     rows = bench_overhead(names, instance=inst, waypoints=args.waypoints, budget_base=args.budget_base,
