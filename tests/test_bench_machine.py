@@ -23,7 +23,8 @@ def test_no_load_average_means_no_note(monkeypatch: pytest.MonkeyPatch) -> None:
     assert machine.load_average() is None and machine.busy_note() is None
 
 
-def test_overhead_prints_the_note_on_stderr(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+def test_overhead_prints_the_note_on_stderr(monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
     import json
 
     from uavcore.cli import main
