@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -307,11 +306,11 @@ def run_ioh(optimizer: str, instances: Sequence[int | str], n_waypoints: int, bu
             finally:
                 lg.close()
         else:
-            import multiprocessing as mp
+            from uavcore.pools import process_pool
 
             tasks = [dict(optimizer=info.name, instance=i, n_waypoints=n_waypoints, budget=budget, seeds=seeds,
                           root=str(root), folder_name=f"{folder_name}_i{i:02d}", **kwargs) for i in idx]
-            with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn")) as ex:
+            with process_pool(min(workers, len(tasks))) as ex:
                 for res in ex.map(_log_runs_task, tasks):
                     out += res
                     if bar:

@@ -28,7 +28,7 @@ import math
 import os
 import re
 import threading
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
@@ -322,11 +322,10 @@ def generate_suite(workers: int | None = None, progress: bool = False) -> None:
                 bar.update()
     else:
         todo.sort(key=lambda t: -terrain_points(t))  # largest first: balanced workers
-        import multiprocessing as mp
+        from uavcore.pools import process_pool
 
-        # spawn, not fork: a caller may already run threads (Numba's pool, a ROS executor), and a
-        # forked child of a multi-threaded process can deadlock on a lock one of them held
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        # spawned, not forked: a caller may already run threads (Numba's pool, a ROS executor)
+        with process_pool(workers) as ex:
             for fut in as_completed([ex.submit(_warm_terrain, t) for t in todo]):
                 fut.result()
                 if bar:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import platform
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -213,11 +212,10 @@ def run_results_table(instances: Sequence[int] = DEFAULT_INSTANCES, *, n_waypoin
         results = map(_one, tasks)
         pool = None
     else:
-        import multiprocessing as mp
+        from uavcore.pools import process_pool
 
-        # spawn: workers start clean (a fork of a process with Numba's threads can deadlock)
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_one,
-                                   initargs=((names[0], table.instances[0], table.n_waypoints, 10, 0),))
+        pool = process_pool(workers, initializer=_one,
+                            initargs=((names[0], table.instances[0], table.n_waypoints, 10, 0),))
         results = pool.map(_one, tasks, chunksize=max(1, len(tasks) // (8 * workers)))
     try:
         for k, (n, i, s, f, w) in enumerate(results, 1):

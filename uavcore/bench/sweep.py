@@ -525,12 +525,13 @@ def run_tasks(args: Sequence[tuple[Any, ...]], record: Callable[[RunRecord], Non
 
 
 def _run_pool(args: Sequence[tuple[Any, ...]], workers: int, record: Callable[[RunRecord], None]) -> None:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    # spawn: workers start clean (no inherited threads or Numba state); JIT is cached on disk.
-    ctx = mp.get_context("spawn")
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    from uavcore.pools import process_pool
+
+    # spawned workers start clean (no inherited threads or Numba state; JIT is cached on disk)
+    # and stop when this process does (uavcore.pools)
+    ex = process_pool(workers)
     try:
         # Keep a bounded number of tasks in flight so an interrupt loses little work.
         pending: set[Any] = set()

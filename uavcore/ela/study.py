@@ -25,7 +25,7 @@ import math
 import os
 import time
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,10 +252,10 @@ def compute_all(refs: Sequence[ProblemRef], cfg: ELAConfig, *, workers: int = 1,
                     bar.set_postfix_str(r.key)
                     bar.update()
         else:
-            import multiprocessing as mp
+            from uavcore.pools import process_pool
 
             with _single_threaded_blas():
-                ex = ProcessPoolExecutor(min(workers, len(todo)), mp_context=mp.get_context("spawn"))
+                ex = process_pool(min(workers, len(todo)))
                 futs = {ex.submit(problem_features, r, cfg, cache, use_cache): r for r in todo}
             with ex:
                 for fut in as_completed(futs):
