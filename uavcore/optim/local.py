@@ -193,7 +193,10 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
     try:
         gtol, xtol = tol, step_tol
         if relative_tol:
-            xtol = step_tol * (1.0 + float(np.linalg.norm(x_start)))
+            nx = 0.0
+            for v in x_start.tolist():  # (a fixed-order sum: the same bits on every machine)
+                nx += v * v
+            xtol = step_tol * (1.0 + math.sqrt(nx))
             if batch_gradient:
                 gtol = tol * max(1.0, float(np.max(np.abs(jac(x_start)))))
         with warnings.catch_warnings():
