@@ -11,8 +11,9 @@ import pytest
 from uavcore.errors import InvalidOptionError
 from uavcore.model.problem import Problem
 from uavcore.optim import Evaluator, FunctionProblem, make_optimizer
+from uavcore.optim import local_kernels as lk
 from uavcore.optim.local import capped_local_search, compiled_local_search, local_search
-from uavcore.optim.local_kernels import ST_CONVERGED, ST_OUT, bounded_qn_compiled
+from uavcore.optim.local_kernels import ST_CONVERGED, ST_STALLED, bounded_qn_compiled
 from uavcore.optim.problems import CompiledObjective
 from uavcore.suite import load_instance
 
@@ -72,7 +73,9 @@ def test_same_optimum_as_scipy(name: str, fd: str) -> None:
         ev_s = Evaluator(prob, 100_000)
         rs = capped_local_search(ev_s, x0, prob.lower, prob.upper, method="SLSQP", max_evals=20_000,
                                  max_iter=1000, tol=1e-10, step_tol=1e-14, fd=fd)
-        assert rc.stopped == "converged"
+        # (tol = 1e-10 is below what a forward-difference gradient resolves: the search may end
+        # on a small change, after a restart, rather than on the projected-gradient test)
+        assert rc.stopped in ("converged", "stalled", "line_search"), rc
         assert rc.nfev == ev_c.nfev and rc.f == ev_c.best_f
         tol_f = 1e-6 * max(1.0, abs(fstar))
         assert rc.f <= rs.f + tol_f, (name, fd, rc, rs)
@@ -109,7 +112,8 @@ def test_compiled_core_equals_python_core_on_rosenbrock() -> None:
     ev = Evaluator(prob, 100_000)
     r = compiled_local_search(ev, x0, lo, hi, max_evals=cap, max_iter=1000, tol=1e-10, step_tol=1e-14,
                               fd="central")
-    assert st == ST_CONVERGED and cnt == r.nfev == ev.nfev
+    assert st in (ST_CONVERGED, ST_STALLED) and cnt == r.nfev == ev.nfev
+    assert r.stopped == {ST_CONVERGED: "converged", ST_STALLED: "stalled"}[st]
     assert bf == pytest.approx(r.f, rel=1e-9, abs=1e-12)
     np.testing.assert_allclose(ev.history[:, 1], np.minimum.accumulate(frec[:cnt])[
         np.r_[True, np.diff(np.minimum.accumulate(frec[:cnt])) < 0]], rtol=1e-9)
@@ -141,8 +145,8 @@ def test_cap_never_exceeded_and_counted(fd: str, cap: int) -> None:
         assert r.stopped == "cap"
     if r.stopped == "cap":
         assert r.nfev > cap - (2 * DIM + 1)  # only a gradient batch that does not fit is left out
-    else:
-        assert r.stopped == "converged" and r.f < 1e-8
+    else:  # (tol = 1e-14: not reached with finite differences)
+        assert r.stopped in ("converged", "stalled", "line_search") and r.f < 1e-8
     assert r.f == ev.best_f
 
 
@@ -209,7 +213,18 @@ def test_bad_arguments() -> None:
 
 
 def test_status_codes_exported() -> None:
-    assert ST_OUT != ST_CONVERGED
+    codes = (lk.ST_CONVERGED, lk.ST_OUT, lk.ST_TARGET, lk.ST_STALLED, lk.ST_LINE_SEARCH, lk.ST_MAX_ITER)
+    assert len(set(codes)) == len(codes)
+
+
+@pytest.mark.parametrize("fd", ["forward", "central"])
+def test_max_iter_is_not_converged(fd: str) -> None:
+    prob, _ = _problem("rosenbrock")
+    for backend in ("compiled", "scipy"):
+        ev = Evaluator(prob, 100_000)
+        r = local_search(ev, np.full(DIM, 0.1), prob.lower, prob.upper, backend=backend, method="SLSQP",
+                         max_iter=3, tol=1e-10, fd=fd)
+        assert r.stopped == "max_iter" and r.f > 1e-3, (backend, r)
 
 
 # ---------------------------------------------------------------- UAV instances

@@ -114,7 +114,8 @@ def test_compiled_local_search_counts_exactly(kind: str, fd: str) -> None:
         assert r.nfev == ev.nfev == int(count[0]) and r.f == ev.best_f
         out.append((r, ev.history))
     (rc, hc), (rp, hp) = out
-    assert rc.stopped == rp.stopped == "converged" and rc.nfev == rp.nfev
+    # (tol = 1e-10 is below what a finite-difference gradient resolves: a small change may end it)
+    assert rc.stopped == rp.stopped in ("converged", "stalled", "line_search") and rc.nfev == rp.nfev
     assert rc.f == rp.f and np.array_equal(rc.x, rp.x)
     np.testing.assert_array_equal(hc, hp)
     assert rc.f < 1e-8

@@ -42,7 +42,7 @@ from uavcore.errors import InvalidOptionError
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 
 __all__ = ["FD_TYPES", "LOCAL_METHODS", "LS_BACKENDS", "LocalResult", "capped_local_search", "compiled_local_search",
-           "local_search"]
+           "local_search", "projected_gradient"]
 
 LOCAL_METHODS = ("trust-constr", "SLSQP")
 """The bounded scipy methods supported by :func:`capped_local_search`."""
@@ -65,14 +65,35 @@ class LocalResult:
         x: best point evaluated by the search (``x0`` if nothing was evaluated).
         f: its cost (``inf`` if nothing was evaluated).
         nfev: evaluations used by this search, finite-difference calls included.
-        stopped: ``"converged"`` (scipy finished), ``"cap"`` (``max_evals`` reached) or
-            ``"budget"`` (the run's budget / stop criteria ended it).
+        stopped: why the search ended: ``"converged"`` (first-order optimal: the projected
+            gradient's max-norm ``<= tol·max(1, ||g(x0)||_inf)`` at the end, see
+            :func:`projected_gradient`), ``"stalled"`` (the change of ``f`` or the step fell
+            below its tolerance while the projected gradient did not), ``"line_search"`` (no
+            acceptable step), ``"max_iter"`` (``max_iter`` iterations), ``"failed"`` (scipy
+            ended for another reason), ``"cap"`` (``max_evals`` reached) or ``"budget"`` (the
+            run's budget / stop criteria ended it).
     """
 
     x: np.ndarray
     f: float
     nfev: int
     stopped: str
+
+
+def projected_gradient(x: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """The max-norm of the projected gradient: ``max |g_i|`` over the coordinates not held at a
+    bound (``x_i`` at ``lower_i`` with ``g_i > 0`` or at ``upper_i`` with ``g_i < 0``; "at" within
+    the compiled search's snapping tolerance, ``1e-12·max(1, |bound|)``), 0 if every one is held."""
+    from uavcore.optim.local_kernels import BOUND_TOL
+
+    pg = 0.0
+    for xi, gi, lo, hi in zip(x.tolist(), g.tolist(), lower.tolist(), upper.tolist(), strict=True):
+        at_lo = xi <= lo + BOUND_TOL * max(1.0, abs(lo))
+        at_hi = xi >= hi - BOUND_TOL * max(1.0, abs(hi))
+        if (at_lo and gi > 0.0) or (at_hi and gi < 0.0):
+            continue
+        pg = max(pg, abs(gi))
+    return pg
 
 
 def _check_fd_and_cap(fd: str, max_evals: int) -> None:
@@ -189,7 +210,6 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         return g
 
     scipy_fd = "3-point" if fd == "central" else "2-point"
-    stopped = "converged"
     try:
         gtol, xtol = tol, step_tol
         if relative_tol:
@@ -202,18 +222,42 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if method == "trust-constr":
-                minimize(fun_cached if batch_gradient else fun, x_start, method="trust-constr",
-                         jac=jac if batch_gradient else scipy_fd, bounds=Bounds(lo, hi),
-                         options={"maxiter": max_iter, "gtol": gtol, "xtol": xtol, "verbose": 0})
+                res = minimize(fun_cached if batch_gradient else fun, x_start, method="trust-constr",
+                               jac=jac if batch_gradient else scipy_fd, bounds=Bounds(lo, hi),
+                               options={"maxiter": max_iter, "gtol": gtol, "xtol": xtol, "verbose": 0})
             else:
-                minimize(fun_cached if batch_gradient else fun, x_start, method="SLSQP",
-                         jac=jac if batch_gradient else scipy_fd, bounds=list(zip(lo, hi)),
-                         options={"maxiter": max_iter, "ftol": tol})
+                res = minimize(fun_cached if batch_gradient else fun, x_start, method="SLSQP",
+                               jac=jac if batch_gradient else scipy_fd, bounds=list(zip(lo, hi)),
+                               options={"maxiter": max_iter, "ftol": tol})
+        stopped = _scipy_verdict(method, int(res.status), np.clip(np.asarray(res.x, dtype=np.float64), lo, hi),
+                                 jcache, lo, hi, gtol)
     except _CapReached:
         stopped = "cap"
     except BudgetExhausted:
         stopped = "budget"
     return LocalResult(x=state["x"], f=float(state["f"]), nfev=int(state["n"]), stopped=stopped)
+
+
+def _scipy_verdict(method: str, status: int, x: np.ndarray, jcache: dict[str, object], lo: np.ndarray,
+                   hi: np.ndarray, gtol: float) -> str:
+    """The ``stopped`` string of a scipy search that finished, from its status.
+
+    trust-constr's own success (status 1) is a first-order test on its Lagrangian (the bounds
+    enter as barrier terms, so its final point lies inside the box near an active bound): it
+    is kept. SLSQP's success (status 0) is a test on the change of ``f`` or the step, not on
+    the gradient: it is ``"converged"`` only when the projected gradient at scipy's final
+    point (when its gradient was evaluated there, ``batch_gradient``) is ``<= gtol``, else
+    ``"stalled"``.
+    """
+    if method == "trust-constr":
+        return {1: "converged", 2: "stalled", 0: "max_iter"}.get(status, "failed")
+    if status == 0:
+        jx = jcache["x"]
+        if isinstance(jx, np.ndarray) and np.array_equal(jx, x):
+            g = np.asarray(jcache["g"], dtype=np.float64)
+            return "converged" if projected_gradient(x, g, lo, hi) <= gtol else "stalled"
+        return "converged"
+    return {9: "max_iter", 8: "line_search"}.get(status, "failed")
 
 
 LS_BACKENDS = ("compiled", "scipy")
@@ -231,10 +275,12 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     differences as one batch with the same steps and one-sided rules, points clipped into
     the box, the best point returned, ``tol`` / ``step_tol`` relative as there), with one
     method for both scipy methods (``method`` is accepted and ignored): the projected
-    quasi-Newton search of :mod:`uavcore.optim.local_kernels`. Stops on the projected
-    gradient (``<= tol·max(1, ||g(x0)||_inf)``), an absolute change of ``f`` ``<= tol``
-    (SLSQP's ``ftol``), a step ``<= step_tol·(1 + ||x0||)``, ``max_iter`` iterations, the cap,
-    or the run's stop criteria.
+    quasi-Newton search of :mod:`uavcore.optim.local_kernels`. Converged (``"converged"``)
+    only on the projected gradient (``<= tol·max(1, ||g(x0)||_inf)``); it also stops, with its
+    own ``stopped``, on an absolute change of ``f`` ``<= tol`` (SLSQP's ``ftol``) or a step
+    ``<= step_tol·(1 + ||x0||)`` that persists after a restart (``"stalled"``), on a failed
+    line search (``"line_search"``), after ``max_iter`` iterations (``"max_iter"``), on the cap
+    (``"cap"``) or on the run's stop criteria (``"budget"``).
 
     On a problem with a compiled objective (``compiled_objective()``; a :class:`uavcore.Problem`:
     the cost kernel) the whole search runs compiled on it (the gradient batch through its
@@ -248,8 +294,8 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     Raises:
         InvalidOptionError: unknown ``fd`` or non-positive ``max_evals``.
     """
+    from uavcore.optim import local_kernels as lk
     from uavcore.optim._scalar import scalar_objective
-    from uavcore.optim.local_kernels import ST_OUT, ST_TARGET, bounded_qn_compiled, bounded_qn_py
 
     del method
     _check_fd_and_cap(fd, max_evals)
@@ -264,7 +310,7 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     central = fd == "central"
     d = x_start.size
     if obj.compiled is not None:
-        run = bounded_qn_compiled(obj.compiled)
+        run = lk.bounded_qn_compiled(obj.compiled)
         Xrec, frec = np.empty((cap, d)), np.empty(cap)
         t = time.perf_counter()
         cnt, _, status, bx, bf = run(obj.args, x_start, lo, hi, central, int(max_iter), float(tol), float(tol),
@@ -286,21 +332,22 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
 
         empty = np.empty((0, d))
         try:
-            cnt, _, status, bx, bf = bounded_qn_py(one, batch, None, x_start, lo, hi, central, int(max_iter),
-                                                   float(tol), float(tol), float(step_tol), bool(relative_tol),
-                                                   cap, target, empty, np.empty(0), False)
+            cnt, _, status, bx, bf = lk.bounded_qn_py(one, batch, None, x_start, lo, hi, central, int(max_iter),
+                                                      float(tol), float(tol), float(step_tol), bool(relative_tol),
+                                                      cap, target, empty, np.empty(0), False)
         except BudgetExhausted:
             # the run stopped (time limit, cancellation) inside the search: the evaluator
             # already holds the best point
             nf = ev.nfev - n0
             return LocalResult(x=ev.best_x.copy() if ev.best_x is not None else x_start, f=float(ev.best_f),
                                nfev=nf, stopped="budget")
-    if status == ST_OUT:
+    if status == lk.ST_OUT:
         stopped = "budget" if cap < max_evals else "cap"
-    elif status == ST_TARGET:
+    elif status == lk.ST_TARGET:
         stopped = "budget"
     else:
-        stopped = "converged"
+        stopped = {lk.ST_CONVERGED: "converged", lk.ST_STALLED: "stalled", lk.ST_LINE_SEARCH: "line_search",
+                   lk.ST_MAX_ITER: "max_iter"}[status]
     return LocalResult(x=np.asarray(bx, dtype=np.float64), f=float(bf), nfev=int(cnt), stopped=stopped)
 
 
