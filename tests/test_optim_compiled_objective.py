@@ -268,9 +268,10 @@ def _imports(path: Path, pkg: str) -> list[tuple[int, str]]:
     return out
 
 
-# What uavcore/optim may import of uavcore: itself, the errors and the RNG helpers (route
-# seeding is the problem's own seed_points(), so optim imports neither the model nor the oracle).
-_ALLOWED = ("uavcore.optim", "uavcore.errors", "uavcore.rng")
+# What uavcore/optim may import of uavcore: itself, the errors, the RNG helpers and the libm-backed
+# elementwise functions (leaf modules; route seeding is the problem's own seed_points(), so optim
+# imports neither the model nor the oracle).
+_ALLOWED = ("uavcore.optim", "uavcore.errors", "uavcore.rng", "uavcore.fpmath")
 _ALLOWED_EXCEPTIONS: set[tuple[str, str]] = set()
 
 

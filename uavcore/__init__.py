@@ -5,6 +5,20 @@ McClure terrains, the 56-instance suite, twelve global optimizers, sweeps, MCAP 
 records and the study's statistics. Never imports ``rclpy``.
 """
 
+import os
+import sys
+
+# Intel SVML would let Numba vectorise libm calls (math.exp, math.sin, ...) with SVML's own
+# implementations, whose last bits differ from libm's: results would depend on whether the
+# icc_rt package is installed and on the CPU. Numba reads this once, when it is first imported.
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
+if "numba" in sys.modules and sys.modules["numba"].config.USING_SVML:  # imported before uavcore
+    import warnings
+
+    warnings.warn("numba was imported before uavcore with Intel SVML enabled: compiled results may differ "
+                  "from machine to machine (set NUMBA_DISABLE_INTEL_SVML=1, or import uavcore first)",
+                  RuntimeWarning, stacklevel=2)
+
 from uavcore.model import FAITHFUL, TERM_NAMES, Instance, ModelOptions, Problem
 from uavcore.optim import OPTIMIZERS, OptimizeResult, make_optimizer, minimize
 from uavcore.suite import DEFAULT_INSTANCE, SUITE_VERSION, load_instance, load_suite

@@ -14,6 +14,7 @@ from uavcore.model import _kernels as K
 from uavcore.model.instance import Instance
 from uavcore.model.objective import uav_objective
 from uavcore.model.options import FAITHFUL, P_JPEN, ModelOptions
+from uavcore.optim.ops.linalg import norm2
 from uavcore.optim.problems import CompiledObjective
 
 __all__ = ["TERM_NAMES", "Problem"]
@@ -88,7 +89,7 @@ class Problem:
         self.parallel = parallel
         self.dim = 3 * self.n_waypoints
         s, g = instance.start, instance.goal
-        r_max = 2.0 * float(np.linalg.norm(g - s)) / self.n_waypoints
+        r_max = 2.0 * float(norm2(np.asarray(g - s, dtype=np.float64))) / self.n_waypoints
         phi0 = math.atan2(g[1] - s[1], g[0] - s[0])
         half = math.pi if self.options.free_heading else math.pi / 4  # extended: any heading (docs/route-oracle.md)
         lo = np.tile([0.0, -math.pi / 4, phi0 - half], self.n_waypoints)

@@ -33,6 +33,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from uavcore.fpmath import power
+from uavcore.optim.ops.linalg import matmul_nt, qr
+
 __all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
            "SupportsDescribe", "SupportsEvaluateMin", "rotated_ellipsoid", "sphere"]
 
@@ -178,11 +181,11 @@ def rotated_ellipsoid(dim: int, cond: float = 1e4, seed: int = 0, lo: float = -5
                       hi: float = 5.0) -> FunctionProblem:
     """Rotated ellipsoid with condition number ``cond`` and a fixed random rotation (minimum 0 at 0.5)."""
     rng = np.random.default_rng(seed)
-    Q, _ = np.linalg.qr(rng.standard_normal((dim, dim)))
-    w = cond ** (np.arange(dim) / max(dim - 1, 1))
+    Q, _ = qr(rng.standard_normal((dim, dim)))
+    w = power(cond, np.arange(dim) / max(dim - 1, 1))
 
     def f(X: np.ndarray) -> np.ndarray:
-        Z = (X - 0.5) @ Q.T
+        Z = matmul_nt(np.asarray(X, dtype=np.float64) - 0.5, Q)
         return np.sum(w * Z * Z, axis=1)
 
     return FunctionProblem(f, np.full(dim, lo), np.full(dim, hi), f"rot_ellipsoid{dim}")

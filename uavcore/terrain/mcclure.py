@@ -37,6 +37,8 @@ import numpy as np
 from scipy.interpolate import LinearNDInterpolator
 from scipy.spatial import Delaunay, cKDTree
 
+from uavcore.fpmath import cos as fp_cos
+from uavcore.fpmath import sin as fp_sin
 from uavcore.rng import SeedLike, as_generator
 from uavcore.terrain import _kernels as K
 
@@ -178,8 +180,8 @@ def grow_cloud(n: int, h0: float, r0: float, rr: float, rng: SeedLike = None,
         new = slice(cnt, cnt + n_new)
         theta = 2 * np.pi * g.random(n_new)
         radius = dxy * (g.random(n_new) + 1)
-        x[new] = x[parents] + radius * np.cos(theta)
-        y[new] = y[parents] + radius * np.sin(theta)
+        x[new] = x[parents] + radius * fp_cos(theta)
+        y[new] = y[parents] + radius * fp_sin(theta)
         xn, yn = x[new], y[new]
         if method == "reference":
             xo, yo = x[:cnt], y[:cnt]

@@ -11,6 +11,7 @@ import numpy as np
 from uavcore.optim.ops.archive import archive_add
 from uavcore.optim.ops.bounds import midpoint, reflect_parent
 from uavcore.optim.ops.indices import distinct_from, uniform_index
+from uavcore.optim.ops.linalg import matmul_nt, matmul_tn, matvec, sym_eig
 from uavcore.optim.ops.memory import lehmer_mean
 from uavcore.optim.ops.parameters import asin_unit, cauchy_f
 from uavcore.optim.ops.rng import generator_from_handle
@@ -155,7 +156,7 @@ def cmar_samples(h, ps2, mean, sigma, BD, E2, lo, hi, bounded, upper_bug, asin_p
                 arz[j, k] = sp * (math.asin(-rng.random()) + math.asin(rng.random()))
             else:
                 arz[j, k] = sp * math.asin(2.0 * rng.random() - 1.0)
-    arx = arz @ BD.T
+    arx = matmul_nt(arz, BD)
     for j in range(ps2):
         for k in range(d):
             arx[j, k] = mean[k] + sigma * arx[j, k]
@@ -225,7 +226,7 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
     if repair:
         for k in range(n):
             new[k] = reflect_parent(new[k], first[k], lo[k], hi[k], upper_bug)
-    bz = B @ zmean
+    bz = matvec(B, zmean)
     a = math.sqrt(cs * (2.0 - cs) * mueff)
     nps = 0.0
     for k in range(n):
@@ -244,7 +245,7 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
     for j in range(mu):
         for k in range(n):
             wa[j, k] *= w[j]
-    R = wa.T @ arpos
+    R = matmul_tn(wa, arpos)
     for r in range(n):
         for q in range(n):
             C[r, q] = (1.0 - c1 - cmu) * C[r, q] + c1 * pc[r] * pc[q] + cmu * R[r, q]
@@ -258,7 +259,7 @@ def cmar_update(mean, sigma, arrays, consts, samples, it, decompose, repair, fir
             for q in range(n):
                 if not math.isfinite(S[r, q]):
                     return new, sigma, False
-        d, V = np.linalg.eigh(S)
+        d, V = sym_eig(S)
         if d.min() <= 0.0:
             d = np.maximum(d, 0.0)
             t = d.max() / 1e14

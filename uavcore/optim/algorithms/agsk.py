@@ -94,6 +94,6 @@ class AGSK(Optimizer):
             plan = lpsr_agsk(ev.nfev, max_nfes, max_np, self.min_pop_size)
             if NP > plan:
                 NP = max(plan, self.min_pop_size)
-                keep = np.sort(np.argsort(f, kind="stable")[:NP])
+                keep = np.sort(np.argsort(f, kind="stable")[:NP], kind="stable")
                 X, f, K = X[keep], f[keep], K[keep]
         return nit

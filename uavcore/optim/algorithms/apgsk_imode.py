@@ -312,6 +312,6 @@ class APGSKIMODE(Optimizer):
         gsk_select(X, f, U, fu, pair, kw, ev.nfev >= 0.1 * max_nfes)
         plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, 12), 12)
         if n > plan:
-            keep = np.sort(np.argsort(f, kind="stable")[:plan])
+            keep = np.sort(np.argsort(f, kind="stable")[:plan], kind="stable")
             X, f = X[keep], f[keep]
         return X, f, kw

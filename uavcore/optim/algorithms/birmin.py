@@ -201,7 +201,7 @@ class BIRMIN(Optimizer):
 
         def diameter(t: int) -> float:
             k, m = divmod(t, d)
-            s = (d - m) * 4.0 ** -k + m * 4.0 ** -(k + 1)
+            s = (d - m) * math.pow(4.0, -k) + m * math.pow(4.0, -(k + 1))
             return round((2.0 / 3.0) * math.sqrt(s), 12)
 
         minima = GroupMinima()

@@ -40,6 +40,7 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
+from uavcore.fpmath import tan as fp_tan
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_truncate
@@ -47,6 +48,7 @@ from uavcore.optim.ops.bounds import zrcad, zrcad_rows
 from uavcore.optim.ops.cma import CMAState, cma_consts, cma_paths, cma_sample_midpoint, eigen_due, purecmaes_update
 from uavcore.optim.ops.crossover import binomial_rows, eig_crossover
 from uavcore.optim.ops.indices import distinct_from, uniform_index
+from uavcore.optim.ops.linalg import sym_eig, vecmat
 from uavcore.optim.ops.memory import SuccessMemory, lehmer_mean, successes
 from uavcore.optim.ops.parameters import cauchy, cauchy_f, cauchy_rows
 from uavcore.optim.ops.population import initial_population
@@ -85,8 +87,8 @@ def eig_basis(P, order, nb_):
             C[b, a] = C[a, b]
             if not math.isfinite(C[a, b]):
                 return np.empty((0, 0))
-    _, B = np.linalg.eigh(C)
-    return np.ascontiguousarray(B)
+    _, B = sym_eig(C)
+    return B
 
 
 @nb.njit(cache=True)
@@ -322,7 +324,7 @@ class EA4eig(Optimizer):
             Fl = np.where(rng.random(k) < 0.5, 0.65, 1.0)
             CRl = np.where(rng.random(k) < 0.5, 0.1, 0.95)
             F = np.minimum(cauchy_rows(rng, Fl), 1.0)
-            CR = np.clip(CRl + 0.1 * np.tan(np.pi * (rng.random(k) - 0.5)), 0.0, 1.0)
+            CR = np.clip(CRl + 0.1 * fp_tan(np.pi * (rng.random(k) - 0.5)), 0.0, 1.0)
             return F, CR
         CBF, CBCR = cobide_params(N)
         # IDE state
@@ -374,7 +376,7 @@ class EA4eig(Optimizer):
                 n_succ = ea_cobide_select(h, P, fP, U, fU, CBF, CBCR)
             elif k == 1:  # IDE (on the sorted population; CoBiDE's parameters follow the sort)
                 P, fP, CBF, CBCR = P[order], fP[order], CBF[order], CBCR[order]
-                ps = 0.1 + 0.9 * 10.0 ** (5.0 * (g_ide / gmax - 1.0))
+                ps = 0.1 + 0.9 * math.pow(10.0, 5.0 * (g_ide / gmax - 1.0))
                 U = ea_ide_trials(h, P, CBCR, B, lo, hi, zmod, ps, g_ide > gt)
                 fU = ev(U)
                 n_succ = select_leq(P, fP, U, fU)
@@ -385,7 +387,7 @@ class EA4eig(Optimizer):
                 g_ide += 1
             elif k == 2:  # CMA-ES (on the sorted population)
                 P, fP, CBF, CBCR = P[order], fP[order], CBF[order], CBCR[order]
-                cma.mean = cma.weights @ P[: cma.mu]
+                cma.mean = vecmat(cma.weights, P[: cma.mu])
                 if not (1e-300 <= cma.sigma <= 1e300):
                     cma.sigma = sigma0
                 S = cma_sample_midpoint(h, N, cma.mean, cma.sigma, cma.B, cma.D, old_cma, lo, hi)
@@ -409,7 +411,7 @@ class EA4eig(Optimizer):
             # linear population-size reduction
             plan = max(lpsr_linear(ev.nfev, max_nfes, n_max, self.min_pop_size), self.min_pop_size)
             if N > plan:
-                keep = np.sort(np.argsort(fP, kind="stable")[:plan])
+                keep = np.sort(np.argsort(fP, kind="stable")[:plan], kind="stable")
                 P, fP, CBF, CBCR, old_cma = P[keep], fP[keep], CBF[keep], CBCR[keep], old_cma[keep]
                 N = plan
                 cap = round(2.6 * N)

@@ -44,11 +44,13 @@ from typing import ClassVar
 
 import numpy as np
 
+from uavcore.fpmath import log as fp_log
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.algorithms._ebo_kernels import cmar_samples, cmar_update, ebo_select, ebo_trials
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import LS_BACKENDS, local_search
 from uavcore.optim.ops.archive import archive_truncate
+from uavcore.optim.ops.linalg import row_norms
 from uavcore.optim.ops.parameters import op_probs
 from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_handle
@@ -94,7 +96,7 @@ class _CMAR:
         self.C = np.eye(n)
         self.chiN = n ** 0.5 * (1 - 1 / (4 * n) + 1 / (21 * n * n))
         self.mu = int(math.ceil(n2 / 2))
-        w = math.log(max(self.mu, n / 2) + 0.5) - np.log(np.arange(1, self.mu + 1))
+        w = math.log(max(self.mu, n / 2) + 0.5) - fp_log(np.arange(1, self.mu + 1))
         self.mueff = float(w.sum() ** 2 / np.sum(w ** 2))
         self.weights = w / w.sum()
         me = self.mueff
@@ -220,8 +222,8 @@ class EBOwithCMAR(Optimizer):
             if cy == CS + 1:
                 qual = np.array([f1[0], f2[0]])
                 nq = 1 - qual / qual.sum() if np.isfinite(qual).all() and qual.sum() != 0 else np.full(2, 0.5)
-                div = np.array([np.mean(np.linalg.norm(E1[1:] - E1[0], axis=1)) if len(E1) > 1 else 0.0,
-                                np.mean(np.linalg.norm(E2[1:] - E2[0], axis=1)) if len(E2) > 1 else 0.0])
+                div = np.array([np.mean(row_norms(E1[1:] - E1[0])) if len(E1) > 1 else 0.0,
+                                np.mean(row_norms(E2[1:] - E2[0])) if len(E2) > 1 else 0.0])
                 nd = div / div.sum() if div.sum() > 0 else np.full(2, 0.5)
                 pr = nq + nd
                 probs = np.clip(pr / pr.sum(), 0.1, 0.9)

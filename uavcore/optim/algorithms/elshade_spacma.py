@@ -13,6 +13,7 @@ from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_add
 from uavcore.optim.ops.cma import CM_SIGMA, CMAState, cma_arrays, cma_update
 from uavcore.optim.ops.crossover import repair_crossover
+from uavcore.optim.ops.linalg import matmul_nt, vecmat
 from uavcore.optim.ops.memory import memory_update
 from uavcore.optim.ops.mutation import current_to_pbest_into
 from uavcore.optim.ops.parameters import shade_parameters
@@ -50,7 +51,7 @@ def _spacma_trials(rng, pop, sh, NP, nA, hybrid, f_hi, pnp, cma, lo, hi):
             n2 += 1
     if n2:
         Z = rng.standard_normal((n2, D)) * Dv.reshape(1, D)
-        S = Z @ B.T
+        S = matmul_nt(Z, B)
         q = 0
         for i in range(NP):
             if given[i]:
@@ -277,7 +278,7 @@ class ELSHADESPACMA(Optimizer):
             mean0 = rng.random(D)
         else:
             tmp = CMAState(np.zeros(D), 1.0, NP)
-            mean0 = tmp.weights @ X[np.argsort(f, kind="stable")[: tmp.mu]]
+            mean0 = vecmat(tmp.weights, X[np.argsort(f, kind="stable")[: tmp.mu]])
         cma = CMAState(mean0, float(self.sigma0), NP, hsig_rule="legacy")  # constants and initial state
         cm = cma_arrays(cma)
         lr = float(self.fcp_learning_rate)

@@ -13,6 +13,7 @@ module                    operators
 :mod:`.archive`           external archive (dedup by row hash, random truncation)
 :mod:`.selection`         survivor replacement, population reduction
 :mod:`.cma`               CMA-ES state, updates, eigendecomposition schedule
+:mod:`.linalg`            fixed-order products and norms, symmetric eigensolver, QR
 :mod:`.schedules`         population-size reduction (LPSR)
 :mod:`.population`        initial populations (uniform, warm-start rows)
 :mod:`.gsk`               gaining-sharing-knowledge trials and selection

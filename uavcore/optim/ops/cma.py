@@ -4,7 +4,9 @@ and the eigendecomposition schedule.
 :class:`CMAState` holds the state and the constants; the updates run compiled
 (:func:`cma_update` with the legacy ``hsig`` rule of LSHADE-SPACMA, :func:`purecmaes_update`
 with the current rule for EA4eig). EBOwithCMAR's own CMA variant (different weights, damping
-and schedule) is in :mod:`uavcore.optim.algorithms._ebo_kernels`.
+and schedule) is in :mod:`uavcore.optim.algorithms._ebo_kernels`. Products and the
+eigendecomposition use :mod:`uavcore.optim.ops.linalg` (fixed summation order, the same bits on
+every machine).
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import math
 import numba as nb
 import numpy as np
 
+from uavcore.fpmath import log as fp_log
 from uavcore.optim.ops.bounds import midpoint
+from uavcore.optim.ops.linalg import matmul_nt, matmul_tn, matvec, sym_eig
 from uavcore.optim.ops.rng import generator_from_handle
 
 __all__ = [
@@ -63,7 +67,7 @@ def cma_update(X_sorted, lam, counteval, cma):
         mean[j] = s
     y = (mean - xold) / sigma
     a = math.sqrt(cs * (2.0 - cs) * mueff)
-    ps[:] = (1.0 - cs) * ps + a * (invsqrtC @ y)
+    ps[:] = (1.0 - cs) * ps + a * matvec(invsqrtC, y)
     den2 = max(1.0 - (1.0 - cs) ** (2.0 * counteval / lam), 1e-300)
     hsig = 1.0 if np.sum(ps * ps) / den2 / N < 2.0 + 4.0 / (N + 1.0) else 0.0
     pc[:] = (1.0 - cc) * pc + hsig * math.sqrt(cc * (2.0 - cc) * mueff) * y
@@ -72,7 +76,7 @@ def cma_update(X_sorted, lam, counteval, cma):
         for j in range(N):
             art[i, j] = (X_sorted[i, j] - xold[j]) / sigma
     wart = art * w.reshape(mu, 1)
-    rank_mu = wart.T @ art
+    rank_mu = matmul_tn(wart, art)
     old = (1.0 - c1 - cmu) + c1 * (1.0 - hsig) * cc * (2.0 - cc)
     for i in range(N):
         for j in range(N):
@@ -91,7 +95,7 @@ def cma_update(X_sorted, lam, counteval, cma):
                     finite = False
         if not finite:
             return False
-        ev, Bn = np.linalg.eigh(Cs)
+        ev, Bn = sym_eig(Cs)
         for i in range(N):
             if not (ev[i] > 0.0):
                 return False
@@ -99,7 +103,7 @@ def cma_update(X_sorted, lam, counteval, cma):
         B[:] = Bn
         for i in range(N):
             Dv[i] = math.sqrt(ev[i])
-        invsqrtC[:] = (Bn / Dv.reshape(1, N)) @ Bn.T
+        invsqrtC[:] = matmul_nt(Bn / Dv.reshape(1, N), Bn)
     return ok
 
 
@@ -128,7 +132,7 @@ def purecmaes_update(mean, sigma, paths, consts, X_best, weights, mueff, countev
             new[k] += weights[j] * X_best[j, k]
     y = (new - xold) / sigma
     a = math.sqrt(cs * (2.0 - cs) * mueff)
-    iy = invsqrtC @ y
+    iy = matvec(invsqrtC, y)
     nps = 0.0
     for k in range(n):
         ps[k] = (1.0 - cs) * ps[k] + a * iy[k]
@@ -145,7 +149,7 @@ def purecmaes_update(mean, sigma, paths, consts, X_best, weights, mueff, countev
         for k in range(n):
             art[j, k] = (X_best[j, k] - xold[k]) / sigma
             wa[j, k] = art[j, k] * weights[j]
-    R = wa.T @ art
+    R = matmul_tn(wa, art)
     keep = (1.0 - hsig) * cc * (2.0 - cc)
     for r in range(n):
         for q in range(n):
@@ -163,7 +167,7 @@ def purecmaes_update(mean, sigma, paths, consts, X_best, weights, mueff, countev
                 return new, sigma, False
     if not math.isfinite(sigma):
         return new, sigma, False
-    ev_, V = np.linalg.eigh(S)
+    ev_, V = sym_eig(S)
     if not np.all(ev_ > 0):
         return new, sigma, False
     C[:, :] = S
@@ -174,7 +178,7 @@ def purecmaes_update(mean, sigma, paths, consts, X_best, weights, mueff, countev
     for r in range(n):
         for k in range(n):
             BV[r, k] = V[r, k] / Dv[k]
-    invsqrtC[:, :] = BV @ V.T
+    invsqrtC[:, :] = matmul_nt(BV, V)
     return new, sigma, True
 
 
@@ -190,7 +194,7 @@ def cma_sample_midpoint(h, n, mean, sigma, B, Dv, old, lo, hi):
     for j in range(n):
         for k in range(d):
             Z[j, k] = rng.standard_normal() * Dv[k]
-    S = Z @ B.T
+    S = matmul_nt(Z, B)
     for j in range(n):
         for k in range(d):
             S[j, k] = midpoint(mean[k] + sigma * S[j, k], old[j, k], lo[k], hi[k])
@@ -263,7 +267,7 @@ class CMAState:
         self.lam = int(lam)
         mu_real = self.lam / 2.0
         self.mu = int(math.floor(mu_real))
-        w = math.log(mu_real + 0.5) - np.log(np.arange(1, self.mu + 1))
+        w = math.log(mu_real + 0.5) - fp_log(np.arange(1, self.mu + 1))
         self.weights = w / w.sum()
         self.mueff = float(self.weights.sum() ** 2 / np.sum(self.weights ** 2))
         if learning_rates:
@@ -277,7 +281,7 @@ class CMAState:
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` samples ``mean + sigma * B (D ∘ z)``, ``z ~ N(0, I)`` -> ``[n, N]``."""
         Z = rng.standard_normal((n, self.N))
-        return self.mean + self.sigma * (Z * self.D) @ self.B.T
+        return self.mean + self.sigma * matmul_nt(Z * self.D, self.B)
 
 
 @nb.njit(cache=True)

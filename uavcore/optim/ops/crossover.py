@@ -8,6 +8,7 @@ import numpy as np
 
 from uavcore.optim.ops.bounds import midpoint
 from uavcore.optim.ops.indices import uniform_index
+from uavcore.optim.ops.linalg import matmul, matmul_nt
 
 __all__ = ["repair_crossover"]
 
@@ -55,4 +56,4 @@ def eig_crossover(rng, P, V, CR, B):
     ``B`` is not empty, else in the coordinates."""
     if B.shape[0] == 0:
         return binomial_rows(rng, P, V, CR)
-    return binomial_rows(rng, P @ B, V @ B, CR) @ B.T
+    return matmul_nt(binomial_rows(rng, matmul(P, B), matmul(V, B), CR), B)

@@ -8,6 +8,7 @@ import math
 import numba as nb
 import numpy as np
 
+from uavcore.fpmath import tan as fp_tan
 from uavcore.optim.ops.indices import uniform_index
 
 __all__ = ["asin_unit", "cauchy", "cauchy_f", "cauchy_f_from", "cauchy_rows", "op_probs", "shade_parameters"]
@@ -42,12 +43,12 @@ def cauchy_f(rng, mu, keep_zero):
 def cauchy_rows(rng: np.random.Generator, loc: np.ndarray) -> np.ndarray:
     """Vectorised ``Cauchy(loc, 0.1)`` per row, redrawn while ``< 0`` (not capped): EA4eig's
     initial CoBiDE scale factors, drawn in NumPy before the first generation."""
-    out = loc + 0.1 * np.tan(np.pi * (rng.random(loc.size) - 0.5))
+    out = loc + 0.1 * fp_tan(np.pi * (rng.random(loc.size) - 0.5))
     for _ in range(10_000):
         bad = out < 0
         if not bad.any():
             break
-        out[bad] = loc[bad] + 0.1 * np.tan(np.pi * (rng.random(int(bad.sum())) - 0.5))
+        out[bad] = loc[bad] + 0.1 * fp_tan(np.pi * (rng.random(int(bad.sum())) - 0.5))
     return out
 
 
