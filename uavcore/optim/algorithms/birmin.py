@@ -95,7 +95,9 @@ def hull_points(x: np.ndarray, y: np.ndarray, tol: float = 1e-12) -> np.ndarray:
 @register("BIRMIN", family="DIRECT", batchable=True, deterministic=True,
           reference="Paulavičius et al. 2020; DIRECTGO dBIRMIN.m (MIT); Kůdela alg_BIRMIN.m "
                     "(testflag = 1: SQP local search, scipy SLSQP)",
-          summary="globally-biased BIRECT (bisection, 2 diagonal points) with capped local searches")
+          summary="globally-biased BIRECT (bisection, 2 diagonal points) with capped local searches",
+          # revision 2: the compiled local search no longer stops as "converged" at a bound
+          revision=2)
 @dataclass(frozen=True, kw_only=True)
 class BIRMIN(Optimizer):
     """BIRMIN (DIRECTGO): globally-biased bisection DIRECT plus local searches.

@@ -279,7 +279,9 @@ def _cma_update(cma: CMAState, X_best: np.ndarray, nfev: int) -> None:
 
 @register("EA4eig", family="CMA-hybrid", batchable=True,
           reference="Bujok & Kolenovský, CEC2022; Kůdela alg_EA4eig.m (early stop disabled)",
-          summary="ensemble of CoBiDE, IDE, CMA-ES and jSO with eigen crossover")
+          summary="ensemble of CoBiDE, IDE, CMA-ES and jSO with eigen crossover",
+          # revision 2: own eigensolver and fixed-order products (no BLAS/LAPACK), libm transcendentals
+          revision=2)
 @dataclass(frozen=True, kw_only=True)
 class EA4eig(Optimizer):
     """EA4eig: four cooperating components chosen by success-based roulette.

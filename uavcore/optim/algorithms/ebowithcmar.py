@@ -141,7 +141,10 @@ def _reseed_cmar(rng: np.random.Generator, E1: np.ndarray, f1: np.ndarray, E2: n
 
 @register("EBOwithCMAR", family="CMA-hybrid", batchable=True,
           reference="Kumar, Misra & Singh, CEC2017; Kůdela alg_EBOwithCMAR.m; LS2 via scipy SLSQP",
-          summary="effective butterfly optimizer with CMA-ES retreat and SQP local search")
+          summary="effective butterfly optimizer with CMA-ES retreat and SQP local search",
+          # revision 2: own eigensolver and fixed-order products (no BLAS/LAPACK); the local search
+          # no longer stops as "converged" at a bound
+          revision=2)
 @dataclass(frozen=True, kw_only=True)
 class EBOwithCMAR(Optimizer):
     """EBOwithCMAR: EBO (DE-like) and CMAR (CMA-ES-like) sub-populations plus LS2.

@@ -182,7 +182,9 @@ _CMA_INIT = ("population", "unit_cube")
 
 @register("ELSHADE-SPACMA", family="CMA-hybrid", batchable=True,
           reference="Hadi, Mohamed & Jambi 2021 (CEC2018); Kůdela alg_ELSHADE_SPACMA.m",
-          summary="LSHADE-SPACMA (L-SHADE / CMA-ES hybrid) alternating with EADE")
+          summary="LSHADE-SPACMA (L-SHADE / CMA-ES hybrid) alternating with EADE",
+          # revision 2: own eigensolver and fixed-order products (no BLAS/LAPACK), libm transcendentals
+          revision=2)
 @dataclass(frozen=True, kw_only=True)
 class ELSHADESPACMA(Optimizer):
     """Enhanced LSHADE-SPACMA: one LSHADE-SPACMA generation, then one EADE generation, repeated.
