@@ -29,7 +29,7 @@ setup: $(STAMP)
 ## The main job: plan one example goal on the default instance and record it.
 ## `make run MANAGED=1`: the same with the managed (lifecycle) node, configured and activated first.
 run: setup
-	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(PY) -m uav_planner.demo --record-dir out/node_bag $(if $(MANAGED),--managed)
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(PY) -m uav_planner.tools.demo --record-dir out/node_bag $(if $(MANAGED),--managed)
 
 ## The tests (default: everything but the long benchmarks and sweeps).
 ## TEST_ARGS: extra pytest arguments, e.g. TEST_ARGS="-m 'not slow and not install'"

@@ -45,7 +45,7 @@ def make_node_session(domain_id: int = 87) -> None:
     try:
         import rclpy
 
-        from uav_planner.client import PlannerClient, init_context, make_pose
+        from uav_planner.ros.client import PlannerClient, init_context, make_pose
 
         os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id))
         ctx = init_context(domain_id)

@@ -1,6 +1,6 @@
 # sensor_msgs/msg/Image on heightmap (32FC1, metres). A 16 x 16 hill. publish_examples.py
 # builds the Image from 'heights' (row 0 = southern edge, i.e. row i is y = i) with
-# uav_planner.msgs.heightmap_to_image. Start the node with
+# uav_planner.ros.msgs.heightmap_to_image. Start the node with
 #   -p heightmap_resolution:=25.0   (=> a 400 m x 400 m map, origin 0, 0)
 # and plan with the heightmap_* start/goal below (publish_examples.py --heightmap does).
 header: {frame_id: map}

@@ -48,8 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.parameter import Parameter
     from visualization_msgs.msg import MarkerArray
 
-    from uav_planner.client import PlannerClient, make_pose, summary
-    from uav_planner.msgs import fill_message, heightmap_to_image
+    from uav_planner.ros.client import PlannerClient, make_pose, summary
+    from uav_planner.ros.msgs import fill_message, heightmap_to_image
 
     node_name = a.node or f"{a.namespace.rstrip('/')}/uav_planner"
     rclpy.init()

@@ -18,10 +18,8 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
 import uavcore
-from uav_planner import diagnostics as diag
-from uav_planner import geometry as geo
-from uav_planner import markers, msgs
-from uav_planner.errors import (
+from uav_planner.core import geometry as geo
+from uav_planner.core.errors import (
     FrameError,
     GoalOutsideMapError,
     InvalidMapError,
@@ -30,8 +28,10 @@ from uav_planner.errors import (
     StartOutsideMapError,
     status_of,
 )
-from uav_planner.parameters import PlannerParams, apply_changes, validate_changes
-from uav_planner.planner import Environment, PlanRequest, plan
+from uav_planner.core.planner import Environment, PlanRequest, plan
+from uav_planner.ros import diagnostics as diag
+from uav_planner.ros import markers, msgs
+from uav_planner.ros.parameters import PlannerParams, apply_changes, validate_changes
 from uavcore import records
 
 REPO = Path(__file__).resolve().parent.parent
@@ -335,7 +335,7 @@ def test_environment_from_instance_and_new_heightmap() -> None:
 
 
 def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> None:
-    from uav_planner.planner import load_environment
+    from uav_planner.core.planner import load_environment
     from uavcore.errors import InvalidInstanceError
 
     inst = uavcore.Instance.from_heightmap(np.ones((20, 30)), [[10, 10, 5]], [2, 2, 150], [28, 18, 150], id="mine")
@@ -349,7 +349,7 @@ def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> Non
 
 
 def test_recorder_writes_runs_and_failures(tmp_path: Path, small_env: Environment) -> None:
-    from uav_planner.recording import Recorder
+    from uav_planner.ros.recording import Recorder
 
     rec = Recorder(tmp_path / "bag", metadata={"instance": "test"})
     params = PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=300)

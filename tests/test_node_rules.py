@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from uav_planner import geometry as geo
-from uav_planner import msgs
-from uav_planner.errors import FrameError, PlanStatus
-from uav_planner.parameters import PlannerParams, apply_changes, validate_changes
-from uav_planner.planner import Environment, PlanRequest, plan
-from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
+from uav_planner.core import geometry as geo
+from uav_planner.core.errors import FrameError, PlanStatus
+from uav_planner.core.planner import Environment, PlanRequest, plan
+from uav_planner.ros import msgs
+from uav_planner.ros.parameters import PlannerParams, apply_changes, validate_changes
+from uav_planner.ros.recording import Recorder, RecordingUnavailableError, check_record_dir
 
 CONST = {"drone_size": 1.0, "danger_dist": 10.0, "j_pen": 1e4}
 
@@ -76,7 +76,7 @@ def test_optimizer_names_are_canonical_and_sets_are_checked_whole() -> None:
 
 
 def test_empty_frame_id_means_map() -> None:
-    from uav_planner.client import make_pose
+    from uav_planner.ros.client import make_pose
 
     assert msgs.pose_position(make_pose(1.0, 2.0, 3.0, frame_id=""), "goal") == (1.0, 2.0, 3.0)
     with pytest.raises(FrameError):

@@ -34,13 +34,13 @@ def _run(body: str) -> subprocess.CompletedProcess[str]:
 
 def test_planner_geometry_and_settings_import_without_ros() -> None:
     r = _run("""
-        import uav_planner.planner, uav_planner.geometry, uav_planner.settings, uav_planner.errors
-        from uav_planner.planner import Environment, PlanRequest, plan
-        from uav_planner.settings import SPECS, PlannerParams
+        import uav_planner.core.planner, uav_planner.core.geometry, uav_planner.core.settings, uav_planner.core.errors
+        from uav_planner.core.planner import Environment, PlanRequest, plan
+        from uav_planner.core.settings import SPECS, PlannerParams
         loaded = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
         assert not loaded, loaded
         assert len(SPECS) == len(PlannerParams.__dataclass_fields__)
-        from uav_planner.geometry import MapGeometry, ThreatEdit, apply_threat_edits, threats_to_cells
+        from uav_planner.core.geometry import MapGeometry, ThreatEdit, apply_threat_edits, threats_to_cells
         ts = apply_threat_edits({}, [ThreatEdit(0, "t", 1, "add", x=10.0, y=20.0, z=50.0, diameter=8.0, height=100.0)])
         assert ts[("t", 1)].radius == 4.0 and ts[("t", 1)].z_base == 0.0
         cells, heights, kept, dropped = threats_to_cells(ts, MapGeometry(40, 40, 2.0))
@@ -53,7 +53,7 @@ def test_planner_geometry_and_settings_import_without_ros() -> None:
 def test_the_blocker_stops_a_module_that_needs_ros() -> None:
     r = _run("""
         try:
-            import uav_planner.msgs
+            import uav_planner.ros.msgs
         except ImportError as exc:
             print("BLOCKED:", exc)
     """)

@@ -37,7 +37,7 @@ def _stop(p: subprocess.Popen[bytes]) -> None:
 def test_replay_reproduces_recorded_node_requests(tmp_path: Path) -> None:
     import rclpy  # a hard dependency: its absence is a failure, never a skip
 
-    import uav_planner.client as client_mod  # first-party: an import error is a failure, never a skip
+    import uav_planner.ros.client as client_mod  # first-party: an import error is a failure, never a skip
     dom = _domain()
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(dom))
     env.pop("RMW_IMPLEMENTATION", None)

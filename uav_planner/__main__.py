@@ -75,7 +75,7 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
     Returns:
         0.
     """
-    from uav_planner.node import EXECUTOR_THREADS  # after init: imports uavcore and Numba
+    from uav_planner.ros.node import EXECUTOR_THREADS  # after init: imports uavcore and Numba
 
     node = None
     executor = None
@@ -112,7 +112,7 @@ def main(args: list[str] | None = None) -> int:
     """
     startup_errors = init_ros(args)
 
-    from uav_planner.node import PlannerNode  # after init: imports uavcore and Numba
+    from uav_planner.ros.node import PlannerNode  # after init: imports uavcore and Numba
 
     return spin(lambda: PlannerNode(startup_errors=startup_errors))
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from _rosnode import FAST, RunningNode, close_node, next_domain_id  # noqa: F401 - re-exported
 
-from uav_planner.client import PlannerClient, init_context
+from uav_planner.ros.client import PlannerClient, init_context
 
 REPO = Path(__file__).resolve().parents[2]
 

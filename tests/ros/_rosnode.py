@@ -20,7 +20,7 @@ import rclpy  # a hard dependency: its absence is a failure, never a skip
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
-from uav_planner.client import PlannerClient, init_context
+from uav_planner.ros.client import PlannerClient, init_context
 
 _counter = itertools.count()
 
@@ -118,7 +118,7 @@ FAST = ("-p", "waypoints:=5", "-p", "budget_evaluations:=3000", "-p", "progress_
 
 def wait_status(node: RunningNode, pred, timeout: float = 15.0) -> dict[str, str] | None:  # noqa: ANN001
     """The first ``~/cost`` values (newest last) that satisfy ``pred``."""
-    from uav_planner.client import cost_values
+    from uav_planner.ros.client import cost_values
 
     return node.client.wait_for(lambda: next((v for v in map(cost_values, node.client.costs) if pred(v)), None),
                                 timeout)

@@ -15,11 +15,11 @@ from _rosnode import RunningNode, next_domain_id
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
-from uav_planner.client import cost_values, make_pose
+from uav_planner.ros.client import cost_values, make_pose
 
 pytestmark = pytest.mark.ros
 
-CMD = [sys.executable, "-m", "uav_planner.lifecycle_node"]
+CMD = [sys.executable, "-m", "uav_planner.ros.lifecycle_node"]
 
 
 class Lifecycle:
@@ -147,10 +147,10 @@ def test_parameters_are_validated_while_unconfigured(tmp_path: Path) -> None:
 
 def test_demo_with_the_managed_node(tmp_path: Path) -> None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run([sys.executable, "-m", "uav_planner.demo", "--managed", "--no-record",
+    out = subprocess.run([sys.executable, "-m", "uav_planner.tools.demo", "--managed", "--no-record",
                           "--namespace", f"/demo_lc{os.getpid()}"], env=env, capture_output=True, text=True,
                          timeout=300, cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "-m uav_planner.lifecycle_node" in out.stdout
+    assert "-m uav_planner.ros.lifecycle_node" in out.stdout
     assert "lifecycle transition configure: done" in out.stdout and "lifecycle transition activate: done" in out.stdout
     assert "status                   OK" in out.stdout and "exit code 0" in out.stdout

@@ -14,8 +14,8 @@ from _rosnode import FAST, RunningNode, close_node, next_domain_id, publish_star
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uav_planner.client import cost_values, make_pose
-from uav_planner.msgs import heightmap_to_image, path_msg_to_array
+from uav_planner.ros.client import cost_values, make_pose
+from uav_planner.ros.msgs import heightmap_to_image, path_msg_to_array
 
 pytestmark = pytest.mark.ros
 
@@ -350,7 +350,7 @@ def test_example_publisher_and_demo_scripts(planner: RunningNode, tmp_path) -> N
     # make run: its own node (default optimizer EA4eig, recording on), goal, summary, SIGINT -> 0
     env["ROS_DOMAIN_ID"] = str(next_domain_id())
     bag = tmp_path / "demo_bag"
-    out = subprocess.run([sys.executable, "-m", "uav_planner.demo", "--record-dir", str(bag),
+    out = subprocess.run([sys.executable, "-m", "uav_planner.tools.demo", "--record-dir", str(bag),
                           "--namespace", f"/demo{os.getpid()}"], env=env,
                          capture_output=True, text=True, timeout=240, cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr

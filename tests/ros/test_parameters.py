@@ -18,7 +18,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.node import Node
 
-from uav_planner.parameters import SPECS, PlannerParams, declare_parameters
+from uav_planner.ros.parameters import SPECS, PlannerParams, declare_parameters
 
 REPO = Path(__file__).resolve().parents[2]
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,

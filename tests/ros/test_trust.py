@@ -25,8 +25,8 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 
 import uavcore
-from uav_planner.client import PlannerClient, cost_values, make_pose
-from uav_planner.msgs import path_msg_to_array
+from uav_planner.ros.client import PlannerClient, cost_values, make_pose
+from uav_planner.ros.msgs import path_msg_to_array
 from uavcore.model._reference import dist_p2s
 
 pytestmark = pytest.mark.ros

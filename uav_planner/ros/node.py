@@ -59,13 +59,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.diagnostics import diagnostics, result_values
-from uav_planner.errors import PlannerError, PlanStatus
-from uav_planner.geometry import MAP_FRAME, MapGeometry
-from uav_planner.markers import terrain_to_markers, threats_to_markers
-from uav_planner.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position
-from uav_planner.parameters import PlannerParams, apply_changes, declare_parameters, validate_changes
-from uav_planner.planner import (
+from uav_planner.core.errors import PlannerError, PlanStatus
+from uav_planner.core.geometry import MAP_FRAME, MapGeometry
+from uav_planner.core.planner import (
     INSTANCE_CONSTANTS,
     Environment,
     PlanOutcome,
@@ -74,7 +70,11 @@ from uav_planner.planner import (
     plan,
     warm_up,
 )
-from uav_planner.recording import Recorder, RecordingUnavailableError, check_record_dir
+from uav_planner.ros.diagnostics import diagnostics, result_values
+from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
+from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position
+from uav_planner.ros.parameters import PlannerParams, apply_changes, declare_parameters, validate_changes
+from uav_planner.ros.recording import Recorder, RecordingUnavailableError, check_record_dir
 
 __all__ = ["EXECUTOR_THREADS", "GET_PLAN_QUEUE_MAX", "LATCHED", "PlannerNode"]
 
@@ -160,7 +160,7 @@ class PlannerNode(Node):
     def _start(self, problems: list[str]) -> None:
         """Create the interface, load the start-up instance and start the worker (it warms up).
 
-        ``__init__`` calls it; the managed node (:mod:`uav_planner.lifecycle_node`) defers
+        ``__init__`` calls it; the managed node (:mod:`uav_planner.ros.lifecycle_node`) defers
         it to its ``configure`` transition. ``problems``: start-up problems to report.
         """
         self.add_on_set_parameters_callback(self._on_set_parameters)

@@ -1,7 +1,7 @@
 """The ROS-free geometry of the node: map placement, poses, heightmap checks, threat edits.
 
-Nothing here imports a ROS message type; :mod:`uav_planner.msgs` turns messages into the
-plain values these functions take, so :mod:`uav_planner.planner` and the tests of the rules
+Nothing here imports a ROS message type; :mod:`uav_planner.ros.msgs` turns messages into the
+plain values these functions take, so :mod:`uav_planner.core.planner` and the tests of the rules
 below run without ROS.
 
 Conventions (REP-103/105): frame ``map``, SI units, ENU (x east, y north, z up).
@@ -38,7 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from uav_planner.errors import (
+from uav_planner.core.errors import (
     FrameError,
     GoalOutsideMapError,
     InvalidMapError,
@@ -266,7 +266,7 @@ def heightmap_from_buffer(buf: bytes, rows: int, cols: int, step: int, encoding:
 
 
 def check_heightmap(H: np.ndarray) -> np.ndarray:
-    """``H`` as an array, checked 2-D (what :func:`uav_planner.msgs.heightmap_to_image` encodes).
+    """``H`` as an array, checked 2-D (what :func:`uav_planner.ros.msgs.heightmap_to_image` encodes).
 
     Raises:
         InvalidMapError: for any other shape.

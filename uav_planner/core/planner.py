@@ -5,7 +5,7 @@ threats in metres, the current start). :func:`plan` turns one :class:`PlanReques
 :class:`PlanOutcome`: it checks the endpoints against the map and the threats, builds a
 :class:`uavcore.Instance` and :class:`uavcore.Problem`, runs :func:`uavcore.minimize` with
 the cooperative ``should_stop`` and the progress callback, and never raises: every error
-becomes a :class:`~uav_planner.errors.PlanStatus` with a message.
+becomes a :class:`~uav_planner.core.errors.PlanStatus` with a message.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 import uavcore
-from uav_planner.errors import (
+from uav_planner.core.errors import (
     GoalAltitudeError,
     GoalOccupiedError,
     NotReadyError,
@@ -31,14 +31,14 @@ from uav_planner.errors import (
     StartOutsideMapError,
     status_of,
 )
-from uav_planner.geometry import (
+from uav_planner.core.geometry import (
     MapGeometry,
     ThreatSet,
     endpoint_to_cell,
     threats_from_cells,
     threats_to_cells,
 )
-from uav_planner.settings import PlannerParams, canonical_optimizer
+from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 from uavcore.route.seed import no_path_message
 
@@ -86,7 +86,7 @@ class Environment:
 
     def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
         """The scene with a new terrain. Threats that cannot influence any path over the new map
-        (their danger zone lies wholly off it, see :func:`~uav_planner.geometry.threats_to_cells`)
+        (their danger zone lies wholly off it, see :func:`~uav_planner.core.geometry.threats_to_cells`)
         are dropped; a threat centred off the map whose cylinder reaches into it is kept.
 
         Returns:

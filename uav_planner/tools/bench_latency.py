@@ -7,7 +7,7 @@ the goal to receiving the plan. In the same run it times the bare
 ``uavcore.minimize`` call with the same settings in this process (after one warm-up
 call), so the node's own overhead shows as the difference.
 
-    python -m uav_planner.bench_latency [--optimizer DE] [--repeats 5]
+    python -m uav_planner.tools.bench_latency [--optimizer DE] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import rclpy
 
-    from uav_planner.client import PlannerClient
+    from uav_planner.ros.client import PlannerClient
 
     cmd = [sys.executable, "-m", "uav_planner", "--ros-args", "-p", f"optimizer:={a.optimizer}",
            "-p", f"waypoints:={a.waypoints}", "-p", f"budget_base:={a.budget_base}", "-p", "progress_rate:=0.0",

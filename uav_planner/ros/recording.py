@@ -32,8 +32,8 @@ from typing import Any
 
 from nav_msgs.msg import Path as PathMsg
 
-from uav_planner.errors import PlannerError, PlanStatus
-from uav_planner.planner import PlanOutcome, PlanRequest
+from uav_planner.core.errors import PlannerError, PlanStatus
+from uav_planner.core.planner import PlanOutcome, PlanRequest
 
 __all__ = ["Recorder", "RecordingUnavailableError", "check_record_dir"]
 

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
 import uavcore
-from uav_planner.geometry import MAP_FRAME
+from uav_planner.core.geometry import MAP_FRAME
 
 __all__ = ["diagnostics", "result_values"]
 

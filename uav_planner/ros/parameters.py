@@ -1,7 +1,7 @@
 """The node's parameters on a ROS node: declared with descriptors, validated on set.
 
 The table itself (:data:`SPECS`, :class:`PlannerParams`, both built from one list of
-fields) is ROS-free and lives in :mod:`uav_planner.settings`; it is re-exported here.
+fields) is ROS-free and lives in :mod:`uav_planner.core.settings`; it is re-exported here.
 :func:`declare_parameters` declares every spec on a node with a ``ParameterDescriptor``
 each and returns a :class:`PlannerParams` plus the list of start-up problems (a value of
 the wrong type or out of range in a params file or ``-p`` falls back to the default and is
@@ -20,7 +20,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from uav_planner.settings import BY_NAME, SPECS, ParamSpec, PlannerParams, canonical_optimizer, cross_check
+from uav_planner.core.settings import BY_NAME, SPECS, ParamSpec, PlannerParams, canonical_optimizer, cross_check
 
 __all__ = [
     "SPECS",

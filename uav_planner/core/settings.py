@@ -3,7 +3,7 @@
 :class:`PlannerParams` is the table: each field carries its default and, in its metadata,
 the description, the inclusive range and the read-only flag. :data:`SPECS` is derived from
 it (one :class:`ParamSpec` per field, in field order), so a parameter's default exists once.
-:mod:`uav_planner.parameters` declares these specs on a node; :mod:`uav_planner.planner`
+:mod:`uav_planner.ros.parameters` declares these specs on a node; :mod:`uav_planner.core.planner`
 reads a :class:`PlannerParams` without importing ROS.
 
 Defaults that belong to the cost model are taken from :mod:`uavcore`, never re-typed: the

@@ -1,7 +1,7 @@
-"""ROS 2 messages <-> the plain data of :mod:`uav_planner.geometry` (no node, no executor).
+"""ROS 2 messages <-> the plain data of :mod:`uav_planner.core.geometry` (no node, no executor).
 
 Each function here only reads or writes message fields; the rules (frames, ranges,
-heightmap checks, threat edits) live in :mod:`uav_planner.geometry`, which imports no ROS
+heightmap checks, threat edits) live in :mod:`uav_planner.core.geometry`, which imports no ROS
 type. The conventions (frame ``map``, ENU, heightmap rows, threat cylinders) are described
 there.
 """
@@ -20,7 +20,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uav_planner.geometry import (
+from uav_planner.core.geometry import (
     MAP_FRAME,
     MapGeometry,
     Threat,
@@ -77,7 +77,7 @@ def image_to_heightmap(msg: Image, max_cells: int) -> np.ndarray:
         A new writable float64 array.
 
     Raises:
-        InvalidMapError: see :func:`uav_planner.geometry.heightmap_from_buffer`.
+        InvalidMapError: see :func:`uav_planner.core.geometry.heightmap_from_buffer`.
     """
     data = msg.data
     buf = data.tobytes() if hasattr(data, "tobytes") else bytes(data)
@@ -103,7 +103,7 @@ _ACTIONS = {Marker.ADD: "add", Marker.MODIFY: "add", Marker.DELETE: "delete", Ma
 
 
 def marker_edits(msg: MarkerArray) -> list[ThreatEdit]:
-    """The markers of a MarkerArray as :class:`~uav_planner.geometry.ThreatEdit` s, in order."""
+    """The markers of a MarkerArray as :class:`~uav_planner.core.geometry.ThreatEdit` s, in order."""
     out: list[ThreatEdit] = []
     for i, m in enumerate(msg.markers):
         p, s = m.pose.position, m.scale
@@ -120,7 +120,7 @@ def apply_threat_markers(current: Mapping[tuple[str, int], Threat], msg: MarkerA
     The whole message is validated first; on any error ``current`` is left as it was.
 
     Raises:
-        InvalidThreatsError: see :func:`uav_planner.geometry.apply_threat_edits`.
+        InvalidThreatsError: see :func:`uav_planner.core.geometry.apply_threat_edits`.
     """
     return apply_threat_edits(current, marker_edits(msg))
 
@@ -130,7 +130,7 @@ def path_to_msg(points: np.ndarray, geom: MapGeometry, stamp: Time | None = None
                 frame_id: str = MAP_FRAME) -> Path:
     """A decoded path ``[N, 3]`` (cell x, cell y, **absolute** z) -> ``nav_msgs/Path`` in ``map``.
 
-    Orientations as in :func:`uav_planner.geometry.path_poses` (heading and climb of the
+    Orientations as in :func:`uav_planner.core.geometry.path_poses` (heading and climb of the
     segment leaving each pose).
     """
     stamp = stamp or Time()

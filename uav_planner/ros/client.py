@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.node import COST_QOS, LATCHED
+from uav_planner.ros.node import COST_QOS, LATCHED
 
 _CLIENT_IDS = itertools.count()
 
@@ -190,7 +190,7 @@ def summary(plan: Path | None, vals: dict[str, str] | None) -> str:
     """A human-readable summary of a plan and its ``~/cost`` values."""
     import numpy as np
 
-    from uav_planner.msgs import path_msg_to_array
+    from uav_planner.ros.msgs import path_msg_to_array
 
     lines = []
     pts = path_msg_to_array(plan) if plan is not None else np.empty((0, 3))

@@ -11,7 +11,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uav_planner.geometry import MAP_FRAME, MapGeometry, Threat
+from uav_planner.core.geometry import MAP_FRAME, MapGeometry, Threat
 
 __all__ = ["terrain_to_markers", "threats_to_markers"]
 
@@ -25,7 +25,7 @@ def threats_to_markers(threats: Mapping[tuple[str, int], Threat], display_top: f
     """A threat set as a MarkerArray (a DELETEALL, then one translucent CYLINDER per threat).
 
     Unbounded (``inf``) cylinders are drawn up to the absolute altitude ``display_top``.
-    Feeding the result back through :func:`uav_planner.msgs.apply_threat_markers` reproduces
+    Feeding the result back through :func:`uav_planner.ros.msgs.apply_threat_markers` reproduces
     the set (with the unbounded heights made finite).
     """
     stamp = stamp or Time()

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each step")
     ap.add_argument("--namespace", default="", help="run the node in this namespace (default: none)")
     ap.add_argument("--managed", action="store_true",
-                    help="start the managed (lifecycle) node, uav_planner.lifecycle_node, and configure and "
+                    help="start the managed (lifecycle) node, uav_planner.ros.lifecycle_node, and configure and "
                          "activate it through ~/change_state (default: the plain node)")
     a = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -40,9 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     import yaml
 
-    from uav_planner.client import PlannerClient, summary
+    from uav_planner.ros.client import PlannerClient, summary
 
-    module = "uav_planner.lifecycle_node" if a.managed else "uav_planner"
+    module = "uav_planner.ros.lifecycle_node" if a.managed else "uav_planner"
     cmd = [sys.executable, "-m", module, "--ros-args",
            "-p", f"record:={'false' if a.no_record else 'true'}", "-p", f"record_dir:={a.record_dir}"]
     if a.optimizer:

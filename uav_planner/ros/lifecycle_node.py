@@ -1,7 +1,7 @@
 """The managed (lifecycle) variant of the planner node, as Nav2's ``planner_server`` is.
 
 Run it with ``ros2 run uav_planner uav_planner_lifecycle_node`` (or the console script of
-that name, or ``python -m uav_planner.lifecycle_node``); it takes the same ``--ros-args``
+that name, or ``python -m uav_planner.ros.lifecycle_node``); it takes the same ``--ros-args``
 as the plain node (``python -m uav_planner``, ``uav_planner_node``), which stays the
 default. Drive it through the standard lifecycle services ``~/change_state`` and
 ``~/get_state`` (``lifecycle_msgs``):
@@ -23,7 +23,7 @@ default. Drive it through the standard lifecycle services ``~/change_state`` and
   created. After shutdown (state finalized) the process exits with code 0.
 
 Everything between configure and cleanup is the plain node's own machinery
-(:class:`uav_planner.node.PlannerNode`): this class only defers its start to configure,
+(:class:`uav_planner.ros.node.PlannerNode`): this class only defers its start to configure,
 gates the two request entry points and releases what configure created.
 """
 
@@ -40,10 +40,10 @@ from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from uav_planner.errors import PlanStatus
-from uav_planner.geometry import MAP_FRAME
-from uav_planner.node import PlannerNode
-from uav_planner.parameters import apply_changes, validate_changes
+from uav_planner.core.errors import PlanStatus
+from uav_planner.core.geometry import MAP_FRAME
+from uav_planner.ros.node import PlannerNode
+from uav_planner.ros.parameters import apply_changes, validate_changes
 
 __all__ = ["FINALIZE_GRACE_S", "LifecyclePlannerNode", "main"]
 

@@ -1,0 +1,7 @@
+"""The node's engine, ROS-free: nothing under ``uav_planner.core`` imports ``rclpy`` or a ROS
+message package (``tests/test_planner_ros_free.py`` checks it).
+
+:mod:`~uav_planner.core.geometry` (map placement, poses, heightmap checks, threat edits),
+:mod:`~uav_planner.core.settings` (the parameter table), :mod:`~uav_planner.core.planner`
+(the planning step) and :mod:`~uav_planner.core.errors` (status codes).
+"""

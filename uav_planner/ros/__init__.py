@@ -1,0 +1,9 @@
+"""The node's ROS shell over :mod:`uav_planner.core`: everything here may import ``rclpy``.
+
+:mod:`~uav_planner.ros.msgs` (messages <-> plain data), :mod:`~uav_planner.ros.markers`
+(RViz/Foxglove markers), :mod:`~uav_planner.ros.diagnostics` (the ``~/cost`` status),
+:mod:`~uav_planner.ros.parameters` (declared, validated parameters),
+:mod:`~uav_planner.ros.recording` (MCAP run records), :mod:`~uav_planner.ros.node` (the
+node), :mod:`~uav_planner.ros.lifecycle_node` (the managed node) and
+:mod:`~uav_planner.ros.client` (a client of the node's interface).
+"""
