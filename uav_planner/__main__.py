@@ -1,4 +1,5 @@
-"""``python -m uav_planner [--ros-args ...]``: run the planner node until SIGINT or SIGTERM (exit 0).
+"""``python -m uav_planner [--ros-args ...]`` (also ``uav-planner``, ``uav_planner_node``): run the
+planner node until SIGINT or SIGTERM (exit 0).
 
 On either signal rclpy shuts the context down; the node then cancels the running plan,
 records it as ``CANCELLED`` and closes its bag (nothing is published on the dead context).
@@ -6,99 +7,14 @@ records it as ``CANCELLED`` and closes its bag (nothing is published on the dead
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
 the error is logged and published on ``~/cost``, and the node starts on the other
-arguments.
+arguments. The managed variant: :mod:`uav_planner.ros.lifecycle_node`.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
-
-__all__ = ["init_ros", "main", "spin"]
-
-
-def _params_files(args: list[str]) -> list[int]:
-    """Indices of the file names following ``--params-file`` in ``args``."""
-    return [i + 1 for i, a in enumerate(args[:-1]) if a == "--params-file"]
-
-
-def _drop_bad_params_files(args: list[str]) -> tuple[list[str], list[str]]:
-    """Check each ``--params-file`` alone with rcl; return the args without the bad ones and the reasons."""
-    errors: list[str] = []
-    bad: set[int] = set()
-    for i in _params_files(args):
-        ctx = Context()
-        try:
-            rclpy.init(args=["uav_planner", "--ros-args", "--params-file", args[i]], context=ctx)
-        except Exception as exc:  # noqa: BLE001 - rcl reports parse errors as RCLError
-            first = str(exc).strip().splitlines()[0]
-            errors.append(f"params file {args[i]} could not be parsed and was ignored: {first}")
-            bad.update((i - 1, i))
-        else:
-            rclpy.shutdown(context=ctx)
-    kept = [a for j, a in enumerate(args) if j not in bad]
-    return kept, errors
-
-
-def init_ros(args: list[str] | None = None) -> list[str]:
-    """``rclpy.init`` on the command line, leaving out params files that rcl cannot parse.
-
-    Args:
-        args: command line (default ``sys.argv``), including ``--ros-args``.
-
-    Returns:
-        The start-up problems (one per params file left out), for the node to report.
-    """
-    argv = list(sys.argv if args is None else args)
-    startup_errors: list[str] = []
-    try:
-        rclpy.init(args=argv)
-    except Exception:  # noqa: BLE001 - find out whether a params file is to blame
-        argv, startup_errors = _drop_bad_params_files(argv)
-        if not startup_errors:
-            raise
-        for e in startup_errors:
-            print(f"[uav_planner] ERROR: {e}", file=sys.stderr)
-        rclpy.init(args=argv)
-    return startup_errors
-
-
-def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None = None) -> int:
-    """Create the node, spin it on a multi-threaded executor until SIGINT, external shutdown
-    or ``finished(node)``, then destroy it and shut rclpy down.
-
-    Returns:
-        0.
-    """
-    from uav_planner.ros.node import EXECUTOR_THREADS  # after init: imports uavcore and Numba
-
-    node = None
-    executor = None
-    try:
-        node = make_node()
-        # get_plan callbacks wait on their thread (bounded queue): EXECUTOR_THREADS leaves room for the rest
-        executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
-        executor.add_node(node)
-        if finished is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not finished(node):
-                executor.spin_once(timeout_sec=0.2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None and finished is not None:
-            # let the callback that finished the node (the shutdown transition) send its answer
-            executor.shutdown(timeout_sec=5.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+__all__ = ["main"]
 
 
 def main(args: list[str] | None = None) -> int:
@@ -108,8 +24,10 @@ def main(args: list[str] | None = None) -> int:
         args: command line (default ``sys.argv``), including ``--ros-args``.
 
     Returns:
-        0 after SIGINT / external shutdown; 1 if ROS could not be initialised at all.
+        0 after SIGINT / external shutdown.
     """
+    from uav_planner.ros.spin import init_ros, spin
+
     startup_errors = init_ros(args)
 
     from uav_planner.ros.node import PlannerNode  # after init: imports uavcore and Numba

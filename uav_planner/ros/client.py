@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.ros.node import COST_QOS, LATCHED
+from uav_planner.ros.interface import COST_QOS, LATCHED
 
 _CLIENT_IDS = itertools.count()
 

@@ -12,8 +12,10 @@ from std_msgs.msg import Header
 
 import uavcore
 from uav_planner.core.geometry import MAP_FRAME
+from uav_planner.core.planner import PlanOutcome, PlanRequest
+from uav_planner.core.settings import PlannerParams
 
-__all__ = ["diagnostics", "result_values"]
+__all__ = ["diagnostics", "outcome_values", "result_values"]
 
 
 def _kv_text(v: Any) -> str:
@@ -43,6 +45,37 @@ def result_values(res: uavcore.OptimizeResult, weights: Sequence[float] | None =
     values.update({"feasible": res.feasible, "collisions": res.extra.get("collisions"), "nfev": res.nfev,
                    "budget": res.budget, "evals_at_best": res.evals_at_best,
                    "stop_reason": res.stop_reason.value, "optimizer_time": res.wall_time})
+    return values
+
+
+def outcome_values(request: PlanRequest, outcome: PlanOutcome, params: PlannerParams, *, instance: str,
+                   poses: int, recording: str | None = None) -> dict[str, Any]:
+    """The KeyValues of one answered request on ``~/cost``.
+
+    Args:
+        request: the request.
+        outcome: its final outcome.
+        params: the snapshot it ran with (optimizer, waypoints).
+        instance: what the scene came from.
+        poses: poses of the answer's path (0: none).
+        recording: the ``recording`` value (``None``: recording is off, no key).
+    """
+    values: dict[str, Any] = {"status": outcome.status.name, "error_code": int(outcome.status),
+                              "error_msg": "" if outcome.ok else outcome.message, "request_id": request.request_id,
+                              "source": request.source}
+    if outcome.result is not None:
+        values.update(result_values(outcome.result,
+                                    outcome.problem.options.weights if outcome.problem is not None else None))
+    values.update({"planning_time": outcome.planning_time, "optimizer": params.optimizer, "seed": outcome.seed,
+                   "waypoints": params.waypoints, "warm_start": bool(outcome.config.get("warm_start", False)),
+                   "instance": instance, "poses": poses})
+    if outcome.problem is not None:
+        values["threats"] = outcome.n_threats
+    if outcome.dropped_threats:
+        values["dropped_threats"] = ",".join(f"{ns}/{i}" for ns, i in outcome.dropped_threats)
+        values["dropped_threat_count"] = len(outcome.dropped_threats)
+    if recording is not None:
+        values["recording"] = recording
     return values
 
 

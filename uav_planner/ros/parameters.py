@@ -7,15 +7,18 @@ each and returns a :class:`PlannerParams` plus the list of start-up problems (a 
 the wrong type or out of range in a params file or ``-p`` falls back to the default and is
 reported, never a crash). :func:`validate_changes` is the on-set check that returns the
 rejection reason; :func:`apply_changes` builds the new :class:`PlannerParams`.
+:class:`NodeParameters` puts the three together on a node for its whole life: the snapshot,
+the on-set callback and the listeners of accepted changes.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+import threading
+from collections.abc import Callable, Iterable
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -24,6 +27,7 @@ from uav_planner.core.settings import BY_NAME, SPECS, ParamSpec, PlannerParams, 
 
 __all__ = [
     "SPECS",
+    "NodeParameters",
     "ParamSpec",
     "PlannerParams",
     "apply_changes",
@@ -133,3 +137,48 @@ def apply_changes(changes: Iterable[Parameter], current: PlannerParams) -> Plann
             v = canonical_optimizer(v)
         kw[p.name] = v
     return dataclasses.replace(current, **kw)
+
+
+class NodeParameters:
+    """The planner's parameters on ``node``: declared once (:func:`declare_parameters`), checked on
+    every set (:func:`validate_changes`, the whole set or nothing) and kept as one snapshot.
+
+    Constructing it declares the parameters and installs the on-set callback for the node's
+    whole life (a managed node validates them in every state).
+
+    Attributes:
+        problems: the start-up problems of :func:`declare_parameters`, to report.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._lock = threading.Lock()
+        self._params, self.problems = declare_parameters(node)
+        self._listeners: list[Callable[[set[str]], None]] = []
+        node.add_on_set_parameters_callback(self._on_set)
+
+    @property
+    def current(self) -> PlannerParams:
+        """The current snapshot (replaced as a whole by every accepted set)."""
+        with self._lock:
+            return self._params
+
+    def subscribe(self, listener: Callable[[set[str]], None]) -> Callable[[], None]:
+        """Call ``listener(names)`` after each accepted set; returns the function that unsubscribes it."""
+        self._listeners.append(listener)
+        return lambda: self._listeners.remove(listener) if listener in self._listeners else None
+
+    def _on_set(self, changes: list[Parameter]) -> SetParametersResult:
+        # one change set is validated and applied as a whole, under the lock: concurrent
+        # parameter calls (reentrant group) cannot interleave
+        with self._lock:
+            reason = validate_changes(changes, self._params)
+            if reason is None:
+                self._params = apply_changes(changes, self._params)
+        if reason is not None:
+            self._node.get_logger().warning(f"parameter change rejected: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        names = {c.name for c in changes}
+        for listener in list(self._listeners):
+            listener(names)
+        return SetParametersResult(successful=True)

@@ -21,12 +21,16 @@ read every complete run.
 
 If :mod:`uavcore.records` cannot be imported, constructing a :class:`Recorder` raises
 :class:`RecordingUnavailableError`; the node reports it on ``~/cost`` and keeps planning.
+
+:class:`RecordingSession` is the node's side of it: the folder checked once, a recorder
+opened while ``record`` is on and closed when it goes off, and what ``~/cost`` says about it.
 """
 
 from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +39,7 @@ from nav_msgs.msg import Path as PathMsg
 from uav_planner.core.errors import PlannerError, PlanStatus
 from uav_planner.core.planner import PlanOutcome, PlanRequest
 
-__all__ = ["Recorder", "RecordingUnavailableError", "check_record_dir"]
+__all__ = ["Recorder", "RecordingSession", "RecordingUnavailableError", "check_record_dir"]
 
 
 def _is_bag_index(meta: Path) -> bool:
@@ -172,3 +176,79 @@ class Recorder:
             if not self._closed:
                 self._closed = True
                 self._writer.close()
+
+
+class RecordingSession:
+    """A node's recording over one start (the plain node's life, a managed node's configure).
+
+    Args:
+        record_dir: the ``record_dir`` parameter, checked here once (it is read-only).
+        log: returns the logger to use now (``info``/``warning``/``error``).
+
+    Attributes:
+        error: why recording is unavailable (``None``: it is not, or not yet tried).
+    """
+
+    def __init__(self, record_dir: str, log: Callable[[], Any]) -> None:
+        self._log = log
+        self._folder: Path | None = None
+        self._recorder: Recorder | None = None
+        self.error: str | None = None
+        try:
+            self._folder = check_record_dir(record_dir)
+        except RecordingUnavailableError as exc:
+            self.error = str(exc)
+
+    @property
+    def status(self) -> str:
+        """The ``recording`` KeyValue: the file written, or why there is none."""
+        return str(self._recorder.path) if self._recorder is not None else (self.error or "not started")
+
+    def open(self, instance: str) -> None:
+        """Start a new file in the folder (repairing truncated ones first); errors are logged and kept."""
+        if self._folder is None:
+            return
+        try:
+            self._recorder = Recorder(self._folder, metadata={"instance": instance})
+            self.error = None
+            for old, new, n in self._recorder.repaired:
+                self._log().warning(f"repaired the truncated recording {old.name}: {n} complete run(s) "
+                                    f"copied to {new.name if new else '(none)'}")
+            self._log().info(f"recording to {self._recorder.path}")
+        except PlannerError as exc:
+            self._recorder = None
+            self.error = str(exc)
+            self._log().error(str(exc))
+
+    def retry(self) -> None:
+        """``record`` was switched: try to open a file again on the next request."""
+        if self._folder is not None:
+            self.error = None
+
+    def record(self, request: PlanRequest, outcome: PlanOutcome, *, record: bool, instance: str,
+               map_origin: tuple[float, float] | None, path_msg: PathMsg | None) -> None:
+        """Record one finished request if ``record`` is on (opening or closing the file as it
+        changed); a recording failure is logged, never raised."""
+        if self._recorder is not None and not record:
+            self._recorder.close()  # recording switched off: finish the current file
+            self._recorder = None
+        if record and self._recorder is None and self.error is None:
+            self.open(instance)
+        if not record or self._recorder is None:
+            return
+        config = dict(outcome.config)
+        if map_origin is not None:
+            config["map_origin"] = list(map_origin)
+        try:
+            self._recorder.record(request, config, outcome, path_msg)
+        except Exception as exc:  # noqa: BLE001 - a recording failure never fails the plan
+            self._log().error(f"recording failed: {exc}")
+
+    def close(self) -> None:
+        """Finish the file (a second call does nothing)."""
+        rec, self._recorder = self._recorder, None
+        if rec is not None:
+            try:
+                rec.close()
+            except Exception as exc:  # noqa: BLE001
+                self._log().error(f"closing the recording failed: {exc}")
