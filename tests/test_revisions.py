@@ -144,7 +144,7 @@ def test_resume_reruns_records_of_another_problem(tmp_path: Path) -> None:
 
 
 def test_replay_explains_a_mismatch_of_an_older_revision(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from uavcore.cli.cmd_replay import _revision_note
+    from uav_planner.ros.replay import _revision_note
 
     run_sweep(SweepSpec(optimizers=("RS",), **SPEC), tmp_path / "f", backend="serial", progress=False)
     rec = read_runs(tmp_path / "f")[0]

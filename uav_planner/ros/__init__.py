@@ -7,6 +7,6 @@
 (topic names, QoS, the publishers as handles), :mod:`~uav_planner.ros.shell` (ROS messages
 <-> the core's scheduler, on any node), :mod:`~uav_planner.ros.node` (the node),
 :mod:`~uav_planner.ros.lifecycle_node` (the managed node), :mod:`~uav_planner.ros.spin`
-(running a node in a process) and :mod:`~uav_planner.ros.client` (a client of the node's
-interface).
+(running a node in a process), :mod:`~uav_planner.ros.client` (the one client of the node's
+interface) and :mod:`~uav_planner.ros.replay` (``uav-bench replay``, through that client).
 """

@@ -1,6 +1,6 @@
-"""A small client of the planner node (used by the demo, the latency benchmark, the example
-publisher and the tests): publish goals/starts/heightmaps/threats, call ``get_plan``, and
-wait for ``plan`` and ``~/cost``.
+"""The one client of the planner node's interface (used by ``uav-bench replay``, the demo, the
+latency benchmark, the example publisher and the tests): publish goals/starts/heightmaps/
+threats, call ``get_plan``, set the node's parameters, and wait for ``plan`` and ``~/cost``.
 
 The client spins its own single-threaded executor in a background thread.
 """
@@ -59,6 +59,8 @@ class PlannerClient:
         self.context = context
         self.node = Node(f"uav_planner_client_{next(_CLIENT_IDS)}_{os.getpid()}", context=context)
         ns = namespace.rstrip("/")
+        self.node_name = node_name.rstrip("/")
+        self._params_cli: Any = None
         self._cond = threading.Condition()
         self.costs: list[DiagnosticArray] = []
         self.plans: list[Path] = []
@@ -164,6 +166,28 @@ class PlannerClient:
         while not fut.done() and time.monotonic() < end:
             time.sleep(0.01)
         return fut.result().plan if fut.done() else None
+
+    def set_parameters(self, values: dict[str, Any], timeout: float = 10.0) -> list[str] | None:
+        """Set parameters of the node through ``<node_name>/set_parameters``.
+
+        Returns:
+            ``None`` when the service did not answer within ``timeout``, else the reasons of the
+            rejected parameters (``"name: reason"``; empty when all were set).
+        """
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if self._params_cli is None:
+            self._params_cli = self.node.create_client(SetParameters, f"{self.node_name}/set_parameters")
+        if not self._params_cli.wait_for_service(timeout_sec=timeout):
+            return None
+        req = SetParameters.Request(parameters=[
+            Parameter(k, value=v if isinstance(v, (bool, int, float, str)) else str(v)).to_parameter_msg()
+            for k, v in values.items()])
+        fut = self._params_cli.call_async(req)
+        if not self.wait_for(fut.done, timeout):
+            return None
+        return [f"{k}: {r.reason}" for k, r in zip(values, fut.result().results) if not r.successful]
 
     def close(self) -> None:
         """Stop spinning, wait for the spin thread, and destroy the client node."""

@@ -1,7 +1,7 @@
 """Offline half of ``uav-bench replay``: which recorded node requests to re-issue, with which
 node parameters, and how to compare the new answer with the recorded path.
 
-The ROS half (``uavcore.cli.cmd_replay``) imports ``rclpy`` only when it runs; this module is
+The ROS half (``uav_planner.ros.replay``, ``uav-bench replay``) imports ``rclpy`` when it runs; this module is
 ROS-free.
 """
 

@@ -5,8 +5,14 @@ the result (optimizer, waypoints, budget, the seed actually used, altitude band,
 through the node's ``set_parameters`` service, calls ``get_plan`` (``nav_msgs/srv/GetPlan``, in the node's namespace)
 with the recorded start and goal, and compares the returned path with the recorded one pose by
 pose: same seed and inputs => same path. DDS stays on loopback
-(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set). ``rclpy`` is imported only here,
-when the command runs.
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set). It talks to the node through
+:class:`uav_planner.ros.client.PlannerClient`, the one client of the node's interface.
+
+The sub-command joins ``uav-bench`` as a plug-in: ``pyproject.toml`` names :func:`register`
+in the entry-point group ``uav_bench.commands``, which ``uavcore.cli`` loads (``uavcore``
+never imports ``uav_planner`` or ``rclpy``). Registering imports nothing of ROS; ``rclpy``
+is imported when the command runs (``--dry-run`` needs none). The offline half (which runs
+a bag holds, comparing paths) is ``uavcore.records.replay``.
 """
 
 from __future__ import annotations
@@ -16,8 +22,11 @@ import os
 import time
 from typing import Any
 
+__all__ = ["register"]
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``replay`` sub-command to ``uav-bench``'s sub-parsers (the plug-in's entry point)."""
     from uavcore.cli._common import command
 
     p = command(sub, example="uav-bench replay bags/node_session --dry-run",
@@ -37,32 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=_run)
 
 
-def _param_msg(name: str, value: Any) -> Any:
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-
-    v = ParameterValue()
-    if isinstance(value, bool):
-        v.type, v.bool_value = ParameterType.PARAMETER_BOOL, value
-    elif isinstance(value, int):
-        v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, value
-    elif isinstance(value, float):
-        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
-    else:
-        v.type, v.string_value = ParameterType.PARAMETER_STRING, str(value)
-    return Parameter(name=name, value=v)
-
-
-def _pose(xyz: tuple[float, float, float] | None) -> Any:
-    from geometry_msgs.msg import PoseStamped
-
-    ps = PoseStamped()
-    ps.header.frame_id = "map"
-    if xyz is not None:
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(c) for c in xyz)
-    ps.pose.orientation.w = 1.0
-    return ps
-
-
 def _revision_note(run: Any) -> str:
     """Why a mismatch may be expected: the record was made by another revision of its optimizer."""
     from uavcore.records.key import current_revision, is_superseded, record_revision
@@ -74,8 +57,6 @@ def _revision_note(run: Any) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from uavcore.records import read_runs
     from uavcore.records.replay import compare_paths, replay_plan
 
@@ -93,62 +74,42 @@ def _run(args: argparse.Namespace) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
-    from nav_msgs.srv import GetPlan
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=args.domain_id)
-    node = rclpy.create_node("uav_bench_replay", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    from uav_planner.ros.client import PlannerClient, init_context, make_pose
+    from uav_planner.ros.msgs import path_msg_to_array
+
+    ctx = init_context(args.domain_id)
     name = args.node.rstrip("/")
     srv = f"{args.namespace.rstrip('/')}/get_plan"
-    plan_cli = node.create_client(GetPlan, srv)
-    par_cli = node.create_client(SetParameters, f"{name}/set_parameters")
-
-    def call(client: Any, req: Any) -> Any:
-        fut = client.call_async(req)
-        ex.spin_until_future_complete(fut, timeout_sec=args.timeout)
-        return fut.result() if fut.done() else None
-
+    client = PlannerClient(context=ctx, node_name=name, namespace=args.namespace)
     n_match = 0
     try:
-        if not plan_cli.wait_for_service(timeout_sec=args.timeout):
+        if not client.get_plan.wait_for_service(timeout_sec=args.timeout):
             print(f"replay: error: no service {srv} within {args.timeout} s (is the node running, "
                   f"same ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST?)")
             return 2
         for it in items:
             if it.parameters and not args.no_parameters:
-                if not par_cli.wait_for_service(timeout_sec=args.timeout):
-                    print(f"replay: error: no service {name}/set_parameters")
+                bad = client.set_parameters(it.parameters, timeout=args.timeout)
+                if bad is None:
+                    print(f"replay: error: no answer from {name}/set_parameters within {args.timeout} s")
                     return 2
-                preq = SetParameters.Request()
-                preq.parameters = [_param_msg(k, v) for k, v in it.parameters.items()]
-                pres = call(par_cli, preq)
-                bad = [] if pres is None else [f"{k}: {r.reason}" for k, r in zip(it.parameters, pres.results)
-                                               if not r.successful]
-                if pres is None or bad:
-                    print(f"  {it.run.run_id}: could not set parameters: {'timeout' if pres is None else bad}")
-            req = GetPlan.Request()
-            req.goal = _pose(it.goal)
-            if it.start is not None:
-                req.start = _pose(it.start)
+                if bad:
+                    print(f"  {it.run.run_id}: could not set parameters: {bad}")
             t0 = time.perf_counter()
-            res = call(plan_cli, req)
+            plan = client.call_get_plan(make_pose(*it.goal),
+                                        start=None if it.start is None else make_pose(*it.start),
+                                        timeout=args.timeout)
             dt = time.perf_counter() - t0
-            if res is None:
+            if plan is None:
                 print(f"  {it.run.run_id}: no answer within {args.timeout} s")
                 continue
-            got = np.array([(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in res.plan.poses])
-            cmp = compare_paths(it.expected, got, atol=args.atol)
+            cmp = compare_paths(it.expected, path_msg_to_array(plan), atol=args.atol)
             n_match += cmp.match
             print(f"  {it.run.run_id}: {cmp} (answered in {dt:.2f} s; recorded f = {it.run.f:.6g})"
                   + ("" if cmp.match else _revision_note(it.run)))
     finally:
-        node.destroy_node()
-        ex.shutdown(timeout_sec=1.0)
+        client.close()
         rclpy.try_shutdown(context=ctx)
     print(f"replay: {n_match}/{len(items)} request(s) reproduced the recorded path")
     return 0 if n_match == len(items) else 1
