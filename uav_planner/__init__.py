@@ -1,15 +1,14 @@
 """uav_planner: the ROS 2 (Jazzy) planning node over :mod:`uavcore`.
 
-A thin rclpy adapter. ROS-free: :mod:`uav_planner.core.geometry` (map placement, poses,
-heightmap checks, threat edits), :mod:`uav_planner.core.settings` (the parameter table),
-:mod:`uav_planner.core.planner` (the planning step) and :mod:`uav_planner.core.errors` (status codes).
-With ROS: :mod:`uav_planner.ros.msgs` (messages <-> plain data), :mod:`uav_planner.ros.markers`
-(RViz/Foxglove markers), :mod:`uav_planner.ros.diagnostics` (the ``~/cost`` status),
-:mod:`uav_planner.ros.parameters` (declared, validated parameters), :mod:`uav_planner.ros.recording`
-(MCAP run records) and :mod:`uav_planner.ros.node` (the node). Run it with
+The split shows in the folders (``docs/architecture.md``, section ``uav_planner``):
+:mod:`uav_planner.core` is the ROS-free engine (geometry, the parameter table, the planning
+step, status codes and the request scheduler), :mod:`uav_planner.ros` the rclpy shell
+(message conversions, markers, ``~/cost``, parameters, recording, the node, the managed node,
+the client and ``uav-bench replay``) and :mod:`uav_planner.tools` the programs that drive a
+running node (the demo of ``make run``, the latency benchmark). Run the node with
 ``python -m uav_planner`` or ``uav-planner``; see ``docs/node.md``.
 
-Importing this package does not import ``rclpy``; the node modules do.
+Importing this package does not import ``rclpy``; the modules under :mod:`uav_planner.ros` do.
 """
 
 __all__ = ["__version__"]
