@@ -125,8 +125,8 @@ class PlannerShell:
             self._log().error(p)
         if problems:
             self.status(DiagnosticStatus.ERROR, "start-up configuration problems: " + " | ".join(problems),
-                         {"status": "INVALID_CONFIG", "error_code": int(PlanStatus.INVALID_CONFIG),
-                          "error_msg": " | ".join(problems)})
+                        {"status": "INVALID_CONFIG", "error_code": int(PlanStatus.INVALID_CONFIG),
+                         "error_msg": " | ".join(problems)})
         self.publish_scene()
 
         # created before the inputs (a callback may run as soon as they exist), started after them
@@ -217,7 +217,7 @@ class PlannerShell:
         status = exc.status if isinstance(exc, PlannerError) else PlanStatus.UNKNOWN
         self._log().error(f"{what} rejected: {exc}")
         self.status(DiagnosticStatus.ERROR, f"{what} rejected: {exc}",
-                     {"status": status.name, "error_code": int(status), "error_msg": str(exc), "input": what})
+                    {"status": status.name, "error_code": int(status), "error_msg": str(exc), "input": what})
 
     def _empty_path(self) -> Path:
         path = Path()
@@ -283,8 +283,8 @@ class PlannerShell:
         reason, extra = verdict
         self._log().warning(reason)
         self.status(DiagnosticStatus.ERROR, reason,
-                     {"status": PlanStatus.NOT_READY.name, "error_code": int(PlanStatus.NOT_READY),
-                      "error_msg": reason, "request_id": rid, "source": source, **extra})
+                    {"status": PlanStatus.NOT_READY.name, "error_code": int(PlanStatus.NOT_READY),
+                     "error_msg": reason, "request_id": rid, "source": source, **extra})
         return True
 
     def _on_goal(self, msg: PoseStamped) -> None:
@@ -331,7 +331,7 @@ class PlannerShell:
             self._log().info(f"warm-up done in {dt:.2f} s")
         env = self._env
         self.status(DiagnosticStatus.OK, "ready",
-                     {"status": "READY", "instance": env.source if env else "", "optimizer": params.optimizer})
+                    {"status": "READY", "instance": env.source if env else "", "optimizer": params.optimizer})
         if params.record:
             self._recording.open(params.instance)
 
