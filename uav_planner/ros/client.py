@@ -1,6 +1,6 @@
-"""A small client of the planner node (used by the demo, the latency benchmark, the example
-publisher and the tests): publish goals/starts/heightmaps/threats, call ``get_plan``, and
-wait for ``plan`` and ``~/cost``.
+"""The one client of the planner node's interface (used by ``uav-bench replay``, the demo, the
+latency benchmark, the example publisher and the tests): publish goals/starts/heightmaps/
+threats, call ``get_plan``, set the node's parameters, and wait for ``plan`` and ``~/cost``.
 
 The client spins its own single-threaded executor in a background thread.
 """
@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.node import COST_QOS, LATCHED
+from uav_planner.ros.interface import COST_QOS, LATCHED
 
 _CLIENT_IDS = itertools.count()
 
@@ -59,6 +59,8 @@ class PlannerClient:
         self.context = context
         self.node = Node(f"uav_planner_client_{next(_CLIENT_IDS)}_{os.getpid()}", context=context)
         ns = namespace.rstrip("/")
+        self.node_name = node_name.rstrip("/")
+        self._params_cli: Any = None
         self._cond = threading.Condition()
         self.costs: list[DiagnosticArray] = []
         self.plans: list[Path] = []
@@ -165,6 +167,28 @@ class PlannerClient:
             time.sleep(0.01)
         return fut.result().plan if fut.done() else None
 
+    def set_parameters(self, values: dict[str, Any], timeout: float = 10.0) -> list[str] | None:
+        """Set parameters of the node through ``<node_name>/set_parameters``.
+
+        Returns:
+            ``None`` when the service did not answer within ``timeout``, else the reasons of the
+            rejected parameters (``"name: reason"``; empty when all were set).
+        """
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if self._params_cli is None:
+            self._params_cli = self.node.create_client(SetParameters, f"{self.node_name}/set_parameters")
+        if not self._params_cli.wait_for_service(timeout_sec=timeout):
+            return None
+        req = SetParameters.Request(parameters=[
+            Parameter(k, value=v if isinstance(v, (bool, int, float, str)) else str(v)).to_parameter_msg()
+            for k, v in values.items()])
+        fut = self._params_cli.call_async(req)
+        if not self.wait_for(fut.done, timeout):
+            return None
+        return [f"{k}: {r.reason}" for k, r in zip(values, fut.result().results) if not r.successful]
+
     def close(self) -> None:
         """Stop spinning, wait for the spin thread, and destroy the client node."""
         self._executor.shutdown(timeout_sec=5.0)
@@ -190,7 +214,7 @@ def summary(plan: Path | None, vals: dict[str, str] | None) -> str:
     """A human-readable summary of a plan and its ``~/cost`` values."""
     import numpy as np
 
-    from uav_planner.msgs import path_msg_to_array
+    from uav_planner.ros.msgs import path_msg_to_array
 
     lines = []
     pts = path_msg_to_array(plan) if plan is not None else np.empty((0, 3))
