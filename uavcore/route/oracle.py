@@ -29,6 +29,8 @@ every segment) and comes with its decision vector (see :mod:`uavcore.route.fit`)
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -36,12 +38,18 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 from uavcore.route import _geom as G
+from uavcore.route import _index as X
+from uavcore.route.index import SceneIndex, scene_index
+from uavcore.route.stop import STOPPED, WORK_CHUNK, RouteStopped, Stop
 
 __all__ = [
     "DEFAULT_PLANAR_RESOLUTION",
     "SAFETY",
+    "STOPPED",
+    "DecisionResult",
     "PlanarResult",
     "collision_count",
+    "decision_route",
     "planar_route",
     "route_is_clear",
     "terrain_route",
@@ -99,18 +107,31 @@ def _lattice(instance: Instance, resolution: float) -> tuple[np.ndarray, np.ndar
     return np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny)
 
 
+def _discs_index(instance: Instance, clearance: float, keep: np.ndarray | None = None) -> SceneIndex:
+    """The cached :class:`~uavcore.route.index.SceneIndex` of the scene's discs of radius
+    ``R + D + clearance`` (only the threats ``keep`` when given)."""
+    cx, cy, rr = threat_discs(instance, clearance)
+    if keep is not None:
+        cx, cy, rr = cx[keep], cy[keep], rr[keep]
+    return scene_index(cx, cy, rr, instance.limits)
+
+
 @dataclass
 class PlanarResult:
     """Answer of :func:`planar_route`.
 
     Attributes:
         status: ``"exists"`` (``route`` is threat-free), ``"none"`` (proved: no threat-free route
-            exists at all) or ``"unknown"`` (none found at this resolution, not disproved).
+            exists at all), ``"unknown"`` (none found at this resolution, not disproved) or
+            ``"stopped"`` (the deadline passed or a stop was requested: no answer).
         reason: one line saying why.
         route: ``(m, 2)`` xy polyline from start to goal (``None`` unless ``"exists"``).
         length: its xy length (cells).
         resolution: lattice spacing used (cells).
         clearance: the extra distance beyond ``R + D`` the route keeps.
+        seconds: wall seconds per stage of the computation (``index``, ``free``, ``search``,
+            ``shortcut``, ``cover``).
+        stopped_by: ``"deadline"`` or ``"should_stop"`` for a ``"stopped"`` answer, else ``""``.
     """
 
     status: str
@@ -120,11 +141,18 @@ class PlanarResult:
     resolution: float = DEFAULT_PLANAR_RESOLUTION
     clearance: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    stopped_by: str = ""
 
     @property
     def exists(self) -> bool:
         """A threat-free planar route was found."""
         return self.status == "exists"
+
+    @property
+    def stopped(self) -> bool:
+        """The computation was stopped before it had an answer."""
+        return self.status == STOPPED
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
@@ -149,23 +177,35 @@ def _point_hit(instance: Instance, p: np.ndarray, clearance: float) -> int:
     return int(hit[0]) if hit.size else -1
 
 
+def _shortcut(route: np.ndarray, ix: SceneIndex, stop: Stop | None = None) -> np.ndarray:
+    pts = np.asarray(route, dtype=np.float64)
+    px = np.ascontiguousarray(pts[:, 0])
+    py = np.ascontiguousarray(pts[:, 1])
+    keep = np.zeros(len(pts), dtype=np.int64)
+    st = np.array([0, 1], dtype=np.int64)
+    while not X.shortcut_chunk(px, py, *ix.args, keep, st, WORK_CHUNK):
+        if stop is not None:
+            stop.check()
+    return pts[keep[: st[1]]]
+
+
 def shortcut(instance: Instance, route: np.ndarray, clearance: float = 0.0) -> np.ndarray:
     """Greedy line-of-sight shortening of a threat-free polyline (keeps it threat-free)."""
-    cx, cy, rr = threat_discs(instance, clearance + SAFETY)
-    pts = np.asarray(route, dtype=np.float64)
-    out = [pts[0]]
-    i = 0
-    while i < len(pts) - 1:
-        j = len(pts) - 1
-        while j > i + 1 and not G.seg_clear(pts[i][0], pts[i][1], pts[j][0], pts[j][1], cx, cy, rr):
-            j -= 1
-        out.append(pts[j])
-        i = j
-    return np.array(out)
+    return _shortcut(route, _discs_index(instance, clearance + SAFETY))
+
+
+def _dijkstra(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, src: np.ndarray, src_d: np.ndarray,
+              ix: SceneIndex, stop: Stop) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`uavcore.route._geom.grid_dijkstra` in bounded chunks (the stop checked in between)."""
+    dist, parent, done, heap, pos, hs = X.dijkstra_state(free.size, src, src_d)
+    while not X.dijkstra_chunk(xs, ys, free, dist, parent, done, heap, pos, hs, *ix.args, WORK_CHUNK):
+        stop.check()
+    return dist, parent
 
 
 def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTION,
-                 clearance: float = 0.0) -> PlanarResult:
+                 clearance: float = 0.0, *, deadline: float | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> PlanarResult:
     """Does a threat-free route from start to goal exist in the plane (the map minus the discs)?
 
     Args:
@@ -173,13 +213,28 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
         resolution: lattice spacing in cells (a passage narrower than about this may be missed,
             giving ``"unknown"``, never a wrong ``"none"``).
         clearance: extra distance beyond ``R + D`` the route must keep (e.g. the danger zone ``S``).
+        deadline: absolute :func:`time.monotonic` seconds after which the search gives up.
+        should_stop: ``() -> bool``, asked between bounded chunks of work; ``True`` gives up.
 
     Returns:
-        A :class:`PlanarResult`.
+        A :class:`PlanarResult` (``"stopped"`` when the deadline or ``should_stop`` ended it; the
+        time per stage in ``seconds`` in every case).
     """
+    stop = Stop(deadline, should_stop)
+    try:
+        res = _planar(instance, resolution, clearance, stop)
+    except RouteStopped as e:
+        res = PlanarResult(STOPPED, str(e), resolution=resolution, clearance=clearance, stopped_by=e.by)
+    res.seconds = stop.rounded()
+    return res
+
+
+def _planar(instance: Instance, resolution: float, clearance: float, stop: Stop) -> PlanarResult:
     s = np.asarray(instance.start[:2], dtype=np.float64)
     g = np.asarray(instance.goal[:2], dtype=np.float64)
-    for name, p in (("start", s), ("goal", g)):
+    xs, ys = _lattice(instance, resolution)
+    stop.check()
+    for name, p in (("start", instance.start), ("goal", instance.goal)):
         k = _point_hit(instance, p, clearance)
         if k >= 0:
             t = instance.threats[k]
@@ -187,13 +242,14 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
                                 f"(centre ({t[0]:g}, {t[1]:g}), R + D + clearance = "
                                 f"{t[3] + instance.drone_size + clearance:g})",
                                 resolution=resolution, clearance=clearance)
-    cx, cy, rr = threat_discs(instance, clearance + SAFETY)
-    if G.seg_clear(s[0], s[1], g[0], g[1], cx, cy, rr):
+    with stop.stage("index"):
+        ix = _discs_index(instance, clearance + SAFETY)
+    if ix.seg_clear(s[0], s[1], g[0], g[1]):
         route = np.array([s, g])
         return PlanarResult("exists", "the straight segment from start to goal is threat-free", route,
                             float(np.hypot(*(g - s))), resolution, clearance)
-    xs, ys = _lattice(instance, resolution)
-    free = G.free_nodes(xs, ys, cx, cy, rr)
+    with stop.stage("free"):
+        free = ix.free_nodes(xs, ys, stop)
     nx = xs.shape[0]
 
     def near(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -202,7 +258,7 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
         idx, dist = [], []
         for j in range(max(0, j0 - 2), min(len(ys), j0 + 2)):
             for i in range(max(0, i0 - 2), min(nx, i0 + 2)):
-                if free[j, i] and G.seg_clear(p[0], p[1], xs[i], ys[j], cx, cy, rr):
+                if free[j, i] and ix.seg_clear(p[0], p[1], xs[i], ys[j]):
                     idx.append(j * nx + i)
                     dist.append(math.hypot(xs[i] - p[0], ys[j] - p[1]))
         return np.array(idx, dtype=np.int64), np.array(dist, dtype=np.float64)
@@ -210,7 +266,8 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
     src, src_d = near(s)
     dst, dst_d = near(g)
     if src.size and dst.size:
-        dist, parent = G.grid_dijkstra(xs, ys, free, src, src_d, cx, cy, rr)
+        with stop.stage("search"):
+            dist, parent = _dijkstra(xs, ys, free, src, src_d, ix, stop)
         tot = dist[dst] + dst_d
         b = int(np.argmin(tot))
         if math.isfinite(tot[b]):
@@ -220,17 +277,18 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
                 chain.append((xs[u % nx], ys[u // nx]))
                 u = int(parent[u])
             route = np.vstack([s, np.array(chain[::-1]), g])
-            route = shortcut(instance, route, clearance)
+            with stop.stage("shortcut"):
+                route = _shortcut(route, ix, stop)
             length = float(np.sum(np.hypot(*np.diff(route, axis=0).T)))
             return PlanarResult("exists", f"found a threat-free route of {len(route) - 2} corner(s) on the "
                                 f"{resolution:g}-cell lattice", route, length, resolution, clearance)
-    # none found: is it a proof? cells wholly inside one disc are removed; a route needs a chain of
+    # none found: is it a proof? cells covered by the discs are removed; a route needs a chain of
     # 8-adjacent remaining cells from the start's cell to the goal's
     from scipy import ndimage
 
-    cx0, cy0, rr0 = threat_discs(instance, clearance)
-    blocked = G.blocked_cells(xs, ys, cx0, cy0, rr0)
-    labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3), dtype=bool))
+    with stop.stage("cover"):
+        blocked = _discs_index(instance, clearance).blocked_cells(xs, ys, stop)
+        labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3), dtype=bool))
 
     def cell(p: np.ndarray) -> tuple[int, int]:
         i = min(max(int(np.searchsorted(xs, p[0], side="right")) - 1, 0), len(xs) - 2)
@@ -261,14 +319,18 @@ class DecisionResult:
     """Answer of :func:`decision_route`.
 
     Attributes:
-        status: ``"exists"`` (``x`` decodes to a threat-free path) or ``"none"`` (no route on the
-            lattice; for headings the encoding cannot express, or a start walled in, see ``reason``).
+        status: ``"exists"`` (``x`` decodes to a threat-free path), ``"none"`` (no route on the
+            lattice; for headings the encoding cannot express, or a start walled in, see ``reason``)
+            or ``"stopped"`` (the deadline passed or a stop was requested: no answer).
         reason: one line.
         x: decision vector (``None`` unless ``"exists"``).
         route: ``(n + 2, 2)`` decoded xy path (start, waypoints, goal).
         length: its xy length.
         method: ``"planar-fit"`` (the planar route fitted) or ``"lattice"`` (the layered search).
         resolution: lattice spacing (cells) of the layered search.
+        seconds: wall seconds per stage (``planar``: the planar answer when computed here, ``fit``,
+            ``index``, ``free``, ``layered``, ``verify``).
+        stopped_by: ``"deadline"`` or ``"should_stop"`` for a ``"stopped"`` answer, else ``""``.
     """
 
     status: str
@@ -279,11 +341,18 @@ class DecisionResult:
     method: str = ""
     resolution: float = 0.0
     clearance: float = 0.0
+    seconds: dict[str, float] = field(default_factory=dict)
+    stopped_by: str = ""
 
     @property
     def exists(self) -> bool:
         """A threat-free route in the decision space was found."""
         return self.status == "exists"
+
+    @property
+    def stopped(self) -> bool:
+        """The computation was stopped before it had an answer."""
+        return self.status == STOPPED
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
@@ -309,8 +378,13 @@ def _verified(problem, x: np.ndarray, clearance: float) -> np.ndarray | None:
     return path if route_is_clear(problem.instance, path, clearance) else None
 
 
+def _stopped_decision(e: RouteStopped, clearance: float) -> DecisionResult:
+    return DecisionResult(STOPPED, str(e), clearance=clearance, stopped_by=e.by)
+
+
 def decision_route(problem, resolution: float | None = None, clearance: float = 0.0,
-                   planar: PlanarResult | None = None) -> DecisionResult:
+                   planar: PlanarResult | None = None, *, deadline: float | None = None,
+                   should_stop: Callable[[], bool] | None = None) -> DecisionResult:
     """Does a threat-free path exist within ``problem``'s decision space? (see the module docstring)
 
     The planar route (``planar``, computed if not given) is tried first: fitted to the ``n``
@@ -323,29 +397,45 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
         problem: a :class:`uavcore.Problem` (its bounds define the decision space).
         resolution: lattice spacing of the layered search (cells).
         clearance: extra distance beyond ``R + D`` the route keeps.
-        planar: a precomputed :func:`planar_route` answer with the same clearance.
+        planar: a precomputed :func:`planar_route` answer with the same clearance (a ``"stopped"`` one
+            gives a ``"stopped"`` answer).
+        deadline: absolute :func:`time.monotonic` seconds after which the search gives up.
+        should_stop: ``() -> bool``, asked between bounded chunks of work; ``True`` gives up.
     """
     from uavcore.route.fit import RouteFitError, fit_polyline
 
+    stop = Stop(deadline, should_stop)
     inst = problem.instance
     r_max = float(problem.upper[0])
-    if planar is None:
-        planar = planar_route(inst, clearance=clearance)
-    if planar.status == "none":
-        return DecisionResult("none", "no planar route: " + planar.reason, clearance=clearance)
-    if planar.exists:
-        try:
-            x = fit_polyline(problem, planar.route)
-        except RouteFitError:
-            x = None
-        if x is not None:
-            path = _verified(problem, x, clearance)
-            if path is not None:
-                length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
-                return DecisionResult("exists", "the planar route fits the encoding", x, path, length,
-                                      "planar-fit", 0.0, clearance)
-    levels = [float(resolution)] if resolution is not None else [max(2.0, r_max / k) for k in DS_LATTICE_STEPS]
-    return _layered(problem, levels, clearance, terrain=False)
+    try:
+        if planar is None:
+            with stop.stage("planar"):
+                planar = planar_route(inst, clearance=clearance, deadline=deadline, should_stop=should_stop)
+        if planar.stopped:
+            raise RouteStopped(planar.stopped_by or "should_stop", "planar", time.perf_counter() - stop.t0)
+        if planar.status == "none":
+            res = DecisionResult("none", "no planar route: " + planar.reason, clearance=clearance)
+        else:
+            res = None
+            if planar.exists:
+                with stop.stage("fit"):
+                    try:
+                        x = fit_polyline(problem, planar.route)
+                    except RouteFitError:
+                        x = None
+                    path = None if x is None else _verified(problem, x, clearance)
+                if path is not None:
+                    length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+                    res = DecisionResult("exists", "the planar route fits the encoding", x, path, length,
+                                         "planar-fit", 0.0, clearance)
+            if res is None:
+                levels = ([float(resolution)] if resolution is not None
+                          else [max(2.0, r_max / k) for k in DS_LATTICE_STEPS])
+                res = _layered(problem, levels, clearance, False, stop)
+    except RouteStopped as e:
+        res = _stopped_decision(e, clearance)
+    res.seconds = stop.rounded()
+    return res
 
 
 def _node_heights(instance: Instance, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -357,7 +447,36 @@ def _node_heights(instance: Instance, xs: np.ndarray, ys: np.ndarray) -> np.ndar
     return H[np.ix_(r, c)]
 
 
-def _layered(problem, levels: list[float], clearance: float, terrain: bool) -> DecisionResult:
+def _layered_search(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, s: np.ndarray, g: np.ndarray, n: int,
+                    r_max: float, phi_lo: float, phi_hi: float, ix: SceneIndex, hz: np.ndarray, hs: float,
+                    hg: float, stop: Stop) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`uavcore.route._geom.layered_search` in bounded chunks: ``(best, par_node, par_vi, par_vj)``."""
+    nn = free.size
+    offs = X.layered_offsets(float(xs[1] - xs[0]), float(ys[1] - ys[0]), r_max, phi_lo, phi_hi)
+    cost = np.full((n + 1, nn), np.inf)
+    par_node = np.full((n + 1, nn), -3, dtype=np.int64)
+    par_vi = np.zeros((n + 1, nn), dtype=np.int64)
+    par_vj = np.zeros((n + 1, nn), dtype=np.int64)
+    sx, sy, gx, gy = float(s[0]), float(s[1]), float(g[0]), float(g[1])
+    start_ok = X.layered_first(xs, ys, free, sx, sy, r_max, phi_lo, phi_hi, *ix.args, hz, hs, cost, par_node,
+                               par_vi, par_vj)
+    stop.check()
+    edge = np.zeros((nn, offs.shape[0]), dtype=np.uint8)  # lazily filled: 0 unknown, 1 free, 2 blocked
+    st = np.array([1, 0], dtype=np.int64)
+    while not X.layered_chunk(xs, ys, free, n, offs, *ix.args, hz, cost, par_node, par_vi, par_vj, edge, st,
+                              WORK_CHUNK):
+        stop.check()
+    del edge
+    st = np.zeros(1, dtype=np.int64)
+    best = np.array([-1], dtype=np.int64)
+    best_c = np.array([np.inf])
+    while not X.layered_last(xs, ys, free, n, sx, sy, gx, gy, start_ok, *ix.args, hz, hs, hg, cost, st, best,
+                             best_c, WORK_CHUNK):
+        stop.check()
+    return int(best[0]), par_node, par_vi, par_vj
+
+
+def _layered(problem, levels: list[float], clearance: float, terrain: bool, stop: Stop) -> DecisionResult:
     """The layered lattice search of :func:`decision_route` over ``levels`` (coarse first).
 
     ``terrain=False`` minimises the planar length; ``terrain=True`` the length of the path flying at
@@ -367,19 +486,21 @@ def _layered(problem, levels: list[float], clearance: float, terrain: bool) -> D
     r_max = float(problem.upper[0])
     phi_lo, phi_hi = float(problem.lower[2]), float(problem.upper[2])
     s, g = inst.start[:2].astype(np.float64), inst.goal[:2].astype(np.float64)
-    cx, cy, rr = threat_discs(inst, clearance + SAFETY)
+    with stop.stage("index"):
+        ix = _discs_index(inst, clearance + SAFETY)
     for h in levels:
         xs, ys = _lattice(inst, h)
-        free = G.free_nodes(xs, ys, cx, cy, rr)
+        with stop.stage("free"):
+            free = ix.free_nodes(xs, ys, stop)
         if terrain:
             hz = _node_heights(inst, xs, ys)
             hs = float(_node_heights(inst, s[:1], s[1:])[0, 0])
             hg = float(_node_heights(inst, g[:1], g[1:])[0, 0])
         else:
             hz, hs, hg = np.zeros((ys.size, xs.size)), 0.0, 0.0
-        best, _total, par_node, par_vi, par_vj = G.layered_search(
-            xs, ys, free, float(s[0]), float(s[1]), float(g[0]), float(g[1]), n, r_max, phi_lo, phi_hi, cx, cy, rr,
-            hz, hs, hg)
+        with stop.stage("layered"):
+            best, par_node, par_vi, par_vj = _layered_search(xs, ys, free, s, g, n, r_max, phi_lo, phi_hi, ix,
+                                                             hz, hs, hg, stop)
         if best != -1:
             break
     if best == -1:
@@ -413,8 +534,9 @@ def _layered(problem, levels: list[float], clearance: float, terrain: bool) -> D
                 steps[k - 1] = q - pos[k - 1]
     from uavcore.route.fit import encode_steps
 
-    x = encode_steps(problem, steps)
-    path = _verified(problem, x, clearance)
+    with stop.stage("verify"):
+        x = encode_steps(problem, steps)
+        path = _verified(problem, x, clearance)
     if path is None:  # rounding at a boundary; never observed, reported rather than hidden
         return DecisionResult("none", "the lattice route failed the exact check after encoding", resolution=h,
                               clearance=clearance)
@@ -423,7 +545,8 @@ def _layered(problem, levels: list[float], clearance: float, terrain: bool) -> D
                           "terrain" if terrain else "lattice", h, clearance)
 
 
-def terrain_route(problem, clearance: float = 0.0, resolution: float | None = None) -> DecisionResult:
+def terrain_route(problem, clearance: float = 0.0, resolution: float | None = None, *,
+                  deadline: float | None = None, should_stop: Callable[[], bool] | None = None) -> DecisionResult:
     """A threat-free route within ``problem``'s decision space that suits the terrain.
 
     The layered lattice search of :func:`decision_route`, with every step weighted by the length of a
@@ -431,8 +554,40 @@ def terrain_route(problem, clearance: float = 0.0, resolution: float | None = No
     charges a path that keeps its relative altitude), instead of the planar length: the shortest planar
     route hugs threats across ridges, this one follows valleys. A warm start for the optimizer
     (:func:`uavcore.route.seed.route_seed`), not part of the oracle's answers. The lattice is
-    ``resolution`` cells (default ``max(2, r_max / 8)``, then ``r_max / 16``).
+    ``resolution`` cells (default ``max(2, r_max / 8)``, then ``r_max / 16``). ``deadline`` and
+    ``should_stop`` as in :func:`decision_route` (a ``"stopped"`` answer).
     """
     r_max = float(problem.upper[0])
     levels = [float(resolution)] if resolution is not None else [max(2.0, r_max / k) for k in TERRAIN_LATTICE_STEPS]
-    return _layered(problem, levels, clearance, terrain=True)
+    stop = Stop(deadline, should_stop)
+    try:
+        stop.check()
+        res = _layered(problem, levels, clearance, True, stop)
+    except RouteStopped as e:
+        res = _stopped_decision(e, clearance)
+    res.seconds = stop.rounded()
+    return res
+
+
+def warm_up() -> float:
+    """Run every kernel of the oracle and the seed search once on tiny scenes (compiling them, or
+    loading them from Numba's cache), so that the first real request does not pay for it. Returns the
+    seconds it took."""
+    import time as _time
+
+    from uavcore.model.problem import Problem
+
+    t = _time.perf_counter()
+    H = np.zeros((60, 60))
+    ring = [[15 + 8 * math.cos(a), 30 + 8 * math.sin(a), 0.0, 3.0] for a in np.linspace(0, 2 * math.pi, 12,
+                                                                                          endpoint=False)]
+    wall = [[30.0, float(y), 0.0, 3.0] for y in range(1, 61, 4) if not 26 <= y <= 34]
+    for threats in (ring, wall):
+        inst = Instance(H=H, threats=np.array(threats), start=np.array([15.0, 30.0, 150.0]),
+                        goal=np.array([50.0, 45.0, 150.0]), id="warm-up")
+        pl = planar_route(inst)
+        prob = Problem(inst, 3)
+        decision_route(prob, planar=pl)
+        decision_route(prob, resolution=4.0, planar=PlanarResult("unknown", ""))
+        terrain_route(prob)
+    return _time.perf_counter() - t
