@@ -116,6 +116,29 @@ def _discs_index(instance: Instance, clearance: float, keep: np.ndarray | None =
     return scene_index(cx, cy, rr, instance.limits)
 
 
+def _abs_altitude(instance: Instance, p: np.ndarray) -> float:
+    """Absolute altitude of the start or goal ``p = [x, y, z_rel]`` (terrain at its rounded cell)."""
+    return float(p[2]) + instance.terrain_at(float(p[0]), float(p[1]))
+
+
+def _highest_reachable(instance: Instance) -> float:
+    """The highest absolute altitude a decoded path can have at any of its points: a waypoint is
+    clipped to ``z_rel <= zmax`` above the terrain; the start and goal are where they are."""
+    return max(float(instance.zmax) + float(np.max(instance.H)), _abs_altitude(instance, instance.start),
+               _abs_altitude(instance, instance.goal))
+
+
+def _tall_threats(instance: Instance, finite_height_threats: bool) -> np.ndarray | None:
+    """With finite-height threats, the mask of the threats no path can pass above (top above the
+    highest reachable altitude: every segment near them collides, as for unbounded cylinders);
+    ``None`` when every threat is such (or the model's threats are unbounded)."""
+    if not finite_height_threats or instance.n_threats == 0:
+        return None
+    tops = instance.threats[:, 2] + instance.threat_heights
+    tall = tops > _highest_reachable(instance)
+    return None if bool(np.all(tall)) else tall
+
+
 @dataclass
 class PlanarResult:
     """Answer of :func:`planar_route`.
@@ -170,10 +193,14 @@ class PlanarResult:
         return cls(**kw)
 
 
-def _point_hit(instance: Instance, p: np.ndarray, clearance: float) -> int:
+def _point_hit(instance: Instance, p: np.ndarray, clearance: float, finite_height_threats: bool = False) -> int:
+    """The first threat whose disc holds the start or goal ``p`` (``-1``: none); with finite-height
+    threats only a threat whose top is above ``p``'s altitude holds it (a path can end above one)."""
     cx, cy, rr = threat_discs(instance, clearance)
-    d2 = (cx - p[0]) ** 2 + (cy - p[1]) ** 2
-    hit = np.flatnonzero(d2 < rr**2)
+    inside = (cx - p[0]) ** 2 + (cy - p[1]) ** 2 < rr**2
+    if finite_height_threats:
+        inside &= _abs_altitude(instance, p) < instance.threats[:, 2] + instance.threat_heights
+    hit = np.flatnonzero(inside)
     return int(hit[0]) if hit.size else -1
 
 
@@ -204,7 +231,7 @@ def _dijkstra(xs: np.ndarray, ys: np.ndarray, free: np.ndarray, src: np.ndarray,
 
 
 def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTION,
-                 clearance: float = 0.0, *, deadline: float | None = None,
+                 clearance: float = 0.0, *, finite_height_threats: bool = False, deadline: float | None = None,
                  should_stop: Callable[[], bool] | None = None) -> PlanarResult:
     """Does a threat-free route from start to goal exist in the plane (the map minus the discs)?
 
@@ -213,6 +240,10 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
         resolution: lattice spacing in cells (a passage narrower than about this may be missed,
             giving ``"unknown"``, never a wrong ``"none"``).
         clearance: extra distance beyond ``R + D`` the route must keep (e.g. the danger zone ``S``).
+        finite_height_threats: the model's threats have finite heights (the extended model's switch):
+            a path may pass above a threat whose top is below the highest reachable altitude, so only
+            the threats taller than that can prove "none", a start or goal above a threat is not
+            inside it, and without such a proof the answer is ``"unknown"``.
         deadline: absolute :func:`time.monotonic` seconds after which the search gives up.
         should_stop: ``() -> bool``, asked between bounded chunks of work; ``True`` gives up.
 
@@ -222,25 +253,28 @@ def planar_route(instance: Instance, resolution: float = DEFAULT_PLANAR_RESOLUTI
     """
     stop = Stop(deadline, should_stop)
     try:
-        res = _planar(instance, resolution, clearance, stop)
+        res = _planar(instance, resolution, clearance, finite_height_threats, stop)
     except RouteStopped as e:
         res = PlanarResult(STOPPED, str(e), resolution=resolution, clearance=clearance, stopped_by=e.by)
     res.seconds = stop.rounded()
     return res
 
 
-def _planar(instance: Instance, resolution: float, clearance: float, stop: Stop) -> PlanarResult:
+def _planar(instance: Instance, resolution: float, clearance: float, finite: bool, stop: Stop) -> PlanarResult:
     s = np.asarray(instance.start[:2], dtype=np.float64)
     g = np.asarray(instance.goal[:2], dtype=np.float64)
     xs, ys = _lattice(instance, resolution)
     stop.check()
+    tall = _tall_threats(instance, finite)
     for name, p in (("start", instance.start), ("goal", instance.goal)):
-        k = _point_hit(instance, p, clearance)
+        k = _point_hit(instance, p, clearance, finite)
         if k >= 0:
             t = instance.threats[k]
+            above = "" if tall is None else (f", its top at {t[2] + instance.threat_heights[k]:g} m above the "
+                                              f"{name}'s {_abs_altitude(instance, p):g} m")
             return PlanarResult("none", f"the {name} ({p[0]:g}, {p[1]:g}) lies inside threat {k} "
                                 f"(centre ({t[0]:g}, {t[1]:g}), R + D + clearance = "
-                                f"{t[3] + instance.drone_size + clearance:g})",
+                                f"{t[3] + instance.drone_size + clearance:g}{above})",
                                 resolution=resolution, clearance=clearance)
     with stop.stage("index"):
         ix = _discs_index(instance, clearance + SAFETY)
@@ -283,11 +317,12 @@ def _planar(instance: Instance, resolution: float, clearance: float, stop: Stop)
             return PlanarResult("exists", f"found a threat-free route of {len(route) - 2} corner(s) on the "
                                 f"{resolution:g}-cell lattice", route, length, resolution, clearance)
     # none found: is it a proof? cells covered by the discs are removed; a route needs a chain of
-    # 8-adjacent remaining cells from the start's cell to the goal's
+    # 8-adjacent remaining cells from the start's cell to the goal's. With finite-height threats only
+    # the threats no path can pass above take part.
     from scipy import ndimage
 
     with stop.stage("cover"):
-        blocked = _discs_index(instance, clearance).blocked_cells(xs, ys, stop)
+        blocked = _discs_index(instance, clearance, tall).blocked_cells(xs, ys, stop)
         labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3), dtype=bool))
 
     def cell(p: np.ndarray) -> tuple[int, int]:
@@ -296,13 +331,26 @@ def _planar(instance: Instance, resolution: float, clearance: float, stop: Stop)
         return j, i
 
     ls, lg = labels[cell(s)], labels[cell(g)]
+    if tall is None:
+        if ls == 0 or lg == 0 or ls != lg:
+            return PlanarResult("none", "no threat-free route exists: the threat discs (R + D) separate the "
+                                "start from the goal (proved by a conservative cell cover of the free space "
+                                f"at {resolution:g} cells)", resolution=resolution, clearance=clearance)
+        return PlanarResult("unknown", f"no route found on the {resolution:g}-cell lattice, but the discs do not "
+                            "provably separate start and goal (a passage narrower than the resolution?)",
+                            resolution=resolution, clearance=clearance)
+    top = _highest_reachable(instance)
+    n_tall = int(np.count_nonzero(tall))
     if ls == 0 or lg == 0 or ls != lg:
-        return PlanarResult("none", "no threat-free route exists: the threat discs (R + D) separate the "
-                            "start from the goal (proved by a conservative cell cover of the free space "
-                            f"at {resolution:g} cells)", resolution=resolution, clearance=clearance)
-    return PlanarResult("unknown", f"no route found on the {resolution:g}-cell lattice, but the discs do not "
-                        "provably separate start and goal (a passage narrower than the resolution?)",
-                        resolution=resolution, clearance=clearance)
+        return PlanarResult("none", f"no threat-free route exists: the discs (R + D) of the {n_tall} threat(s) "
+                            f"whose tops are above the highest reachable altitude ({top:g} m) separate the "
+                            "start from the goal (proved by a conservative cell cover of the free space at "
+                            f"{resolution:g} cells)", resolution=resolution, clearance=clearance)
+    return PlanarResult("unknown", f"no route around every threat found on the {resolution:g}-cell lattice; "
+                        f"{instance.n_threats - n_tall} of the {instance.n_threats} finite-height threats have "
+                        f"tops below the highest reachable altitude ({top:g} m), so a path over them may exist "
+                        "(not searched) and the planar cover proves nothing", resolution=resolution,
+                        clearance=clearance)
 
 
 # ---------------------------------------------------------------------------- decision space
@@ -394,7 +442,8 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
     (default: ``r_max / 16``, then ``r_max / 32`` if the coarse lattice has none).
 
     Args:
-        problem: a :class:`uavcore.Problem` (its bounds define the decision space).
+        problem: a :class:`uavcore.Problem` (its bounds define the decision space; with its option
+            ``finite_height_threats`` the planar answer is the finite-height one, see :func:`planar_route`).
         resolution: lattice spacing of the layered search (cells).
         clearance: extra distance beyond ``R + D`` the route keeps.
         planar: a precomputed :func:`planar_route` answer with the same clearance (a ``"stopped"`` one
@@ -410,7 +459,9 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
     try:
         if planar is None:
             with stop.stage("planar"):
-                planar = planar_route(inst, clearance=clearance, deadline=deadline, should_stop=should_stop)
+                planar = planar_route(inst, clearance=clearance,
+                                      finite_height_threats=problem.options.finite_height_threats,
+                                      deadline=deadline, should_stop=should_stop)
         if planar.stopped:
             raise RouteStopped(planar.stopped_by or "should_stop", "planar", time.perf_counter() - stop.t0)
         if planar.status == "none":
@@ -432,6 +483,9 @@ def decision_route(problem, resolution: float | None = None, clearance: float = 
                 levels = ([float(resolution)] if resolution is not None
                           else [max(2.0, r_max / k) for k in DS_LATTICE_STEPS])
                 res = _layered(problem, levels, clearance, False, stop)
+                if res.status == "none" and planar.status == "unknown" and _tall_threats(
+                        inst, problem.options.finite_height_threats) is not None:
+                    res.reason += " (routes over the finite-height threats are not searched)"
     except RouteStopped as e:
         res = _stopped_decision(e, clearance)
     res.seconds = stop.rounded()

@@ -9,7 +9,7 @@ returned rows inside its budget, so seeding costs one budget evaluation per row.
 
 :func:`oracle_report` is the oracle's answer for an instance and a DV (planar and in-decision-space),
 cached next to the suite cache (``<suite cache>/route/``) keyed by suite version, instance index and
-digest, DV, encoding and :data:`ORACLE_REVISION`, and for any scene
+digest, DV, encoding (and the finite-height switch) and :data:`ORACLE_REVISION`, and for any scene
 in a small in-memory memo keyed on the instance's digest, so a plan that asks twice (seeding, then
 the no-path message) computes once. Both accept a ``deadline`` (absolute :func:`time.monotonic`
 seconds) and ``should_stop`` (a callable); a stopped computation answers ``"stopped"`` for what it
@@ -47,13 +47,19 @@ def _encoding(options: ModelOptions) -> str:
     return "free" if options.free_heading else "cone"
 
 
+def _variant(options: ModelOptions) -> str:
+    """The cache name's model part: the encoding, and ``-fh`` with finite-height threats (whose
+    answers differ when a threat is low enough to fly over)."""
+    return _encoding(options) + ("-fh" if options.finite_height_threats else "")
+
+
 def _cache_file(instance: Instance, n: int, options: ModelOptions) -> Path | None:
     from uavcore.suite import SUITE_VERSION, cache_dir
 
     if not instance.id.startswith(SUITE_VERSION + "/"):
         return None
     idx = instance.id.split("/", 1)[1]
-    return cache_dir() / "route" / (f"oracle_{idx}_dv{n}_{_encoding(options)}_r{ORACLE_REVISION}_"
+    return cache_dir() / "route" / (f"oracle_{idx}_dv{n}_{_variant(options)}_r{ORACLE_REVISION}_"
                                     f"{instance.digest()[:16]}.json")
 
 
@@ -66,12 +72,13 @@ _MEMO_LOCK = threading.Lock()
 
 def _memo_key(problem) -> tuple[Any, ...]:
     inst = problem.instance
-    return (inst.digest(), inst.id, problem.n_waypoints, _encoding(problem.options), ORACLE_REVISION,
+    return (inst.digest(), inst.id, problem.n_waypoints, _variant(problem.options), ORACLE_REVISION,
             tuple(np.asarray(problem.lower).tolist()), tuple(np.asarray(problem.upper).tolist()))
 
 
 def _compute(problem, deadline: float | None, should_stop: Callable[[], bool] | None) -> dict[str, Any]:
     inst = problem.instance
+    finite = problem.options.finite_height_threats
     out: dict[str, Any] = {"instance": inst.id, "dv": problem.n_waypoints,
                            "encoding": _encoding(problem.options), "revision": ORACLE_REVISION}
     seconds: dict[str, float] = {}
@@ -84,7 +91,8 @@ def _compute(problem, deadline: float | None, should_stop: Callable[[], bool] | 
             ds = DecisionResult(STOPPED, why, clearance=clearance, stopped_by=stopped)
         else:
             t = time.perf_counter()
-            pl = planar_route(inst, clearance=clearance, deadline=deadline, should_stop=should_stop)
+            pl = planar_route(inst, clearance=clearance, finite_height_threats=finite, deadline=deadline,
+                              should_stop=should_stop)
             seconds[f"planar_{tag}"] = round(time.perf_counter() - t, 6)
             t = time.perf_counter()
             ds = decision_route(problem, clearance=clearance, planar=pl, deadline=deadline, should_stop=should_stop)
