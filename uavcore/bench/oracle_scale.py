@@ -9,6 +9,7 @@ request). A benchmark, not a test: it prints a table and asserts nothing.
 
     python -m uavcore.bench.oracle_scale                 # 100 / 1 000 / 10 000 threats at DV 10
     python -m uavcore.bench.oracle_scale -n 100,1000 --dv 5 --seeds 0,1
+    python -m uavcore.bench.oracle_scale -n 10000 --radius 1,3 --latency   # stop requests
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 
-__all__ = ["format_table", "run_oracle_scale", "scale_scene"]
+__all__ = ["format_table", "run_oracle_scale", "scale_scene", "stop_latency"]
 
 
 def scale_scene(n_threats: int, seed: int = 0, radius: tuple[float, float] = (3.0, 10.0),
@@ -60,7 +61,9 @@ def run_oracle_scale(counts: Sequence[int] = (100, 1000, 10000), dv: int = 10, s
     """Time :func:`~uavcore.route.seed.oracle_report` (not cached on disk) on :func:`scale_scene` scenes.
 
     Returns one row per (count, seed): ``threats``, ``seed``, ``cold`` (seconds, the per-scene
-    index built in the call), ``warm`` (seconds, the same scene again), ``answers`` (the statuses
+    index built in the call), ``warm`` (seconds, the same scene again), ``cold_cpu`` / ``warm_cpu``
+    (the same in CPU seconds of the thread: what one core spends, also on a loaded machine),
+    ``answers`` (the statuses
     ``planar_RD/decision_RD/planar_S/decision_S``) and, when the oracle reports them, the seconds per
     stage of the cold call (``stages``).
     """
@@ -88,14 +91,14 @@ def run_oracle_scale(counts: Sequence[int] = (100, 1000, 10000), dv: int = 10, s
             prob = uavcore.Problem(inst, dv, uavcore.ModelOptions(free_heading=free_heading))
             if clear_scene_cache is not None:
                 clear_scene_cache()
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             rep = route_seed_mod.oracle_report(prob, cache=False, **no_memo)
-            cold = time.perf_counter() - t
-            t = time.perf_counter()
+            cold, cold_cpu = time.perf_counter() - t, time.thread_time() - c
+            t, c = time.perf_counter(), time.thread_time()
             route_seed_mod.oracle_report(uavcore.Problem(inst, dv, prob.options), cache=False, **no_memo)
-            warm = time.perf_counter() - t
+            warm, warm_cpu = time.perf_counter() - t, time.thread_time() - c
             rows.append({"threats": n, "seed": s, "dv": dv, "radius": list(radius), "cold": cold, "warm": warm,
-                         "answers": _statuses(rep),
+                         "cold_cpu": cold_cpu, "warm_cpu": warm_cpu, "answers": _statuses(rep),
                          "stages": rep.get("seconds", {})})
     return rows
 
@@ -103,7 +106,7 @@ def run_oracle_scale(counts: Sequence[int] = (100, 1000, 10000), dv: int = 10, s
 def format_table(rows: list[dict[str, Any]]) -> str:
     """Markdown table of :func:`run_oracle_scale`, with the growth exponent between successive counts
     (``log(t2 / t1) / log(n2 / n1)`` of the cold times)."""
-    lines = ["| threats | seed | DV | cold s | warm s | growth (cold) "
+    lines = ["| threats | seed | DV | cold s (CPU s) | warm s (CPU s) | growth (cold CPU) "
              "| answers planar_RD/decision_RD/planar_S/decision_S |",
              "|---:|---:|---:|---:|---:|---:|---|"]
     prev: dict[int, tuple[int, float]] = {}
@@ -112,11 +115,47 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         if r["seed"] in prev:
             n0, t0 = prev[r["seed"]]
             if n0 != r["threats"] and t0 > 0:
-                g = f"{np.log(r['cold'] / t0) / np.log(r['threats'] / n0):.2f}"
-        prev[r["seed"]] = (r["threats"], r["cold"])
-        lines.append(f"| {r['threats']} | {r['seed']} | {r['dv']} | {r['cold']:.3f} | {r['warm']:.3f} | {g} | "
-                     f"{r['answers']} |")
+                g = f"{np.log(r['cold_cpu'] / t0) / np.log(r['threats'] / n0):.2f}"
+        prev[r["seed"]] = (r["threats"], r["cold_cpu"])
+        lines.append(f"| {r['threats']} | {r['seed']} | {r['dv']} | {r['cold']:.3f} ({r['cold_cpu']:.3f}) | "
+                     f"{r['warm']:.3f} ({r['warm_cpu']:.3f}) | {g} | {r['answers']} |")
     return "\n".join(lines)
+
+
+def stop_latency(n_threats: int = 10000, dv: int = 10, free_heading: bool = True,
+                 radius: tuple[float, float] = (1.0, 3.0), polls: Sequence[int] = (1, 2, 5, 10, 20, 50, 100, 200),
+                 seed: int = 1) -> list[dict[str, Any]]:
+    """How soon a stop request takes effect: :func:`~uavcore.route.seed.oracle_report` on a
+    :func:`scale_scene` scene with ``should_stop`` answering yes from its ``k``-th call on, for each
+    ``k`` in ``polls``. Returns per ``k``: the wall and thread-CPU seconds from the first yes to the
+    return, the part that was stopped and the stage it was in (``""`` when the run ended first)."""
+    import uavcore
+    from uavcore.route.oracle import warm_up
+    from uavcore.route.seed import oracle_report
+
+    warm_up()
+    prob = uavcore.Problem(scale_scene(n_threats, seed, radius), dv, uavcore.ModelOptions(free_heading=free_heading))
+    out = []
+    for k in polls:
+        seen: dict[str, float] = {}
+        calls = [0]
+
+        def flag(k: int = k, seen: dict[str, float] = seen, calls: list[int] = calls) -> bool:
+            calls[0] += 1
+            if calls[0] >= k and not seen:
+                seen["wall"], seen["cpu"] = time.perf_counter(), time.thread_time()
+            return calls[0] >= k
+
+        t0 = time.perf_counter()
+        rep = oracle_report(prob, cache=False, memo=False, should_stop=flag)
+        part = next((p for p in ("planar_RD", "decision_RD", "planar_S", "decision_S")
+                     if rep[p]["status"] == "stopped"), "")
+        reason = rep[part]["reason"] if part else ""
+        stage = reason.split("in stage ")[-1].strip("'") if "in stage " in reason else ""
+        out.append({"k": k, "run_s": time.perf_counter() - t0, "part": part, "stage": stage,
+                    "latency_s": time.perf_counter() - seen["wall"] if seen else None,
+                    "latency_cpu_s": time.thread_time() - seen["cpu"] if seen else None})
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -128,8 +167,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--free-heading", action="store_true", help="the extended encoding (the node's default)")
     ap.add_argument("--radius", default="3,10", help="threat radius range in cells (default 3,10)")
     ap.add_argument("--stages", action="store_true", help="also print the seconds per stage of each cold call")
+    ap.add_argument("--latency", action="store_true",
+                    help="instead: how soon a stop request ends the oracle on the first count's scene "
+                         "(the node's encoding unless --dv/--radius say otherwise)")
     a = ap.parse_args(argv)
     lo, hi = (float(v) for v in a.radius.split(","))
+    if a.latency:
+        print("| stop at check | part | stage | latency s (thread CPU s) | run s |")
+        print("|---:|---|---|---:|---:|")
+        for r in stop_latency(int(a.counts.split(",")[0]), a.dv, True, (lo, hi)):
+            lat = "finished first" if r["latency_s"] is None else f"{r['latency_s']:.4f} ({r['latency_cpu_s']:.4f})"
+            print(f"| {r['k']} | {r['part'] or '-'} | {r['stage'] or '-'} | {lat} | {r['run_s']:.3f} |")
+        return 0
     rows = run_oracle_scale([int(v) for v in a.counts.split(",")], a.dv, [int(v) for v in a.seeds.split(",")],
                             a.free_heading, (lo, hi))
     print(format_table(rows))
