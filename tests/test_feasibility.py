@@ -97,3 +97,23 @@ def test_cli_eval_reports_the_count(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(["eval", str(f), "-n", "5", "--x", str(x)]) == 0
     out = capsys.readouterr().out
     assert "(feasible)" in out
+
+
+def test_feasible_is_the_problems_verdict_not_a_key_of_extra() -> None:
+    from uavcore.optim.problems import FunctionProblem
+
+    class Judged(FunctionProblem):
+        def describe(self, x: np.ndarray) -> dict:
+            return {"collisions": 0, "summary": "judged"}  # extra says nothing about feasibility
+
+        def verdict(self, x: np.ndarray) -> bool:
+            return bool(x[0] > 0.5)
+
+    prob = Judged(lambda X: np.sum(X**2, axis=1), np.zeros(2), np.ones(2))
+    res = uavcore.minimize(prob, "RS", budget=50, seed=1)
+    assert res.verdict is bool(res.x[0] > 0.5) and res.feasible is res.verdict
+    plain = uavcore.minimize(FunctionProblem(prob.fun, prob.lower, prob.upper), "RS", budget=20, seed=1)
+    assert plain.verdict is None and plain.feasible  # no verdict: a finite cost is feasible
+    uav = Problem(uavcore.load_instance(0), 1)
+    res2 = uavcore.minimize(uav, "RS", budget=5, seed=3)
+    assert res2.verdict == uav.verdict(res2.x) == (int(uav.collisions(res2.x)[0]) == 0)

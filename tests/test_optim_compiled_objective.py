@@ -268,7 +268,8 @@ def _imports(path: Path, pkg: str) -> list[tuple[int, str]]:
 
 
 # What uavcore/optim may import of uavcore: itself, the errors and the RNG helpers (route
-# seeding is the problem's own seed_points(), so optim imports neither the model nor the oracle).
+# seeding is the caller's: it builds x0 with uavcore.route.seed, so optim imports neither the
+# model nor the oracle).
 _ALLOWED = ("uavcore.optim", "uavcore.errors", "uavcore.rng")
 _ALLOWED_EXCEPTIONS: set[tuple[str, str]] = set()
 

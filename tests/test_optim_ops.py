@@ -162,3 +162,12 @@ def test_pso_move_resets_inside_band():
     vel = np.full((50, 4), 5.0)
     pso_move(rng, pos, vel, pos.copy(), np.full(4, 9.9), 1.0, 0.0, 0.0, np.full(4, 5.0), lo, hi, 0.25)
     assert np.all(pos <= 10.0) and np.all(pos >= 10.0 - 2.5)  # reset into ub - 0.25 range U
+
+
+def test_cec_box_is_written_once_and_only_with_the_bug():
+    from uavcore.optim.ops.bounds import CEC_BOX, repair_box
+
+    lo, hi = np.zeros(3), np.ones(3)
+    assert repair_box(lo, hi, False) == (lo, hi)
+    blo, bhi = repair_box(lo, hi, True)
+    assert CEC_BOX == 100.0 and blo.tolist() == [-100.0] * 3 and bhi.tolist() == [100.0] * 3

@@ -14,7 +14,7 @@ from uavcore.model.problem import Problem
 from uavcore.route import collision_count, decision_route, fit_polyline, planar_route, route_is_clear
 from uavcore.route.fit import RouteFitError
 from uavcore.route.oracle import terrain_route
-from uavcore.route.seed import no_path_message, route_seed, with_route_seed
+from uavcore.route.seed import no_path_message, route_seed, seeded_start, with_route_seed
 
 
 def scene(threats: list[tuple[float, float, float]], start=(20.0, 100.0), goal=(180.0, 100.0),
@@ -136,19 +136,21 @@ def test_fitted_route_uses_the_bounds_and_is_seeded() -> None:
         assert int(prob.collisions(x)[0]) == 0
     import uavcore
 
-    res = uavcore.minimize(prob, "DE", budget=600, seed=1, seed_route=True)
+    res = uavcore.minimize(prob, "DE", budget=600, seed=1, x0=with_route_seed(prob))
     assert res.nfev <= 600 and int(prob.collisions(res.x)[0]) == 0
     unseeded = uavcore.minimize(prob, "DE", budget=600, seed=1)
     assert unseeded.nfev <= 600
 
 
 def test_seed_route_needs_a_problem() -> None:
-    import uavcore
     from uavcore.optim.problems import FunctionProblem
 
     fp = FunctionProblem(lambda X: np.sum(X**2, axis=1), np.zeros(2), np.ones(2))
     with pytest.raises(TypeError, match="seed_route"):
-        uavcore.minimize(fp, "DE", budget=50, seed=1, seed_route=True)
+        with_route_seed(fp)
+    with pytest.raises(TypeError, match="seed_route"):
+        seeded_start(fp, True)
+    assert seeded_start(fp, False, "x0") == "x0"  # unseeded: x0 as given
 
 
 def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:

@@ -39,8 +39,8 @@ from uav_planner.geometry import (
     threats_to_cells,
 )
 from uav_planner.settings import PlannerParams, canonical_optimizer
-from uavcore.optim.base import StopReason
-from uavcore.route.seed import no_path_message
+from uavcore.optim.result import StopReason
+from uavcore.route.seed import no_path_message, seeded_start
 
 __all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "load_environment", "plan", "warm_up"]
 
@@ -291,8 +291,8 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         config["warm_start"] = x0 is not None
         res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed,
                                time_limit=params.time_limit if params.time_limit > 0 else None,
-                               should_stop=should_stop, callback=cb, callback_interval=progress_interval, x0=x0,
-                               seed_route=params.seed_route)
+                               should_stop=should_stop, callback=cb, callback_interval=progress_interval,
+                               x0=seeded_start(prob, params.seed_route, x0))
         if res.stop_reason == StopReason.CANCELLED:
             msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
             raise PlanPreemptedError(msg)

@@ -38,8 +38,8 @@ from uavcore.errors import InvalidInstanceError, InvalidOptionError
 from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
 from uavcore.model.problem import Problem
-from uavcore.optim.base import OptimizeResult
 from uavcore.optim.registry import OPTIMIZERS, minimize
+from uavcore.optim.result import OptimizeResult
 from uavcore.suite import SUITE_VERSION, load_instance, parse_instance_ref
 
 __all__ = [
@@ -122,7 +122,7 @@ class UAVIOHProblem(ioh.problem.RealSingleObjective):
 
 
 class IOHBoxProblem:
-    """A :class:`~uavcore.optim.base.BoxProblem` whose evaluations go through an ioh problem.
+    """A :class:`~uavcore.optim.problems.BoxProblem` whose evaluations go through an ioh problem.
 
     Args:
         problem: any ioh real single-objective **minimisation** problem (a
@@ -144,8 +144,9 @@ class IOHBoxProblem:
         uav = getattr(problem, "uav", None)
         if uav is not None:
             self.name = uav.name
-            # post-run breakdown and collision count (feasibility) of the best point, not evaluations
+            # post-run breakdown, collision count and verdict of the best point, not evaluations
             self.describe = uav.describe
+            self.verdict = uav.verdict
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X, each evaluated (and logged) by ioh."""

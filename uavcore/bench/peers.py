@@ -157,6 +157,7 @@ def run_method(method: str, instance, dv: int, budget: int, seed: int,
     """One run of ``method`` (a :data:`PEERS` or :data:`STUDY` name); returns cost, evaluations,
     collision count of the best path and wall time."""
     import uavcore
+    from uavcore.route.seed import seeded_start
 
     t = time.perf_counter()
     error = ""
@@ -174,7 +175,8 @@ def run_method(method: str, instance, dv: int, budget: int, seed: int,
         name, free, seeded = STUDY[method]
         opts = uavcore.ModelOptions(free_heading=True, j_pen=NODE_J_PEN) if free else None
         run_prob = uavcore.Problem(instance, dv, opts)
-        res = uavcore.minimize(run_prob, name or node_optimizer, budget=budget, seed=seed, seed_route=seeded)
+        res = uavcore.minimize(run_prob, name or node_optimizer, budget=budget, seed=seed,
+                               x0=seeded_start(run_prob, seeded))
         prob = uavcore.Problem(instance, dv)  # the faithful cost of the same path, for the table
         x, f, nfev = res.x, prob.cost(res.x), res.nfev
     wall = time.perf_counter() - t

@@ -1,7 +1,7 @@
 """Benchmark of route-seeded planning (docs/route-oracle.md): the study's optimizers with and without the route
 oracle's warm start, in the faithful encoding and in the extended ``free_heading`` encoding.
 
-Each run is ``minimize(Problem(instance, DV, options), optimizer, budget=3 DV B, seed, seed_route)``;
+Each run is ``minimize(Problem(instance, DV, options), optimizer, budget=3 DV B, seed, x0=seeded_start(...))``;
 a line of JSON per run records the cost, whether the path is threat-free (collision count 0), the
 oracle's answers and the wall time. :func:`summarise` turns the lines into the table of
 ``docs/route-oracle.md``.
@@ -43,7 +43,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
     Lines already in ``out`` (same key) are skipped, so an interrupted run resumes.
     """
     import uavcore
-    from uavcore.route.seed import oracle_report
+    from uavcore.route.seed import oracle_report, seeded_start
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -66,7 +66,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                                 continue
                             t = time.perf_counter()
                             res = uavcore.minimize(prob, name, budget=3 * dv * budget_base, seed=s,
-                                                   seed_route=c["seed_route"])
+                                                   x0=seeded_start(prob, c["seed_route"]))
                             wall = time.perf_counter() - t
                             n_coll = int(prob.collisions(res.x)[0])
                             fh.write(json.dumps({

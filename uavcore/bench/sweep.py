@@ -246,6 +246,7 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
     """
     import uavcore
     from uavcore.model.problem import Problem
+    from uavcore.route.seed import seeded_start
     from uavcore.suite import instance_id
 
     seed = task_seed(master_seed, task)
@@ -255,9 +256,11 @@ def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
     try:
         prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)
         cpu0 = time.process_time()
+        opts = dict(options or {})
+        x0 = seeded_start(prob, bool(opts.pop("seed_route", False)))
         with count_nonfinite() as nonfinite:
             res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
-                                   **(options or {}))
+                                   x0=x0, **opts)
         cfg["cpu_time"] = time.process_time() - cpu0  # this process's CPU seconds (robust to a loaded machine)
         cfg["nonfinite_evaluations"] = nonfinite[0]  # evaluations whose cost was NaN (counted as +inf)
         if nonfinite[0]:

@@ -89,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     from uavcore.model.problem import Problem
     from uavcore.optim.registry import OPTIMIZERS, make_optimizer
     from uavcore.plots import plot_paths
+    from uavcore.route.seed import seeded_start
 
     if args.budget_base < 1:
         msg = f"--budget-base must be >= 1, got {args.budget_base}"
@@ -102,10 +103,7 @@ def _run(args: argparse.Namespace) -> int:
     prob = Problem(inst, args.waypoints)
     budget = 3 * args.waypoints * args.budget_base
     x0 = load_start_points(args.x0) if args.x0 else None
-    if args.seed_route:  # route oracle warm start (docs/route-oracle.md); counted in the budget
-        from uavcore.route.seed import with_route_seed
-
-        x0 = with_route_seed(prob, x0)
+    x0 = seeded_start(prob, args.seed_route, x0)  # route oracle warm start (docs/route-oracle.md), in the budget
     res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit, x0=x0)
     print(res)
     print(f"  options: {json.dumps(res.options)}")

@@ -130,15 +130,6 @@ class Problem:
         """
         return uav_objective(self.kernel_args, self.dim)
 
-    def seed_points(self, x0: Any = None) -> np.ndarray | None:
-        """Warm-start rows for ``minimize(..., seed_route=True)``: the route oracle's routes in this
-        decision space (:func:`uavcore.route.seed.route_seed`) in front of ``x0`` (``x0``
-        unchanged when the oracle found none). No cost is evaluated; the optimizer evaluates the
-        rows inside its budget."""
-        from uavcore.route.seed import with_route_seed
-
-        return with_route_seed(self, x0)
-
     def describe(self, x: np.ndarray) -> dict[str, Any]:
         """What an optimizer's result carries about its best point ``x[dim]``
         (:attr:`uavcore.OptimizeResult.extra`; not counted as evaluations).
@@ -276,6 +267,19 @@ class Problem:
         """``collisions(X) == 0`` per row: the path crosses no threat (and, in extended mode,
         keeps its terrain clearance). The fact, whatever the cost's other terms add up to."""
         return self.collisions(X) == 0
+
+    def verdict(self, x: np.ndarray) -> bool:
+        """The point ``x[dim]`` is feasible: no collision counted (:meth:`feasible` of one row).
+        What an optimizer's result reports as ``feasible`` (:class:`uavcore.optim.problems.SupportsVerdict`).
+
+        Raises:
+            ValueError: ``x`` is not ``(dim,)`` (or ``(1, dim)``).
+        """
+        X = self._as_batch(x)
+        if X.shape[0] != 1:
+            msg = f"verdict takes one point, got {X.shape[0]}"
+            raise ValueError(msg)
+        return bool(self.feasible(X)[0])
 
     def is_feasible(self, f: float | np.ndarray) -> bool | np.ndarray:
         """The old cost threshold ``f < J_pen`` (kept for comparisons; use :meth:`feasible`).

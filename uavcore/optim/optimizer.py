@@ -156,6 +156,8 @@ class Optimizer(ABC):
             x, f = ev.best_x, ev.best_f
         describe = getattr(problem, "describe", None)
         extra = dict(describe(x)) if callable(describe) and ev.best_x is not None else {}
+        judge = getattr(problem, "verdict", None)
+        verdict = bool(judge(x)) if callable(judge) and ev.best_x is not None else None
         if ev.callback is not None and ev.best_x is not None:
             ev.callback(x, f, ev.nfev)
         return OptimizeResult(
@@ -163,7 +165,7 @@ class Optimizer(ABC):
             stop_reason=reason, message=STOP_MESSAGES[reason], wall_time=ev.elapsed,
             kernel_time=ev.kernel_time, optimizer=self.name, options=self.options(),
             seed=seed_repr(seed), nit=int(nit or 0), budget=ev.budget,
-            problem=str(getattr(problem, "name", "")), extra=extra,
+            problem=str(getattr(problem, "name", "")), extra=extra, verdict=verdict,
         )
 
 

@@ -13,6 +13,9 @@ objective, and optionally
 * ``describe(x) -> Mapping[str, Any]`` (:class:`SupportsDescribe`): facts about the best
   point that :class:`~uavcore.optim.result.OptimizeResult` carries as ``extra`` (computed
   after the run, not counted in ``nfev``);
+* ``verdict(x) -> bool`` (:class:`SupportsVerdict`): whether the best point violates none of
+  the problem's constraints, the result's ``feasible`` (computed after the run, not counted;
+  without it a result is feasible when its cost is finite);
 * ``evaluate_min(X) -> (f, f_min)`` (:class:`SupportsEvaluateMin`): ``evaluate`` that returns a
   fresh array with NaN already mapped to ``+inf``, and its minimum; the evaluator then takes both
   as they are instead of copying the values and reducing them again (a few microseconds per
@@ -34,7 +37,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 __all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
-           "SupportsDescribe", "SupportsEvaluateMin", "rotated_ellipsoid", "sphere"]
+           "SupportsDescribe", "SupportsEvaluateMin", "SupportsVerdict", "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
@@ -42,7 +45,7 @@ class BoxProblem(Protocol):
     """What an optimizer sees: box bounds and a batch objective ``f(X[pop, dim]) -> [pop]``.
 
     Optional members (see the module docstring): ``compiled_objective()``, ``describe(x)``,
-    ``name``, ``n_waypoints``.
+    ``verdict(x)``, ``name``, ``n_waypoints``.
     """
 
     lower: np.ndarray
@@ -108,12 +111,19 @@ class SupportsDescribe(Protocol):
     def describe(self, x: np.ndarray) -> Mapping[str, Any]:
         """Facts about the point ``x[dim]``.
 
-        Keys the optimizers read: ``"collisions"`` (an integer count of violated
-        constraints; the result is ``feasible`` when it is 0), ``"j_pen"`` (without a
-        count: the penalty threshold, ``feasible`` when ``f < j_pen``) and ``"summary"``
-        (one line of text that ``str(result)`` prints). Any other key is the problem's own
-        (e.g. the UAV cost's ``"breakdown"``).
+        The key the result reads: ``"summary"`` (one line of text that ``str(result)``
+        prints). Any other key is the problem's own (e.g. the UAV cost's ``"breakdown"`` and
+        ``"collisions"``); feasibility is :class:`SupportsVerdict`'s, not a key.
         """
+        ...
+
+
+@runtime_checkable
+class SupportsVerdict(Protocol):
+    """A problem that judges a point feasible (``OptimizeResult.feasible``)."""
+
+    def verdict(self, x: np.ndarray) -> bool:
+        """True when the point ``x[dim]`` violates none of the problem's constraints."""
         ...
 
 

@@ -163,13 +163,8 @@ def make_optimizer(name: str | Optimizer, **options: Any) -> Optimizer:
 def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, seed: SeedLike = None,
              time_limit: float | None = None, target: float | None = None,
              should_stop: Callable[[], bool] | None = None, callback: ProgressCallback | None = None,
-             callback_interval: float = 0.2, x0: Any = None, seed_route: bool = False,
-             **options: Any) -> OptimizeResult:
+             callback_interval: float = 0.2, x0: Any = None, **options: Any) -> OptimizeResult:
     """Run a registered optimizer on ``problem``.
-
-    ``seed_route=True`` puts the problem's own warm-start rows in front of ``x0``: its
-    ``seed_points(x0)`` method (for :class:`uavcore.Problem`, the route oracle's routes; their
-    evaluations count in the budget). A problem without that method is an error.
 
     ``x0`` warm-starts the run from one point or ``(k, dim)`` points inside the box (see
     :meth:`uavcore.optim.optimizer.Optimizer.minimize`); the other keywords are the optimizer's
@@ -183,12 +178,5 @@ def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, se
         True
     """
     opt = make_optimizer(optimizer, **options)
-    if seed_route:  # the problem's warm start (uavcore.Problem: the route oracle, docs/route-oracle.md)
-        seeder = getattr(problem, "seed_points", None)
-        if not callable(seeder):
-            msg = (f"seed_route needs a problem with seed_points(x0) (a uavcore Problem: the route oracle "
-                   f"searches its instance), got {type(problem).__name__}")
-            raise TypeError(msg)
-        x0 = seeder(x0)
     return opt.minimize(problem, budget, seed, time_limit=time_limit, target=target,
                         should_stop=should_stop, callback=callback, callback_interval=callback_interval, x0=x0)

@@ -50,6 +50,9 @@ class OptimizeResult:
             changed; empty for problems without one, or when nothing was evaluated), computed
             after the run and not counted in ``nfev``. A :class:`uavcore.Problem` gives ``breakdown`` (the
             four unweighted cost terms), ``collisions``, ``j_pen`` and ``summary``.
+        verdict: the problem's verdict on ``x`` (its ``verdict(x)``: no constraint violated),
+            computed after the run and not counted; ``None`` for problems without one, or when
+            nothing was evaluated. :attr:`feasible` reads it.
     """
 
     x: np.ndarray
@@ -68,16 +71,16 @@ class OptimizeResult:
     budget: int
     problem: str = ""
     extra: Mapping[str, Any] = field(default_factory=dict)
+    verdict: bool | None = None
 
     @property
     def feasible(self) -> bool:
-        """True when ``x`` violates no constraint: ``extra["collisions"] == 0`` when the problem
-        counts them (a :class:`uavcore.Problem`: no collision), else ``f < extra["j_pen"]``
-        (``f < inf`` for problems that give neither)."""
-        count = self.extra.get("collisions")
-        if count is not None:
-            return int(count) == 0
-        return bool(self.f < float(self.extra.get("j_pen", math.inf)))
+        """True when ``x`` violates no constraint: the problem's :attr:`verdict` (a
+        :class:`uavcore.Problem`: no collision counted), else ``f < inf`` (problems without
+        constraints)."""
+        if self.verdict is not None:
+            return bool(self.verdict)
+        return bool(self.f < math.inf)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict: the fields, ``feasible`` and the entries of ``extra`` (arrays as lists)."""

@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from uavcore.model.problem import TERM_NAMES
-from uavcore.optim.base import OptimizeResult
+from uavcore.optim.result import OptimizeResult
 from uavcore.records.key import current_revision
 
 __all__ = [

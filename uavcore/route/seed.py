@@ -23,9 +23,10 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
+from uavcore.model.problem import Problem
 from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, planar_route, terrain_route
 
-__all__ = ["ORACLE_REVISION", "no_path_message", "oracle_report", "route_seed"]
+__all__ = ["ORACLE_REVISION", "no_path_message", "oracle_report", "route_seed", "seeded_start", "with_route_seed"]
 
 ORACLE_REVISION = 2
 """Bumped whenever the oracle's answers can change; part of every cache file name."""
@@ -132,13 +133,13 @@ def no_path_message(problem, cache: bool = True) -> str:
 
 
 def with_route_seed(problem, x0: Any = None, cache: bool = True) -> np.ndarray | None:
-    """``x0`` with the :func:`route_seed` rows in front (what ``minimize(..., seed_route=True)`` uses).
+    """``x0`` with the :func:`route_seed` rows in front: the start points of a route-seeded run
+    (``minimize(problem, ..., x0=with_route_seed(problem, x0))``; the optimizer evaluates the rows
+    inside its budget). ``x0`` unchanged when the oracle found no route.
 
     Raises:
         TypeError: ``problem`` is not a :class:`uavcore.Problem` (the oracle needs its instance).
     """
-    from uavcore.model.problem import Problem
-
     if not isinstance(problem, Problem):
         msg = f"seed_route needs a uavcore Problem (an instance to search), got {type(problem).__name__}"
         raise TypeError(msg)
@@ -150,11 +151,15 @@ def with_route_seed(problem, x0: Any = None, cache: bool = True) -> np.ndarray |
     return np.vstack([seed, np.atleast_2d(np.asarray(x0, dtype=np.float64))])
 
 
+def seeded_start(problem, seed_route: bool, x0: Any = None) -> np.ndarray | None:
+    """The start points of a run: ``x0``, with the route oracle's rows in front when ``seed_route``
+    (:func:`with_route_seed`). What the sweeps, the CLI and the node pass as ``minimize(..., x0=...)``."""
+    return with_route_seed(problem, x0) if seed_route else x0
+
+
 def oracle_summary(instance: Instance, n: int, cache: bool = True) -> dict[str, str]:
     """``{"planar", "cone", "free"}`` -> status of the threat-free (``R + D``) answers at DV ``n``:
     in the plane, in the faithful encoding's decision space, in the extended ``free_heading`` one."""
-    from uavcore.model.problem import Problem
-
     cone = oracle_report(Problem(instance, n), cache=cache)
     free = oracle_report(Problem(instance, n, ModelOptions(free_heading=True)), cache=cache)
     return {"planar": cone["planar_RD"]["status"], "cone": cone["decision_RD"]["status"],
@@ -163,8 +168,6 @@ def oracle_summary(instance: Instance, n: int, cache: bool = True) -> dict[str, 
 
 def oracle_lines(instance: Instance, n: int, cache: bool = True) -> list[str]:
     """Human-readable oracle answers for ``uav-bench instances show``."""
-    from uavcore.model.problem import Problem
-
     lines = []
     encodings = (("faithful (phi0 +- 45 deg)", None), ("extended free_heading", ModelOptions(free_heading=True)))
     for label, opts in encodings:

@@ -37,7 +37,7 @@ import numpy as np
 from uavcore.optim.algorithms._bugs import check_bugs, resolve_bugs
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.ops.archive import archive_add, archive_truncate
-from uavcore.optim.ops.bounds import han_boun
+from uavcore.optim.ops.bounds import han_boun, repair_box
 from uavcore.optim.ops.gsk import KF_POOL, KR_POOL, KW_INIT, gsk_select, gsk_trials
 from uavcore.optim.ops.indices import distinct_from, uniform_index
 from uavcore.optim.ops.memory import SuccessMemory, memory_update, successes
@@ -230,8 +230,7 @@ class APGSKIMODE(Optimizer):
         lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
         hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
         bugs = resolve_bugs(self.faithful_bugs, BUGS)
-        blo = np.full(D, -100.0) if "cec_box" in bugs else lo
-        bhi = np.full(D, 100.0) if "cec_box" in bugs else hi
+        blo, bhi = repair_box(lo, hi, "cec_box" in bugs)
         NP = self.pop_factor * D
         ps1 = max(int(np.floor(0.75 * NP)), 4)  # MATLAB rows 1:NP-NP/4 of the initial population
         ps2 = max(NP - ps1, 12)

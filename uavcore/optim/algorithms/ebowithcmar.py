@@ -49,6 +49,7 @@ from uavcore.optim.algorithms._ebo_kernels import cmar_samples, cmar_update, ebo
 from uavcore.optim.evaluator import Evaluator
 from uavcore.optim.local import LS_BACKENDS, local_search
 from uavcore.optim.ops.archive import archive_truncate
+from uavcore.optim.ops.bounds import repair_box
 from uavcore.optim.ops.parameters import op_probs
 from uavcore.optim.ops.population import initial_population
 from uavcore.optim.ops.rng import generator_handle
@@ -184,8 +185,7 @@ class EBOwithCMAR(Optimizer):
         lo = np.ascontiguousarray(problem.lower, dtype=np.float64)
         hi = np.ascontiguousarray(problem.upper, dtype=np.float64)
         bugs = resolve_bugs(self.faithful_bugs, BUGS)
-        flo = np.full(n, -100.0) if "cec_box" in bugs else lo
-        fhi = np.full(n, 100.0) if "cec_box" in bugs else hi
+        flo, fhi = repair_box(lo, hi, "cec_box" in bugs)
 
         def feasible(x: np.ndarray) -> bool:
             return bool(np.all(x >= flo) and np.all(x <= fhi))

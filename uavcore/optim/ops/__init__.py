@@ -5,7 +5,7 @@ module                    operators
 ========================  ==================================================================
 :mod:`.rng`               the run's generator inside kernels (:func:`generator_handle`)
 :mod:`.indices`           uniform index from a uniform, distinct redraws
-:mod:`.bounds`            midpoint repair, EA4eig's ``zrcad`` reflection
+:mod:`.bounds`            midpoint repair, EA4eig's ``zrcad`` reflection, the CEC box
 :mod:`.crossover`         binomial crossover (forced ``jrand``), eigenbasis crossover
 :mod:`.mutation`          DE/rand/1/bin, current-to-pbest/1/bin with archive
 :mod:`.parameters`        Cauchy scale factors, SHADE (F, CR) sampling, operator probabilities

@@ -4,13 +4,31 @@ Midpoint repair (the L-SHADE family's ``boundConstraint``): a coordinate below `
 becomes ``(parent + lo) / 2``, one above ``hi`` becomes ``(parent + hi) / 2``. IMODE's
 ``han_boun`` (midpoint, reflection of the parent, or a uniform reset) is :func:`han_boun`;
 its reflection alone (:func:`reflect_parent`) is EBOwithCMAR's CMA bound handling.
+
+Some reference codes hard-wire the CEC competitions' search box ``[-100, 100]^D`` into their
+repair and feasibility checks (the ``cec_box`` reference bug); :func:`repair_box` is that box,
+written once, for the algorithms that reproduce it.
 """
 
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
-__all__ = ["midpoint"]
+__all__ = ["CEC_BOX", "midpoint", "repair_box"]
+
+CEC_BOX = 100.0
+"""Half-width of the CEC competitions' box ``[-100, 100]^D`` (the ``cec_box`` reference bug)."""
+
+
+def repair_box(lo: np.ndarray, hi: np.ndarray, cec_box: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The box a reference code repairs into and checks feasibility against: the problem's
+    ``(lo, hi)``, or with ``cec_box`` the CEC box ``[-100, 100]^D`` its authors hard-wired
+    (whatever the problem's bounds)."""
+    if not cec_box:
+        return lo, hi
+    n = lo.shape[0]
+    return np.full(n, -CEC_BOX), np.full(n, CEC_BOX)
 
 
 @nb.njit(cache=True, inline="always")
