@@ -17,6 +17,7 @@ import uavcore
 from uavcore.model.instance import Instance
 from uavcore.model.problem import Problem
 from uavcore.records import RecordWriter, RunRecord, read_runs
+from uavcore.study.admission import upgrade
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 
@@ -51,6 +52,7 @@ def test_new_record_carries_the_count_and_reads_back(tmp_path: Path) -> None:
 
 def _old_style(rec: RunRecord, **over: object) -> dict:
     d = rec.to_json_dict()
+    d["format"] = "uavcore.run/1"  # as written before records carried the collision count
     d.pop("collisions")
     d.pop("feasible_basis")
     d.update(over)
@@ -63,8 +65,11 @@ def test_older_record_is_recounted_when_the_suite_instance_resolves() -> None:
     res = uavcore.minimize(prob, "RS", budget=100, seed=4)
     rec = RunRecord.from_result(prob, res)
     # an old record that said "feasible" by the threshold although the path collides (forged verdict)
-    old = RunRecord.from_json(json.dumps(_old_style(rec, feasible=not res.feasible)))
-    assert old.feasible_basis == "recounted" and old.collisions == res.extra["collisions"]
+    read = RunRecord.from_json(json.dumps(_old_style(rec, feasible=not res.feasible)))
+    assert read.format_version == 1 and read.collisions is None and read.feasible == (not res.feasible)
+    assert read.feasible_basis.startswith("threshold: recorded")  # reading is pure I/O: no recount
+    old = upgrade(read)  # the admission's explicit upgrade recounts
+    assert old.format_version == 2 and old.feasible_basis == "recounted" and old.collisions == res.extra["collisions"]
     assert old.feasible == (res.extra["collisions"] == 0)
 
 
@@ -73,14 +78,14 @@ def test_older_record_falls_back_and_says_so(caplog: pytest.LogCaptureFixture) -
     res = uavcore.minimize(prob, "RS", budget=100, seed=5)
     rec = RunRecord.from_result(prob, res)
     with caplog.at_level("WARNING", logger="uavcore.records"):
-        old = RunRecord.from_json(json.dumps(_old_style(rec, feasible=False, instance_id="my-own-map")))
+        old = upgrade(RunRecord.from_json(json.dumps(_old_style(rec, feasible=False, instance_id="my-own-map"))))
     assert old.collisions is None and old.feasible is False  # the recorded verdict is kept
     assert old.feasible_basis.startswith("threshold:") and "my-own-map" in old.feasible_basis
     assert any("no collision count recorded" in r.getMessage() for r in caplog.records)
 
 
 def test_committed_sample_bags_stay_readable_and_threshold_agrees_with_count_on_the_suite() -> None:
-    runs = read_runs(BAGS)
+    runs = [upgrade(r) for r in read_runs(BAGS)]
     sweep = [r for r in runs if r.source == "sweep" and r.ok]
     assert sweep and all(r.feasible_basis == "recounted" for r in sweep)
     for r in sweep:  # suite paths: the collision-free ones cost < J_pen, so both verdicts agree

@@ -177,7 +177,7 @@ def test_an_option_variant_of_an_older_revision_is_run_again(tmp_path: Path, mon
 def test_runs_stopped_before_their_budget_are_counted_and_named(tmp_path: Path) -> None:
     """A run a wall-time limit ended early is scored with the best cost it reached, and the sweep,
     the Results and the report say which runs those are (their cells mix them with whole-budget runs)."""
-    from uavcore.stats.tables import stopped_early
+    from uavcore.study.admission import stopped_early
 
     s = run_sweep(SweepSpec(optimizers=("RS",), time_limit=1e-9, **SPEC), tmp_path / "f", backend="serial",
                   progress=False)

@@ -172,7 +172,7 @@ def test_cli_solve_seed_route_and_instances_show(tmp_path, capsys) -> None:
 
 
 def test_sweep_task_with_seed_route_is_marked_and_within_budget() -> None:
-    from uavcore.bench.sweep import SweepTask, run_task
+    from uavcore.bench.task import SweepTask, run_task
 
     task = SweepTask("DE", 0, 3, 10, 0)
     plain = run_task(task, 7)

@@ -257,7 +257,7 @@ def test_unreachable_scheduler_fails_fast_and_leaves_no_file(tmp_path: Path) -> 
 
 
 def test_dask_warns_while_no_worker_joined() -> None:
-    from uavcore.bench.sweep import _run_dask
+    from uavcore.bench.backends import _run_dask
 
     class FakeClient:
         def scheduler_info(self) -> dict:
@@ -309,7 +309,7 @@ def test_nan_costs_are_counted_per_run_named_and_reported(tmp_path: Path, monkey
 def test_count_nonfinite_passes_other_warnings_on() -> None:
     import warnings
 
-    from uavcore.bench.sweep import count_nonfinite
+    from uavcore.bench.task import count_nonfinite
     from uavcore.errors import NonFiniteCostWarning
 
     with pytest.warns(RuntimeWarning, match="something else"):

@@ -35,7 +35,6 @@ from uavcore.stats.core import friedman_ranks, relative_error
 from uavcore.stats.tables import (
     Results,
     Table,
-    base_budget_of,
     improvement_table,
     node_table,
     runtime_table,
@@ -43,6 +42,7 @@ from uavcore.stats.tables import (
     variable_dimension_by_method,
     variable_dimension_table,
 )
+from uavcore.study.admission import base_budget_of
 
 __all__ = ["ReportSummary", "anytime_tables", "build_tables", "write_report", "write_runs_csv"]
 

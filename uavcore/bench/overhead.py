@@ -28,6 +28,7 @@ import numpy as np
 
 from uavcore.model.problem import Problem
 from uavcore.optim.registry import OPTIMIZERS, make_optimizer
+from uavcore.study.protocol import study_budget
 from uavcore.suite import load_instance
 
 __all__ = ["TARGET_ALL", "TARGET_BATCHABLE", "TARGET_SWEEP", "bench_overhead", "bench_sweep_rate", "format_overhead",
@@ -69,7 +70,7 @@ def bench_overhead(names: Sequence[str] | None = None, *, instance: int | str = 
         raise ValueError(msg)
     names = list(OPTIMIZERS) if names is None else [OPTIMIZERS[n].name for n in names]
     prob = Problem(load_instance(instance), waypoints, parallel=parallel)
-    budget = 3 * waypoints * budget_base
+    budget = study_budget(waypoints, budget_base)
     rows: list[dict[str, Any]] = []
     for name in names:
         info = OPTIMIZERS[name]
@@ -149,7 +150,7 @@ def bench_sweep_rate(instances: Sequence[int] = (1, 2, 29, 30), *, waypoints: in
         (:data:`TARGET_SWEEP`), ``kernel_share`` (the runs' own kernel time over the wall time)
         and ``per_optimizer`` (``wall_s, kernel_s, evaluations, share, kernel_share`` each).
     """
-    from uavcore.bench.sweep import SweepTask, run_task
+    from uavcore.bench.task import SweepTask, run_task
     from uavcore.optim.registry import study_optimizers
 
     names = study_optimizers()

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uavcore.errors import InvalidOptionError
+from uavcore.study.protocol import study_budget
 
 __all__ = ["BASELINE", "DEFAULT_INSTANCES", "ResultsTable", "run_results_table"]
 
@@ -58,7 +59,7 @@ class ResultsTable:
     @property
     def budget(self) -> int:
         """Evaluations per run (``3·DV·B``)."""
-        return 3 * self.n_waypoints * self.base
+        return study_budget(self.n_waypoints, self.base)
 
     def median(self, name: str, inst: int) -> float:
         """Median best cost of ``name`` on instance ``inst``."""

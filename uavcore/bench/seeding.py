@@ -18,6 +18,7 @@ from typing import Any
 
 from uavcore.bench.jsonl import done_keys
 from uavcore.model.options import PLANNER_J_PEN
+from uavcore.study.protocol import study_budget
 
 __all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
 
@@ -65,7 +66,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                             if (dv, i, cfg, name, s) in done:
                                 continue
                             t = time.perf_counter()
-                            res = uavcore.minimize(prob, name, budget=3 * dv * budget_base, seed=s,
+                            res = uavcore.minimize(prob, name, budget=study_budget(dv, budget_base), seed=s,
                                                    x0=seeded_start(prob, c["seed_route"]))
                             wall = time.perf_counter() - t
                             n_coll = int(prob.collisions(res.x)[0])
@@ -73,7 +74,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                                 "dv": dv, "instance": i, "threats": inst.n_threats, "config": cfg,
                                 "optimizer": name, "seed": s, "f": faithful.cost(res.x), "f_run": res.f,
                                 "nfev": res.nfev,
-                                "budget": 3 * dv * budget_base, "collisions": n_coll, "wall": wall,
+                                "budget": study_budget(dv, budget_base), "collisions": n_coll, "wall": wall,
                                 "oracle_wall": t_oracle, "planar": rep["planar_RD"]["status"],
                                 "decision": rep["decision_RD"]["status"],
                             }) + "\n")

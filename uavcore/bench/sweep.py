@@ -35,23 +35,20 @@ budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import math
 import os
 import time
-import traceback
-import warnings
-import zlib
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from uavcore.errors import InvalidOptionError, NonFiniteCostWarning, UavcoreError
+from uavcore.bench.backends import DaskNotAvailable, DaskUnreachable, dask_client, dask_module, progress_bar, run_tasks
+from uavcore.bench.task import SweepTask, _instance, run_task, task_seed
+from uavcore.errors import InvalidOptionError, UavcoreError
 from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
+from uavcore.study.method import Method
+from uavcore.study.protocol import STUDY_DIMS
 
 __all__ = [
     "DaskNotAvailable",
@@ -66,61 +63,9 @@ __all__ = [
     "task_seed",
 ]
 
-STUDY_DIMS = (5, 10, 15, 20)
-STUDY_BASE_BUDGETS = (1000, 10000, 100000)
-
-
-class DaskNotAvailable(ImportError, UavcoreError):
-    """``--dask``/``--scheduler`` was asked for but ``dask.distributed`` is not installed."""
-
-
-class DaskUnreachable(UavcoreError, ConnectionError):
-    """The Dask scheduler given with ``--scheduler`` does not answer."""
-
 
 class ResumeConflict(UavcoreError, ValueError):
     """The output folder holds runs of this grid recorded with another configuration."""
-
-
-@dataclass(frozen=True, order=True)
-class SweepTask:
-    """One run of the grid.
-
-    Attributes:
-        optimizer: registry name.
-        instance: suite index 0..55.
-        n_waypoints: DV.
-        base_budget: B (the run's budget is ``3 * DV * B``).
-        repeat: repetition index 0..seeds-1.
-        method: the method label (``DE[pop_size=20]``; empty = the bare optimizer name).
-    """
-
-    optimizer: str
-    instance: int
-    n_waypoints: int
-    base_budget: int
-    repeat: int
-    method: str = ""
-
-    @property
-    def budget(self) -> int:
-        """Evaluations: ``3 * DV * B``."""
-        return 3 * self.n_waypoints * self.base_budget
-
-    @property
-    def run_id(self) -> str:
-        """Stable key, e.g. ``"DE|uav56-v1/07|DV10|B1000|r0"``."""
-        from uavcore.suite import instance_id
-
-        return (f"{self.method or self.optimizer}|{instance_id(self.instance)}|DV{self.n_waypoints}|"
-                f"B{self.base_budget}|r{self.repeat}")
-
-
-def task_seed(master_seed: int, task: SweepTask) -> int:
-    """The integer seed of ``task``: a function of the master seed and the task key only."""
-    key = (task.instance, task.n_waypoints, task.base_budget, task.repeat, zlib.crc32(task.optimizer.encode()))
-    state = np.random.SeedSequence(int(master_seed), spawn_key=key).generate_state(2, np.uint32)
-    return int((int(state[0]) << 31) ^ int(state[1]))
 
 
 @dataclass(frozen=True)
@@ -173,16 +118,13 @@ class SweepSpec:
         if unknown:
             msg = f"optimizer_options for optimizers not in the sweep: {', '.join(unknown)}"
             raise InvalidOptionError(msg)
-        from uavcore.optim.registry import make_optimizer
-
-        for name in names:  # unknown option names and invalid values fail here, before any run
-            make_optimizer(name, **self.optimizer_options.get(name, {}))
+        # unknown option names and invalid values fail here, before any run
+        methods = {name: Method.parse(name, self.optimizer_options.get(name)) for name in names}
+        object.__setattr__(self, "_methods", methods)
 
     def method(self, optimizer: str) -> str:
         """The method label of ``optimizer`` in this sweep (its non-default options in brackets)."""
-        from uavcore.records.key import method_label
-
-        return method_label(optimizer, self.optimizer_options.get(optimizer))
+        return self._methods[optimizer].label
 
     def tasks(self) -> list[SweepTask]:
         """All runs, in a fixed order: instance-major, then B, DV, repeat and optimizer. The runs of
@@ -201,81 +143,6 @@ class SweepSpec:
     def total_evaluations(self) -> int:
         """Sum of the budgets of all runs."""
         return sum(t.budget for t in self.tasks())
-
-
-@functools.lru_cache(maxsize=8)
-def _instance(i: int) -> Any:
-    """The suite instance ``i``, kept for the worker's next tasks.
-
-    Loading one costs ~10-15 ms (the 900 x 900 heightmap is read and its digest verified),
-    as much as a short run. Tasks come instance-major (:meth:`SweepSpec.tasks`), so a worker
-    meets the same instance in consecutive tasks; eight (~50 MB of heightmaps) also cover
-    orders that rotate over instances (e.g. ``bench_sweep_rate``'s, optimizer-major).
-    Instances are immutable, so sharing them is safe.
-    """
-    from uavcore.suite import load_instance
-
-    return load_instance(i)
-
-
-@contextlib.contextmanager
-def count_nonfinite() -> Iterator[list[int]]:
-    """Count the evaluations whose cost was NaN inside the block (each
-    :class:`NonFiniteCostWarning` brings its batch's count); the total is in the yielded
-    list's one element once the block has ended. Other warnings are passed on as they came.
-
-    Warning filters belong to the process, so this counts one run per process at a time (as the
-    sweep's workers run: one thread each)."""
-    total = [0]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", NonFiniteCostWarning)  # every batch, not once per message
-        yield total
-    for w in caught:
-        if issubclass(w.category, NonFiniteCostWarning):
-            total[0] += getattr(w.message, "count", 0)
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
-
-
-def run_task(task: SweepTask, master_seed: int, time_limit: float | None = None,
-             options: dict[str, Any] | None = None) -> RunRecord:
-    """Run one task and return its record; an exception becomes a ``failed`` record.
-
-    Runs in the worker: loads the instance from the suite cache (kept for the next task),
-    evaluates with the serial kernel (one thread per worker process).
-    """
-    import uavcore
-    from uavcore.model.problem import Problem
-    from uavcore.route.seed import seeded_start
-    from uavcore.suite import instance_id
-
-    seed = task_seed(master_seed, task)
-    cfg = {"repeat": task.repeat, "master_seed": int(master_seed), "task_pid": os.getpid()}
-    if (options or {}).get("seed_route"):  # route-seeded (via optimizer_options, off by default)
-        cfg["seed_route"] = True
-    try:
-        prob = Problem(_instance(task.instance), task.n_waypoints, parallel=False)
-        cpu0 = time.process_time()
-        opts = dict(options or {})
-        x0 = seeded_start(prob, bool(opts.pop("seed_route", False)))
-        with count_nonfinite() as nonfinite:
-            res = uavcore.minimize(prob, task.optimizer, budget=task.budget, seed=seed, time_limit=time_limit,
-                                   x0=x0, **opts)
-        cfg["cpu_time"] = time.process_time() - cpu0  # this process's CPU seconds (robust to a loaded machine)
-        cfg["nonfinite_evaluations"] = nonfinite[0]  # evaluations whose cost was NaN (counted as +inf)
-        if nonfinite[0]:
-            warnings.warn(NonFiniteCostWarning(f"{task.run_id}: {nonfinite[0]} of {res.nfev} evaluations had a NaN "
-                                               "cost (non-finite points?), counted as +inf", nonfinite[0]),
-                          stacklevel=1)
-        return RunRecord.from_result(prob, res, config=cfg, source="sweep", run_id=task.run_id,
-                                     base_budget=task.base_budget, time_limit=time_limit)
-    except Exception as exc:
-        err = f"{type(exc).__name__}: {exc}"
-        cfg["traceback"] = traceback.format_exc(limit=8)
-        return RunRecord.failed(run_id=task.run_id, source="sweep", error=err, instance_id=instance_id(task.instance),
-                                n_waypoints=task.n_waypoints, budget=task.budget, optimizer=task.optimizer,
-                                options=dict(options or {}), seed=seed, base_budget=task.base_budget,
-                                time_limit=time_limit, config=cfg)
 
 
 @dataclass
@@ -339,7 +206,7 @@ def _recorded(out_dir: str | os.PathLike[str], *, include_failed: bool = True,
     ``instances`` (the grid's), an instance digest that is not the instance's as loaded now
     (loaded only for the ids that are recorded)."""
     from uavcore.records.key import sweep_run_id
-    from uavcore.stats.tables import other_model
+    from uavcore.study.admission import other_model
     from uavcore.suite import instance_id
 
     p = Path(out_dir)
@@ -410,13 +277,6 @@ def check_resume(spec: SweepSpec, recorded: dict[str, RunRecord], tasks: Sequenc
         raise ResumeConflict(msg)
 
 
-def _progress(total: int, initial: int, enabled: bool) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc="runs", unit="run", disable=not enabled, dynamic_ncols=True,
-                smoothing=0.1)
-
-
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int | None = None,
               backend: str = "process", scheduler: str | None = None, progress: bool = True,
               retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None,
@@ -452,8 +312,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         msg = f"workers must be >= 1, got {workers}"
         raise InvalidOptionError(msg)
     if backend == "dask":
-        _dask()  # fail before touching the output folder when Dask is missing
-    from uavcore.stats.tables import stopped_early
+        dask_module()  # fail before touching the output folder when Dask is missing
+    from uavcore.study.admission import stopped_early
 
     out = Path(out_dir)
     t0 = time.perf_counter()
@@ -478,8 +338,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     args = [(t, spec.master_seed, spec.time_limit, spec.optimizer_options.get(t.optimizer)) for t in todo]
     client = None
     if backend == "dask":  # connect (or start the local cluster) before any file is written
-        client = _dask_client(workers, scheduler, connect_timeout)
-    bar = _progress(len(tasks), skipped, progress)
+        client = dask_client(workers, scheduler, connect_timeout)
+    bar = progress_bar(len(tasks), skipped, progress)
     writer: RecordWriter | None = None
 
     def record(rec: RunRecord) -> None:
@@ -507,126 +367,3 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         bar.close()
         summary.wall_time = time.perf_counter() - t0
     return summary
-
-
-def run_tasks(args: Sequence[tuple[Any, ...]], record: Callable[[RunRecord], None], *, backend: str = "process",
-              workers: int | None = None, client: Any = None, scheduler: str | None = None,
-              connect_timeout: float = 5.0, worker_wait: float = 60.0, warn: Callable[[str], None] = print) -> None:
-    """Run :func:`run_task` on each argument tuple on ``backend`` (``"serial"``, ``"process"`` or
-    ``"dask"``: ``client``, else a new client of ``scheduler`` or of a LocalCluster of ``workers``)
-    and hand every record to ``record`` in the calling process as it finishes (sweeps write it,
-    ``uav-bench verify`` compares it)."""
-    if backend == "serial":
-        for a in args:
-            record(run_task(*a))
-    elif backend == "process":
-        _run_pool(args, workers or os.cpu_count() or 1, record)
-    elif args:
-        if client is None:
-            client = _dask_client(workers, scheduler, connect_timeout)
-        _run_dask(args, client, scheduler, record, worker_wait, warn)
-
-
-def _run_pool(args: Sequence[tuple[Any, ...]], workers: int, record: Callable[[RunRecord], None]) -> None:
-    from concurrent.futures import FIRST_COMPLETED, wait
-
-    from uavcore.pools import process_pool
-
-    # spawned workers start clean (no inherited threads or Numba state; JIT is cached on disk)
-    # and stop when this process does (uavcore.pools)
-    ex = process_pool(workers)
-    try:
-        # Keep a bounded number of tasks in flight so an interrupt loses little work.
-        pending: set[Any] = set()
-        it = iter(args)
-        limit = 4 * workers
-        exhausted = False
-        while pending or not exhausted:
-            while not exhausted and len(pending) < limit:
-                try:
-                    a = next(it)
-                except StopIteration:
-                    exhausted = True
-                    break
-                pending.add(ex.submit(run_task, *a))
-            if not pending:
-                break
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                record(fut.result())
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)
-
-
-def _dask() -> Any:
-    try:
-        import dask.distributed as dd
-    except ImportError as exc:
-        msg = ("Dask is not installed; install the extra with  pip install 'uav-planner[dask]'  "
-               f"(or pip install 'dask[distributed]') to use --dask/--scheduler ({exc})")
-        raise DaskNotAvailable(msg) from None
-    return dd
-
-
-def _dask_client(workers: int | None, scheduler: str | None, connect_timeout: float) -> Any:
-    """A connected ``dask.distributed.Client`` (its ``LocalCluster`` closes with it when there is no scheduler)."""
-    dd = _dask()
-    if not scheduler:
-        cluster = dd.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                                  dashboard_address=None)
-        client = dd.Client(cluster)
-        client._uavcore_cluster = cluster
-        return client
-    import logging
-
-    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client", "distributed.comm")]
-    levels = [lg.level for lg in quiet]
-    for lg in quiet:
-        lg.setLevel(logging.CRITICAL)
-    try:
-        return dd.Client(scheduler, timeout=f"{max(connect_timeout, 0.1)}s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        addr = scheduler if "://" in scheduler else f"tcp://{scheduler}"
-        msg = (f"no Dask scheduler answers at {addr} within {connect_timeout:g} s ({type(exc).__name__}); start one "
-               f"with 'dask scheduler' and workers with 'dask worker {addr}' on the machines, or use --dask for "
-               "a local cluster")
-        raise DaskUnreachable(msg) from None
-    finally:
-        for lg, lev in zip(quiet, levels):
-            lg.setLevel(lev)
-
-
-def _run_dask(args: Iterable[tuple[Any, ...]], client: Any, scheduler: str | None,
-              record: Callable[[RunRecord], None], worker_wait: float = 60.0,
-              warn: Callable[[str], None] = print) -> None:
-    import threading
-
-    dd = _dask()
-    stop = threading.Event()
-
-    def watch() -> None:  # warn (repeatedly) while no worker has joined
-        while not stop.wait(worker_wait):
-            try:
-                n = len(client.scheduler_info().get("workers", {}))
-            except Exception:
-                return
-            if n == 0:
-                warn(f"warning: no Dask worker has joined the scheduler {scheduler or 'LocalCluster'} after "
-                     f"{worker_wait:g} s; start workers with 'dask worker {scheduler or 'ADDRESS'}'")
-            else:
-                return
-
-    watcher = threading.Thread(target=watch, daemon=True)
-    watcher.start()
-    try:
-        futures = [client.submit(run_task, *a, pure=False, key=f"uavcore-run-{a[0].run_id}-{i}")
-                   for i, a in enumerate(args)]
-        for fut in dd.as_completed(futures):
-            record(fut.result())
-            fut.release()
-    finally:
-        stop.set()
-        cluster = getattr(client, "_uavcore_cluster", None)
-        client.close()
-        if cluster is not None:
-            cluster.close()

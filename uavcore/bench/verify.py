@@ -198,7 +198,7 @@ class CheckCSV:
 
 def _task_of(r: RunRecord) -> tuple[Any, int, dict[str, Any] | None] | str:
     """``(SweepTask, master_seed, options)`` of a record, or why it cannot be re-run."""
-    from uavcore.bench.sweep import SweepTask, task_seed
+    from uavcore.bench.task import SweepTask, task_seed
     from uavcore.errors import InvalidInstanceError
     from uavcore.records.key import method_label, non_default_options
     from uavcore.suite import parse_instance_ref
@@ -224,7 +224,7 @@ def _task_of(r: RunRecord) -> tuple[Any, int, dict[str, Any] | None] | str:
     if cfg.get("seed_route"):
         nd["seed_route"] = True
     task = SweepTask(r.optimizer, idx, int(r.n_waypoints), int(r.base_budget), int(cfg["repeat"]), label)
-    if 3 * task.n_waypoints * task.base_budget != int(r.budget):
+    if task.budget != int(r.budget):
         return "record(s) whose budget is not 3 * DV * B"
     ms = int(cfg["master_seed"])
     if r.seed is not None and str(r.seed) != str(task_seed(ms, task)):
@@ -319,7 +319,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     Returns:
         a :class:`VerifyReport` (``report.ok`` is False when a current-revision record differs).
     """
-    from uavcore.bench.sweep import _dask, _progress, run_tasks
+    from uavcore.bench.backends import dask_module, progress_bar, run_tasks
     from uavcore.records import read_runs
     from uavcore.records.key import is_superseded, method_label, record_revision
     from uavcore.records.record import package_versions
@@ -329,7 +329,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
         msg = f"backend must be 'process', 'dask' or 'serial', got {backend!r}"
         raise ValueError(msg)
     if backend == "dask":
-        _dask()  # a clear error naming the extra when Dask is missing
+        dask_module()  # a clear error naming the extra when Dask is missing
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     runs: list[RunRecord] = []
@@ -352,7 +352,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     waiting: dict[tuple[str, int], list[RunRecord]] = {}
     for r, (task, ms, _) in todo:
         waiting.setdefault((task.run_id, ms), []).append(r)
-    bar = _progress(len(todo), 0, progress)
+    bar = progress_bar(len(todo), 0, progress)
 
     def record(new: RunRecord) -> None:
         for old in waiting.pop((new.run_id, int(new.config["master_seed"])), []):

@@ -27,10 +27,11 @@ def _run(args: argparse.Namespace) -> int:
     from uavcore.model.problem import Problem
     from uavcore.optim.registry import minimize
     from uavcore.plots import plot_paths
+    from uavcore.study.protocol import study_budget
 
     inst = resolve_instance(args.instance)
     prob = Problem(inst, args.waypoints)
-    budget = 3 * args.waypoints * args.budget_base
+    budget = study_budget(args.waypoints, args.budget_base)
     res = minimize(prob, args.optimizer, budget=budget, seed=args.seed)
     print(res)
     print("cost breakdown (unweighted x weight):")

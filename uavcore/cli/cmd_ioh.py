@@ -42,9 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def _run(args: argparse.Namespace) -> int:
     from uavcore.iohbridge import output_files, run_ioh, summarise
+    from uavcore.study.protocol import study_budget
 
     options = dict(args.option)
-    budget = args.evaluations if args.evaluations is not None else 3 * args.waypoints * args.budget_base
+    budget = args.evaluations if args.evaluations is not None else study_budget(args.waypoints, args.budget_base)
     instances = list(args.instances)
     results = run_ioh(args.optimizer, instances, args.waypoints, budget, runs=args.runs, seed=args.seed,
                       root=args.out, folder_name=args.folder, workers=args.workers,

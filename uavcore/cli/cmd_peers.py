@@ -62,6 +62,7 @@ def _run(args: argparse.Namespace) -> int:
             write_json(args.json, json.dumps(table, indent=1))
         return 0
     from uavcore.bench.peers import PEERS, STUDY, format_table, peer_table, run_peer_benchmark
+    from uavcore.study.protocol import study_budget
 
     methods = args.methods.split(",") if args.methods else ["node-default", "EA4eig", "DE", *PEERS]
     bad = [m for m in methods if m not in PEERS and m not in STUDY]
@@ -79,7 +80,7 @@ def _run(args: argparse.Namespace) -> int:
             msg = f"the peers need {missing}: pip install 'uav-planner[peers]'"
             raise ValueError(msg)
         run_peer_benchmark(args.out, methods, args.instances, dv=args.waypoints,
-                           budget=3 * args.waypoints * args.budget_base, seeds=args.seeds,
+                           budget=study_budget(args.waypoints, args.budget_base), seeds=args.seeds,
                            node_optimizer=args.node_optimizer, log=print)
     print(format_table(peer_table(args.out)))
     return 0

@@ -90,6 +90,7 @@ def _run(args: argparse.Namespace) -> int:
     from uavcore.optim.registry import OPTIMIZERS, make_optimizer
     from uavcore.plots import plot_paths
     from uavcore.route.seed import seeded_start
+    from uavcore.study.protocol import study_budget
 
     if args.budget_base < 1:
         msg = f"--budget-base must be >= 1, got {args.budget_base}"
@@ -101,7 +102,7 @@ def _run(args: argparse.Namespace) -> int:
     opt = make_optimizer(info.name, **dict(args.option))
     inst = resolve_instance(args.instance)
     prob = Problem(inst, args.waypoints)
-    budget = 3 * args.waypoints * args.budget_base
+    budget = study_budget(args.waypoints, args.budget_base)
     x0 = load_start_points(args.x0) if args.x0 else None
     x0 = seeded_start(prob, args.seed_route, x0)  # route oracle warm start (docs/route-oracle.md), in the budget
     res = opt.minimize(prob, budget, args.seed, time_limit=args.time_limit, x0=x0)

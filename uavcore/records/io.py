@@ -14,6 +14,7 @@ from typing import Any
 from uavcore.records import rosmsg
 from uavcore.records.bag import BagWriter, iter_messages
 from uavcore.records.record import (
+    FORMAT,
     TOPIC_COST,
     TOPIC_PATH,
     TOPIC_RUN,
@@ -136,7 +137,7 @@ class RecordWriter:
         self._bag.add_topic(TOPIC_PATH, TYPE_PATH)
         self._bag.add_topic(TOPIC_COST, TYPE_COST)
         self._bag.add_topic(TOPIC_RUN, TYPE_RUN)
-        self._bag.add_metadata("uavcore", {"format": "uavcore.run/1", **meta})
+        self._bag.add_metadata("uavcore", {"format": FORMAT, **meta})
         self._bag.flush()
 
     def write_run(self, run: RunRecord) -> None:

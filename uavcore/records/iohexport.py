@@ -111,7 +111,8 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         root: output root; one folder per algorithm (method label, and ``@B<B>`` with several B).
         errors: receives read warnings of the records.
     """
-    from uavcore.stats.tables import Results, base_budget_of
+    from uavcore.stats.tables import Results
+    from uavcore.study.admission import base_budget_of
 
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]

@@ -14,13 +14,25 @@ topic                       type                          content
 
 The JSON message is written last: a run is complete when it is present. Non-finite floats are
 written as the strings ``"inf"``, ``"-inf"``, ``"nan"`` so the JSON stays standard.
+
+Reading a record is pure I/O: no instance is loaded and no kernel runs. The JSON carries its
+format version (``"format": "uavcore.run/<k>"``, :attr:`RunRecord.format_version`); a record of
+an older version reads as it was written and is upgraded explicitly by the study's admission
+(:func:`uavcore.study.admission.upgrade`).
+
+==========  ====================================================================================
+version     what it adds
+==========  ====================================================================================
+1           the layout; records written before the collision count have no ``collisions``
+2           every finished run carries ``collisions`` and ``feasible_basis`` (format-1 records
+            that have them already read as version 2)
+==========  ====================================================================================
 """
 
 from __future__ import annotations
 
 import functools
 import json
-import logging
 import math
 import platform
 import time
@@ -35,6 +47,7 @@ from uavcore.records.key import current_revision
 
 __all__ = [
     "FORMAT",
+    "FORMAT_VERSION",
     "TOPIC_COST",
     "TOPIC_PATH",
     "TOPIC_RUN",
@@ -45,8 +58,14 @@ __all__ = [
     "package_versions",
 ]
 
-FORMAT = "uavcore.run/1"
+FORMAT_VERSION = 2
+"""The version of the JSON record layout this code writes (see the module docstring)."""
+
+FORMAT = f"uavcore.run/{FORMAT_VERSION}"
 """Identifier (and version) of the JSON record layout."""
+
+_NOT_UPGRADED = ("threshold: recorded (a format-1 record without a collision count, not upgraded: "
+                 "uavcore.study.admission.upgrade recounts it)")
 
 TOPIC_RUN, TYPE_RUN = "/uavcore/run", "std_msgs/msg/String"
 TOPIC_PATH, TYPE_PATH = "/uavcore/run/path", "nav_msgs/msg/Path"
@@ -121,14 +140,16 @@ class RunRecord:
         nit, stop_reason, wall_time, kernel_time: as in :class:`uavcore.OptimizeResult`;
         ``feasible`` is ``collisions == 0``.
         feasible_basis: where ``feasible`` comes from: ``"count"`` (recorded), ``"recounted"`` (an
-            older record without the count, recounted on reading from ``x`` and the resolved suite
-            instance) or ``"threshold: <why>"`` (the old ``f < J_pen`` kept: the instance could not
-            be resolved).
+            older record without the count, recounted by the admission's upgrade from ``x`` and the
+            resolved suite instance) or ``"threshold: <why>"`` (the old ``f < J_pen`` kept: not
+            upgraded yet, or the instance could not be resolved).
         x: best decision vector; history: ``(k, 2)`` of ``(nfev, best f)``.
         path: ``(n + 2, 3)`` best path in model coordinates (cells, absolute altitude).
         resolution, origin: metres per cell and the map-frame position of cell coordinate
             ``(0, 0)``; the ``nav_msgs/Path`` is ``origin + resolution * (x, y)``, ``z``.
         created_ns: wall-clock time the record was made (ns since the epoch).
+        format_version: the version of the layout the record was read from (:data:`FORMAT_VERSION`
+            for new records); written back as ``"format"``.
     """
 
     run_id: str
@@ -165,6 +186,7 @@ class RunRecord:
     resolution: float = 1.0
     origin: tuple[float, float] = (0.0, 0.0)
     created_ns: int = field(default_factory=time.time_ns)
+    format_version: int = field(default=FORMAT_VERSION, compare=False)
     file: ClassVar[str | None] = None
     """The file a record was read from (set by the readers; not part of the record)."""
 
@@ -208,7 +230,7 @@ class RunRecord:
         path = problem.decode(x) if x.size == problem.dim and np.all(np.isfinite(x)) else np.empty((0, 3))
         return cls(
             run_id=run_id or f"{source}-{created}", source=source, instance_id=inst.id,
-            instance_digest=_digest(inst), n_waypoints=problem.n_waypoints, budget=int(result.budget),
+            instance_digest=inst.digest(), n_waypoints=problem.n_waypoints, budget=int(result.budget),
             optimizer=result.optimizer, options=dict(result.options), seed=result.seed, base_budget=base_budget,
             time_limit=time_limit, model=problem.options.to_dict(), config=config,
             versions=package_versions(), revision=current_revision(result.optimizer), status="ok", error=None,
@@ -254,8 +276,8 @@ class RunRecord:
     # ------------------------------------------------------------------ JSON
     def to_json_dict(self) -> dict[str, Any]:
         """The JSON object stored in the ``/uavcore/run`` message."""
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d = {"format": FORMAT, **d}
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "format_version"}
+        d = {"format": f"uavcore.run/{self.format_version}", **d}
         return _clean(d)
 
     def to_json(self) -> str:
@@ -264,12 +286,19 @@ class RunRecord:
 
     @classmethod
     def from_json(cls, text: str | dict[str, Any]) -> RunRecord:
-        """Inverse of :meth:`to_json` (unknown keys of newer minor versions are ignored)."""
+        """Inverse of :meth:`to_json` (unknown keys of newer minor versions are ignored).
+
+        The record is taken as written: a format-1 record without a collision count keeps its
+        recorded verdict (``feasible_basis`` says it is not upgraded) until the study's admission
+        upgrades it.
+        """
         d = json.loads(text) if isinstance(text, str) else dict(text)
         fmt = d.pop("format", None)
-        if fmt is None or not str(fmt).startswith("uavcore.run/"):
+        version = str(fmt).removeprefix("uavcore.run/") if fmt is not None else ""
+        if fmt is None or not str(fmt).startswith("uavcore.run/") or not version.isdigit():
             msg = f"not a uavcore run record (format {fmt!r})"
             raise ValueError(msg)
+        d.pop("format_version", None)
         names = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in names}
         for k in ("f", "wall_time", "kernel_time", "resolution"):
@@ -280,8 +309,12 @@ class RunRecord:
         if kw.get("origin") is not None:
             kw["origin"] = tuple(kw["origin"])
         rec = cls(**kw)
-        if "collisions" not in d and rec.ok:
-            _recount(rec)  # an older record: feasibility from the count, not the cost threshold
+        rec.format_version = int(version)
+        if rec.format_version < 2:
+            if "collisions" in d:  # written after the count existed: already what version 2 says
+                rec.format_version = 2
+            elif rec.ok:
+                rec.feasible_basis = _NOT_UPGRADED
         return rec
 
     def summary_keyvalues(self) -> list[tuple[str, str]]:
@@ -311,73 +344,3 @@ class RunRecord:
     def as_dict(self) -> dict[str, Any]:
         """Plain dict of the fields (arrays kept as numpy)."""
         return asdict(self)
-
-
-_log = logging.getLogger("uavcore.records")
-_RESOLVED: dict[str, tuple[Any, str]] = {}  # instance id -> (suite Instance or None, why not)
-_PROBLEMS: dict[tuple[str, int, str], Any] = {}
-_WARNED: set[str] = set()
-
-
-def _resolve(instance_id: str) -> tuple[Any, str]:
-    hit = _RESOLVED.get(instance_id)
-    if hit is None:
-        try:
-            from uavcore.suite import load_instance
-
-            hit = (load_instance(instance_id), "")
-        except Exception as exc:
-            hit = (None, f"instance {instance_id!r} is not a suite instance ({type(exc).__name__})")
-        if len(_RESOLVED) >= 64:
-            _RESOLVED.clear()
-        _RESOLVED[instance_id] = hit
-    return hit
-
-
-def _recount(rec: RunRecord) -> None:
-    """Give an older record (written before the collision count) its count and ``feasible``.
-
-    The instance is resolved from the suite by id and accepted only if its digest is the
-    recorded one; otherwise the recorded threshold verdict stays and ``feasible_basis`` says why.
-    """
-    from uavcore.model.options import ModelOptions
-    from uavcore.model.problem import Problem
-
-    inst, why = _resolve(rec.instance_id)
-    if inst is not None and rec.instance_digest and inst.digest() != rec.instance_digest:
-        inst, why = None, f"instance {rec.instance_id!r} differs from the recorded one (digest)"
-    if inst is not None and rec.x.size != rec.dim:
-        inst, why = None, f"the recorded x has {rec.x.size} values, not {rec.dim}"
-    if inst is None:
-        rec.feasible_basis = f"threshold: {why}"
-        if rec.instance_id not in _WARNED:
-            _WARNED.add(rec.instance_id)
-            _log.warning("run %s (and others of %s): no collision count recorded and %s; feasible is the "
-                         "older cost threshold f < J_pen", rec.run_id, rec.instance_id, why)
-        return
-    key = (inst.digest(), rec.n_waypoints, json.dumps(rec.model, sort_keys=True))
-    prob = _PROBLEMS.get(key)
-    if prob is None:
-        prob = Problem(inst, rec.n_waypoints, ModelOptions.from_dict(rec.model) if rec.model else None,
-                       parallel=False)
-        if len(_PROBLEMS) >= 64:
-            _PROBLEMS.clear()
-        _PROBLEMS[key] = prob
-    rec.collisions = int(prob.collisions(rec.x)[0])
-    rec.feasible = rec.collisions == 0
-    rec.feasible_basis = "recounted"
-
-
-_DIGESTS: dict[int, tuple[Any, str]] = {}
-
-
-def _digest(inst: Any) -> str:
-    """``inst.digest()``, memoised per live instance object (hashing a 900x900 map costs ~10 ms)."""
-    hit = _DIGESTS.get(id(inst))
-    if hit is not None and hit[0] is inst:
-        return hit[1]
-    d = inst.digest()
-    if len(_DIGESTS) >= 4:  # instances hold their heightmap: keep few alive
-        _DIGESTS.clear()
-    _DIGESTS[id(inst)] = (inst, d)
-    return d

@@ -21,13 +21,13 @@ from uavcore.stats.core import (
 from uavcore.stats.tables import (
     Results,
     Table,
-    base_budget_of,
     improvement_table,
     runtime_table,
     summary_table,
     variable_dimension_by_method,
     variable_dimension_table,
 )
+from uavcore.study.admission import base_budget_of
 
 __all__ = [
     "FriedmanResult", "Results", "Table", "WilcoxonRow", "as_matrix", "base_budget_of", "friedman_ranks",

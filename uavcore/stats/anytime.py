@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavcore.study.protocol import study_budget
+
 __all__ = [
     "DEFAULT_TARGETS",
     "AnytimeGroup",
@@ -217,7 +219,7 @@ def anytime_group(res: object, dv: int, B: int, targets: Sequence[float] = DEFAU
     _, inst, methods, _ = res.matrix(dv, B)  # type: ignore[attr-defined]
     if not inst:
         return None
-    budget = 3 * dv * B
+    budget = study_budget(dv, B)
     cells = {(m, i): res.cell(m, i, dv, B) for m in methods for i in inst}  # type: ignore[attr-defined]
     budget = max([budget] + [int(r.budget) for runs in cells.values() for r in runs])
     grid = budget_grid(budget, points)

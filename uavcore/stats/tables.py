@@ -11,14 +11,14 @@ builders turn them into :class:`Table` objects (rendered as Markdown, CSV or LaT
   error and wins per DV (over the best of all methods, or for one method);
   :func:`variable_dimension_by_method` - the same per method, one row each.
 
-``B`` is the record's ``base_budget``; for records without one (e.g. node requests),
-``budget / (3 DV)`` when it is a whole number, else the raw budget.
+Which records count (upgrades of old records, dedup, superseded revisions, input rejections,
+runs of another problem, early stops) is the study's admission (:mod:`uavcore.study.admission`);
+``B`` is :func:`uavcore.study.admission.base_budget_of`.
 """
 
 from __future__ import annotations
 
 import csv
-import functools
 import io
 import math
 from collections import defaultdict
@@ -31,31 +31,21 @@ import numpy as np
 
 from uavcore.records import RunRecord, read_runs
 from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
+from uavcore.study.admission import admit, base_budget_of, is_input_rejection
+from uavcore.study.method import Method
+from uavcore.study.protocol import study_budget
 
 __all__ = [
-    "EARLY_STOPS",
-    "INPUT_REJECTIONS",
     "Results",
     "Table",
-    "base_budget_of",
     "few_instances_note",
     "improvement_table",
-    "is_input_rejection",
     "node_table",
     "runtime_table",
-    "stopped_early",
     "summary_table",
     "variable_dimension_by_method",
     "variable_dimension_table",
 ]
-
-
-def base_budget_of(run: RunRecord) -> int:
-    """The study's B of a run (see the module docstring)."""
-    if run.base_budget is not None:
-        return int(run.base_budget)
-    q, r = divmod(run.budget, 3 * run.n_waypoints)
-    return int(q) if r == 0 else int(run.budget)
 
 
 def _n_threats(run: RunRecord) -> int | None:
@@ -133,81 +123,6 @@ class Table:
         return "\n".join(lines) + "\n"
 
 
-INPUT_REJECTIONS = frozenset({
-    "INVALID_PLANNER", "START_OUTSIDE_MAP", "GOAL_OUTSIDE_MAP", "START_OCCUPIED", "GOAL_OCCUPIED", "INVALID_MAP",
-    "INVALID_THREATS", "INVALID_CONFIG"})
-"""Node statuses (``config["status"]``) that reject the request's input before any optimizer runs."""
-
-_INPUT_ERRORS = ("InvalidOptionError", "InvalidInstanceError", "UnknownOptimizerError", "BudgetError")
-
-
-def is_input_rejection(run: RunRecord) -> bool:
-    """True for a failed run whose input was rejected (a goal inside a threat, an unknown option, ...).
-
-    Such runs say nothing about the optimizer: they are listed, never counted as its failures.
-    """
-    if run.ok:
-        return False
-    status = str((run.config or {}).get("status", ""))
-    if status in INPUT_REJECTIONS:
-        return True
-    return str(run.error or "").split(":", 1)[0].strip() in _INPUT_ERRORS
-
-
-EARLY_STOPS = ("time_limit", "cancelled")
-"""Stop reasons that end a run from outside before its budget (not the algorithm's own)."""
-
-
-def stopped_early(run: RunRecord) -> bool:
-    """Whether a finished run was ended by a wall-time limit or a cancellation with evaluations
-    of its budget left (its cost is the best it reached by then, not at its budget)."""
-    return run.ok and run.stop_reason in EARLY_STOPS and run.nfev < run.budget
-
-
-def _same_content(a: RunRecord, b: RunRecord) -> bool:
-    return a.status == b.status and a.nfev == b.nfev and (a.f == b.f or (math.isnan(a.f) and math.isnan(b.f)))
-
-
-def _suite_digest(instance_id: str) -> str | None:
-    """The digest of the suite's instance ``instance_id`` (``None`` for ids outside the suite)."""
-    from uavcore.suite import load_instance
-
-    try:
-        return load_instance(instance_id).digest()
-    except Exception:
-        return None
-
-
-@functools.lru_cache(maxsize=1)
-def _sweep_model() -> dict[str, Any]:
-    from uavcore.model.options import ModelOptions
-
-    return ModelOptions().to_dict()
-
-
-def other_model(r: RunRecord) -> str:
-    """Why a sweep record's cost model is not the one sweeps run ("" when it is): a key both
-    have with another value (a key the record lacks is not a difference)."""
-    if r.source != "sweep":
-        return ""
-    model = _sweep_model()
-    bad = sorted(k for k, v in (r.model or {}).items() if k in model and _canon(v) != _canon(model[k]))
-    return f"cost model differs from the sweeps' ({', '.join(bad)})" if bad else ""
-
-
-OTHER_INSTANCE = "instance content differs from the suite's instance of that id (digest)"
-
-
-def _canon(v: Any) -> Any:
-    if isinstance(v, (list, tuple)):
-        return [_canon(u) for u in v]
-    if isinstance(v, bool) or v is None or isinstance(v, str):
-        return v
-    if isinstance(v, (int, float)):
-        return float(v)
-    return v
-
-
 class Results:
     """Run records indexed for scoring.
 
@@ -250,64 +165,15 @@ class Results:
 
     def __init__(self, runs: Iterable[RunRecord], warnings: list[str] | None = None, *,
                  keep_superseded: bool = False) -> None:
-        from uavcore.records.key import is_superseded, run_key
-
-        self.warnings: list[str] = warnings if warnings is not None else []
-        self.superseded: list[RunRecord] = []
-        self.other_problem: list[tuple[RunRecord, str]] = []
-        groups: dict[Any, list[RunRecord]] = {}
-        runs = list(runs)
-        digests: dict[str, set[str]] = {}
-        for r in runs:
-            if r.source == "sweep" and r.instance_digest:
-                digests.setdefault(r.instance_id, set()).add(r.instance_digest)
-        # only an id recorded with several digests needs the suite's instance to tell which is right
-        wrong: dict[str, set[str]] = {}
-        for iid, ds in sorted(digests.items()):
-            if len(ds) > 1:
-                suite = _suite_digest(iid)
-                if suite is None:
-                    self.warnings.append(f"sweep records of instance {iid} (not a suite instance) hold {len(ds)} "
-                                         f"different instance digests ({', '.join(sorted(d[:12] for d in ds))}): "
-                                         "their cells pool runs on different instances")
-                else:
-                    wrong[iid] = ds - {suite}
-        for r in runs:
-            why = other_model(r) or (OTHER_INSTANCE if r.source == "sweep" and r.instance_digest
-                                     in wrong.get(r.instance_id, ()) else "")
-            if why:
-                self.other_problem.append((r, why))
-                continue
-            if not keep_superseded and is_superseded(r):
-                self.superseded.append(r)
-                continue
-            groups.setdefault(run_key(r), []).append(r)
-        kept: list[RunRecord] = []
-        for key, recs in groups.items():
-            ok = [r for r in recs if r.ok]
-            if not ok:
-                kept.append(max(recs, key=lambda r: r.created_ns))
-                continue
-            distinct: list[RunRecord] = []
-            for r in sorted(ok, key=lambda r: r.created_ns):
-                if not any(_same_content(r, d) for d in distinct):
-                    distinct.append(r)
-            if len(distinct) > 1:
-                files = ", ".join(f"{getattr(d, 'file', None) or '?'} (f = {d.f:.6g}, nfev = {d.nfev}"
-                                  + (f", stopped at its {d.time_limit:g} s wall-time limit"
-                                     if d.stop_reason == "time_limit" and d.time_limit is not None else "") + ")"
-                                  for d in distinct)
-                self.warnings.append(f"{len(distinct)} records of run {key.method} {key.instance_id} DV"
-                                     f"{key.n_waypoints} budget {key.budget} seed {key.seed} repeat {key.repeat} "
-                                     f"({key.source}) differ; all are kept as repeats: {files}")
-            kept += distinct
-        kept.sort(key=lambda r: r.created_ns)
-        self.all_runs: list[RunRecord] = kept
-        self.node_runs: list[RunRecord] = [r for r in kept if r.source == "node"]
-        self.rejected: list[RunRecord] = [r for r in kept if r.source != "node" and is_input_rejection(r)]
-        rej = {id(r) for r in self.rejected}
-        self.runs: list[RunRecord] = [r for r in kept if r.source != "node" and id(r) not in rej]
-        self.stopped_early: list[RunRecord] = [r for r in self.runs if stopped_early(r)]
+        adm = admit(runs, warnings, keep_superseded=keep_superseded)
+        self.warnings: list[str] = adm.warnings
+        self.superseded: list[RunRecord] = adm.superseded
+        self.other_problem: list[tuple[RunRecord, str]] = adm.other_problem
+        self.all_runs: list[RunRecord] = adm.all_runs
+        self.node_runs: list[RunRecord] = adm.node_runs
+        self.rejected: list[RunRecord] = adm.rejected
+        self.runs: list[RunRecord] = adm.runs
+        self.stopped_early: list[RunRecord] = adm.stopped_early
         self._cells: dict[tuple[str, str, int, int], list[RunRecord]] = defaultdict(list)
         for r in self.runs:
             self._cells[(self.method(r), r.instance_id, r.n_waypoints, base_budget_of(r))].append(r)
@@ -319,9 +185,7 @@ class Results:
     @staticmethod
     def method(run: RunRecord) -> str:
         """The method label of a run (``DE``, ``DE[pop_size=20]``; ``DE@rev1`` for older code)."""
-        from uavcore.records.key import method_label, record_revision
-
-        return method_label(run.optimizer, run.options, record_revision(run))
+        return Method.of_record(run).label
 
     def other_problem_counts(self) -> dict[str, int]:
         """Records left out as runs of another problem: ``reason -> count``."""
@@ -412,7 +276,7 @@ class Results:
 def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str = "mean") -> Table:
     """Mean relative error, wins, Friedman rank and Wilcoxon/Holm vs the best, for one (DV, B)."""
     F, inst, methods, dropped = res.matrix(dv, B, agg=agg)
-    title = f"DV = {dv}, B = {B} (budget {3 * dv * B} evaluations): {len(inst)} instances"
+    title = f"DV = {dv}, B = {B} (budget {study_budget(dv, B)} evaluations): {len(inst)} instances"
     cols = ["method", "mean rel. error", "wins", "Friedman rank", "Wilcoxon p", "Holm p", "significant",
             "feasible runs", "failed runs"]
     notes: list[str] = []
