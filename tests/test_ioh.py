@@ -1,4 +1,4 @@
-"""IOHprofiler bridge (uavcore.iohbridge): problems, fixed ids, bounds, exact nfev, Analyzer files."""
+"""IOHprofiler bridge and export (uavcore.ioh): problems, fixed ids, bounds, exact nfev, Analyzer files."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ ioh = pytest.importorskip("ioh")
 import uavcore  # noqa: E402
 from uavcore.cli import main  # noqa: E402
 from uavcore.errors import InvalidOptionError, UnknownOptimizerError  # noqa: E402
-from uavcore.iohbridge import (  # noqa: E402
+from uavcore.ioh.bridge import (  # noqa: E402
     IOHBoxProblem,
     UAVIOHProblem,
     ioh_function_id,
@@ -173,8 +173,8 @@ def _read_ioh_folder(folder):
 
 def test_export_records_to_ioh_follows_ioh_conventions_and_never_duplicates(tmp_path):
     from uavcore.bench.sweep import SweepSpec, run_sweep
+    from uavcore.ioh.export import export_ioh
     from uavcore.records import read_runs
-    from uavcore.records.iohexport import export_ioh
 
     rec = tmp_path / "rec"
     run_sweep(SweepSpec(optimizers=("RS", "DE"), instances=(0, 1, 2), dims=(2, 3), base_budgets=(10,), seeds=2,
@@ -206,8 +206,8 @@ def test_export_records_to_ioh_follows_ioh_conventions_and_never_duplicates(tmp_
 
 def test_ioh_export_loads_in_iohinspector(tmp_path):
     iohinspector = pytest.importorskip("iohinspector")  # the IOH project's own reader (optional dependency)
+    from uavcore.ioh.export import export_ioh
     from uavcore.records import read_runs
-    from uavcore.records.iohexport import export_ioh
 
     bags = Path(__file__).parent.parent / "bags"
     export_ioh([bags / "sweep_tiny", bags / "node_session"], tmp_path)

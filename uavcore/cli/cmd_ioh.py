@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.iohbridge import output_files, run_ioh, summarise
+    from uavcore.ioh.bridge import output_files, run_ioh, summarise
     from uavcore.study.protocol import study_budget
 
     options = dict(args.option)

@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _run(args: argparse.Namespace) -> int:
+    from uavcore.ioh.export import export_ioh
     from uavcore.records import record_files
-    from uavcore.records.iohexport import export_ioh
 
     for p in args.paths:
         record_files(p, require=True)

@@ -31,7 +31,7 @@ import numpy as np
 try:
     import ioh
 except ImportError as exc:  # pragma: no cover - ioh is a core extra installed by `make setup`
-    msg = "uavcore.iohbridge needs the 'ioh' package: pip install 'uav-planner[ioh]' (ioh==0.4.2)"
+    msg = "uavcore.ioh.bridge needs the 'ioh' package: pip install 'uav-planner[ioh]' (ioh==0.4.2)"
     raise ImportError(msg) from exc
 
 from uavcore.errors import InvalidInstanceError, InvalidOptionError

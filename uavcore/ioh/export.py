@@ -40,7 +40,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavcore.records.key import method_label, record_revision, run_key
+from uavcore.records import RunRecord, read_runs
+from uavcore.records.key import run_key
+from uavcore.study.admission import admit, base_budget_of
+from uavcore.study.method import Method
 
 __all__ = ["IOH_FUNCTIONS", "ExportSummary", "export_ioh", "ioh_function_of"]
 
@@ -97,7 +100,7 @@ def _run_entry(r: Any, fid: int, iid: int) -> dict[str, Any]:
     if not hist or hist[-1][0] != int(r.nfev):  # close the run at its last evaluation
         hist.append([int(r.nfev), float(r.f)])
     k = run_key(r)
-    return {"key": "|".join(str(v) for v in k), "function_id": fid, "instance": iid, "dimension": 3 * r.n_waypoints,
+    return {"key": "|".join(str(v) for v in k), "function_id": fid, "instance": iid, "dimension": r.dim,
             "evals": int(r.nfev), "best_evals": int(r.evals_at_best) or hist[-1][0], "best_y": float(r.f),
             "x": [float(v) for v in r.x], "seed": str(r.seed), "instance_id": r.instance_id, "history": hist}
 
@@ -111,12 +114,12 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         root: output root; one folder per algorithm (method label, and ``@B<B>`` with several B).
         errors: receives read warnings of the records.
     """
-    from uavcore.stats.tables import Results
-    from uavcore.study.admission import base_budget_of
-
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
-    res = Results.load([Path(p) for p in paths], errors)
+    runs: list[RunRecord] = []
+    for p in paths:
+        runs += read_runs(Path(p), errors)
+    res = admit(runs, errors)  # the runs the study's scoring counts, as it counts them
     out = ExportSummary(root=Path(root))
     if res.node_runs:
         out.skipped["node requests"] = len(res.node_runs)
@@ -136,7 +139,7 @@ def export_ioh(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         if fn is None:
             out.skipped["runs on non-suite instances"] = out.skipped.get("runs on non-suite instances", 0) + 1
             continue
-        label = method_label(r.optimizer, r.options, record_revision(r))
+        label = Method.of_record(r).label
         algo = label if len(budgets) == 1 else f"{label}@B{base_budget_of(r)}"
         groups.setdefault(algo, []).append((r, fn))
     root_p = Path(root)
