@@ -127,3 +127,46 @@ def test_cli_errors_name_the_flag_and_the_problem(tmp_path, capsys) -> None:
     assert main(["score", str(tmp_path / "empty"), "-o", str(tmp_path / "r")]) == 2
     assert "no .mcap record files under" in capsys.readouterr().err
     assert main(["ioh-export", str(tmp_path / "empty"), "-o", str(tmp_path / "r")]) == 2
+
+
+# uav-bench replay talks to a running node; it moves to uav_planner (the ROS side), which drops
+# this exception when it does.
+_MOVES_TO_UAV_PLANNER = {"cmd_replay.py"}
+
+
+def test_every_sub_command_declares_its_flags_through_the_vocabulary() -> None:
+    """No sub-command calls ``add_argument`` itself: flags go through ``flag()`` (the vocabulary of
+    uavcore/cli/_common.py) and positionals through ``positional()``; options through ``add_option``
+    (the one KEY=VALUE parser, ``key_value``)."""
+    import ast
+    from pathlib import Path
+
+    cli = Path(__file__).resolve().parents[1] / "uavcore" / "cli"
+    files = [f for f in sorted(cli.glob("cmd_*.py")) if f.name not in _MOVES_TO_UAV_PLANNER]
+    assert len(files) >= 15
+    bad = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "add_argument":
+                bad.append(f"{f.name}:{node.lineno}")
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in ("partition", "split") and node.args
+                    and isinstance(node.args[0], ast.Constant) and node.args[0].value == "="):
+                bad.append(f"{f.name}:{node.lineno}: parses KEY=VALUE itself")
+    assert not bad, f"sub-commands bypassing the shared vocabulary: {bad}"
+
+
+def test_one_key_value_parser_for_single_and_qualified_options() -> None:
+    import argparse
+
+    import pytest
+
+    from uavcore.cli._common import key_value, options_by_optimizer, qualified_key_value
+
+    assert key_value("pop_size=50") == ("pop_size", 50) and key_value("mode=sync") == ("mode", "sync")
+    assert qualified_key_value("DE.pop_size=20") == ("DE", "pop_size", 20)
+    assert options_by_optimizer([("DE", "F", 0.5), ("DE", "CR", 0.9), ("PSO", "w", 1)]) == {
+        "DE": {"F": 0.5, "CR": 0.9}, "PSO": {"w": 1}}
+    for bad in ("pop_size", "DE.pop_size", "pop_size=3", ".x=1"):
+        with pytest.raises(argparse.ArgumentTypeError, match="OPT.KEY=VALUE"):
+            qualified_key_value(bad)

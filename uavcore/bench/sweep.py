@@ -54,6 +54,7 @@ __all__ = [
     "DaskNotAvailable",
     "DaskUnreachable",
     "ResumeConflict",
+    "SweepOptionError",
     "SweepSpec",
     "SweepSummary",
     "SweepTask",
@@ -62,6 +63,10 @@ __all__ = [
     "run_task",
     "task_seed",
 ]
+
+
+class SweepOptionError(InvalidOptionError):
+    """An optimizer option of the sweep (``optimizer_options``) is unknown or has an invalid value."""
 
 
 class ResumeConflict(UavcoreError, ValueError):
@@ -118,8 +123,11 @@ class SweepSpec:
         if unknown:
             msg = f"optimizer_options for optimizers not in the sweep: {', '.join(unknown)}"
             raise InvalidOptionError(msg)
-        # unknown option names and invalid values fail here, before any run
-        methods = {name: Method.parse(name, self.optimizer_options.get(name)) for name in names}
+        # unknown option names and invalid values fail here, before any run: the one validation
+        try:
+            methods = {name: Method.parse(name, self.optimizer_options.get(name)) for name in names}
+        except InvalidOptionError as exc:
+            raise SweepOptionError(str(exc)) from None
         object.__setattr__(self, "_methods", methods)
 
     def method(self, optimizer: str) -> str:

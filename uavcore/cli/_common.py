@@ -146,8 +146,20 @@ def _names(long: str, *aliases: str) -> list[str]:
 
 
 def flag(p: Any, long: str, *aliases: str, **kw: Any) -> Any:
-    """``p.add_argument`` with the vocabulary's short form of ``long`` (and of the aliases)."""
+    """``p.add_argument`` with the vocabulary's short form of ``long`` (and of the aliases).
+
+    The one way a sub-command declares a flag: ``long`` and every alias must be in :data:`FLAGS`
+    (a ``KeyError`` names the missing one), so a flag means one thing with one short form everywhere.
+    """
     return p.add_argument(*_names(long, *aliases), **kw)
+
+
+def positional(p: Any, name: str, **kw: Any) -> Any:
+    """``p.add_argument(name, ...)`` for a positional argument (no vocabulary: it has no flag)."""
+    if name.startswith("-"):
+        msg = f"positional() takes an argument name, got the flag {name!r}: use flag()"
+        raise ValueError(msg)
+    return p.add_argument(name, **kw)
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):
@@ -233,7 +245,8 @@ def option_value(text: str) -> Any:
 
 
 def key_value(text: str) -> tuple[str, Any]:
-    """``KEY=VALUE`` -> ``(KEY, value)`` (an ``argparse`` type)."""
+    """``KEY=VALUE`` -> ``(KEY, value)`` (an ``argparse`` type): the one KEY=VALUE parser of the CLI
+    (the value is JSON when it parses, else the string: ``mode=sync``)."""
     key, sep, raw = str(text).partition("=")
     if not sep or not key.strip():
         msg = f"expected KEY=VALUE (e.g. pop_size=50), got {text!r}"
@@ -241,19 +254,43 @@ def key_value(text: str) -> tuple[str, Any]:
     return key.strip(), option_value(raw.strip())
 
 
+def qualified_key_value(text: str) -> tuple[str, str, Any]:
+    """``OPT.KEY=VALUE`` -> ``(OPT, KEY, value)`` (an ``argparse`` type; :func:`key_value` after the dot)."""
+    head, _, _ = str(text).partition("=")
+    opt, dot, _ = head.partition(".")
+    if not dot or not opt.strip():
+        msg = f"expected OPT.KEY=VALUE (e.g. DE.pop_size=20), got {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    try:
+        key, value = key_value(str(text)[len(opt) + 1:])
+    except argparse.ArgumentTypeError:
+        msg = f"expected OPT.KEY=VALUE (e.g. DE.pop_size=20), got {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+    return opt.strip(), key, value
+
+
+def options_by_optimizer(items: list[tuple[str, str, Any]]) -> dict[str, dict[str, Any]]:
+    """The ``--option OPT.KEY=VALUE`` values grouped: ``{OPT: {KEY: value}}``."""
+    out: dict[str, dict[str, Any]] = {}
+    for opt, key, value in items:
+        out.setdefault(opt, {})[key] = value
+    return out
+
+
 def add_out(p: Any, default: str | None, what: str, *, required: bool = False) -> None:
     """``--out/-o``."""
     flag(p, "--out", default=default, required=required, help=what)
 
 
-def add_option(p: Any, qualified: bool = False) -> None:
-    """``--option/-O`` (``OPT.KEY=VALUE`` when ``qualified``: several optimizers run)."""
+def add_option(p: Any, qualified: bool = False, help: str | None = None) -> None:
+    """``--option/-O`` (``OPT.KEY=VALUE`` when ``qualified``: several optimizers run), parsed by
+    :func:`key_value` (:func:`qualified_key_value`); ``help`` replaces the default help text."""
     if qualified:
-        flag(p, "--option", action="append", default=[], metavar="OPT.KEY=VALUE",
-             help="optimizer option override (JSON value), e.g. DE.pop_size=20; repeatable")
+        flag(p, "--option", action="append", type=qualified_key_value, default=[], metavar="OPT.KEY=VALUE",
+             help=help or "optimizer option override (JSON value), e.g. DE.pop_size=20; repeatable")
     else:
         flag(p, "--option", action="append", type=key_value, default=[], metavar="KEY=VALUE",
-             help="optimizer option (JSON value), e.g. pop_size=50; repeatable")
+             help=help or "optimizer option (JSON value), e.g. pop_size=50; repeatable")
 
 
 def add_instances(p: Any, default: str) -> None:

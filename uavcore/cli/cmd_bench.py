@@ -8,6 +8,8 @@ import json
 import sys
 from typing import Any
 
+from uavcore.cli._common import flag
+
 
 def _int_list(text: str) -> list[int]:
     try:
@@ -43,36 +45,36 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                "  uav-bench bench --threads 1,2 --json out/bench.json",
     )
     g = p.add_argument_group("batch cost")
-    g.add_argument("--instance", default="1", help="suite instance (index or id; default 1: 30 threats)")
-    g.add_argument("--waypoints", "-n", type=int, default=10, help="DV, waypoints (default 10)")
-    g.add_argument("--batch", type=int, default=1000, help="rows per kernel call (default 1000)")
-    g.add_argument("--reference-batch", type=int, default=20,
-                   help="rows timed with the plain-Python reference (default 20)")
-    g.add_argument("--threads", type=_int_list, default=None,
-                   help="thread counts for the parallel kernel, e.g. 1,2 (default 1, 2, 4, ... up to "
-                        "NUMBA_NUM_THREADS)")
-    g.add_argument("--min-time", type=float, default=0.5, help="seconds per timing run (default 0.5)")
-    g.add_argument("--repeats", "-r", type=int, default=3, help="timing runs per figure, best kept (default 3)")
-    g.add_argument("--skip-naive", action="store_true", help="do not time the straightforward Numba ports")
-    g.add_argument("--skip-cost", action="store_true", help="skip the batch-cost benchmark")
+    flag(g, "--instance", default="1", help="suite instance (index or id; default 1: 30 threats)")
+    flag(g, "--waypoints", type=int, default=10, help="DV, waypoints (default 10)")
+    flag(g, "--batch", type=int, default=1000, help="rows per kernel call (default 1000)")
+    flag(g, "--reference-batch", type=int, default=20,
+         help="rows timed with the plain-Python reference (default 20)")
+    flag(g, "--threads", type=_int_list, default=None,
+         help="thread counts for the parallel kernel, e.g. 1,2 (default 1, 2, 4, ... up to "
+              "NUMBA_NUM_THREADS)")
+    flag(g, "--min-time", type=float, default=0.5, help="seconds per timing run (default 0.5)")
+    flag(g, "--repeats", type=int, default=3, help="timing runs per figure, best kept (default 3)")
+    flag(g, "--skip-naive", action="store_true", help="do not time the straightforward Numba ports")
+    flag(g, "--skip-cost", action="store_true", help="skip the batch-cost benchmark")
     g = p.add_argument_group("terrain and suite")
-    g.add_argument("--skip-terrain", action="store_true", help="skip the terrain/suite timings")
-    g.add_argument("--terrain-suite", action="store_true",
-                   help="also time the whole suite cold (minutes) and cached")
-    g.add_argument("--skip-terrain-reference", action="store_true",
-                   help="do not time the naive terrain generator (tens of seconds)")
+    flag(g, "--skip-terrain", action="store_true", help="skip the terrain/suite timings")
+    flag(g, "--terrain-suite", action="store_true",
+         help="also time the whole suite cold (minutes) and cached")
+    flag(g, "--skip-terrain-reference", action="store_true",
+         help="do not time the naive terrain generator (tens of seconds)")
     g = p.add_argument_group("optimizer overhead")
-    g.add_argument("--skip-overhead", action="store_true", help="skip the optimizer-overhead timings")
-    g.add_argument("--overhead-optimizers", default=None,
-                   help="comma-separated optimizer names (default: all registered)")
-    g.add_argument("--skip-sweep-rate", action="store_true",
-                   help="skip the sweep-worker throughput (the study's twelve on instances 1, 2, 29, 30 through "
-                        "the sweep's task function, against the serial kernel rate)")
-    g.add_argument("--overhead-budget-base", type=int, default=1000,
-                   help="B of the overhead runs; budget 3 * DV * B (default 1000)")
-    p.add_argument("--quick", action="store_true",
-                   help="small and short: batch 200, reference 5 rows, 0.1 s timings, 1 repeat, "
-                        "no terrain reference, overhead budget base 100")
+    flag(g, "--skip-overhead", action="store_true", help="skip the optimizer-overhead timings")
+    flag(g, "--overhead-optimizers", default=None,
+         help="comma-separated optimizer names (default: all registered)")
+    flag(g, "--skip-sweep-rate", action="store_true",
+         help="skip the sweep-worker throughput (the study's twelve on instances 1, 2, 29, 30 through "
+              "the sweep's task function, against the serial kernel rate)")
+    flag(g, "--overhead-budget-base", type=int, default=1000,
+         help="B of the overhead runs; budget 3 * DV * B (default 1000)")
+    flag(p, "--quick", action="store_true",
+         help="small and short: batch 200, reference 5 rows, 0.1 s timings, 1 repeat, "
+              "no terrain reference, overhead budget base 100")
     add_json(p, "all figures as JSON")
     p.set_defaults(func=_run)
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from uavcore.cli._common import flag
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import command
@@ -13,12 +15,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        example="uav-bench demo -a DE -n 10 -B 1000 -o out/demo",
                        description="Plan one path on the default suite instance with a registered optimizer, "
                                    "print the result and cost breakdown, and write a PNG of the path.")
-    p.add_argument("--instance", default="uav56-v1/00", help="suite id/index or .npz file (default: %(default)s)")
-    p.add_argument("--waypoints", "-n", type=int, default=10, help="waypoints (default: %(default)s)")
-    p.add_argument("--optimizer", "-a", default="DE", help="registry name (default: %(default)s)")
-    p.add_argument("--budget-base", "-B", type=int, default=1000, help="B; budget = 3 * n * B (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
-    p.add_argument("--out", "-o", default="out/demo", help="output folder (default: %(default)s)")
+    flag(p, "--instance", default="uav56-v1/00", help="suite id/index or .npz file (default: %(default)s)")
+    flag(p, "--waypoints", type=int, default=10, help="waypoints (default: %(default)s)")
+    flag(p, "--optimizer", default="DE", help="registry name (default: %(default)s)")
+    flag(p, "--budget-base", type=int, default=1000, help="B; budget = 3 * n * B (default: %(default)s)")
+    flag(p, "--seed", type=int, default=1, help="seed (default: %(default)s)")
+    flag(p, "--out", default="out/demo", help="output folder (default: %(default)s)")
     p.set_defaults(func=_run)
 
 

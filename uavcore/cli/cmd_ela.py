@@ -8,6 +8,8 @@ import json
 import os
 from pathlib import Path
 
+from uavcore.cli._common import flag
+
 
 def _ints(text: str) -> list[int]:
     from uavcore.ela.problems import parse_selection
@@ -26,27 +28,27 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "instances at --waypoints (dim 3n), BBOB f1-f24 (ioh) and CEC2022 F1-F12 (ioh; dims 2/10/20 "
                     "only); then select features, standardise and embed them all together. Features are "
                     "cached per problem (cache key: problem, dim, samples, seed, settings, feature version).")
-    p.add_argument("--waypoints", "-n", type=int, default=10, help="UAV waypoints (dim = 3n; default 10 -> 30)")
-    p.add_argument("--instances", "-i", default="0-55", help="UAV instance indices, e.g. 0-55 or 0,7,12-15")
-    p.add_argument("--bbob-dims", default="30,20", help="BBOB dimensions ('' for none; default 30,20)")
-    p.add_argument("--bbob-instances", default="1-3", help="BBOB instance ids (default 1-3)")
-    p.add_argument("--bbob-functions", default="1-24", help="BBOB function ids (default 1-24)")
-    p.add_argument("--cec-dims", default="20", help="CEC2022 dimensions, from 2,10,20 ('' for none; default 20)")
-    p.add_argument("--samples-per-dim", type=int, default=250, help="sample size per dimension (default 250)")
-    p.add_argument("--seed", type=int, default=2501, help="sample-design and IC-tour seed (default 2501)")
-    p.add_argument("--x-scaling", choices=("unit", "box"), default="unit",
-                   help="features on the sample in [0,1]^d (default) or in each problem's own box")
-    p.add_argument("--adj-r2", choices=("flacco", "pflacco"), default="flacco",
-                   help="ela_meta adjusted-R2 formula (default: R flacco's)")
-    p.add_argument("--max-corr", type=float, default=0.95, help="drop one of two features with |r| above this")
-    p.add_argument("--embeddings", default="pca,tsne,umap",
-                   help="comma list of pca, tsne (scikit-learn), umap (umap-learn); missing packages are skipped")
-    p.add_argument("--workers", "-j", type=int, default=min(2, os.cpu_count() or 1), help="processes")
-    p.add_argument("--cache-dir", default=None, help="feature cache root (default ~/.cache/uavcore/ela)")
-    p.add_argument("--no-cache", action="store_true", help="neither read nor write the feature cache")
-    p.add_argument("--out", "-o", default="out/ela", help="output folder (CSV, JSON summary, figure)")
-    p.add_argument("--figure", default=None, help="figure path (default OUT/ela_embedding.png)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    flag(p, "--waypoints", type=int, default=10, help="UAV waypoints (dim = 3n; default 10 -> 30)")
+    flag(p, "--instances", default="0-55", help="UAV instance indices, e.g. 0-55 or 0,7,12-15")
+    flag(p, "--bbob-dims", default="30,20", help="BBOB dimensions ('' for none; default 30,20)")
+    flag(p, "--bbob-instances", default="1-3", help="BBOB instance ids (default 1-3)")
+    flag(p, "--bbob-functions", default="1-24", help="BBOB function ids (default 1-24)")
+    flag(p, "--cec-dims", default="20", help="CEC2022 dimensions, from 2,10,20 ('' for none; default 20)")
+    flag(p, "--samples-per-dim", type=int, default=250, help="sample size per dimension (default 250)")
+    flag(p, "--seed", type=int, default=2501, help="sample-design and IC-tour seed (default 2501)")
+    flag(p, "--x-scaling", choices=("unit", "box"), default="unit",
+         help="features on the sample in [0,1]^d (default) or in each problem's own box")
+    flag(p, "--adj-r2", choices=("flacco", "pflacco"), default="flacco",
+         help="ela_meta adjusted-R2 formula (default: R flacco's)")
+    flag(p, "--max-corr", type=float, default=0.95, help="drop one of two features with |r| above this")
+    flag(p, "--embeddings", default="pca,tsne,umap",
+         help="comma list of pca, tsne (scikit-learn), umap (umap-learn); missing packages are skipped")
+    flag(p, "--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes")
+    flag(p, "--cache-dir", default=None, help="feature cache root (default ~/.cache/uavcore/ela)")
+    flag(p, "--no-cache", action="store_true", help="neither read nor write the feature cache")
+    flag(p, "--out", default="out/ela", help="output folder (CSV, JSON summary, figure)")
+    flag(p, "--figure", default=None, help="figure path (default OUT/ela_embedding.png)")
+    flag(p, "--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 

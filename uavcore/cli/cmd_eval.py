@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from uavcore.cli._common import breakdown_lines, load_vector, resolve_instance
+from uavcore.cli._common import breakdown_lines, flag, load_vector, positional, resolve_instance
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -14,9 +14,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        example="uav-bench eval uav56-v1/07 -n 5 --x best_x.json",
                        description="Evaluate one decision vector [r1, psi1, phi1, r2, ...] (3 x waypoints values) "
                                    "on an instance with the faithful cost; prints the decoded path too.")
-    p.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
-    p.add_argument("--waypoints", "-n", type=int, required=True, help="number of waypoints n (dimension 3n)")
-    p.add_argument("--x", required=True, help="file with the vector (.npy, .json list, or text)")
+    positional(p, "id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
+    flag(p, "--waypoints", type=int, required=True, help="number of waypoints n (dimension 3n)")
+    flag(p, "--x", required=True, help="file with the vector (.npy, .json list, or text)")
     p.set_defaults(func=_run)
 
 

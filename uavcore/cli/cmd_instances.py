@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from uavcore.cli._common import resolve_instance
+from uavcore.cli._common import flag, positional, resolve_instance
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -21,30 +21,30 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                  description="One line per suite instance (generates missing ones).",
                  example="uav-bench instances list --json out/suite.json")
     add_json(ls, "the table as JSON")
-    ls.add_argument("--oracle", type=int, default=None, metavar="DV",
-                    help="add the route oracle's answers at this DV: threat-free route in the plane / in the "
-                         "faithful decision space / in the extended free-heading one (cached with the suite)")
+    flag(ls, "--oracle", type=int, default=None, metavar="DV",
+         help="add the route oracle's answers at this DV: threat-free route in the plane / in the "
+              "faithful decision space / in the extended free-heading one (cached with the suite)")
     ls.set_defaults(func=_list)
     sh = command(s, "show", help="details of one instance", description="Details of one instance.",
                  example="uav-bench instances show uav56-v1/07")
-    sh.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
-    sh.add_argument("--waypoints", "-n", type=int, default=10, help="DV of the route oracle (default: %(default)s)")
+    positional(sh, "id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
+    flag(sh, "--waypoints", type=int, default=10, help="DV of the route oracle (default: %(default)s)")
     sh.set_defaults(func=_show)
     pl = command(s, "plot", help="terrain, threats, start/goal: top view and 3-D view",
                  description="Terrain, threats, start and goal: top view and 3-D view as a PNG.",
                  example="uav-bench instances plot 7 -o out/i07.png")
-    pl.add_argument("id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
-    pl.add_argument("-o", "--out", default=None, help="PNG file (default: <id>.png)")
+    positional(pl, "id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
+    flag(pl, "--out", default=None, help="PNG file (default: <id>.png)")
     pl.set_defaults(func=_plot)
     ge = command(s, "generate", help="generate and cache the whole suite (both cores)",
                  description="Generate and cache the whole suite.", example="uav-bench instances generate -j 2")
-    ge.add_argument("--workers", "-j", type=int, default=None, help="processes (default: all cores)")
+    flag(ge, "--workers", type=int, default=None, help="processes (default: all cores)")
     ge.set_defaults(func=_generate)
     sv = command(s, "save", help="save an instance as one compressed .npz file",
                  description="Save an instance as one compressed .npz file (usable wherever an instance is asked).",
                  example="uav-bench instances save 7 -o out/i07.npz")
-    sv.add_argument("id")
-    sv.add_argument("-o", "--out", required=True)
+    positional(sv, "id")
+    flag(sv, "--out", required=True)
     sv.set_defaults(func=_save)
 
 

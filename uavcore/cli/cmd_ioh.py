@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_instances(p, "0")
     flag(p, "--waypoints", type=positive_int, default=10, help="DV, waypoints (dimension 3 DV; default 10)")
     flag(p, "--budget-base", type=positive_int, default=1000, help="B: each run gets 3 * DV * B evaluations "
-                                                                  "(default 1000)")
+                                                        "(default 1000)")
     flag(p, "--evaluations", type=positive_int, default=None, help="exact evaluations per run (overrides -B)")
     flag(p, "--repeats", "--runs", dest="runs", type=positive_int, default=1,
          help="runs per instance, seeds SEED..SEED+N-1 (default 1)")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from uavcore.cli._common import add_out, command
+from uavcore.cli._common import add_out, command, positional
 
 EXAMPLE = "uav-bench ioh-export out/sweep_B1e3 -o out/ioh_B1e3   # then load out/ioh_B1e3 (or a zip) in IOHanalyzer"
 
@@ -19,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "its non-default options; with several B, one per B). Writing into an existing folder merges "
                     "and never duplicates a run. Node requests and failed runs are not exported.",
         example=EXAMPLE)
-    p.add_argument("paths", nargs="+", help="record files or folders")
+    positional(p, "paths", nargs="+", help="record files or folders")
     add_out(p, "out/ioh_export", "output root folder (default out/ioh_export)")
     p.set_defaults(func=_run)
 

@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from uavcore.cli._common import flag
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import add_json, command
@@ -16,15 +18,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Run each registered optimizer once on one instance (default DV 10, budget 3*10*1000 = "
                     "30000, population 100 where the optimizer has a pop_size option) and print wall time, "
                     "time inside the cost function and their ratio (1.0 = no algorithm overhead).")
-    p.add_argument("--optimizers", "-a", default=None, help="comma-separated registry names (default: all)")
-    p.add_argument("--instance", default="0", help="suite id or index (default: %(default)s)")
-    p.add_argument("--waypoints", "-n", type=int, default=10, help="DV (default: %(default)s)")
-    p.add_argument("--budget-base", "-B", type=int, default=1000, help="B; budget = 3 n B (default: %(default)s)")
-    p.add_argument("--pop-size", type=int, default=100, help="population where configurable (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=1, help="seed (default: %(default)s)")
-    p.add_argument("--repeats", "-r", type=int, default=1,
-                   help="runs per optimizer, fastest kept (default: %(default)s)")
-    p.add_argument("--serial", action="store_true", help="evaluate batches on one thread")
+    flag(p, "--optimizers", default=None, help="comma-separated registry names (default: all)")
+    flag(p, "--instance", default="0", help="suite id or index (default: %(default)s)")
+    flag(p, "--waypoints", type=int, default=10, help="DV (default: %(default)s)")
+    flag(p, "--budget-base", type=int, default=1000, help="B; budget = 3 n B (default: %(default)s)")
+    flag(p, "--pop-size", type=int, default=100, help="population where configurable (default: %(default)s)")
+    flag(p, "--seed", type=int, default=1, help="seed (default: %(default)s)")
+    flag(p, "--repeats", type=int, default=1,
+         help="runs per optimizer, fastest kept (default: %(default)s)")
+    flag(p, "--serial", action="store_true", help="evaluate batches on one thread")
     add_json(p, "the rows as JSON")
     p.set_defaults(func=_run)
 

@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from uavcore.cli._common import flag
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from uavcore.cli._common import command
@@ -19,21 +21,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "number of instances where its median beats RS's. --wins-on repeats that count "
                                    "on more instances (default: the whole suite; ~1 min of CPU per instance set "
                                    "of 56 per worker at the defaults).")
-    p.add_argument("-o", "--out", default="docs/results-dv5.md",
-                   help="Markdown file (default: %(default)s; '-' = stdout)")
-    p.add_argument("--instances", "-i", default="2,10,20", help="suite indices, ranges or ids (default: %(default)s)")
-    p.add_argument("--waypoints", "-n", "--dv", dest="dv", type=int, default=5,
-                   help="waypoints DV (default: %(default)s)")
-    p.add_argument("--budget-base", "-B", "--base", dest="base", type=int, default=1000,
-                   help="base budget B (default: %(default)s)")
-    p.add_argument("--repeats", "-r", "--seeds", dest="seeds", type=int, default=5,
-                   help="seeds 0..N-1 (default: %(default)s)")
-    p.add_argument("--optimizers", "-a", default=None,
-                   help="comma-separated names (default: the study's twelve and RS)")
-    p.add_argument("--wins-on", default="all",
-                   help="instances of the wider 'beats RS' count: 'all' (the 56), 'none', or comma-separated "
-                        "indices (default: %(default)s)")
-    p.add_argument("--workers", "-j", type=int, default=os.cpu_count() or 1, help="processes (default: %(default)s)")
+    flag(p, "--out", default="docs/results-dv5.md",
+         help="Markdown file (default: %(default)s; '-' = stdout)")
+    flag(p, "--instances", default="2,10,20", help="suite indices, ranges or ids (default: %(default)s)")
+    flag(p, "--waypoints", "--dv", dest="dv", type=int, default=5,
+         help="waypoints DV (default: %(default)s)")
+    flag(p, "--budget-base", "--base", dest="base", type=int, default=1000,
+         help="base budget B (default: %(default)s)")
+    flag(p, "--repeats", "--seeds", dest="seeds", type=int, default=5,
+         help="seeds 0..N-1 (default: %(default)s)")
+    flag(p, "--optimizers", default=None,
+         help="comma-separated names (default: the study's twelve and RS)")
+    flag(p, "--wins-on", default="all",
+         help="instances of the wider 'beats RS' count: 'all' (the 56), 'none', or comma-separated "
+              "indices (default: %(default)s)")
+    flag(p, "--workers", type=int, default=os.cpu_count() or 1, help="processes (default: %(default)s)")
     p.set_defaults(func=_run)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from uavcore.cli._common import add_out, command, flag
+from uavcore.cli._common import add_out, command, flag, positional
 
 EXAMPLE = "uav-bench score out/sweep_B1e3 bags/node_session -o out/report   # node requests get their own table"
 
@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "results have changed since) are left out and counted. Truncated files keep their "
                     "complete runs.",
         example=EXAMPLE)
-    p.add_argument("paths", nargs="+", help="record files (.mcap) or folders holding them")
+    positional(p, "paths", nargs="+", help="record files (.mcap) or folders holding them")
     add_out(p, "out/report", "output folder (default out/report)")
     flag(p, "--formats", default="md,csv,tex", help="table formats among md,csv,tex (default all)")
     flag(p, "--no-figures", action="store_true", help="tables only")

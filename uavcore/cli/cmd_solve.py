@@ -8,20 +8,8 @@ from pathlib import Path
 from typing import Any
 
 
-def _parse_option(text: str) -> tuple[str, Any]:
-    if "=" not in text:
-        msg = f"--option expects KEY=VALUE, got {text!r}"
-        raise argparse.ArgumentTypeError(msg)
-    key, raw = text.split("=", 1)
-    try:
-        value = json.loads(raw)
-    except json.JSONDecodeError:
-        value = raw  # a bare string such as mode=sync
-    return key.strip(), value
-
-
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    from uavcore.cli._common import add_json, command
+    from uavcore.cli._common import add_json, add_option, command, flag, positional
 
     p = command(
         sub, "solve",
@@ -30,25 +18,24 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Run a registered optimizer on a suite instance (or an instance .npz) with "
                     "budget = 3 * waypoints * budget-base evaluations, print the result and its cost "
                     "breakdown, and write a PNG of the path (top and 3-D views) and the convergence curve.")
-    p.add_argument("instance", help="suite id ('uav56-v1/07'), index (7) or .npz instance file")
-    p.add_argument("--waypoints", "-n", type=int, default=10, help="number of waypoints DV (default: %(default)s)")
-    p.add_argument("--optimizer", "-a", default="DE", help="registry name, see 'uav-bench optimizers' "
-                                                           "(default: %(default)s)")
-    p.add_argument("--budget-base", "-B", type=int, default=1000,
-                   help="B; the budget is 3 * n * B evaluations (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=1, help="random seed (default: %(default)s)")
-    p.add_argument("--time-limit", type=float, default=None, help="optional wall-time limit in seconds")
-    p.add_argument("--option", "-O", action="append", type=_parse_option, default=[], metavar="KEY=VALUE",
-                   help="optimizer option (JSON value), repeatable, e.g. -O pop_size=50 -O mode=sync")
-    p.add_argument("-o", "--out", default=None,
-                   help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
+    positional(p, "instance", help="suite id ('uav56-v1/07'), index (7) or .npz instance file")
+    flag(p, "--waypoints", type=int, default=10, help="number of waypoints DV (default: %(default)s)")
+    flag(p, "--optimizer", default="DE", help="registry name, see 'uav-bench optimizers' "
+                                                 "(default: %(default)s)")
+    flag(p, "--budget-base", type=int, default=1000,
+         help="B; the budget is 3 * n * B evaluations (default: %(default)s)")
+    flag(p, "--seed", type=int, default=1, help="random seed (default: %(default)s)")
+    flag(p, "--time-limit", type=float, default=None, help="optional wall-time limit in seconds")
+    add_option(p, help="optimizer option (JSON value), repeatable, e.g. -O pop_size=50 -O mode=sync")
+    flag(p, "--out", default=None,
+         help="PNG path (default: out/solve/<instance>_<optimizer>_DV<n>_s<seed>.png)")
     add_json(p, "the result as JSON")
-    p.add_argument("--seed-route", action="store_true",
-                   help="warm-start from threat-free routes of the decision space, the terrain-aware one and the "
-                        "route oracle's shortest (see docs/route-oracle.md); their evaluations count in the budget")
-    p.add_argument("--x0", default=None, metavar="FILE",
-                   help="warm start: a result JSON written by --json (its best x), or a .npy/.txt array of "
-                        "one point or k points (k x 3n), inside the box; continues an earlier run")
+    flag(p, "--seed-route", action="store_true",
+         help="warm-start from threat-free routes of the decision space, the terrain-aware one and the "
+              "route oracle's shortest (see docs/route-oracle.md); their evaluations count in the budget")
+    flag(p, "--x0", default=None, metavar="FILE",
+         help="warm start: a result JSON written by --json (its best x), or a .npy/.txt array of "
+              "one point or k points (k x 3n), inside the box; continues an earlier run")
     p.set_defaults(func=_run)
 
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-from typing import Any
 
 from uavcore.cli._common import (
     add_backend,
@@ -16,6 +14,7 @@ from uavcore.cli._common import (
     command,
     flag,
     optimizer_names,
+    options_by_optimizer,
     positive_int,
     positive_ints,
 )
@@ -55,43 +54,29 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=_run)
 
 
-def _parse_options(items: list[str]) -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {}
-    for it in items:
-        key, sep, val = it.partition("=")
-        opt, dot, name = key.partition(".")
-        if not sep or not dot or not opt or not name:
-            msg = f"--option must look like OPT.NAME=VALUE (e.g. DE.pop_size=20), got {it!r}"
-            raise ValueError(msg)
-        try:
-            v = json.loads(val)
-        except json.JSONDecodeError:
-            v = val
-        out.setdefault(opt, {})[name] = v
-    return out
+class _NotAmong(ValueError):
+    """An --option names an optimizer the sweep does not run."""
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.bench.sweep import SweepSpec, run_sweep
-    from uavcore.errors import InvalidOptionError
+    from uavcore.bench.sweep import SweepOptionError, SweepSpec, run_sweep
+    from uavcore.errors import InvalidOptionError, UnknownOptimizerError
     from uavcore.optim import OPTIMIZERS
-    from uavcore.optim.registry import make_optimizer
 
     names = optimizer_names(args.optimizers)
-    opts = _parse_options(args.option)
     try:
-        opts = {OPTIMIZERS[k].name: v for k, v in opts.items()}
-        for k, v in opts.items():
+        opts = {OPTIMIZERS[k].name: v for k, v in options_by_optimizer(args.option).items()}
+        for k in opts:
             if k not in names:
                 msg = f"{k} is not among --optimizers ({', '.join(names)})"
-                raise InvalidOptionError(msg)
-            make_optimizer(k, **v)
-    except Exception as exc:
+                raise _NotAmong(msg)
+        # the option values are validated once, by the sweep's methods (uavcore.study.Method)
+        spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,
+                         base_budgets=args.budgets, seeds=args.seeds, master_seed=args.master_seed,
+                         time_limit=args.time_limit, optimizer_options=opts)
+    except (SweepOptionError, UnknownOptimizerError, _NotAmong) as exc:
         msg = f"--option: {exc}"
         raise InvalidOptionError(msg) from None
-    spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,
-                     base_budgets=args.budgets, seeds=args.seeds, master_seed=args.master_seed,
-                     time_limit=args.time_limit, optimizer_options=opts)
     backend = backend_of(args)
     print(f"sweep: {len(spec)} run(s), {spec.total_evaluations():.3g} evaluations, backend {backend} -> {args.out}")
     summary = run_sweep(spec, args.out, workers=args.workers, backend=backend, scheduler=args.scheduler,

@@ -13,6 +13,7 @@ from uavcore.cli._common import (
     command,
     flag,
     optimizer_names,
+    positional,
     positive_int,
     positive_ints,
 )
@@ -32,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "code is 1 when a record of the current code does not reproduce. Node requests, failed and "
                     "time-limited runs cannot be re-run and are counted.",
         example=EXAMPLE)
-    p.add_argument("paths", nargs="+", help="record files (.mcap) or folders holding them")
+    positional(p, "paths", nargs="+", help="record files (.mcap) or folders holding them")
     flag(p, "--optimizers", default=None,
          help="only these optimizers: comma-separated registry names, 'study' or 'all' (default all recorded)")
     add_instances(p, "all")
