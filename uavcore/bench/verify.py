@@ -323,6 +323,7 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     from uavcore.records import read_runs
     from uavcore.records.key import is_superseded, method_label, record_revision
     from uavcore.records.record import package_versions
+    from uavcore.study.admission import upgrade
 
     backend = "dask" if scheduler else (backend or "process")
     if backend not in ("process", "dask", "serial"):
@@ -333,8 +334,8 @@ def verify_records(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     runs: list[RunRecord] = []
-    for p in paths:
-        runs += read_runs(p, errors=[])
+    for p in paths:  # older record versions upgraded as scoring upgrades them (their collision count)
+        runs += [upgrade(r) for r in read_runs(p, errors=[])]
     todo, skipped = plan_checks(runs, optimizers=optimizers, dims=dims, instances=instances, sample=sample,
                                 seed=seed)
     report = VerifyReport(skipped=skipped, checks=list(done))
