@@ -6,6 +6,8 @@ holding a ``std_msgs/String`` JSON record, a ``nav_msgs/Path`` (frame ``map``) a
 ``diagnostic_msgs/DiagnosticArray`` summary; a ``metadata.yaml`` beside the files makes the
 folder a rosbag2 bag. Written and read without ROS running (CDR by ``rosbags``, container by
 ``mcap``); :func:`read_runs` recovers every complete run of a file whose writer was killed.
+Pure I/O: reading loads no instance and runs no kernel; records of older format versions are
+upgraded by the study's admission (:mod:`uavcore.study.admission`).
 
 Example:
     >>> from uavcore.records import RecordWriter, RunRecord, read_runs  # doctest: +SKIP
@@ -28,6 +30,7 @@ from uavcore.records.io import (
 )
 from uavcore.records.record import (
     FORMAT,
+    FORMAT_VERSION,
     TOPIC_COST,
     TOPIC_PATH,
     TOPIC_RUN,
@@ -40,6 +43,7 @@ from uavcore.records.record import (
 
 __all__ = [
     "FORMAT",
+    "FORMAT_VERSION",
     "TOPIC_COST",
     "TOPIC_PATH",
     "TOPIC_RUN",
