@@ -30,9 +30,17 @@ def test_study_budget_and_its_inverse() -> None:
 
 
 def test_method_is_parsed_and_validated_once() -> None:
+    import uavcore
+
     m = Method.parse("de", {"pop_size": 20})
-    assert m.optimizer == "DE" and m.option_dict == {"pop_size": 20} and m.label == "DE[pop_size=20]"
+    assert m.optimizer == "DE" and m.label == "DE[pop_size=20]"
+    assert m.option_dict == {"pop_size": 20, "F": 0.5, "CR": 0.9}  # canonical: every option, defaults filled
     assert Method.parse("DE").label == "DE" == str(Method.parse("DE", {"F": 0.5}))  # defaults drop out
+    assert Method.parse("DE") == Method.parse("DE", {"F": 0.5}) != m
+    prob = uavcore.Problem(uavcore.load_instance(0), 2)
+    res = uavcore.minimize(prob, m.make(), budget=60, seed=1)
+    rec = RunRecord.from_result(prob, res)
+    assert Method.of_record(rec) == m  # a record of the current code has the method it ran
     with pytest.raises(InvalidOptionError, match="unknown option"):
         Method.parse("DE", {"nope": 1})
     with pytest.raises(UnknownOptimizerError):

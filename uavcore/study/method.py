@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from uavcore.records.key import method_label, non_default_options, record_revision
+from uavcore.records.key import current_revision, method_label, non_default_options, record_revision
 
 __all__ = ["Method"]
 
@@ -24,9 +24,15 @@ class Method:
 
     Attributes:
         optimizer: the registry's canonical name (``"DE"``).
-        options: the options as given (JSON values; an option equal to its default is kept and
-            drops out of the :attr:`label`).
-        revision: the optimizer revision that made a record's run (``None``: the registered one).
+        options: the canonical options, sorted by name: every option of the optimizer with its
+            value (defaults filled in, JSON values), as run records hold them. Options equal to
+            their defaults drop out of the :attr:`label`.
+        revision: the revision of the optimizer's code when it is not the registered one (a
+            record of older code, labelled ``@rev<k>``); ``None``: the registered code.
+
+    Two methods are equal when they run the same code with the same options:
+    ``Method.parse("DE") == Method.parse("DE", {"F": 0.5})``, and a record made by the current
+    code has the method it was run with.
     """
 
     optimizer: str
@@ -44,20 +50,27 @@ class Method:
         """
         from uavcore.optim.registry import OPTIMIZERS, make_optimizer
 
-        name = OPTIMIZERS[optimizer].name
-        opts = dict(options or {})
-        make_optimizer(name, **opts)  # the one validation, before any run
-        return cls(name, tuple(sorted(opts.items())))
+        info = OPTIMIZERS[optimizer]
+        opt = make_optimizer(info.name, **dict(options or {}))  # the one validation, before any run
+        return cls(info.name, tuple(sorted(opt.options().items())))
 
     @classmethod
     def of_record(cls, run: Any) -> Method:
         """The method a run record was made by (not validated: the code may have changed since)."""
-        return cls(str(run.optimizer), tuple(sorted((run.options or {}).items())), record_revision(run))
+        rev = record_revision(run)
+        return cls(str(run.optimizer), tuple(sorted((run.options or {}).items())),
+                   None if rev == current_revision(str(run.optimizer)) else rev)
 
     @property
     def option_dict(self) -> dict[str, Any]:
         """The options as a fresh dict (what ``uavcore.minimize(..., **options)`` takes)."""
         return dict(self.options)
+
+    def make(self) -> Any:
+        """A fresh optimizer instance of this method (for ``uavcore.minimize(problem, method.make(), ...)``)."""
+        from uavcore.optim.registry import make_optimizer
+
+        return make_optimizer(self.optimizer, **self.option_dict)
 
     @property
     def non_default(self) -> dict[str, str]:
