@@ -11,15 +11,9 @@ import pytest
 
 import uavcore
 from uavcore.bench.oracle_scale import scale_scene
+from uavcore.route.decision import decision_route, terrain_route, warm_up
 from uavcore.route.index import scene_index
-from uavcore.route.oracle import (
-    _lattice,
-    decision_route,
-    planar_route,
-    terrain_route,
-    threat_discs,
-    warm_up,
-)
+from uavcore.route.oracle import _lattice, planar_route, threat_discs
 from uavcore.route.seed import clear_memo, no_path_message, oracle_report, route_seed, seed_outcome, with_route_seed
 from uavcore.route.stop import STOPPED
 

@@ -78,7 +78,7 @@ def run_oracle_scale(counts: Sequence[int] = (100, 1000, 10000), dv: int = 10, s
     no_memo = {"memo": False} if "memo" in inspect.signature(route_seed_mod.oracle_report).parameters else {}
     # compile (or load) the kernels outside the timings
     try:
-        from uavcore.route.oracle import warm_up
+        from uavcore.route.decision import warm_up
     except ImportError:  # an older oracle: small scenes through its kernels
         for n in (50, 3000):
             route_seed_mod.oracle_report(uavcore.Problem(scale_scene(n, 99, radius), dv), cache=False)
@@ -130,7 +130,7 @@ def stop_latency(n_threats: int = 10000, dv: int = 10, free_heading: bool = True
     ``k`` in ``polls``. Returns per ``k``: the wall and thread-CPU seconds from the first yes to the
     return, the part that was stopped and the stage it was in (``""`` when the run ended first)."""
     import uavcore
-    from uavcore.route.oracle import warm_up
+    from uavcore.route.decision import warm_up
     from uavcore.route.seed import oracle_report
 
     warm_up()

@@ -1,7 +1,7 @@
 """Benchmark of route-seeded planning (docs/route-oracle.md): the study's optimizers with and without the route
 oracle's warm start, in the faithful encoding and in the extended ``free_heading`` encoding.
 
-Each run is ``minimize(Problem(instance, DV, options), optimizer, budget=3 DV B, seed, seed_route)``;
+Each run is ``minimize(Problem(instance, DV, options), optimizer, budget=3 DV B, seed, x0=seeded_start(...))``;
 a line of JSON per run records the cost, whether the path is threat-free (collision count 0), the
 oracle's answers and the wall time. :func:`summarise` turns the lines into the table of
 ``docs/route-oracle.md``.
@@ -18,6 +18,7 @@ from typing import Any
 
 from uavcore.bench.jsonl import done_keys
 from uavcore.model.options import PLANNER_J_PEN
+from uavcore.study.protocol import study_budget
 
 __all__ = ["CONFIGS", "NODE_J_PEN", "run_seeding_benchmark", "summarise"]
 
@@ -43,7 +44,7 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
     Lines already in ``out`` (same key) are skipped, so an interrupted run resumes.
     """
     import uavcore
-    from uavcore.route.seed import oracle_report
+    from uavcore.route.seed import oracle_report, seeded_start
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -65,15 +66,15 @@ def run_seeding_benchmark(out: str | Path, *, dvs: Sequence[int] = (10,), budget
                             if (dv, i, cfg, name, s) in done:
                                 continue
                             t = time.perf_counter()
-                            res = uavcore.minimize(prob, name, budget=3 * dv * budget_base, seed=s,
-                                                   seed_route=c["seed_route"])
+                            res = uavcore.minimize(prob, name, budget=study_budget(dv, budget_base), seed=s,
+                                                   x0=seeded_start(prob, c["seed_route"]))
                             wall = time.perf_counter() - t
                             n_coll = int(prob.collisions(res.x)[0])
                             fh.write(json.dumps({
                                 "dv": dv, "instance": i, "threats": inst.n_threats, "config": cfg,
                                 "optimizer": name, "seed": s, "f": faithful.cost(res.x), "f_run": res.f,
                                 "nfev": res.nfev,
-                                "budget": 3 * dv * budget_base, "collisions": n_coll, "wall": wall,
+                                "budget": study_budget(dv, budget_base), "collisions": n_coll, "wall": wall,
                                 "oracle_wall": t_oracle, "planar": rep["planar_RD"]["status"],
                                 "decision": rep["decision_RD"]["status"],
                             }) + "\n")

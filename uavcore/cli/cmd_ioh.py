@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_instances(p, "0")
     flag(p, "--waypoints", type=positive_int, default=10, help="DV, waypoints (dimension 3 DV; default 10)")
     flag(p, "--budget-base", type=positive_int, default=1000, help="B: each run gets 3 * DV * B evaluations "
-                                                                  "(default 1000)")
+                                                        "(default 1000)")
     flag(p, "--evaluations", type=positive_int, default=None, help="exact evaluations per run (overrides -B)")
     flag(p, "--repeats", "--runs", dest="runs", type=positive_int, default=1,
          help="runs per instance, seeds SEED..SEED+N-1 (default 1)")
@@ -41,10 +41,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.iohbridge import output_files, run_ioh, summarise
+    from uavcore.ioh.bridge import output_files, run_ioh, summarise
+    from uavcore.study.protocol import study_budget
 
     options = dict(args.option)
-    budget = args.evaluations if args.evaluations is not None else 3 * args.waypoints * args.budget_base
+    budget = args.evaluations if args.evaluations is not None else study_budget(args.waypoints, args.budget_base)
     instances = list(args.instances)
     results = run_ioh(args.optimizer, instances, args.waypoints, budget, runs=args.runs, seed=args.seed,
                       root=args.out, folder_name=args.folder, workers=args.workers,

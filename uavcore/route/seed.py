@@ -33,11 +33,13 @@ import numpy as np
 
 from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
-from uavcore.route.oracle import DecisionResult, PlanarResult, decision_route, planar_route, terrain_route
+from uavcore.model.problem import Problem
+from uavcore.route.decision import DecisionResult, decision_route, terrain_route
+from uavcore.route.oracle import PlanarResult, planar_route
 from uavcore.route.stop import STOPPED
 
 __all__ = ["ORACLE_REVISION", "SeedOutcome", "no_path_message", "oracle_report", "route_seed", "seed_outcome",
-           "with_route_seed"]
+           "seeded_start", "with_route_seed"]
 
 ORACLE_REVISION = 2
 """Bumped whenever the oracle's answers can change; part of every cache file name."""
@@ -245,7 +247,7 @@ def route_seed(problem, cache: bool = True, *, deadline: float | None = None,
     """Warm-start rows ``(k, dim)`` (k <= 4) for ``minimize(problem, ..., x0=...)``, or ``None`` when
     the oracle found no route in the decision space (the optimizer then starts as usual).
 
-    First the terrain-aware routes (:func:`uavcore.route.oracle.terrain_route`: the decision-space
+    First the terrain-aware routes (:func:`uavcore.route.decision.terrain_route`: the decision-space
     lattice route that is shortest for a path keeping its height above the terrain), then the oracle's
     shortest routes; each keeping the danger zone ``S`` clear and keeping only ``R + D`` clear.
     Duplicate rows are dropped. The terrain-aware route is computed afresh (a fraction of a second);
@@ -280,14 +282,14 @@ def no_path_message(problem, cache: bool = True, *, deadline: float | None = Non
 
 def with_route_seed(problem, x0: Any = None, cache: bool = True, *, deadline: float | None = None,
                     should_stop: Callable[[], bool] | None = None) -> np.ndarray | None:
-    """``x0`` with the :func:`route_seed` rows in front (what ``minimize(..., seed_route=True)`` uses);
-    ``deadline`` / ``should_stop`` as in :func:`route_seed`.
+    """``x0`` with the :func:`route_seed` rows in front: the start points of a route-seeded run
+    (``minimize(problem, ..., x0=with_route_seed(problem, x0))``; the optimizer evaluates the rows
+    inside its budget). ``x0`` unchanged when the oracle found no route. ``deadline`` /
+    ``should_stop`` as in :func:`route_seed`.
 
     Raises:
         TypeError: ``problem`` is not a :class:`uavcore.Problem` (the oracle needs its instance).
     """
-    from uavcore.model.problem import Problem
-
     if not isinstance(problem, Problem):
         msg = f"seed_route needs a uavcore Problem (an instance to search), got {type(problem).__name__}"
         raise TypeError(msg)
@@ -299,11 +301,15 @@ def with_route_seed(problem, x0: Any = None, cache: bool = True, *, deadline: fl
     return np.vstack([seed, np.atleast_2d(np.asarray(x0, dtype=np.float64))])
 
 
+def seeded_start(problem, seed_route: bool, x0: Any = None) -> np.ndarray | None:
+    """The start points of a run: ``x0``, with the route oracle's rows in front when ``seed_route``
+    (:func:`with_route_seed`). What the sweeps, the CLI and the node pass as ``minimize(..., x0=...)``."""
+    return with_route_seed(problem, x0) if seed_route else x0
+
+
 def oracle_summary(instance: Instance, n: int, cache: bool = True) -> dict[str, str]:
     """``{"planar", "cone", "free"}`` -> status of the threat-free (``R + D``) answers at DV ``n``:
     in the plane, in the faithful encoding's decision space, in the extended ``free_heading`` one."""
-    from uavcore.model.problem import Problem
-
     cone = oracle_report(Problem(instance, n), cache=cache)
     free = oracle_report(Problem(instance, n, ModelOptions(free_heading=True)), cache=cache)
     return {"planar": cone["planar_RD"]["status"], "cone": cone["decision_RD"]["status"],
@@ -312,8 +318,6 @@ def oracle_summary(instance: Instance, n: int, cache: bool = True) -> dict[str, 
 
 def oracle_lines(instance: Instance, n: int, cache: bool = True) -> list[str]:
     """Human-readable oracle answers for ``uav-bench instances show``."""
-    from uavcore.model.problem import Problem
-
     lines = []
     encodings = (("faithful (phi0 +- 45 deg)", None), ("extended free_heading", ModelOptions(free_heading=True)))
     for label, opts in encodings:
