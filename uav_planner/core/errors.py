@@ -40,6 +40,7 @@ __all__ = [
     "QueueFullError",
     "StartOccupiedError",
     "StartOutsideMapError",
+    "TimeLimitError",
     "status_of",
 ]
 
@@ -131,6 +132,12 @@ class PlanPreemptedError(PlannerError):
     """The request was superseded: a newer ``goal_pose`` arrived before its plan was published."""
 
     status = PlanStatus.PREEMPTED
+
+
+class TimeLimitError(PlannerError):
+    """``time_limit`` ran out before any path was found (no route seed, the optimizer did not start)."""
+
+    status = PlanStatus.TIMEOUT
 
 
 class PlanCancelledError(PlannerError):

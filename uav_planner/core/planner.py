@@ -6,6 +6,16 @@ threats in metres, the current start). :func:`plan` turns one :class:`PlanReques
 :class:`uavcore.Instance` and :class:`uavcore.Problem`, runs :func:`uavcore.minimize` with
 the cooperative ``should_stop`` and the progress callback, and never raises: every error
 becomes a :class:`~uav_planner.core.errors.PlanStatus` with a message.
+
+**One deadline per request** (:class:`RequestClock`): ``time_limit`` counts from the start of
+:func:`plan` and covers every stage: the scene build, the route oracle and the seed search
+(given ``deadline=`` and ``should_stop=``, at most :data:`SEED_SHARE` of the limit, so that the
+optimizer keeps time), the optimizer (what remains), the decoding and the no-path verdict. A plan
+that runs out of time returns the best it has, with ``stop_reason = time_limit``: the optimizer's
+best, or the best start point (route seed, warm start) when the optimizer never started, or
+``TIMEOUT`` when there is neither. ``should_stop`` is seen by every stage (the oracle's kernels
+return every few milliseconds to check it). The seconds each stage used are in
+:attr:`PlanOutcome.stages` (and ``config["stages"]``, which the record keeps).
 """
 
 from __future__ import annotations
@@ -13,7 +23,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +40,7 @@ from uav_planner.core.errors import (
     PlanStatus,
     StartOccupiedError,
     StartOutsideMapError,
+    TimeLimitError,
     status_of,
 )
 from uav_planner.core.geometry import (
@@ -40,9 +52,21 @@ from uav_planner.core.geometry import (
 )
 from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
-from uavcore.route.seed import no_path_message
+from uavcore.optim.result import STOP_MESSAGES, OptimizeResult
+from uavcore.route.oracle import warm_up as oracle_warm_up
+from uavcore.route.seed import no_path_message, seed_outcome
 
-__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "load_environment", "plan", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "SEED_SHARE", "STAGES", "Environment", "PlanOutcome", "PlanRequest", "RequestClock",
+           "load_environment", "plan", "warm_up"]
+
+SEED_SHARE = 0.5
+"""The part of ``time_limit`` the route oracle and the seed search may use (from the start of the
+request); the optimizer gets what remains of the whole limit."""
+
+STAGES = ("scene", "oracle", "seed", "optimizer", "conversion", "verdict")
+"""The stages of a plan, in order (:attr:`PlanOutcome.stages`): building the instance and the
+problem, the route oracle, the rest of the seed search (terrain-aware routes), the optimizer,
+decoding the path, and the no-path verdict (the oracle's word on a plan with collisions)."""
 
 INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
                                          if f.name in ("drone_size", "danger_dist", "j_pen")}
@@ -168,6 +192,12 @@ class PlanOutcome:
         dropped_threats: threat keys left out because they cannot influence any path over
             the map (their whole danger zone lies off it).
         n_threats: the number of threats the request was planned with.
+        stages: seconds per stage that ran (:data:`STAGES`; a stage that did not run is absent).
+        stop_reason: why planning ended: the optimizer's stop reason (``budget``, ``time_limit``,
+            ...), ``time_limit`` when the time ran out before or without the optimizer,
+            ``cancelled`` when ``should_stop`` fired; ``""`` when planning did not start.
+        seeding: the route seed search: ``off``, ``complete``, ``stopped (deadline)`` or
+            ``stopped (should_stop)``, with the rows found (``""``: it did not run).
     """
 
     status: PlanStatus
@@ -180,6 +210,9 @@ class PlanOutcome:
     config: dict[str, Any] = field(default_factory=dict)
     dropped_threats: list[tuple[str, int]] = field(default_factory=list)
     n_threats: int = 0
+    stages: dict[str, float] = field(default_factory=dict)
+    stop_reason: str = ""
+    seeding: str = ""
 
     @property
     def ok(self) -> bool:
@@ -244,6 +277,84 @@ def warm_start_point(previous: PlanOutcome | None, prob: uavcore.Problem) -> np.
     return x
 
 
+class RequestClock:
+    """The one deadline of a request, its stop flag, and the seconds each stage used.
+
+    Args:
+        time_limit: seconds from now (``<= 0``: no limit).
+        should_stop: the request's stop flag (``None``: never).
+    """
+
+    def __init__(self, time_limit: float, should_stop: Callable[[], bool] | None = None) -> None:
+        self.time_limit = float(time_limit) if time_limit > 0 else 0.0
+        self.t0 = time.monotonic()
+        self.deadline: float | None = self.t0 + self.time_limit if self.time_limit > 0 else None
+        """Absolute :func:`time.monotonic` seconds, or ``None``."""
+        self.seed_deadline: float | None = (self.t0 + SEED_SHARE * self.time_limit if self.time_limit > 0
+                                            else None)
+        """When the route oracle and the seed search must give up (:data:`SEED_SHARE` of the limit)."""
+        self.should_stop = should_stop
+        self.stages: dict[str, float] = {}
+
+    def remaining(self) -> float | None:
+        """Seconds left (``None``: no limit; may be ``<= 0``)."""
+        return None if self.deadline is None else self.deadline - time.monotonic()
+
+    def expired(self) -> bool:
+        """The deadline has passed."""
+        return self.deadline is not None and time.monotonic() >= self.deadline
+
+    def stopped(self) -> bool:
+        """``should_stop`` says the request is no longer wanted."""
+        return self.should_stop is not None and bool(self.should_stop())
+
+    def elapsed(self) -> float:
+        """Seconds since the request started."""
+        return time.monotonic() - self.t0
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Time a stage (added to :attr:`stages`, also when it raises)."""
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(name, time.perf_counter() - t)
+
+    def add(self, name: str, seconds: float) -> None:
+        """Count ``seconds`` for stage ``name``."""
+        self.stages[name] = self.stages.get(name, 0.0) + max(0.0, float(seconds))
+
+    def rounded(self) -> dict[str, float]:
+        """:attr:`stages` in :data:`STAGES` order, rounded to microseconds."""
+        return {k: round(self.stages[k], 6) for k in STAGES if k in self.stages}
+
+    def preempted(self, req: PlanRequest, what: str) -> PlanPreemptedError:
+        """The error of a request stopped through ``should_stop`` (``what``: where)."""
+        return PlanPreemptedError(f"request {req.request_id} preempted {what}, {self.elapsed():.3f} s into planning")
+
+
+def _seed_result(prob: uavcore.Problem, x0: np.ndarray | None, optimizer: str, budget: int, seed: int
+                 ) -> OptimizeResult | None:
+    """The best of the start points ``x0`` (route seeds, warm start) as a result stopped by the time
+    limit before the optimizer started (``None``: no start point). Its evaluations are counted."""
+    if x0 is None:
+        return None
+    t = time.perf_counter()
+    X = np.atleast_2d(np.asarray(x0, dtype=np.float64))[:max(1, budget)]
+    f = np.asarray(prob.evaluate(X), dtype=np.float64)
+    f = np.where(np.isnan(f), np.inf, f)
+    i = int(np.argmin(f))
+    x = X[i].copy()
+    return OptimizeResult(x=x, f=float(f[i]), nfev=len(X), evals_at_best=i + 1,
+                          history=np.array([[i + 1, float(f[i])]]), stop_reason=StopReason.TIME_LIMIT,
+                          message=(f"{STOP_MESSAGES[StopReason.TIME_LIMIT]} before the optimizer started: the best of "
+                                   f"{len(X)} start point(s)"),
+                          wall_time=time.perf_counter() - t, kernel_time=time.perf_counter() - t, optimizer=optimizer,
+                          options={}, seed=seed, nit=0, budget=budget, problem=str(getattr(prob, "name", "")),
+                          extra=dict(prob.describe(x)))
+
+
 def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
          should_stop: Callable[[], bool] | None = None, progress: ProgressFn | None = None,
          progress_interval: float = 0.2, previous: PlanOutcome | None = None) -> PlanOutcome:
@@ -253,19 +364,27 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         env: the scene (``None``: not ready).
         params: parameter snapshot.
         req: the request.
-        should_stop: cooperative cancellation, polled between batches.
+        should_stop: cooperative cancellation, seen by every stage: between stages, by the route
+            oracle and the seed search every few milliseconds, by the optimizer between batches.
         progress: receives the best path so far at most every ``progress_interval`` s.
         progress_interval: seconds between progress calls.
         previous: the previous request's outcome; with ``params.warm_start`` its best path
             warm-starts this one when :func:`warm_start_point` accepts it (the record's
             ``config["warm_start"]`` says whether it did).
 
+    ``params.time_limit`` (> 0) is one deadline for the whole request, from the start of this call
+    (module docstring): the route seeding may use :data:`SEED_SHARE` of it, the optimizer gets
+    what remains.
+
     Returns:
         The outcome: ``OK`` with a path, ``PREEMPTED`` when ``should_stop`` fired (the node
         turns it into ``CANCELLED`` at shutdown), ``NO_VALID_PATH`` when the best path has a
-        collision (:meth:`uavcore.Problem.collisions` > 0, whatever its cost), or an error status.
+        collision (:meth:`uavcore.Problem.collisions` > 0, whatever its cost), ``TIMEOUT`` when
+        the time ran out with no path at all, or an error status. :attr:`PlanOutcome.stages`
+        holds the seconds per stage.
     """
     t0 = time.perf_counter()
+    clock = RequestClock(params.time_limit, should_stop)
     seed = params.seed if params.seed >= 0 else int(np.random.SeedSequence().generate_state(1)[0])
     config = {"params": params.to_dict(), "request": {"goal": list(req.goal), "start": None if req.start is None
                                                       else list(req.start), "source": req.source,
@@ -273,13 +392,29 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
               "seed_used": seed, "warm_start": False}
     prob: uavcore.Problem | None = None
     dropped: list[tuple[str, int]] = []
+    stop_reason, seeding = "", ""
+
+    def outcome(status: PlanStatus, message: str, res: uavcore.OptimizeResult | None = None,
+                points: np.ndarray | None = None) -> PlanOutcome:
+        config["stages"] = clock.rounded()
+        if seeding:
+            config["seeding"] = seeding
+        if stop_reason:
+            config["stop_reason"] = stop_reason
+        return PlanOutcome(status, message, res, points, prob, time.perf_counter() - t0, seed, config, dropped,
+                           prob.instance.n_threats if prob is not None else 0, clock.rounded(), stop_reason,
+                           seeding)
+
     try:
         if env is None:
             msg = "no environment loaded (the start-up instance failed to load); publish a heightmap"
             raise NotReadyError(msg)
-        optimizer = canonical_optimizer(params.optimizer)
-        inst, dropped = _build(env, params, req)
-        prob = uavcore.Problem(inst, params.waypoints, params.model_options(), parallel=params.parallel_kernel)
+        with clock.stage("scene"):
+            optimizer = canonical_optimizer(params.optimizer)
+            inst, dropped = _build(env, params, req)
+            prob = uavcore.Problem(inst, params.waypoints, params.model_options(), parallel=params.parallel_kernel)
+        if clock.stopped():
+            raise clock.preempted(req, "after the scene build")
         cb = None
         if progress is not None:
             pr = prob
@@ -289,41 +424,80 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
 
         x0 = warm_start_point(previous, prob) if params.warm_start else None
         config["warm_start"] = x0 is not None
-        res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed,
-                               time_limit=params.time_limit if params.time_limit > 0 else None,
-                               should_stop=should_stop, callback=cb, callback_interval=progress_interval, x0=x0,
-                               seed_route=params.seed_route)
-        if res.stop_reason == StopReason.CANCELLED:
-            msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
-            raise PlanPreemptedError(msg)
-        points = prob.decode(res.x)
-        n_thr = prob.instance.n_threats
+        seeding = "off"
+        if params.seed_route:  # the route oracle and the seed search, bounded by their share of the deadline
+            t = time.perf_counter()
+            so = seed_outcome(prob, deadline=clock.seed_deadline, should_stop=should_stop)
+            oracle_s = float(so.seconds.get("oracle", 0.0))
+            clock.add("oracle", oracle_s)
+            clock.add("seed", time.perf_counter() - t - oracle_s)
+            n_rows = 0 if so.rows is None else len(so.rows)
+            seeding = (f"stopped ({so.stopped_by}), {n_rows} row(s)" if so.stopped
+                       else f"complete, {n_rows} row(s)")
+            if so.stopped_by == "should_stop" or clock.stopped():
+                raise clock.preempted(req, "in the route oracle / seed search")
+            if so.rows is not None:
+                x0 = so.rows if x0 is None else np.vstack([so.rows, np.atleast_2d(x0)])
+        left = clock.remaining()
+        res = None
+        if left is None or left > 0:
+            with clock.stage("optimizer"):
+                res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed, time_limit=left,
+                                       should_stop=should_stop, callback=cb, callback_interval=progress_interval,
+                                       x0=x0)
+            if res.stop_reason == StopReason.CANCELLED:
+                stop_reason = StopReason.CANCELLED.value
+                raise clock.preempted(req, f"in the optimizer, {res.nfev} evaluations")
+            if res.nfev == 0:  # the time ran out before its first evaluation
+                res = None
+        if res is None:
+            stop_reason = StopReason.TIME_LIMIT.value
+            with clock.stage("seed"):  # evaluating the start points: the optimizer never ran
+                res = _seed_result(prob, x0, optimizer, params.budget, seed)
+            if res is None:
+                msg = (f"time_limit ({params.time_limit:g} s) reached before any path was found: no route seed "
+                       f"({seeding}), and no time left for the optimizer")
+                raise TimeLimitError(msg)
+        stop_reason = res.stop_reason.value
+        with clock.stage("conversion"):
+            points = prob.decode(res.x)
         if not res.feasible:
             # the route oracle tells "no threat-free route exists" (proved) from "none found"
-            verdict, n_coll = no_path_message(prob, cache=False), res.extra.get("collisions")
-            return PlanOutcome(PlanStatus.NO_VALID_PATH,
-                               f"{verdict}: best path still has {n_coll} collision(s) (segment within R + D "
-                               f"of a threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
-                               f"after {res.nfev} evaluations", res, points, prob, time.perf_counter() - t0,
-                               seed, config, dropped, n_thr)
-        return PlanOutcome(PlanStatus.OK, f"{optimizer}: f = {res.f:.6g} in {res.nfev} evaluations ({res.message})",
-                           res, points, prob, time.perf_counter() - t0, seed, config, dropped, n_thr)
+            with clock.stage("verdict"):
+                verdict = no_path_message(prob, cache=False, deadline=clock.deadline, should_stop=should_stop)
+            if clock.stopped():
+                raise clock.preempted(req, "in the no-path verdict")
+            n_coll = res.extra.get("collisions")
+            return outcome(PlanStatus.NO_VALID_PATH,
+                           f"{verdict}: best path still has {n_coll} collision(s) (segment within R + D of a "
+                           f"threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "
+                           f"after {res.nfev} evaluations", res, points)
+        return outcome(PlanStatus.OK, f"{optimizer}: f = {res.f:.6g} in {res.nfev} evaluations ({res.message})",
+                       res, points)
     except Exception as exc:  # noqa: BLE001 - every failure becomes a status, the node keeps serving
-        return PlanOutcome(status_of(exc), str(exc) or type(exc).__name__, None, None, prob,
-                           time.perf_counter() - t0, seed, config, dropped,
-                           prob.instance.n_threats if prob is not None else 0)
+        if isinstance(exc, TimeLimitError):
+            stop_reason = StopReason.TIME_LIMIT.value
+        elif isinstance(exc, PlanPreemptedError):
+            stop_reason = StopReason.CANCELLED.value
+        return outcome(status_of(exc), str(exc) or type(exc).__name__)
 
 
 def warm_up(env: Environment | None, params: PlannerParams) -> float:
     """Load every Numba kernel a request uses (batch sizes above and below the parallel
-    threshold, breakdown, decode and the optimizer's own) with a tiny run.
+    threshold, breakdown, decode, the route oracle's and the seed search's
+    (:func:`uavcore.route.oracle.warm_up`), and the optimizer's own) with a tiny run: a kernel
+    that compiles during a request cannot be stopped by its deadline or ``should_stop``.
 
     Returns:
         Seconds taken. Errors are left to the first real request to report.
     """
     t0 = time.perf_counter()
+    try:
+        oracle_warm_up()
+    except Exception:  # noqa: BLE001 - the first request reports what is wrong
+        pass
     if env is None or env.start is None:
-        return 0.0
+        return time.perf_counter() - t0
     x0, x1, y0, y1 = env.geom.extent
     goal = (x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0)
     req = PlanRequest(goal=goal, start=(x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0), source="warmup")

@@ -66,6 +66,12 @@ def outcome_values(request: PlanRequest, outcome: PlanOutcome, params: PlannerPa
     if outcome.result is not None:
         values.update(result_values(outcome.result,
                                     outcome.problem.options.weights if outcome.problem is not None else None))
+    if outcome.stop_reason:  # also when the time ran out or a stop came before the optimizer's result
+        values["stop_reason"] = outcome.stop_reason
+    for stage, seconds in outcome.stages.items():
+        values[f"stage_{stage}"] = seconds
+    if outcome.seeding:
+        values["seeding"] = outcome.seeding
     values.update({"planning_time": outcome.planning_time, "optimizer": params.optimizer, "seed": outcome.seed,
                    "waypoints": params.waypoints, "warm_start": bool(outcome.config.get("warm_start", False)),
                    "instance": instance, "poses": poses})
