@@ -4,6 +4,9 @@ node's ``main``).
 
 On SIGINT or SIGTERM rclpy shuts the context down; the node then cancels the running plan,
 records it as ``CANCELLED`` and closes its bag (nothing is published on the dead context).
+The process then ends at once (:func:`end_process`): every stage of a plan stops within a few
+milliseconds, and the interpreter's own teardown of a loaded node (modules, Numba, the DDS
+objects' finalisers) would otherwise take 0.5-1 s more.
 
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
@@ -13,15 +16,18 @@ arguments.
 
 from __future__ import annotations
 
+import atexit
+import os
 import sys
 from collections.abc import Callable
+from typing import NoReturn
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["init_ros", "spin"]
+__all__ = ["end_process", "init_ros", "spin"]
 
 
 def _params_files(args: list[str]) -> list[int]:
@@ -70,12 +76,31 @@ def init_ros(args: list[str] | None = None) -> list[str]:
     return startup_errors
 
 
-def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None = None) -> int:
+def end_process(code: int = 0) -> NoReturn:
+    """End the process now: run the ``atexit`` handlers, flush stdout and stderr, and exit with
+    ``code`` without the interpreter's teardown (finalising every module and object of a loaded
+    node takes 0.5-1 s on a busy machine). Call it only when everything that must reach a disk
+    or the network is closed: the bag, the node, the rclpy context."""
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001 - a closed stream: nothing left to flush
+                pass
+        os._exit(code)
+
+
+def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None = None, *,
+         end: bool = True) -> int:
     """Create the node, spin it on a multi-threaded executor until SIGINT, external shutdown
-    or ``finished(node)``, then destroy it and shut rclpy down.
+    or ``finished(node)``, then destroy it (the running plan is cancelled and recorded, the
+    bag closed), stop the executor, shut rclpy down and, with ``end`` (the default: this is a
+    process's main loop), end the process with :func:`end_process`.
 
     Returns:
-        0.
+        0 (only with ``end=False``; an exception from the node is raised, not swallowed).
     """
     from uav_planner.ros.interface import EXECUTOR_THREADS
 
@@ -98,6 +123,11 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
             # let the callback that finished the node (the shutdown transition) send its answer
             executor.shutdown(timeout_sec=5.0)
         if node is not None:
-            node.destroy_node()
+            node.destroy_node()  # answers every request (get_plan callbacks return), closes the bag
+        if executor is not None and finished is None:
+            executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+    if end:
+        rclpy.get_default_context().destroy()  # the DDS participant goes (its shared-memory files too)
+        end_process(0)
     return 0
