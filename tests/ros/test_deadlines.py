@@ -1,0 +1,158 @@
+"""Deadlines and stops on large scenes, over real DDS: node in a subprocess, client in this process.
+
+The scenes are the default instance with many small threats (radius 1-3 cells,
+``uavcore.bench.oracle_scale.scale_scene``), given to the node as its start-up ``instance`` file;
+the node plans with its defaults (EA4eig, DV 10, free heading, route seeding), where the route
+oracle's layered search is the slow part: about 1 s of wall time with 3 000 threats and 3-4 s with
+10 000 on the loaded 2-core machine, so a request is "in the oracle" for a while after it starts.
+
+* ``time_limit = 1 s`` with 3 000 threats is answered within 1.3 s of the goal's publication, with
+  ``stop_reason = time_limit`` and the seconds of each stage on ``~/cost``;
+* a newer goal during the oracle preempts the older within 0.2 s (its ``~/cost`` shows it never
+  reached the optimizer);
+* SIGINT during the oracle: the process exits within 1 s, the run is recorded ``CANCELLED`` and the
+  bag is read by both ``rosbags`` and ``mcap``.
+
+The measured times are printed (``pytest -s``); docs/node.md (Timing) has them.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from _rosnode import RunningNode, close_node, start_node, wait_status
+
+from uav_planner.ros.client import cost_values, make_pose
+from uavcore.bench.oracle_scale import scale_scene
+
+pytestmark = pytest.mark.ros
+
+ANSWER_SLACK_S = 0.3
+"""What a goal -> answer may take past ``time_limit``: the issue's bound (1 s -> 1.3 s)."""
+
+STOP_S = 0.2
+"""How soon a preemption ends the older goal (its PREEMPTED status received)."""
+
+EXIT_S = 1.0
+"""How soon the process ends after SIGINT during the oracle."""
+
+QUIET = ("-p", "progress_rate:=0.0")
+
+
+def _scene(tmp: Path, n: int) -> tuple[Path, tuple[float, float], float]:
+    """The scene file, its goal in map metres (cell - 0.5 at 1 m/cell, origin 0) and the terrain there."""
+    inst = scale_scene(n, radius=(1.0, 3.0))
+    gx, gy = float(inst.goal[0]), float(inst.goal[1])
+    return inst.save(tmp / f"scene{n}.npz"), (gx - 0.5, gy - 0.5), float(inst.terrain_at(gx, gy))
+
+
+def _answers(node: RunningNode, n: int) -> list[dict[str, str]]:
+    return [v for v in map(cost_values, node.client.costs[n:]) if "request_id" in v]
+
+
+def _timed_goal(node: RunningNode, x: float, y: float, z: float = 0.0,
+                timeout: float = 30.0) -> tuple[dict[str, str] | None, float]:
+    """Publish a goal; its answer's ``~/cost`` values and the seconds from publication to their arrival."""
+    n = len(node.client.costs)
+    t = time.monotonic()
+    node.client.goal_pub.publish(make_pose(x, y, z))
+    vals = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] != "PREEMPTED"), None),
+                                timeout)
+    return vals, time.monotonic() - t
+
+
+def test_time_limit_1s_on_3000_threats_is_answered_within_1_3_s(tmp_path: Path) -> None:
+    scene, goal, _ = _scene(tmp_path, 3000)
+    node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "time_limit:=1.0")
+    try:
+        seen = []
+        for _ in range(3):
+            vals, dt = _timed_goal(node, *goal)
+            assert vals is not None and vals["stop_reason"] == "time_limit", vals
+            assert vals["status"] in ("OK", "NO_VALID_PATH"), vals
+            stages = {k: float(v) for k, v in vals.items() if k.startswith("stage_")}
+            assert {"stage_scene", "stage_oracle", "stage_seed", "stage_optimizer"} <= set(stages), vals
+            assert vals["threats"] == "3000" and float(vals["planning_time"]) <= 1.0 + ANSWER_SLACK_S
+            seen.append((round(dt, 3), vals["planning_time"], stages))
+            assert dt <= 1.0 + ANSWER_SLACK_S, seen
+        print("\ntime_limit 1 s, 3000 threats: goal -> answer (s), planning_time, stages:", *seen, sep="\n  ")
+    finally:
+        assert close_node(node) == 0
+
+
+def test_a_newer_goal_during_the_oracle_preempts_the_older_within_0_2_s(tmp_path: Path) -> None:
+    scene, goal, ground = _scene(tmp_path, 10000)
+    node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "time_limit:=3.0")
+    try:
+        n = len(node.client.costs)
+        node.client.goal_pub.publish(make_pose(*goal))
+        node.client.wait_for(lambda: False, 0.6)  # the older goal is in its oracle (1.5 s of its 3 s limit)
+        assert _answers(node, n) == []
+        t = time.monotonic()
+        node.client.goal_pub.publish(make_pose(goal[0], goal[1], ground + 160.0))  # same place, another altitude
+        old = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] == "PREEMPTED"), None),
+                                   10.0)
+        dt = time.monotonic() - t
+        assert old is not None, _answers(node, n)
+        assert "superseded by request" in old["error_msg"] and "in the route oracle" in old["error_msg"], old
+        assert "stage_oracle" in old and "stage_optimizer" not in old, old
+        new = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] != "PREEMPTED"), None),
+                                   20.0)
+        dt_new = time.monotonic() - t
+        assert new is not None and int(new["request_id"]) > int(old["request_id"]), new
+        assert new["stop_reason"] == "time_limit", new
+        print(f"\npreempted {dt:.3f} s after the newer goal's publication (stages {old['stage_oracle']} s oracle); "
+              f"the newer goal answered after {dt_new:.3f} s (time_limit 3 s)")
+        assert dt < STOP_S, dt
+        assert dt_new <= 3.0 + ANSWER_SLACK_S, dt_new
+    finally:
+        assert close_node(node) == 0
+
+
+def _read_everything(folder: Path) -> tuple[int, int]:
+    """``/uavcore/run`` messages read by rosbags' AnyReader (the folder) and by the mcap reader (each file)."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([folder]) as reader:
+        conns = [x for x in reader.connections if x.topic == "/uavcore/run"]
+        n_rosbags = sum(1 for _ in reader.messages(connections=conns))
+    n_mcap = 0
+    for f in sorted(folder.glob("*.mcap")):
+        with open(f, "rb") as fh:
+            n_mcap += sum(1 for _ in make_reader(fh).iter_messages(topics=["/uavcore/run"]))
+    return n_rosbags, n_mcap
+
+
+def test_sigint_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled(tmp_path: Path) -> None:
+    from uavcore.records import read_runs
+
+    scene, goal, _ = _scene(tmp_path, 10000)
+    bag = tmp_path / "bag"
+    node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "record:=true",
+                      "-p", f"record_dir:={bag}")
+    try:
+        assert wait_status(node, lambda v: v.get("status") == "READY") is not None
+        n = len(node.client.costs)
+        node.client.goal_pub.publish(make_pose(*goal))
+        node.client.wait_for(lambda: False, 0.6)  # in the oracle (3-4 s of it, no time limit)
+        assert _answers(node, n) == []
+        t = time.monotonic()
+        node.proc.send_signal(signal.SIGINT)
+        code = node.proc.wait(10.0)
+        dt = time.monotonic() - t
+    finally:
+        close_node(node)
+    print(f"\nSIGINT during the oracle: exit {code} after {dt:.3f} s")
+    assert code == 0
+    log = node.log.read_text()
+    assert "RCLError" not in log and "context is invalid" not in log, log
+    (run,) = read_runs(bag)
+    assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"], run.config
+    assert "in the route oracle" in run.config["message"], run.config["message"]
+    assert "oracle" in run.config["stages"] and "optimizer" not in run.config["stages"], run.config["stages"]
+    assert _read_everything(bag) == (1, 1)  # the bag was closed: both standard readers read it
+    assert dt < EXIT_S, dt
