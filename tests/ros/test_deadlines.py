@@ -9,7 +9,8 @@ oracle's layered search is the slow part: about 1 s of wall time with 3 000 thre
 * ``time_limit = 1 s`` with 3 000 threats is answered within 1.3 s of the goal's publication, with
   ``stop_reason = time_limit`` and the seconds of each stage on ``~/cost``;
 * a newer goal during the oracle preempts the older within 0.2 s (its ``~/cost`` shows it never
-  reached the optimizer);
+  reached the optimizer); a ``get_plan`` call whose caller left (its client destroyed, the only
+  one on the graph) is cancelled within 0.2 s;
 * SIGINT during the oracle: the process exits within 1 s, the run is recorded ``CANCELLED`` and the
   bag is read by both ``rosbags`` and ``mcap``.
 
@@ -83,33 +84,65 @@ def test_time_limit_1s_on_3000_threats_is_answered_within_1_3_s(tmp_path: Path) 
         assert close_node(node) == 0
 
 
-def test_a_newer_goal_during_the_oracle_preempts_the_older_within_0_2_s(tmp_path: Path) -> None:
-    scene, goal, ground = _scene(tmp_path, 10000)
-    node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "time_limit:=3.0")
+@pytest.fixture(scope="module")
+def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[RunningNode, tuple[float, float], float]:
+    """A node on the scene of 10 000 small threats, ``time_limit = 3 s`` (the oracle may use 1.5 s)."""
+    tmp = tmp_path_factory.mktemp("big")
+    scene, goal, ground = _scene(tmp, 10000)
+    node = start_node(tmp, *QUIET, "-p", f"instance:={scene}", "-p", "time_limit:=3.0")
+    yield node, goal, ground
+    assert close_node(node) == 0
+
+
+def test_a_newer_goal_during_the_oracle_preempts_the_older_within_0_2_s(big) -> None:  # noqa: ANN001
+    node, goal, ground = big
+    n = len(node.client.costs)
+    node.client.goal_pub.publish(make_pose(*goal))
+    node.client.wait_for(lambda: False, 0.6)  # the older goal is in its oracle (1.5 s of its 3 s limit)
+    assert _answers(node, n) == []
+    t = time.monotonic()
+    node.client.goal_pub.publish(make_pose(goal[0], goal[1], ground + 160.0))  # same place, another altitude
+    old = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] == "PREEMPTED"), None),
+                               10.0)
+    dt = time.monotonic() - t
+    assert old is not None, _answers(node, n)
+    assert "superseded by request" in old["error_msg"] and "in the route oracle" in old["error_msg"], old
+    assert "stage_oracle" in old and "stage_optimizer" not in old, old
+    new = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] != "PREEMPTED"), None),
+                               20.0)
+    dt_new = time.monotonic() - t
+    assert new is not None and int(new["request_id"]) > int(old["request_id"]), new
+    assert new["stop_reason"] == "time_limit", new
+    print(f"\npreempted {dt:.3f} s after the newer goal's publication (stages {old['stage_oracle']} s oracle); "
+          f"the newer goal answered after {dt_new:.3f} s (time_limit 3 s)")
+    assert dt < STOP_S, dt
+    assert dt_new <= 3.0 + ANSWER_SLACK_S, dt_new
+
+
+def test_a_get_plan_call_whose_caller_left_during_the_oracle_is_cancelled(big) -> None:  # noqa: ANN001
+    from nav_msgs.srv import GetPlan
+
+    node, goal, _ = big
+    client = node.client
+    name = client.get_plan.srv_name
+    assert client.get_plan.wait_for_service(timeout_sec=10.0)
+    n = len(client.costs)
+    client.get_plan.call_async(GetPlan.Request(goal=make_pose(*goal)))
+    client.wait_for(lambda: False, 0.6)  # in the oracle
+    assert _answers(node, n) == []
+    t = time.monotonic()
+    client.node.destroy_client(client.get_plan)  # the only get_plan client on the graph leaves
     try:
-        n = len(node.client.costs)
-        node.client.goal_pub.publish(make_pose(*goal))
-        node.client.wait_for(lambda: False, 0.6)  # the older goal is in its oracle (1.5 s of its 3 s limit)
-        assert _answers(node, n) == []
-        t = time.monotonic()
-        node.client.goal_pub.publish(make_pose(goal[0], goal[1], ground + 160.0))  # same place, another altitude
-        old = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] == "PREEMPTED"), None),
-                                   10.0)
+        gone = client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] == "CANCELLED"), None),
+                               10.0)
         dt = time.monotonic() - t
-        assert old is not None, _answers(node, n)
-        assert "superseded by request" in old["error_msg"] and "in the route oracle" in old["error_msg"], old
-        assert "stage_oracle" in old and "stage_optimizer" not in old, old
-        new = node.client.wait_for(lambda: next((v for v in _answers(node, n) if v["status"] != "PREEMPTED"), None),
-                                   20.0)
-        dt_new = time.monotonic() - t
-        assert new is not None and int(new["request_id"]) > int(old["request_id"]), new
-        assert new["stop_reason"] == "time_limit", new
-        print(f"\npreempted {dt:.3f} s after the newer goal's publication (stages {old['stage_oracle']} s oracle); "
-              f"the newer goal answered after {dt_new:.3f} s (time_limit 3 s)")
+        assert gone is not None and gone["source"] == "get_plan", _answers(node, n)
+        assert "cancelled by its caller leaving" in gone["error_msg"] and "in the route oracle" in gone["error_msg"]
+        assert "stage_optimizer" not in gone, gone
+        print(f"\nget_plan caller gone during the oracle: cancelled {dt:.3f} s after its client was destroyed")
         assert dt < STOP_S, dt
-        assert dt_new <= 3.0 + ANSWER_SLACK_S, dt_new
     finally:
-        assert close_node(node) == 0
+        client.get_plan = client.node.create_client(GetPlan, name)
 
 
 def _read_everything(folder: Path) -> tuple[int, int]:

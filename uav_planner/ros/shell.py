@@ -55,7 +55,10 @@ from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_
 from uav_planner.ros.parameters import NodeParameters
 from uav_planner.ros.recording import RecordingSession
 
-__all__ = ["Gate", "PlannerShell"]
+__all__ = ["CALLER_POLL_S", "Gate", "PlannerShell"]
+
+CALLER_POLL_S = 0.05
+"""How often a waiting ``get_plan`` callback looks whether its caller is still there."""
 
 Gate = Callable[[str], "tuple[str, dict[str, Any]] | None"]
 """``gate(source)``: ``None`` to serve a request, or ``(reason, extra ~/cost values)`` to refuse it."""
@@ -317,10 +320,35 @@ class PlannerShell:
             job.outcome = PlanOutcome(exc.status, str(exc))
         else:
             job.request = PlanRequest(goal=goal, start=start, source=CALL, request_id=rid)
-        self.scheduler.wait(self.scheduler.submit(job))
+        self._await_call(self.scheduler.submit(job))
         if job.outcome is not None and job.outcome.ok and job.path is not None:
             response.plan = job.path
         return response
+
+    def _await_call(self, job: Job) -> None:
+        """Wait for a ``get_plan`` job's answer; cancel it once its caller is gone.
+
+        DDS tells how many clients the service has, not which caller left: when every client that
+        was seen on the graph during the wait has left (count 0 after more than 0), nobody is
+        waiting for the answer and the job is cancelled (``CANCELLED`` on ``~/cost``). A caller
+        whose process was killed leaves the graph only when DDS notices (its lease, seconds).
+        """
+        seen = asked = False
+        while not job.wait(CALLER_POLL_S):
+            if self.scheduler.stopping:
+                self.scheduler.wait(job)  # the shutdown answers it
+                return
+            if asked:
+                continue
+            try:
+                n = self._node.count_clients(self._service.service_name)
+            except Exception:  # noqa: BLE001 - the context is going down
+                continue
+            if n > 0:
+                seen = True
+            elif seen:
+                asked = True
+                self.scheduler.cancel(job.rid, "its caller leaving (no get_plan client is left)")
 
     # ------------------------------------------------------------------ the scheduler's two hooks
     def _prologue(self) -> None:
