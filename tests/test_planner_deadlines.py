@@ -138,3 +138,31 @@ def test_warm_up_compiles_the_oracle_kernels(monkeypatch) -> None:  # noqa: ANN0
     monkeypatch.setattr(planner_mod, "oracle_warm_up", lambda: calls.append(1) or 0.0)
     planner_mod.warm_up(None, PlannerParams())
     assert calls == [1]
+
+
+@pytest.mark.parametrize("how", ["cancel", "shutdown"])
+def test_the_schedulers_cancel_and_shutdown_during_the_oracle_answer_within_0_2_s(scene10k, how: str) -> None:  # noqa: ANN001
+    from uav_planner.core.scheduler import CALL, Job, Scheduler
+
+    env, goal = scene10k
+    clear_memo()
+    answered: list[tuple[float, Job]] = []
+    sched = Scheduler(lambda job: plan(env, job.params, job.request, should_stop=job.should_stop),
+                      lambda job: answered.append((time.monotonic(), job))).start()
+    try:
+        assert sched.ready.wait(10.0)
+        job = sched.submit(Job(PlanRequest(goal=goal, source=CALL, request_id=sched.arrive()), _params()))
+        time.sleep(0.6)  # in the oracle (3-4 s of it)
+        assert not job.done
+        t = time.monotonic()
+        if how == "cancel":
+            assert sched.cancel(job.rid, "a test")
+            assert job.wait(5.0)
+        else:
+            sched.shutdown()
+    finally:
+        sched.shutdown()
+    (when, done), = answered
+    assert done is job and job.outcome.status == PlanStatus.CANCELLED, job.outcome
+    assert "in the route oracle" in job.outcome.message and "optimizer" not in job.outcome.stages
+    assert when - t < STOP_S, when - t
