@@ -36,8 +36,11 @@ loaded shared machine (measured: 0.003-0.01 s past the limit)."""
 
 def _env(n: int) -> tuple[Environment, tuple[float, float, float]]:
     inst = scale_scene(n, radius=(1.0, 3.0))
+    env = Environment.from_instance(inst)
+    # as the node does before it serves: a kernel loaded or compiled during a request cannot be stopped
+    planner_mod.warm_up(env, PlannerParams())
     # suite instances lie at origin (0, 0), 1 m/cell: map metres = cell - 0.5
-    return Environment.from_instance(inst), (float(inst.goal[0]) - 0.5, float(inst.goal[1]) - 0.5, 0.0)
+    return env, (float(inst.goal[0]) - 0.5, float(inst.goal[1]) - 0.5, 0.0)
 
 
 @pytest.fixture(scope="module")

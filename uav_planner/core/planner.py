@@ -300,10 +300,6 @@ class RequestClock:
         """Seconds left (``None``: no limit; may be ``<= 0``)."""
         return None if self.deadline is None else self.deadline - time.monotonic()
 
-    def expired(self) -> bool:
-        """The deadline has passed."""
-        return self.deadline is not None and time.monotonic() >= self.deadline
-
     def stopped(self) -> bool:
         """``should_stop`` says the request is no longer wanted."""
         return self.should_stop is not None and bool(self.should_stop())

@@ -6,7 +6,7 @@ On SIGINT or SIGTERM rclpy shuts the context down; the node then cancels the run
 records it as ``CANCELLED`` and closes its bag (nothing is published on the dead context).
 The process then ends at once (:func:`end_process`): every stage of a plan stops within a few
 milliseconds, and the interpreter's own teardown of a loaded node (modules, Numba, the DDS
-objects' finalisers) would otherwise take 0.5-1 s more.
+objects' finalisers) would otherwise take 0.5-0.8 s more.
 
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
@@ -79,7 +79,7 @@ def init_ros(args: list[str] | None = None) -> list[str]:
 def end_process(code: int = 0) -> NoReturn:
     """End the process now: run the ``atexit`` handlers, flush stdout and stderr, and exit with
     ``code`` without the interpreter's teardown (finalising every module and object of a loaded
-    node takes 0.5-1 s on a busy machine). Call it only when everything that must reach a disk
+    node takes 0.5-0.8 s on a busy machine). Call it only when everything that must reach a disk
     or the network is closed: the bag, the node, the rclpy context."""
     try:
         atexit._run_exitfuncs()
