@@ -11,8 +11,8 @@ oracle's layered search is the slow part: about 1 s of wall time with 3 000 thre
 * a newer goal during the oracle preempts the older within 0.2 s (its ``~/cost`` shows it never
   reached the optimizer); a ``get_plan`` call whose caller left (its client destroyed, the only
   one on the graph) is cancelled within 0.2 s;
-* SIGINT during the oracle: the process exits within 1 s, the run is recorded ``CANCELLED`` and the
-  bag is read by both ``rosbags`` and ``mcap``.
+* SIGINT (and SIGTERM) during the oracle: the process exits within 1 s, the run is recorded
+  ``CANCELLED`` and the bag is read by both ``rosbags`` and ``mcap``.
 
 The measured times are printed (``pytest -s``); docs/node.md (Timing) has them.
 """
@@ -160,7 +160,8 @@ def _read_everything(folder: Path) -> tuple[int, int]:
     return n_rosbags, n_mcap
 
 
-def test_sigint_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled(tmp_path: Path, sig: int) -> None:
     from uavcore.records import read_runs
 
     scene, goal, _ = _scene(tmp_path, 10000)
@@ -174,12 +175,12 @@ def test_sigint_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled
         node.client.wait_for(lambda: False, 0.6)  # in the oracle (3-4 s of it, no time limit)
         assert _answers(node, n) == []
         t = time.monotonic()
-        node.proc.send_signal(signal.SIGINT)
+        node.proc.send_signal(sig)
         code = node.proc.wait(10.0)
         dt = time.monotonic() - t
     finally:
         close_node(node)
-    print(f"\nSIGINT during the oracle: exit {code} after {dt:.3f} s")
+    print(f"\n{signal.Signals(sig).name} during the oracle: exit {code} after {dt:.3f} s")
     assert code == 0
     log = node.log.read_text()
     assert "RCLError" not in log and "context is invalid" not in log, log
