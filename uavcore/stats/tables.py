@@ -30,7 +30,15 @@ from typing import Any
 import numpy as np
 
 from uavcore.records import RunRecord, read_runs
-from uavcore.stats.core import friedman_test, mean_relative_error, relative_error, wilcoxon_vs_best, wins
+from uavcore.stats.core import (
+    friedman_ranks,
+    friedman_test,
+    mean_relative_error,
+    relative_error,
+    wilcoxon_vs_best,
+    wins,
+)
+from uavcore.stats.repeats import friedman_ranks_repeats, friedman_test_repeats, rank_intervals
 from uavcore.study.admission import admit, base_budget_of, is_input_rejection
 from uavcore.study.method import Method
 from uavcore.study.protocol import study_budget
@@ -272,54 +280,114 @@ class Results:
         F = np.array(rows, dtype=np.float64).reshape(len(rows), len(methods))
         return F, kept, methods, dropped
 
+    def cube(self, dv: int, B: int, methods: Sequence[str], instances: Sequence[str]) -> tuple[np.ndarray, bool]:
+        """``(Y, unequal)``: final costs ``Y[instance, method, run]`` (``+inf`` for a failed run).
 
-def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str = "mean") -> Table:
-    """Mean relative error, wins, Friedman rank and Wilcoxon/Holm vs the best, for one (DV, B)."""
-    F, inst, methods, dropped = res.matrix(dv, B, agg=agg)
+        The number of runs is the smallest over the cells; a cell with more keeps its first ones
+        by repeat (``unequal`` is then True).
+        """
+        cells = [[sorted(self.cell(m, i, dv, B), key=lambda r: (int(r.config.get("repeat", 0)), str(r.seed)))
+                  for m in methods] for i in instances]
+        sizes = [len(c) for row in cells for c in row]
+        R = min(sizes) if sizes else 0
+        Y = np.array([[[r.f if r.ok else math.inf for r in c[:R]] for c in row] for row in cells],
+                     dtype=np.float64).reshape(len(instances), len(methods), R)
+        return Y, bool(sizes) and max(sizes) != R
+
+
+def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str = "mean",
+                  methods: Sequence[str] | None = None, *, n_boot: int = 2000, seed: int = 0,
+                  level: float = 0.95) -> Table:
+    """Mean relative error, wins, Friedman rank and Wilcoxon/Holm vs the best, for one (DV, B).
+
+    ``methods`` names the methods of the comparison (default: every method of the cell); the
+    others with runs here are listed as extra rows under it (their relative error to the
+    comparison's best per instance, negative when better), never ranked or tested with it.
+    With several runs per cell the ranks are those of :mod:`uavcore.stats.repeats` (all runs of
+    an instance ranked together) with a ``level`` bootstrap interval per method (``n_boot``
+    resamples of the instances, ``seed``); with one run per cell the table is the one-run table.
+    """
+    present = res.matrix(dv, B, agg=agg, instances=[])[2]
+    comp = [m for m in present if methods is None or m in set(methods)]
+    extras = [m for m in present if m not in set(comp)]
+    F, inst, comp, dropped = res.matrix(dv, B, methods=comp, agg=agg)
     title = f"DV = {dv}, B = {B} (budget {study_budget(dv, B)} evaluations): {len(inst)} instances"
-    cols = ["method", "mean rel. error", "wins", "Friedman rank", "Wilcoxon p", "Holm p", "significant",
-            "feasible runs", "failed runs"]
+    Y, unequal = res.cube(dv, B, comp, inst)
+    R = Y.shape[2] if F.size else 1
+    cols = ["method", "mean rel. error", "wins", "Friedman rank"] + (
+        [f"rank {level:.0%} interval"] if R > 1 else []) + ["Wilcoxon p", "Holm p", "significant",
+                                                           "feasible runs", "failed runs"]
     notes: list[str] = []
+    name = f"summary_DV{dv}_B{B}"
     if F.size == 0:
-        return Table(title, cols, [], ["no instance has runs of every method"], name=f"summary_DV{dv}_B{B}")
+        return Table(title, cols, [], ["no instance has runs of every method"], name=name)
     mre = mean_relative_error(F)
     w = wins(F)
-    from uavcore.stats.core import friedman_ranks
-
-    ranks = friedman_ranks(F)
-    wil = {r.method: r for r in wilcoxon_vs_best(F, alpha)} if len(methods) >= 2 else {}
+    ri = rank_intervals(Y, n_boot=n_boot, seed=seed, level=level) if R > 1 and len(inst) >= 2 else None
+    ranks = friedman_ranks(F) if R == 1 else friedman_ranks_repeats(Y)
+    wil = {r.method: r for r in wilcoxon_vs_best(F, alpha)} if len(comp) >= 2 else {}
     best = int(np.argmin(ranks))
-    rows = []
-    for j, m in enumerate(methods):
+
+    def counts(m: str) -> list[Any]:
         runs = [r for i in inst for r in res.cell(m, i, dv, B)]
-        feas = sum(1 for r in runs if r.ok and r.feasible)
-        failed = sum(1 for r in runs if not r.ok)
+        return [f"{sum(1 for r in runs if r.ok and r.feasible)}/{len(runs)}", sum(1 for r in runs if not r.ok)]
+
+    rows = []
+    for j, m in enumerate(comp):
         if j == best:
             p = ph = math.nan
             sig = "(best)"
         else:
             p, ph = wil[j].pvalue, wil[j].pvalue_holm
             sig = ("yes" if wil[j].reject else "no")
-        rows.append([m, float(mre[j]), int(w[j]), float(ranks[j]), p, ph, sig, f"{feas}/{len(runs)}", failed])
-    if len(methods) >= 3 and len(inst) >= 2:
-        ft = friedman_test(F)
-        if ft.unanimous:
+        ci = [f"{ri.lo[j]:.2f} .. {ri.hi[j]:.2f}" if ri is not None else "-"] if R > 1 else []
+        rows.append([m, float(mre[j]), int(w[j]), float(ranks[j]), *ci, p, ph, sig, *counts(m)])
+    if extras:
+        ref = F.min(axis=1)
+        for m in extras:
+            col = np.array([res.value(m, i, dv, B, agg) for i in inst])
+            keep = ~np.isnan(col) & np.isfinite(ref)
+            scale = np.where(ref == 0.0, 1.0, np.abs(ref))
+            with np.errstate(invalid="ignore"):
+                rel = (col - ref) / scale
+            rel = rel[keep & ~np.isnan(rel)]
+            rows.append([m, float(np.mean(rel)) if rel.size else math.nan, "-", "-", *(["-"] if R > 1 else []),
+                         math.nan, math.nan, "(extra)", *counts(m)])
+        notes.append(f"Extra rows ({', '.join(extras)}): not part of the comparison of the {len(comp)} methods "
+                     "above, so not ranked or tested with them; their relative error is to the comparison's best "
+                     "per instance (negative: better than every method of the comparison).")
+    if len(comp) >= 3 and len(inst) >= 2:
+        ft = friedman_test_repeats(Y) if R > 1 else friedman_test(F)
+        if R > 1:
+            notes.append(f"Friedman test with {R} runs per cell (Mack-Skillings): chi2 = {ft.statistic:.4f} "
+                         f"(df {ft.k - 1}), p = {ft.pvalue:.4g}.")
+        elif ft.unanimous:
             notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; all "
                          f"{ft.n} instances rank the methods identically, so the Iman-Davenport F is undefined "
                          "(its denominator is zero) and is not reported.")
         else:
             notes.append(f"Friedman test: chi2 = {ft.statistic:.4f} (df {ft.k - 1}), p = {ft.pvalue:.4g}; "
                          f"Iman-Davenport F = {ft.iman_davenport:.4f}, p = {ft.iman_davenport_pvalue:.4g}")
+    if R > 1:
+        notes.append(f"Ranks from {R} runs per cell: on each instance all {len(comp) * R} runs are ranked together, "
+                     f"each method's mean rank mapped onto 1..{len(comp)} (the mean one-run rank over all ways of "
+                     f"picking one run per method); rank interval: {level:.0%} percentile bootstrap over the "
+                     f"instances ({n_boot} resamples, seed {seed}).")
+        if unequal:
+            notes.append(f"Cells hold unequal numbers of runs: each uses its first {R} by repeat.")
+    else:
+        notes.append("One run per cell: the run-to-run spread of the ranks is not measured, so no rank interval "
+                     "is given (a grid with repeats, `uav-bench sweep -r`, gives one).")
     few = few_instances_note(len(inst), alpha)
     if few:
         notes.append(few)
     notes.append(f"Relative error to the best value per instance over these methods; costs are the {agg} over "
-                 f"repeats; Wilcoxon signed-rank vs {methods[best]} (best Friedman rank), Holm-adjusted, "
+                 f"repeats; Wilcoxon signed-rank vs {comp[best]} (best Friedman rank), Holm-adjusted, "
                  f"alpha = {alpha}.")
     if dropped:
         notes.append(f"{len(dropped)} instance(s) dropped for missing runs: {', '.join(dropped[:8])}"
                      + (" ..." if len(dropped) > 8 else ""))
-    return Table(title, cols, rows, notes, name=f"summary_DV{dv}_B{B}")
+    return Table(title, cols, rows, notes, name=name)
 
 
 def few_instances_note(n: int, alpha: float) -> str | None:
