@@ -22,6 +22,7 @@ __all__ = [
     "plot_fixed_budget",
     "plot_instance",
     "plot_paths",
+    "plot_rank_intervals",
     "save",
 ]
 
@@ -247,6 +248,33 @@ def plot_cd_diagram(methods: Sequence[str], ranks: Sequence[float], cd: float, g
     for gi, g in enumerate(groups):
         y = -0.15 - 0.18 * gi
         ax.plot([r[g[0]] - 0.03, r[g[-1]] + 0.03], [y, y], color="tab:red", lw=3, solid_capstyle="round")
+    if title:
+        ax.set_title(title, fontsize=9)
+    save(fig, out)
+    return fig
+
+
+def plot_rank_intervals(methods: Sequence[str], ranks: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+                        cd: float | None = None, out: str | os.PathLike[str] | None = None, title: str = "") -> Any:
+    """Mean ranks with their intervals, one line per method (best at the top), on the ``1 .. k`` axis;
+    with ``cd`` a bar of that length (the critical difference) above the axis for scale."""
+    plt = _plt()
+    k = len(methods)
+    r, a, b = (np.asarray(v, dtype=np.float64) for v in (ranks, lo, hi))
+    order = list(np.argsort(r, kind="stable"))
+    fig, ax = plt.subplots(figsize=(8, 1.2 + 0.32 * k))
+    for pos, j in enumerate(order):
+        ax.plot([a[j], b[j]], [pos, pos], color="tab:blue", lw=2.2, solid_capstyle="butt")
+        ax.plot(r[j], pos, "o", color="k", ms=4)
+    ax.set_yticks(range(k), [f"{methods[j]} ({r[j]:.2f}: {a[j]:.2f} .. {b[j]:.2f})" for j in order], fontsize=8)
+    ax.set_ylim(k - 0.4, -1.2 if cd is not None else -0.6)
+    ax.set_xlim(0.8, k + 0.2)
+    ax.set_xticks(range(1, k + 1))
+    ax.set_xlabel("mean rank (1 = best) with its interval")
+    ax.grid(True, axis="x", alpha=0.3)
+    if cd is not None and np.isfinite(cd):
+        ax.plot([1, 1 + cd], [-0.85, -0.85], color="tab:red", lw=2)
+        ax.text(1 + cd + 0.05, -0.85, f"CD = {cd:.2f}", va="center", fontsize=8, color="tab:red")
     if title:
         ax.set_title(title, fontsize=9)
     save(fig, out)

@@ -32,6 +32,7 @@ import numpy as np
 from uavcore.records import RunRecord
 from uavcore.stats.anytime import DEFAULT_TARGETS, AnytimeGroup, anytime_group, cd_groups, critical_difference
 from uavcore.stats.core import friedman_ranks, relative_error
+from uavcore.stats.repeats import RankIntervals, critical_difference_repeats, friedman_ranks_repeats, rank_intervals
 from uavcore.stats.tables import (
     Results,
     Table,
@@ -44,7 +45,8 @@ from uavcore.stats.tables import (
 )
 from uavcore.study.admission import base_budget_of
 
-__all__ = ["ReportSummary", "anytime_tables", "build_tables", "write_report", "write_runs_csv"]
+__all__ = ["RankView", "ReportSummary", "anytime_tables", "build_tables", "rank_view", "resolution_line",
+           "write_report", "write_runs_csv"]
 
 FORMATS = ("md", "csv", "tex")
 
@@ -68,9 +70,71 @@ class ReportSummary:
         return s
 
 
+@dataclass
+class RankView:
+    """The ranks of one (DV, B) for the CD table, the CD figures and the resolution line.
+
+    ``methods``: the comparison; ``extras``: other methods with runs there (not ranked);
+    ``R``: runs per cell; ``ranks``, ``cd``; ``intervals`` (only with ``R > 1``).
+    """
+
+    dv: int
+    B: int
+    methods: list[str]
+    extras: list[str]
+    instances: list[str]
+    R: int
+    ranks: np.ndarray
+    cd: float
+    intervals: RankIntervals | None
+
+
+def rank_view(res: Results, dv: int, B: int, *, alpha: float = 0.05, agg: str = "mean",
+              methods: Sequence[str] | None = None, n_boot: int = 2000, seed: int = 0) -> RankView | None:
+    """The ranks of the comparison ``methods`` (default all) at (DV, B); None with < 2 methods or instances.
+
+    One run per cell: today's Friedman ranks and Nemenyi CD. Several: the ranks, CD and bootstrap
+    intervals of :mod:`uavcore.stats.repeats`.
+    """
+    present = res.matrix(dv, B, agg=agg, instances=[])[2]
+    comp = [m for m in present if methods is None or m in set(methods)]
+    F, inst, comp, _ = res.matrix(dv, B, methods=comp, agg=agg)
+    if len(comp) < 2 or len(inst) < 2:
+        return None
+    extras = [m for m in present if m not in set(comp)]
+    Y, _ = res.cube(dv, B, comp, inst)
+    R = Y.shape[2]
+    if R == 1:
+        ranks = friedman_ranks(F)
+        return RankView(dv, B, comp, extras, inst, 1, ranks, critical_difference(len(comp), len(inst), alpha), None)
+    return RankView(dv, B, comp, extras, inst, R, friedman_ranks_repeats(Y),
+                    critical_difference_repeats(len(comp), len(inst), R, alpha),
+                    rank_intervals(Y, n_boot=n_boot, seed=seed, level=1.0 - alpha))
+
+
+def resolution_line(v: RankView, alpha: float = 0.05) -> str:
+    """What rank differences the data resolve: the CD with repeats, and the pairs whose bootstrap
+    interval of the rank difference excludes 0 (only with repeats)."""
+    k, n = len(v.methods), len(v.instances)
+    how = (f"Nemenyi CD with {n} instances, one run per cell" if v.R == 1 else
+           f"Nemenyi-type CD of the Mack-Skillings ranks with {n} instances x {v.R} runs per cell")
+    head = (f"Resolution: mean ranks that differ by more than {v.cd:.2f} are significantly different at alpha = "
+            f"{alpha} ({how}, {k} methods)")
+    if v.intervals is None:
+        return head + "."
+    pairs = v.intervals.resolved_pairs()
+    m = k * (k - 1) // 2
+    shown = ", ".join(f"{v.methods[a]} < {v.methods[b]}" for a, b in pairs[:12]) + (" ..." if len(pairs) > 12 else "")
+    return (head + f"; {len(pairs)} of the {m} pair(s) have a {1 - alpha:.0%} bootstrap interval of their rank "
+            "difference that excludes 0 (each pair on its own, not adjusted for the "
+            f"{m} comparisons)" + (f": {shown}." if pairs else "."))
+
+
 def anytime_tables(groups: Sequence[AnytimeGroup], res: Results, alpha: float = 0.05,
-                   agg: str = "mean") -> list[Table]:
-    """ERT, fixed-budget and critical-difference tables of the anytime groups."""
+                   agg: str = "mean", methods: Sequence[str] | None = None, *, n_boot: int = 2000,
+                   seed: int = 0) -> list[Table]:
+    """ERT, fixed-budget and critical-difference tables of the anytime groups (the critical
+    difference over the comparison ``methods``, default all; see :func:`rank_view`)."""
     tables: list[Table] = []
     for g in groups:
         cols = ["method", "runs"] + [f"ERT tau={t:g}" for t in g.targets]
@@ -94,34 +158,53 @@ def anytime_tables(groups: Sequence[AnytimeGroup], res: Results, alpha: float = 
                             ["Median (and quartiles) over instances of the relative error of the best-so-far cost "
                              "(mean over repeats) after 1 %, 10 % and 100 % of the budget; inf = no finite cost yet."],
                             name=f"fixed_budget_DV{g.dv}_B{g.B}"))
-        F, inst, methods, _ = res.matrix(g.dv, g.B, agg=agg)
-        if len(methods) >= 2 and len(inst) >= 2:
-            ranks = friedman_ranks(F)
-            cd = critical_difference(len(methods), len(inst), alpha)
-            grp = cd_groups(ranks, cd)
-            order = np.argsort(ranks, kind="stable")
-            rows = [[methods[j], float(ranks[j])] for j in order]
-            notes = [f"Nemenyi critical difference (Demsar 2006) at alpha = {alpha}: CD = {cd:.3f} for "
-                     f"{len(methods)} methods on {len(inst)} instances; methods whose average ranks differ by less "
-                     "are not significantly different."]
-            notes.append("Groups within CD: " + ("; ".join("{" + ", ".join(methods[j] for j in gg) + "}"
-                                                            for gg in grp) or "none (all pairs differ)"))
-            if cd >= len(methods) - 1:
-                notes.append(f"With {len(inst)} instances CD ({cd:.2f}) spans the whole rank range "
-                             f"(1..{len(methods)}): no pair of methods can differ significantly.")
-            tables.append(Table(f"Critical difference, DV = {g.dv}, B = {g.B}", ["method", "average rank"], rows,
-                                notes, name=f"cd_DV{g.dv}_B{g.B}"))
+        v = rank_view(res, g.dv, g.B, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot, seed=seed)
+        if v is not None:
+            tables.append(_cd_table(v, alpha))
     return tables
 
 
-def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean") -> list[Table]:
-    """All tables of the study for the records in ``res`` (the anytime tables: :func:`anytime_tables`)."""
+def _cd_table(v: RankView, alpha: float) -> Table:
+    comp, ranks, cd, n = v.methods, v.ranks, v.cd, len(v.instances)
+    grp = cd_groups(ranks, cd)
+    order = np.argsort(ranks, kind="stable")
+    ri = v.intervals
+    cols = ["method", "average rank"] + ([f"{ri.level:.0%} interval"] if ri is not None else [])
+    rows = [[comp[j], float(ranks[j])] + ([f"{ri.lo[j]:.2f} .. {ri.hi[j]:.2f}"] if ri is not None else [])
+            for j in order]
+    if v.R == 1:
+        notes = [f"Nemenyi critical difference (Demsar 2006) at alpha = {alpha}: CD = {cd:.3f} for "
+                 f"{len(comp)} methods on {n} instances; methods whose average ranks differ by less "
+                 "are not significantly different."]
+    else:
+        notes = [f"Critical difference with {v.R} runs per cell at alpha = {alpha}: CD = {cd:.3f} for {len(comp)} "
+                 f"methods on {n} instances (all runs of an instance ranked together, Mack-Skillings; "
+                 "docs/records-and-stats.md); methods whose average ranks differ by less are not significantly "
+                 f"different. Interval: percentile bootstrap over the instances ({ri.n_boot} resamples, seed "
+                 f"{ri.seed}).", resolution_line(v, alpha)]
+    notes.append("Groups within CD: " + ("; ".join("{" + ", ".join(comp[j] for j in gg) + "}"
+                                                    for gg in grp) or "none (all pairs differ)"))
+    if cd >= len(comp) - 1:
+        notes.append(f"With {n} instances CD ({cd:.2f}) spans the whole rank range "
+                     f"(1..{len(comp)}): no pair of methods can differ significantly.")
+    if v.extras:
+        notes.append(f"Not in the comparison (extra methods, not ranked): {', '.join(v.extras)}.")
+    return Table(f"Critical difference, DV = {v.dv}, B = {v.B}", cols, rows, notes, name=f"cd_DV{v.dv}_B{v.B}")
+
+
+def build_tables(res: Results, alpha: float = 0.05, agg: str = "mean", methods: Sequence[str] | None = None, *,
+                 n_boot: int = 2000, seed: int = 0) -> list[Table]:
+    """All tables of the study for the records in ``res`` (the anytime tables: :func:`anytime_tables`).
+
+    ``methods``: the methods of the Friedman comparison (default all; the others are extra rows).
+    """
     tables: list[Table] = []
     for B in res.budgets:
         for dv in res.dims:
             _F, inst, _, _ = res.matrix(dv, B, agg=agg)
             if len(inst):
-                tables.append(summary_table(res, dv, B, alpha=alpha, agg=agg))
+                tables.append(summary_table(res, dv, B, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot,
+                                            seed=seed))
     if len(res.budgets) > 1:
         tables.append(improvement_table(res, agg=agg))
     if len(res.dims) > 1:
@@ -300,7 +383,8 @@ def _stopped_early_lines(res: Results) -> list[str]:
 def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                  *, formats: Sequence[str] = FORMATS, figures: bool = True, alpha: float = 0.05, agg: str = "mean",
                  max_trajectories: int = 4, targets: Sequence[float] = DEFAULT_TARGETS,
-                 figures_dir: str | os.PathLike[str] | None = None, keep_superseded: bool = False) -> ReportSummary:
+                 figures_dir: str | os.PathLike[str] | None = None, keep_superseded: bool = False,
+                 methods: Sequence[str] | None = None, n_boot: int = 2000, boot_seed: int = 0) -> ReportSummary:
     """Score the records under ``paths`` and write tables and figures into ``out_dir``.
 
     Args:
@@ -316,6 +400,9 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
             command regenerates the committed figures); ``report.md`` links them relatively.
         keep_superseded: score records of older optimizer revisions as methods of their own
             (``EBOwithCMAR@rev1``) instead of leaving them out (the report says which either way).
+        methods: the methods that form the comparison (Friedman ranks, tests, CD); default all. Other
+            methods with runs are listed as extra rows, never ranked with them.
+        n_boot, boot_seed: resamples and seed of the rank intervals (grids with several runs per cell).
 
     Raises:
         FileNotFoundError: a path does not exist.
@@ -337,10 +424,10 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     out.mkdir(parents=True, exist_ok=True)
     summary = ReportSummary(out_dir=out, runs=len(res), errors=errors)
     summary.tables.append(write_runs_csv(res.all_runs, out / "runs.csv"))
-    tables = build_tables(res, alpha=alpha, agg=agg)
+    tables = build_tables(res, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot, seed=boot_seed)
     groups = [g for B in res.budgets for dv in res.dims
               if (g := anytime_group(res, dv, B, targets=targets)) is not None]
-    any_tables = anytime_tables(groups, res, alpha=alpha, agg=agg)
+    any_tables = anytime_tables(groups, res, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot, seed=boot_seed)
     tdir = out / "tables"
     tdir.mkdir(exist_ok=True)
     for t in tables + any_tables:
@@ -351,7 +438,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     figs: list[Path] = []
     any_figs: list[Path] = []
     if figures and len(res.runs):
-        from uavcore.plots import plot_cd_diagram, plot_ecdf, plot_fixed_budget
+        from uavcore.plots import plot_cd_diagram, plot_ecdf, plot_fixed_budget, plot_rank_intervals
 
         fdir = Path(figures_dir) if figures_dir is not None else out / "figures"
         for B in res.budgets:
@@ -367,15 +454,21 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
                 plot_ecdf(gb, out=p, title=f"Fixed-target ECDF over the relative-error targets, B = {B}")
                 any_figs.append(p)
             for dv in res.dims:
-                F, inst, methods, _ = res.matrix(dv, B, agg=agg)
-                if len(methods) >= 2 and len(inst) >= 2:
-                    ranks = friedman_ranks(F)
-                    cd = critical_difference(len(methods), len(inst), alpha)
+                v = rank_view(res, dv, B, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot, seed=boot_seed)
+                if v is not None:
                     p = fdir / f"cd_DV{dv}_B{B}.png"
-                    plot_cd_diagram(methods, ranks, cd, cd_groups(ranks, cd), out=p,
+                    plot_cd_diagram(v.methods, v.ranks, v.cd, cd_groups(v.ranks, v.cd), out=p,
                                     title=f"Critical difference (Nemenyi, alpha = {alpha}), DV = {dv}, B = {B}, "
-                                          f"{len(inst)} instances")
+                                          f"{len(v.instances)} instances" if v.R == 1 else
+                                          f"Critical difference with repeats (Mack-Skillings ranks, alpha = "
+                                          f"{alpha}), DV = {dv}, B = {B}, {len(v.instances)} instances x {v.R} runs")
                     any_figs.append(p)
+                    if v.intervals is not None:
+                        p = fdir / f"rank_intervals_DV{dv}_B{B}.png"
+                        plot_rank_intervals(v.methods, v.ranks, v.intervals.lo, v.intervals.hi, v.cd, out=p,
+                                            title=f"Mean ranks with {v.intervals.level:.0%} bootstrap intervals, "
+                                                  f"DV = {dv}, B = {B}, {len(v.instances)} instances x {v.R} runs")
+                        any_figs.append(p)
                 p = _convergence(res, dv, B, fdir / f"convergence_DV{dv}_B{B}.png", agg)
                 if p:
                     figs.append(p)
@@ -392,6 +485,15 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
              + (f"; {len(res.node_runs)} planner-node request(s), scored apart" if res.node_runs else "")
              + (f"; {len(res.rejected)} run(s) whose input was rejected (not optimizer failures)"
                 if res.rejected else "") + ".", ""]
+    views = [v for B in res.budgets for dv in res.dims
+             if (v := rank_view(res, dv, B, alpha=alpha, agg=agg, methods=methods, n_boot=n_boot,
+                                seed=boot_seed)) is not None and v.R > 1]
+    if views:
+        lines += ["## Rank confidence", "",
+                  "Cells hold several runs: the Friedman ranks rank all runs of an instance together, each table "
+                  f"gives a {1 - alpha:.0%} bootstrap interval per method, and per (DV, B) "
+                  "(docs/records-and-stats.md):",
+                  ""] + [f"- DV = {v.dv}, B = {v.B}: {resolution_line(v, alpha)}" for v in views] + [""]
     lines += _nonfinite_lines(res.runs)
     lines += _superseded_lines(res, keep_superseded)
     lines += _stopped_early_lines(res)
