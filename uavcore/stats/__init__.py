@@ -2,7 +2,8 @@
 
 :mod:`uavcore.stats.core` works on a result matrix ``F[instances, methods]`` (lower is
 better): relative errors, wins, Friedman ranks and test, Holm, Wilcoxon vs the best.
-:mod:`uavcore.stats.tables` builds the study's tables from run records.
+:mod:`uavcore.stats.repeats` does the same for cells with several runs (ranks, test, CD, bootstrap
+rank intervals); :mod:`uavcore.stats.tables` builds the study's tables from run records.
 """
 
 from uavcore.stats.core import (
@@ -18,6 +19,14 @@ from uavcore.stats.core import (
     wilcoxon_vs_best,
     wins,
 )
+from uavcore.stats.repeats import (
+    RankIntervals,
+    critical_difference_repeats,
+    friedman_ranks_repeats,
+    friedman_test_repeats,
+    rank_intervals,
+    replicate_rank_matrix,
+)
 from uavcore.stats.tables import (
     Results,
     Table,
@@ -30,8 +39,9 @@ from uavcore.stats.tables import (
 from uavcore.study.admission import base_budget_of
 
 __all__ = [
-    "FriedmanResult", "Results", "Table", "WilcoxonRow", "as_matrix", "base_budget_of", "friedman_ranks",
-    "friedman_test", "holm", "improvement_table", "mean_relative_error", "rank_matrix", "relative_error",
-    "runtime_table", "summary_table", "variable_dimension_by_method", "variable_dimension_table",
-    "wilcoxon_vs_best", "wins",
+    "FriedmanResult", "RankIntervals", "Results", "Table", "WilcoxonRow", "as_matrix", "base_budget_of",
+    "critical_difference_repeats", "friedman_ranks", "friedman_ranks_repeats", "friedman_test",
+    "friedman_test_repeats", "holm", "improvement_table", "mean_relative_error", "rank_intervals", "rank_matrix",
+    "relative_error", "replicate_rank_matrix", "runtime_table", "summary_table", "variable_dimension_by_method",
+    "variable_dimension_table", "wilcoxon_vs_best", "wins",
 ]
