@@ -124,10 +124,16 @@ def resolution_line(v: RankView, alpha: float = 0.05) -> str:
         return head + "."
     pairs = v.intervals.resolved_pairs()
     m = k * (k - 1) // 2
-    shown = ", ".join(f"{v.methods[a]} < {v.methods[b]}" for a, b in pairs[:12]) + (" ..." if len(pairs) > 12 else "")
+    order = [int(j) for j in np.argsort(v.ranks, kind="stable")]
+    rest = [(a, b) for x, a in enumerate(order) for b in order[x + 1:] if (a, b) not in set(pairs)]
+
+    def listed(ps: list[tuple[int, int]], sep: str) -> str:
+        return ", ".join(f"{v.methods[a]} {sep} {v.methods[b]}" for a, b in ps[:12]) + (" ..." if len(ps) > 12 else "")
+
+    tail = (f": {listed(pairs, '<')}" if pairs and len(pairs) <= len(rest) else
+            f"; not resolved: {listed(rest, '~')}" if rest else "")
     return (head + f"; {len(pairs)} of the {m} pair(s) have a {1 - alpha:.0%} bootstrap interval of their rank "
-            "difference that excludes 0 (each pair on its own, not adjusted for the "
-            f"{m} comparisons)" + (f": {shown}." if pairs else "."))
+            f"difference that excludes 0 (each pair on its own, not adjusted for the {m} comparisons)" + tail + ".")
 
 
 def anytime_tables(groups: Sequence[AnytimeGroup], res: Results, alpha: float = 0.05,
