@@ -73,7 +73,13 @@ def test_repeats_table_has_intervals_and_joint_ranks() -> None:
     assert v is not None and v.R == 3 and v.cd == pytest.approx(critical_difference_repeats(4, 8, 3))
     line = resolution_line(v)
     assert line.startswith(f"Resolution: mean ranks that differ by more than {v.cd:.2f}")
-    assert "8 instances x 3 runs per cell" in line and "C < A" in line
+    assert "8 instances x 3 runs per cell" in line
+    pairs = v.intervals.resolved_pairs()
+    assert (v.methods.index("C"), v.methods.index("A")) in pairs
+    if len(pairs) <= 3:  # the fewer of resolved and unresolved pairs are named
+        assert "C < A" in line
+    else:
+        assert "; not resolved: " in line and "C < A" not in line
 
 
 def test_unequal_cells_use_the_first_runs() -> None:
