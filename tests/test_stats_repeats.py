@@ -13,6 +13,7 @@ from uavcore.stats.anytime import critical_difference
 from uavcore.stats.core import friedman_ranks, friedman_test, rank_matrix
 from uavcore.stats.repeats import (
     critical_difference_repeats,
+    expanded_levels,
     friedman_ranks_repeats,
     friedman_test_repeats,
     rank_intervals,
@@ -117,6 +118,21 @@ def test_two_stage_is_wider_and_resolved_pairs() -> None:
     assert set(one.resolved_pairs()) == {(0, 2), (1, 2)} or set(one.resolved_pairs()) == {(1, 2), (0, 2)}
 
 
+def test_expanded_levels() -> None:
+    """Hesterberg's expanded percentile interval: z' = sqrt(n / (n - 1)) t_{n-1}; plain percentiles otherwise."""
+    a, b = expanded_levels(56)
+    z = math.sqrt(56 / 55) * sps.t.ppf(0.975, 55)
+    assert a == pytest.approx(sps.norm.cdf(-z)) and b == pytest.approx(1 - a) and 0.02 < a < 0.025
+    assert expanded_levels(6)[0] < expanded_levels(20)[0] < expanded_levels(1000)[0] < 0.025
+    Y = _table(n=12, k=4, R=3)
+    wide, plain = rank_intervals(Y, n_boot=400, seed=1), rank_intervals(Y, n_boot=400, seed=1, expand=False)
+    assert np.all(wide.lo <= plain.lo) and np.all(wide.hi >= plain.hi)
+    boot_lo = plain.lo  # the plain interval is the 2.5 % .. 97.5 % quantiles of the same resamples
+    assert np.all(boot_lo <= plain.ranks)
+    with pytest.raises(ValueError):
+        rank_intervals(Y[:1])
+
+
 def _true_ranks(mu: np.ndarray, s_inst: float, s_run: float) -> np.ndarray:
     """Expected one-run rank with Y = a_i + mu_j + b_ij + e_ijr (normal b, e): 1 + sum_l P(Y_l < Y_j)."""
     d = mu[:, None] - mu[None, :]
@@ -148,11 +164,10 @@ def test_coverage_fast_deterministic() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize(("s_inst", "s_run"), [(0.0, 1.0), (1.0, 0.5), (0.7, 0.7)])
 def test_coverage_simulation(s_inst: float, s_run: float) -> None:
-    """400 tables x 5 methods per setting: the instance bootstrap covers about 95 % (a percentile
-    bootstrap over 28 instances runs a point or two short). The band 0.91 .. 0.98 is 2.7 binomial
-    standard errors below 0.94 even if the 5 methods of a table were fully correlated (400 trials),
-    about 6 if independent (2000). The two-stage bootstrap covers at least as often (it counts the
-    run-to-run spread twice)."""
+    """400 tables x 5 methods per setting: the (expanded percentile) instance bootstrap covers about
+    95 %. The band 0.91 .. 0.98 is over 3 binomial standard errors from 0.945 even if the 5 methods
+    of a table were fully correlated (400 trials), about 7 if independent (2000). The two-stage
+    bootstrap covers at least as often (it counts the run-to-run spread twice)."""
     one = _coverage("instances", 400, s_inst, s_run)
     assert 0.91 <= one <= 0.98, one
     two = _coverage("two-stage", 200, s_inst, s_run)

@@ -32,7 +32,13 @@ import numpy as np
 from uavcore.records import RunRecord
 from uavcore.stats.anytime import DEFAULT_TARGETS, AnytimeGroup, anytime_group, cd_groups, critical_difference
 from uavcore.stats.core import friedman_ranks, relative_error
-from uavcore.stats.repeats import RankIntervals, critical_difference_repeats, friedman_ranks_repeats, rank_intervals
+from uavcore.stats.repeats import (
+    MIN_INTERVAL_INSTANCES,
+    RankIntervals,
+    critical_difference_repeats,
+    friedman_ranks_repeats,
+    rank_intervals,
+)
 from uavcore.stats.tables import (
     Results,
     Table,
@@ -109,7 +115,8 @@ def rank_view(res: Results, dv: int, B: int, *, alpha: float = 0.05, agg: str = 
         return RankView(dv, B, comp, extras, inst, 1, ranks, critical_difference(len(comp), len(inst), alpha), None)
     return RankView(dv, B, comp, extras, inst, R, friedman_ranks_repeats(Y),
                     critical_difference_repeats(len(comp), len(inst), R, alpha),
-                    rank_intervals(Y, n_boot=n_boot, seed=seed, level=1.0 - alpha))
+                    rank_intervals(Y, n_boot=n_boot, seed=seed, level=1.0 - alpha)
+                    if len(inst) >= MIN_INTERVAL_INSTANCES else None)
 
 
 def resolution_line(v: RankView, alpha: float = 0.05) -> str:
@@ -121,7 +128,8 @@ def resolution_line(v: RankView, alpha: float = 0.05) -> str:
     head = (f"Resolution: mean ranks that differ by more than {v.cd:.2f} are significantly different at alpha = "
             f"{alpha} ({how}, {k} methods)")
     if v.intervals is None:
-        return head + "."
+        return head + ("." if v.R == 1 else f"; with {n} instances no bootstrap interval is given (from "
+                       f"{MIN_INTERVAL_INSTANCES} on).")
     pairs = v.intervals.resolved_pairs()
     m = k * (k - 1) // 2
     order = [int(j) for j in np.argsort(v.ranks, kind="stable")]
@@ -186,8 +194,9 @@ def _cd_table(v: RankView, alpha: float) -> Table:
         notes = [f"Critical difference with {v.R} runs per cell at alpha = {alpha}: CD = {cd:.3f} for {len(comp)} "
                  f"methods on {n} instances (all runs of an instance ranked together, Mack-Skillings; "
                  "docs/records-and-stats.md); methods whose average ranks differ by less are not significantly "
-                 f"different. Interval: percentile bootstrap over the instances ({ri.n_boot} resamples, seed "
-                 f"{ri.seed}).", resolution_line(v, alpha)]
+                 "different."
+                 + (f" Interval: expanded percentile bootstrap over the instances ({ri.n_boot} resamples, seed "
+                    f"{ri.seed})." if ri is not None else ""), resolution_line(v, alpha)]
     notes.append("Groups within CD: " + ("; ".join("{" + ", ".join(comp[j] for j in gg) + "}"
                                                     for gg in grp) or "none (all pairs differ)"))
     if cd >= len(comp) - 1:
@@ -497,7 +506,8 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     if views:
         lines += ["## Rank confidence", "",
                   "Cells hold several runs: the Friedman ranks rank all runs of an instance together, each table "
-                  f"gives a {1 - alpha:.0%} bootstrap interval per method, and per (DV, B) "
+                  f"gives a {1 - alpha:.0%} bootstrap interval per method (from {MIN_INTERVAL_INSTANCES} instances "
+                  "on), and per (DV, B) "
                   "(docs/records-and-stats.md):",
                   ""] + [f"- DV = {v.dv}, B = {v.B}: {resolution_line(v, alpha)}" for v in views] + [""]
     lines += _nonfinite_lines(res.runs)

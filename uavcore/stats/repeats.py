@@ -22,10 +22,10 @@ cube ``Y[instances, methods, repeats]`` (lower is better, ``+inf`` for a failed 
   comparison on these ranks, ``CD = q_alpha sqrt(k (k R + 1) / (6 N)) / R`` (on the ``1 .. k``
   scale; ``q_alpha`` as in :func:`uavcore.stats.anytime.critical_difference`, which it equals
   for ``R = 1``).
-* **Rank intervals** (:func:`rank_intervals`): percentile bootstrap intervals of each method's
-  mean rank and of every pairwise rank difference, from resampling the instances (with
-  replacement) and, with ``scheme="two-stage"``, then the runs within each drawn instance and
-  method (with replacement).
+* **Rank intervals** (:func:`rank_intervals`): expanded percentile bootstrap intervals
+  (:func:`expanded_levels`) of each method's mean rank and of every pairwise rank difference,
+  from resampling the instances (with replacement, each with all its runs) and, with
+  ``scheme="two-stage"``, then the runs within each drawn instance and method (with replacement).
 """
 
 from __future__ import annotations
@@ -40,9 +40,11 @@ from uavcore.stats.anytime import nemenyi_q
 from uavcore.stats.core import FriedmanResult, friedman_test, rank_matrix
 
 __all__ = [
+    "MIN_INTERVAL_INSTANCES",
     "RankIntervals",
     "as_cube",
     "critical_difference_repeats",
+    "expanded_levels",
     "friedman_ranks_repeats",
     "friedman_test_repeats",
     "rank_intervals",
@@ -50,6 +52,8 @@ __all__ = [
 ]
 
 SCHEMES = ("instances", "two-stage")
+MIN_INTERVAL_INSTANCES = 5
+"""Fewer instances give no rank interval in the tables: a bootstrap over so few is not an interval."""
 _BLOCK = 250
 
 
@@ -165,8 +169,28 @@ class RankIntervals:
         return sorted(out, key=lambda p: (self.ranks[p[0]], self.ranks[p[1]]))
 
 
+def expanded_levels(n: int, level: float = 0.95) -> tuple[float, float]:
+    """The quantile levels of Hesterberg's expanded percentile interval for ``n`` instances.
+
+    A percentile interval over ``n`` units is too narrow by about ``sqrt((n - 1) / n)`` and uses a
+    normal quantile where ``t`` with ``n - 1`` degrees of freedom belongs; the expanded interval
+    takes the bootstrap quantiles at ``Phi(-+ sqrt(n / (n - 1)) t_{n-1}((1 + level) / 2))`` instead
+    (Hesterberg 2015, "What teachers should know about the bootstrap", The American Statistician 69).
+
+    Example:
+        >>> [round(v, 4) for v in expanded_levels(56)]
+        [0.0216, 0.9784]
+    """
+    if n < 2:
+        msg = f"an interval needs >= 2 instances, got {n}"
+        raise ValueError(msg)
+    z = math.sqrt(n / (n - 1.0)) * float(sps.t.ppf((1.0 + level) / 2.0, n - 1))
+    a = float(sps.norm.cdf(-z))
+    return a, 1.0 - a
+
+
 def rank_intervals(Y: np.ndarray, *, n_boot: int = 2000, seed: int = 0, level: float = 0.95,
-                   scheme: str = "instances") -> RankIntervals:
+                   scheme: str = "instances", expand: bool = True) -> RankIntervals:
     """Percentile bootstrap intervals of the mean ranks and of their pairwise differences.
 
     Each resample draws ``n`` instances with replacement; with ``scheme="two-stage"`` it then
@@ -174,7 +198,9 @@ def rank_intervals(Y: np.ndarray, *, n_boot: int = 2000, seed: int = 0, level: f
     (methods independently: their seeds are not paired). ``scheme="instances"`` keeps each drawn
     instance's runs as they are. The ranks of the resample are recomputed
     (:func:`replicate_rank_matrix`) and averaged; the interval is the ``(1 - level) / 2`` and
-    ``(1 + level) / 2`` quantiles of the ``n_boot`` resampled values. Generators:
+    ``(1 + level) / 2`` quantiles of the ``n_boot`` resampled values, or with ``expand`` (the
+    default) those of :func:`expanded_levels`, which widen the interval by the small-sample factor
+    a percentile interval lacks (with 56 instances the 2.16 % and 97.84 % quantiles). Generators:
     ``numpy.random.default_rng([seed, 0])`` for the instances (all resamples at once) and
     ``default_rng([seed, 1, c])`` for the runs of the ``c``-th block of 250 resamples, so equal
     arguments give equal intervals.
@@ -191,6 +217,9 @@ def rank_intervals(Y: np.ndarray, *, n_boot: int = 2000, seed: int = 0, level: f
         raise ValueError(msg)
     A = as_cube(Y)
     n, k, R = A.shape
+    if n < 2:
+        msg = f"rank intervals need >= 2 instances, got {n}"
+        raise ValueError(msg)
     point = friedman_ranks_repeats(A)
     inst_idx = np.random.default_rng([seed, 0]).integers(0, n, size=(n_boot, n))
     P = rank_matrix(A[:, :, 0]) if R == 1 else _ranks(A)  # per-instance ranks, reused when runs are kept
@@ -203,7 +232,7 @@ def rank_intervals(Y: np.ndarray, *, n_boot: int = 2000, seed: int = 0, level: f
             runs = np.random.default_rng([seed, 1, c]).integers(0, R, size=(len(idx), n, k, R))
             drawn = np.take_along_axis(A[idx], runs, axis=3)  # (block, n, k, R)
             boot[done:done + len(idx)] = _ranks(drawn).mean(axis=1)
-    qa, qb = (1.0 - level) / 2.0, (1.0 + level) / 2.0
+    qa, qb = expanded_levels(n, level) if expand else ((1.0 - level) / 2.0, (1.0 + level) / 2.0)
     lo, hi = np.quantile(boot, qa, axis=0), np.quantile(boot, qb, axis=0)
     D = boot[:, :, None] - boot[:, None, :]
     dlo, dhi = np.quantile(D, qa, axis=0), np.quantile(D, qb, axis=0)

@@ -38,7 +38,12 @@ from uavcore.stats.core import (
     wilcoxon_vs_best,
     wins,
 )
-from uavcore.stats.repeats import friedman_ranks_repeats, friedman_test_repeats, rank_intervals
+from uavcore.stats.repeats import (
+    MIN_INTERVAL_INSTANCES,
+    friedman_ranks_repeats,
+    friedman_test_repeats,
+    rank_intervals,
+)
 from uavcore.study.admission import admit, base_budget_of, is_input_rejection
 from uavcore.study.method import Method
 from uavcore.study.protocol import study_budget
@@ -323,7 +328,8 @@ def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str =
         return Table(title, cols, [], ["no instance has runs of every method"], name=name)
     mre = mean_relative_error(F)
     w = wins(F)
-    ri = rank_intervals(Y, n_boot=n_boot, seed=seed, level=level) if R > 1 and len(inst) >= 2 else None
+    ri = (rank_intervals(Y, n_boot=n_boot, seed=seed, level=level)
+          if R > 1 and len(inst) >= MIN_INTERVAL_INSTANCES else None)
     ranks = friedman_ranks(F) if R == 1 else friedman_ranks_repeats(Y)
     wil = {r.method: r for r in wilcoxon_vs_best(F, alpha)} if len(comp) >= 2 else {}
     best = int(np.argmin(ranks))
@@ -371,8 +377,10 @@ def summary_table(res: Results, dv: int, B: int, alpha: float = 0.05, agg: str =
     if R > 1:
         notes.append(f"Ranks from {R} runs per cell: on each instance all {len(comp) * R} runs are ranked together, "
                      f"each method's mean rank mapped onto 1..{len(comp)} (the mean one-run rank over all ways of "
-                     f"picking one run per method); rank interval: {level:.0%} percentile bootstrap over the "
-                     f"instances ({n_boot} resamples, seed {seed}).")
+                     f"picking one run per method); rank interval: {level:.0%} expanded percentile bootstrap over "
+                     f"the instances ({n_boot} resamples, seed {seed})"
+                     + ("." if ri is not None else f", given from {MIN_INTERVAL_INSTANCES} instances on "
+                        f"(here {len(inst)})."))
         if unequal:
             notes.append(f"Cells hold unequal numbers of runs: each uses its first {R} by repeat.")
     else:
