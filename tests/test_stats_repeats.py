@@ -39,6 +39,8 @@ def test_one_run_is_todays_friedman_bit_for_bit() -> None:
         assert (a.statistic, a.pvalue, a.iman_davenport) == (b.statistic, b.pvalue, b.iman_davenport)
         assert np.array_equal(a.ranks, b.ranks)
         assert critical_difference_repeats(4, 9, 1) == pytest.approx(critical_difference(4, 9), rel=1e-15)
+        ref = sps.friedmanchisquare(*F.T)
+        assert a.statistic == pytest.approx(ref.statistic, rel=1e-12) and a.pvalue == pytest.approx(ref.pvalue)
 
 
 @pytest.mark.parametrize("ties", [False, True])
