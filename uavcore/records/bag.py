@@ -22,6 +22,7 @@ corrupt tail instead of needing the summary section.
 from __future__ import annotations
 
 import os
+import re
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -196,7 +197,7 @@ def _bag_metadata(files: list[str], topics: list[tuple[str, str, list[dict[str, 
             {"topic_metadata": {
                 "name": name, "type": typ, "serialization_format": "cdr",
                 "offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False) if qos_as_string else qos,
-                "type_description_hash": rosmsg.type_hash(typ)},
+                "type_description_hash": _type_hash(typ)},
              "message_count": count}
             for name, typ, qos, count in topics],
         "compression_format": "",
@@ -293,20 +294,51 @@ def scan_file(path: str | os.PathLike[str]) -> tuple[dict[str, tuple[str, str, i
     return out, t0, t1
 
 
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_ROS_TYPE = re.compile(r"[A-Za-z]\w*/msg/[A-Za-z]\w*")
+
+
+def _type_hash(typename: str) -> str:
+    """:func:`rosmsg.type_hash`, or ``""`` for a type this installation does not know (another program's)."""
+    try:
+        return rosmsg.type_hash(typename)
+    except Exception:  # noqa: BLE001 - unknown package or message
+        return ""
+
+
+def _starts_as_mcap(path: Path) -> bool:
+    """True when ``path`` starts with the 8 MCAP magic bytes (False when it cannot be read)."""
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(_MCAP_MAGIC)) == _MCAP_MAGIC
+    except OSError:
+        return False
+
+
 def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy") -> Path:
     """(Re)write ``folder/metadata.yaml`` describing every ``*.mcap`` file in ``folder`` as one bag.
 
     Message counts and times are read from the files themselves (tolerating truncated ones).
-    The file is replaced atomically.
+    Files named ``*.mcap`` that are not MCAP (they do not start with its magic bytes: text,
+    zeros, an empty file) and MCAP files whose topic types are not ROS 2 message types
+    (``pkg/msg/Type``) are left out of the index. The file is replaced atomically.
     """
     folder = Path(folder)
-    files = sorted(p for p in folder.glob("*.mcap") if p.is_file())
+    files = []
+    scans = []
+    for f in sorted(p for p in folder.glob("*.mcap") if p.is_file() and _starts_as_mcap(p)):
+        try:
+            scan = scan_file(f)
+        except OSError:  # vanished or unreadable since the listing
+            continue
+        if all(_ROS_TYPE.fullmatch(typ) for typ, _, _ in scan[0].values()):  # else not a ROS 2 bag file
+            files.append(f)
+            scans.append(scan)
     topics: dict[str, list[Any]] = {}
     per_file = []
     t_first: int | None = None
     t_last = 0
-    for f in files:
-        tops, t0, t1 = scan_file(f)
+    for f, (tops, t0, t1) in zip(files, scans):
         n = 0
         for name, (typ, qos, count) in tops.items():
             entry = topics.setdefault(name, [typ, qos, 0])

@@ -32,6 +32,7 @@ __all__ = [
     "iter_runs",
     "path_message",
     "read_runs",
+    "record_file_metadata",
     "record_files",
     "seal_truncated",
 ]
@@ -256,15 +257,43 @@ def read_runs(path_or_dir: str | os.PathLike[str], errors: list[str] | None = No
     return list(iter_runs(path_or_dir, errors))
 
 
-def seal_truncated(folder: str | os.PathLike[str], *, min_age: float = 2.0) -> list[tuple[Path, Path | None, int]]:
+def record_file_metadata(path: str | os.PathLike[str]) -> dict[str, str] | None:
+    """The ``uavcore`` metadata record (``format``, ``producer``...) a :class:`RecordWriter` puts at the
+    start of its files, or ``None``: not such a file (not MCAP, empty, cut before it, unreadable).
+
+    Only the first records are read (the metadata record precedes every message).
+    """
+    from mcap.records import Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(path, "rb") as fh:
+            for rec in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(rec, Metadata) and rec.name == "uavcore":
+                    return dict(rec.metadata)
+                if isinstance(rec, Message):
+                    return None
+    except Exception:  # noqa: BLE001 - not MCAP, truncated before the record, vanished, unreadable
+        return None
+    return None
+
+
+def seal_truncated(folder: str | os.PathLike[str], *, min_age: float = 2.0,
+                   producer: str | None = None) -> list[tuple[Path, Path | None, int]]:
     """Replace each truncated record file directly in ``folder`` by a complete one.
 
     A writer killed mid-file leaves an ``.mcap`` without summary and footer: :func:`read_runs`
     reads it, but ``rosbags``/``ros2 bag`` do not. This copies the complete runs of every such
     file (not modified for ``min_age`` seconds, so a live writer's file is left alone) into a
-    new complete file of the folder, then deletes the truncated one. Files holding topics other
-    than the run-record topics are left alone. Only one process may write to a record folder
-    while this runs.
+    new complete file of the folder (with the same ``uavcore`` metadata, plus
+    ``recovered_from``), then deletes the truncated one.
+
+    Only files a :class:`RecordWriter` wrote into this folder are touched: named
+    ``<folder name>_<k>.mcap`` (not a symlink), starting with the ``uavcore`` metadata record
+    (:func:`record_file_metadata`) and holding only the run-record topics; with ``producer``,
+    also carrying that ``producer`` in it. Every other file (not MCAP, empty, another
+    program's MCAP, complete or not) is left as it is. Only one process may write to a record
+    folder while this runs.
 
     Returns:
         ``(truncated file, new file or None when it held no complete run, runs copied)`` per file.
@@ -276,8 +305,16 @@ def seal_truncated(folder: str | os.PathLike[str], *, min_age: float = 2.0) -> l
     if not folder.is_dir():
         return out
     ours = {TOPIC_RUN, TOPIC_PATH, TOPIC_COST}
+    own_name = re.compile(re.escape(folder.name) + r"_\d+\.mcap")
     for f in sorted(folder.glob("*.mcap")):
-        if time.time() - f.stat().st_mtime < min_age:
+        try:
+            if (not own_name.fullmatch(f.name) or f.is_symlink() or not f.is_file()
+                    or time.time() - f.stat().st_mtime < min_age):
+                continue
+        except OSError:  # vanished meanwhile
+            continue
+        meta = record_file_metadata(f)
+        if meta is None or (producer is not None and meta.get("producer") != producer):
             continue
         errors: list[str] = []
         topics = {m.topic for m in iter_messages(f, errors)}
@@ -286,9 +323,15 @@ def seal_truncated(folder: str | os.PathLike[str], *, min_age: float = 2.0) -> l
         runs = read_runs(f)
         new: Path | None = None
         if runs:
-            with RecordWriter(folder, metadata={"recovered_from": f.name}) as w:
-                for r in runs:
-                    w.write_run(r)
+            keep = {k: v for k, v in meta.items() if k not in ("format", "recovered_from")}
+            w = RecordWriter(folder, metadata={**keep, "recovered_from": f.name})
+            try:
+                with w:
+                    for r in runs:
+                        w.write_run(r)
+            except BaseException:
+                w.path.unlink(missing_ok=True)  # no half copy: the truncated file stays, to be repaired later
+                raise
             new = w.path
         f.unlink()
         out.append((f, new, len(runs)))
