@@ -9,18 +9,31 @@ offline statistics read both. Failed, superseded and cancelled requests are reco
 
 **The record folder** (:func:`check_record_dir`) is a bag directory, fixed at start-up
 (``record_dir`` is read-only at run time) and normalised to an absolute path. The node
-writes only files it creates: a new ``<folder>_<k>.mcap`` per node run (never an existing
-name), and the folder's ``metadata.yaml`` index, which it regenerates from the ``.mcap``
-files of the folder - allowed only when the folder has no ``metadata.yaml`` yet or the one
-there is a rosbag2 index of ``.mcap`` files (derived data: nothing is lost). A folder whose
-``metadata.yaml`` is anything else, a ``.mcap`` file name or an existing file is refused
-with a reason. On opening, truncated bags in the folder (a node killed mid-recording) are
-repaired with :func:`uavcore.records.seal_truncated` (their complete runs are copied to a
-new complete file, the truncated file is removed), so ``rosbags`` and the ``mcap`` reader
-read every complete run.
+writes only files it creates: a new ``<folder>_<k>.mcap`` per recording (never an existing
+name), and the folder's ``metadata.yaml`` index, which it regenerates from the MCAP files of
+the folder - allowed only when the folder has no ``metadata.yaml`` yet or the one there is a
+rosbag2 index of ``.mcap`` files (derived data: nothing is lost). A folder whose
+``metadata.yaml`` is anything else, a ``.mcap`` file name, an existing file or an empty value
+is refused with a reason.
 
-If :mod:`uavcore.records` cannot be imported, constructing a :class:`Recorder` raises
-:class:`RecordingUnavailableError`; the node reports it on ``~/cost`` and keeps planning.
+**The node's own files** (:func:`is_own_file`) are told from everyone else's by two marks
+the node writes itself: the name ``<folder name>_<k>.mcap`` (not a symlink) and, at the start
+of the file, the ``uavcore`` MCAP metadata record with ``producer: uav_planner``
+(:data:`PRODUCER`; every file a :class:`Recorder` writes has it, a repaired copy keeps it).
+On opening, the node's own truncated bags (a node killed mid-recording) are repaired with
+:func:`uavcore.records.seal_truncated` (their complete runs are copied to a new complete file,
+the truncated file is removed), so ``rosbags`` and the ``mcap`` reader read every complete
+run. Every other file of the folder (text or zeros named ``.mcap``, an empty file, another
+program's MCAP, complete or truncated) is foreign: never repaired, moved, truncated or
+deleted; the node names them once in the log and records beside them.
+
+**Faults never stop planning.** Anything that goes wrong while opening the folder, repairing
+it, writing a run or closing the file (no permission, no space, the file deleted or replaced
+while the node writes it: checked before each run) turns recording off: the reason is logged
+once, published once on ``~/cost`` (``status: RECORDING_OFF``) and kept in the ``recording``
+KeyValue of every answer. Switching ``record`` off and on tries again. If
+:mod:`uavcore.records` cannot be imported, constructing a :class:`Recorder` raises
+:class:`RecordingUnavailableError` and the same happens.
 
 :class:`RecordingSession` is the node's side of it: the folder checked once, a recorder
 opened while ``record`` is on and closed when it goes off, and what ``~/cost`` says about it.
@@ -29,6 +42,7 @@ opened while ``record`` is on and closed when it goes off, and what ``~/cost`` s
 from __future__ import annotations
 
 import os
+import re
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -39,7 +53,11 @@ from nav_msgs.msg import Path as PathMsg
 from uav_planner.core.errors import PlannerError, PlanStatus
 from uav_planner.core.planner import PlanOutcome, PlanRequest
 
-__all__ = ["Recorder", "RecordingSession", "RecordingUnavailableError", "check_record_dir"]
+__all__ = ["PRODUCER", "Recorder", "RecordingSession", "RecordingUnavailableError", "check_record_dir",
+           "foreign_files", "is_own_file"]
+
+PRODUCER = "uav_planner"
+"""The ``producer`` the node writes in the ``uavcore`` metadata record of each of its files."""
 
 
 def _is_bag_index(meta: Path) -> bool:
@@ -82,6 +100,30 @@ def check_record_dir(value: str | os.PathLike[str]) -> Path:
     return folder
 
 
+def is_own_file(path: Path) -> bool:
+    """True when ``path`` is a file the node wrote into its folder: named ``<folder name>_<k>.mcap``
+    (not a symlink) and carrying ``producer: uav_planner`` in its ``uavcore`` metadata record."""
+    from uavcore.records.io import record_file_metadata
+
+    if not re.fullmatch(re.escape(path.parent.name) + r"_\d+\.mcap", path.name):
+        return False
+    try:
+        if path.is_symlink() or not path.is_file():
+            return False
+    except OSError:
+        return False
+    meta = record_file_metadata(path)
+    return meta is not None and meta.get("producer") == PRODUCER
+
+
+def foreign_files(folder: Path) -> list[str]:
+    """Names of the ``*.mcap`` entries of ``folder`` that the node did not write (:func:`is_own_file`)."""
+    try:
+        return [p.name for p in sorted(folder.glob("*.mcap")) if not is_own_file(p)]
+    except OSError:
+        return []
+
+
 class RecordingUnavailableError(PlannerError):
     """Recording was asked for but cannot be done (no :mod:`uavcore.records`, unwritable folder)."""
 
@@ -92,14 +134,15 @@ class Recorder:
     """Append the node's requests to one MCAP file in the bag folder ``directory``.
 
     Args:
-        directory: the bag folder (checked by :func:`check_record_dir`); each node run writes a
-            new ``<folder>_<k>.mcap`` in it, after repairing truncated files already there
-            (``repaired`` lists them).
+        directory: the bag folder (checked by :func:`check_record_dir`); each recording writes a
+            new ``<folder>_<k>.mcap`` in it, after repairing the node's own truncated files
+            already there (``repaired`` lists them; ``left_alone`` names the foreign files).
         metadata: string key/values stored in the file (node name, start-up instance).
 
     Raises:
         RecordingUnavailableError: :mod:`uavcore.records` is missing, the folder is refused by
-            :func:`check_record_dir` or cannot be created.
+            :func:`check_record_dir`, or it cannot be created, repaired or written to (the
+            reason is the message).
     """
 
     def __init__(self, directory: str | Path, metadata: dict[str, Any] | None = None) -> None:
@@ -115,11 +158,14 @@ class Recorder:
         self.repaired: list[tuple[Path, Path | None, int]] = []
         try:
             # a node killed mid-recording left a file without summary: make it complete first
-            self.repaired = seal_truncated(self.directory)
-            self._writer = RecordWriter(self.directory, metadata={"producer": "uav_planner", **(metadata or {})})
-        except OSError as exc:
-            msg = f"recording unavailable: cannot write to {self.directory} ({exc})"
+            self.repaired = seal_truncated(self.directory, producer=PRODUCER)
+            self._writer = RecordWriter(self.directory, metadata={**(metadata or {}), "producer": PRODUCER})
+            st = os.stat(self._writer.path)
+        except Exception as exc:  # noqa: BLE001 - whatever the folder does, recording is what fails
+            msg = f"cannot record in {self.directory}: {exc}"
             raise RecordingUnavailableError(msg) from None
+        self._identity = (st.st_dev, st.st_ino)
+        self.left_alone = foreign_files(self.directory)
         self._lock = threading.Lock()
         self._closed = False
         self.count = 0
@@ -167,8 +213,21 @@ class Recorder:
             if self._closed:
                 msg = f"the recording {self.path} is already closed"
                 raise RecordingUnavailableError(msg)
+            self._check_file()
             self._writer.write_run(run)
             self.count += 1
+
+    def _check_file(self) -> None:
+        """Raise when the file being written is gone or is another file now (deleted, moved,
+        replaced by someone else): writing on would write into a file nobody can read."""
+        try:
+            st = os.stat(self.path)
+        except FileNotFoundError:
+            msg = f"the recording file {self.path} vanished (deleted or moved by someone else) while the node wrote it"
+            raise RecordingUnavailableError(msg) from None
+        if (st.st_dev, st.st_ino) != self._identity:
+            msg = f"the recording file {self.path} was replaced by another file while the node wrote it"
+            raise RecordingUnavailableError(msg)
 
     def close(self) -> None:
         """Finish the file (summary and ``metadata.yaml``); a second call does nothing."""
@@ -184,13 +243,19 @@ class RecordingSession:
     Args:
         record_dir: the ``record_dir`` parameter, checked here once (it is read-only).
         log: returns the logger to use now (``info``/``warning``/``error``).
+        report: called with the reason each time recording turns off (the node publishes it
+            on ``~/cost``); never raises into the session.
 
     Attributes:
-        error: why recording is unavailable (``None``: it is not, or not yet tried).
+        error: why recording is off (``None``: it is on, or not yet tried).
+
+    Nothing here raises: every fault turns recording off (logged once, reported once) and the
+    request being answered is answered as it would have been.
     """
 
-    def __init__(self, record_dir: str, log: Callable[[], Any]) -> None:
+    def __init__(self, record_dir: str, log: Callable[[], Any], report: Callable[[str], None] | None = None) -> None:
         self._log = log
+        self._report = report
         self._folder: Path | None = None
         self._recorder: Recorder | None = None
         self.error: str | None = None
@@ -202,23 +267,51 @@ class RecordingSession:
     @property
     def status(self) -> str:
         """The ``recording`` KeyValue: the file written, or why there is none."""
-        return str(self._recorder.path) if self._recorder is not None else (self.error or "not started")
+        if self._recorder is not None:
+            return str(self._recorder.path)
+        return f"off: {self.error}" if self.error else "not started"
 
     def open(self, instance: str) -> None:
-        """Start a new file in the folder (repairing truncated ones first); errors are logged and kept."""
+        """Start a new file in the folder (repairing the node's own truncated ones first); a
+        failure turns recording off."""
         if self._folder is None:
             return
         try:
-            self._recorder = Recorder(self._folder, metadata={"instance": instance})
-            self.error = None
-            for old, new, n in self._recorder.repaired:
+            rec = Recorder(self._folder, metadata={"instance": instance})
+        except Exception as exc:  # noqa: BLE001 - RecordingUnavailableError, or anything unforeseen
+            self._off(str(exc))
+            return
+        self._recorder, self.error = rec, None
+        try:
+            for old, new, n in rec.repaired:
                 self._log().warning(f"repaired the truncated recording {old.name}: {n} complete run(s) "
                                     f"copied to {new.name if new else '(none)'}")
-            self._log().info(f"recording to {self._recorder.path}")
-        except PlannerError as exc:
-            self._recorder = None
-            self.error = str(exc)
-            self._log().error(str(exc))
+            if rec.left_alone:
+                self._log().warning(f"record folder {rec.directory}: {len(rec.left_alone)} file(s) the node did not "
+                                    "write are left alone (never repaired, moved or deleted): "
+                                    + ", ".join(rec.left_alone))
+            self._log().info(f"recording to {rec.path}")
+        except Exception:  # noqa: BLE001 - a log line must not stop recording
+            pass
+
+    def _off(self, reason: str) -> None:
+        """Recording is off from now on: close what is open, say why once (log and ``report``)."""
+        rec, self._recorder = self._recorder, None
+        if rec is not None:
+            try:
+                rec.close()
+            except Exception as exc:  # noqa: BLE001
+                reason = f"{reason} (closing {rec.path.name} failed too: {exc})"
+        self.error = reason
+        try:
+            self._log().error(f"recording off: {reason}; planning goes on without recording")
+        except Exception:  # noqa: BLE001
+            pass
+        if self._report is not None:
+            try:
+                self._report(reason)
+            except Exception:  # noqa: BLE001
+                pass
 
     def retry(self) -> None:
         """``record`` was switched: try to open a file again on the next request."""
@@ -228,21 +321,21 @@ class RecordingSession:
     def record(self, request: PlanRequest, outcome: PlanOutcome, *, record: bool, instance: str,
                map_origin: tuple[float, float] | None, path_msg: PathMsg | None) -> None:
         """Record one finished request if ``record`` is on (opening or closing the file as it
-        changed); a recording failure is logged, never raised."""
-        if self._recorder is not None and not record:
-            self._recorder.close()  # recording switched off: finish the current file
-            self._recorder = None
-        if record and self._recorder is None and self.error is None:
-            self.open(instance)
-        if not record or self._recorder is None:
-            return
-        config = dict(outcome.config)
-        if map_origin is not None:
-            config["map_origin"] = list(map_origin)
+        changed); a recording failure turns recording off, it never raises."""
         try:
+            if self._recorder is not None and not record:
+                rec, self._recorder = self._recorder, None
+                rec.close()  # recording switched off: finish the current file
+            if record and self._recorder is None and self.error is None:
+                self.open(instance)
+            if not record or self._recorder is None:
+                return
+            config = dict(outcome.config)
+            if map_origin is not None:
+                config["map_origin"] = list(map_origin)
             self._recorder.record(request, config, outcome, path_msg)
         except Exception as exc:  # noqa: BLE001 - a recording failure never fails the plan
-            self._log().error(f"recording failed: {exc}")
+            self._off(f"recording request {request.request_id} failed: {exc}")
 
     def close(self) -> None:
         """Finish the file (a second call does nothing)."""

@@ -114,9 +114,9 @@ class PlannerShell:
             problems.append(f"instance {params.instance!r} could not be loaded: {exc}")
 
         # the record folder is fixed at start-up (record_dir is read-only) and checked once
-        self._recording = RecordingSession(params.record_dir, self._log)
+        self._recording = RecordingSession(params.record_dir, self._log, report=self._recording_off)
         if self._recording.error is not None and params.record:
-            problems.append(self._recording.error)
+            problems.append(f"{self._recording.error} (recording is off, planning goes on)")
         self._unsubscribe = parameters.subscribe(
             lambda names: self._recording.retry() if "record" in names else None)
         self._last_outcome: PlanOutcome | None = None  # owned by the worker (warm_start)
@@ -212,6 +212,11 @@ class PlannerShell:
         stamp = self._stamp()
         self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
         self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
+
+    def _recording_off(self, reason: str) -> None:
+        """Say once on ``~/cost`` that recording turned off, and why (planning goes on)."""
+        self.status(DiagnosticStatus.WARN, f"recording off: {reason}",
+                    {"status": "RECORDING_OFF", "error_msg": reason, "recording": f"off: {reason}"})
 
     def _reject_input(self, what: str, exc: Exception) -> None:
         status = exc.status if isinstance(exc, PlannerError) else PlanStatus.UNKNOWN

@@ -8,7 +8,7 @@ records it as ``CANCELLED`` and closes its bag (nothing is published on the dead
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
 the error is logged and published on ``~/cost``, and the node starts on the other
-arguments.
+arguments. ``-p name:=`` with nothing after ``:=`` gives the parameter the empty string.
 """
 
 from __future__ import annotations
@@ -47,6 +47,17 @@ def _drop_bad_params_files(args: list[str]) -> tuple[list[str], list[str]]:
     return kept, errors
 
 
+def _empty_values_as_strings(args: list[str]) -> list[str]:
+    """``-p name:=`` (an empty value, e.g. ``record_dir:=''`` in a shell) as ``-p name:=''``: rcl
+    cannot parse the former at all; the latter is the empty string, which the node checks and
+    reports like any other value (``record_dir``: recording off with the reason)."""
+    out = list(args)
+    for i in range(len(out) - 1):
+        if out[i] in ("-p", "--param") and out[i + 1].endswith(":=") and out[i + 1].count(":=") == 1:
+            out[i + 1] += "''"
+    return out
+
+
 def init_ros(args: list[str] | None = None) -> list[str]:
     """``rclpy.init`` on the command line, leaving out params files that rcl cannot parse.
 
@@ -56,7 +67,7 @@ def init_ros(args: list[str] | None = None) -> list[str]:
     Returns:
         The start-up problems (one per params file left out), for the node to report.
     """
-    argv = list(sys.argv if args is None else args)
+    argv = _empty_values_as_strings(list(sys.argv if args is None else args))
     startup_errors: list[str] = []
     try:
         rclpy.init(args=argv)
