@@ -30,8 +30,18 @@ cancels them. A call that finds the queue full is answered at once with ``QUEUE_
 
 **Cancel and shutdown.** :meth:`Scheduler.cancel` stops one request (waiting or running);
 :meth:`Scheduler.shutdown` stops the running one, ends the worker and answers every waiting
-request ``CANCELLED``. A planning step that raises fails its request with ``UNKNOWN`` (the
-error in the message) and the worker serves the next one: it never dies silently.
+request ``CANCELLED``.
+
+**Supervision: the worker never dies silently.** Every stage of a request on the worker is
+guarded: the parameter snapshot or the planning step raising fails that request with
+``UNKNOWN`` (the error in the message); ``finish`` raising is logged and ``finish`` is called
+once more with an ``UNKNOWN`` outcome (a superseded or cancelled job keeps its quiet status),
+so the caller still gets an error answer; then the worker serves the next request. Should the
+worker itself end anyway (a ``BaseException`` such as ``SystemExit`` from a library), the
+scheduler says so: ``on_stop`` gets the reason (the node publishes an ERROR status), the
+running and every waiting job are answered ``UNKNOWN`` with that reason, and every later
+request is answered the same at once (:attr:`Scheduler.stopped`), so no caller waits for a
+worker that is gone.
 """
 
 from __future__ import annotations
@@ -115,7 +125,7 @@ class Job:
             request rejected on arrival (a bad pose): it is answered without planning.
         path: free for the shell (the answer's path message); the scheduler never reads it.
         scene: free for the shell (what the job was planned on).
-        ran: the worker started planning it.
+        ran: the worker took it (it is recorded even when a stage then fails).
         cancelled_by: why it was cancelled (``None``: it was not).
     """
 
@@ -171,12 +181,14 @@ class Scheduler:
         counter: where request numbers come from (a node keeps one for its whole life).
         queue_max: most ``get_plan`` calls waiting at once.
         log_error: receives a line for every error the worker survives (default: stderr).
+        on_stop: called once with the reason if the worker ends other than by :meth:`shutdown`.
     """
 
     def __init__(self, plan: Callable[[Job], PlanOutcome], finish: Callable[[Job], None], *,
                  snapshot: Callable[[], Any] | None = None, prologue: Callable[[], None] | None = None,
                  counter: RequestCounter | None = None, queue_max: int = GET_PLAN_QUEUE_MAX,
-                 log_error: Callable[[str], None] | None = None) -> None:
+                 log_error: Callable[[str], None] | None = None,
+                 on_stop: Callable[[str], None] | None = None) -> None:
         self._plan = plan
         self._finish_hook = finish
         self._snapshot = snapshot
@@ -185,6 +197,7 @@ class Scheduler:
         """The next request number: the first thing a request's callback takes."""
         self.queue_max = queue_max
         self._log_error = log_error or (lambda line: print(f"uav_planner scheduler: {line}", file=sys.stderr))
+        self._on_stop = on_stop
         # scheduling state, guarded by _cv
         self._cv = threading.Condition()
         self._latest_goal = 0
@@ -192,6 +205,7 @@ class Scheduler:
         self._queue: collections.deque[Job] = collections.deque()
         self._current: Job | None = None
         self._stopping = False
+        self._stopped: str | None = None  # why the worker ended other than by shutdown()
         # answers are settled and given one at a time (lock order: _answer_lock, then _cv)
         self._answer_lock = threading.RLock()
         self.ready = threading.Event()
@@ -208,6 +222,11 @@ class Scheduler:
     def alive(self) -> bool:
         """The worker thread runs."""
         return self._worker.is_alive()
+
+    @property
+    def stopped(self) -> str | None:
+        """Why the worker ended other than by :meth:`shutdown` (``None``: it did not)."""
+        return self._stopped
 
     @property
     def stopping(self) -> bool:
@@ -237,6 +256,12 @@ class Scheduler:
         with self._cv:
             if self._stopping:
                 job.cancelled_by = SHUTDOWN
+                now.append(job)
+            elif self._stopped is not None:
+                if job.is_goal:
+                    self._latest_goal = max(self._latest_goal, job.rid)
+                if job.outcome is None:
+                    job.outcome = self._stopped_outcome(job)
                 now.append(job)
             elif job.is_goal:
                 if job.rid > self._latest_goal:
@@ -293,7 +318,7 @@ class Scheduler:
     def wait(self, job: Job, poll: float = 0.1) -> bool:
         """Block until ``job`` is answered; False if the worker ended without answering it."""
         while not job.wait(poll):
-            if self._stopping and not self._worker.is_alive():
+            if (self._stopping or self._stopped is not None) and not self._worker.is_alive():
                 self._drain()
                 return job.done
         return True
@@ -322,10 +347,25 @@ class Scheduler:
                     job.outcome = self._settle(job, outcome)
                 try:
                     self._finish_hook(job)
-                except Exception as exc:  # noqa: BLE001 - the answer failed; the worker serves on
+                except Exception as exc:  # noqa: BLE001 - the answer failed: answer the error instead
                     self._log_error(f"request {job.rid}: answering it failed: {exc!r}")
+                    self._answer_error(job, exc)
         finally:
             job._done.set()
+
+    def _answer_error(self, job: Job, exc: Exception) -> None:
+        """Call ``finish`` once more, with an error outcome (a quiet one stays quiet: a superseded
+        goal never publishes)."""
+        old = job.outcome
+        why = f"request {job.rid} failed: answering it raised {exc!r}"
+        if old is not None and old.status in _QUIET:
+            job.outcome = PlanOutcome(old.status, f"{old.message}; {why}")
+        else:
+            job.outcome = PlanOutcome(PlanStatus.UNKNOWN, why)
+        try:
+            self._finish_hook(job)
+        except Exception as exc2:  # noqa: BLE001 - nothing more can be said to this caller
+            self._log_error(f"request {job.rid}: answering its error failed too: {exc2!r}")
 
     # ------------------------------------------------------------------ worker
     def _next(self) -> Job | None:
@@ -342,6 +382,39 @@ class Scheduler:
         return job
 
     def _work(self) -> None:
+        """The worker thread: :meth:`_serve`, supervised (see the module docstring)."""
+        try:
+            self._serve()
+        except BaseException as exc:  # noqa: BLE001 - SystemExit and the like end the thread: say so
+            self._worker_ended(exc)
+
+    def _worker_ended(self, exc: BaseException) -> None:
+        """The worker is ending on ``exc``: answer the running and waiting jobs, refuse later ones."""
+        reason = f"the planning worker stopped: {exc!r}"
+        with self._cv:
+            if self._stopping:  # shutting down anyway: answer as shutdown does
+                self._stopped = None
+            else:
+                self._stopped = reason
+            cur, self._current = self._current, None
+        self.ready.set()
+        try:
+            self._log_error(reason + "; every request is answered with this error from now on")
+        except Exception:  # noqa: BLE001
+            pass
+        if cur is not None and not cur.done:
+            self._answer(cur, cur.outcome if self._stopped is None else self._stopped_outcome(cur))
+        self._drain()
+        if self._stopped is not None and self._on_stop is not None:
+            try:
+                self._on_stop(reason)
+            except Exception as exc2:  # noqa: BLE001
+                self._log_error(f"reporting that the worker stopped failed: {exc2!r}")
+
+    def _stopped_outcome(self, job: Job) -> PlanOutcome:
+        return PlanOutcome(PlanStatus.UNKNOWN, f"request {job.rid} failed: {self._stopped}")
+
+    def _serve(self) -> None:
         if self._prologue is not None:
             try:
                 self._prologue()
@@ -364,23 +437,26 @@ class Scheduler:
 
     def _run(self, job: Job) -> None:
         """Plan one job and answer it; an exception fails the job, never the worker."""
+        job.ran = True  # taken by the worker: recorded, whichever stage fails
         try:
             if self._snapshot is not None:
                 job.params = self._snapshot()
-            job.ran = True
             outcome = self._plan(job)
-        except Exception as exc:  # noqa: BLE001 - a failing planning step fails its request only
+        except Exception as exc:  # noqa: BLE001 - a failing snapshot or planning step fails its request only
             self._log_error(f"request {job.rid}: the planning step raised {exc!r}")
             outcome = PlanOutcome(PlanStatus.UNKNOWN, f"request {job.rid} failed: the planning step raised {exc!r}")
         self._answer(job, outcome)
 
     def _drain(self) -> None:
-        """Answer every waiting job ``CANCELLED`` (shutting down)."""
+        """Answer every waiting job: ``CANCELLED`` (shutting down), or ``UNKNOWN`` with the reason
+        when the worker stopped."""
         with self._cv:
             left = [j for j in (self._goal_pending, *self._queue) if j is not None]
             self._goal_pending = None
             self._queue.clear()
-            for j in left:
-                j.cancelled_by = j.cancelled_by or SHUTDOWN
+            dead = self._stopped is not None and not self._stopping
+            if not dead:
+                for j in left:
+                    j.cancelled_by = j.cancelled_by or SHUTDOWN
         for j in sorted(left, key=lambda j: j.rid):
-            self._answer(j, None)
+            self._answer(j, self._stopped_outcome(j) if dead else None)

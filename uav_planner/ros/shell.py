@@ -132,7 +132,7 @@ class PlannerShell:
         # created before the inputs (a callback may run as soon as they exist), started after them
         self.scheduler = Scheduler(self._plan, self._answer, snapshot=lambda: parameters.current,
                                    prologue=self._prologue, counter=counter,
-                                   log_error=lambda line: self._log().error(line))
+                                   log_error=lambda line: self._log().error(line), on_stop=self._worker_stopped)
         group = ReentrantCallbackGroup()
         self._subscriptions = [
             node.create_subscription(PoseStamped, "goal_pose", self._on_goal, IN_QOS, callback_group=group),
@@ -212,6 +212,12 @@ class PlannerShell:
         stamp = self._stamp()
         self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
         self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
+
+    def _worker_stopped(self, reason: str) -> None:
+        """The scheduler's worker ended: an ERROR status on ``~/cost`` (every request from now on
+        is answered ``UNKNOWN`` at once, with this reason)."""
+        self.status(DiagnosticStatus.ERROR, f"{reason}: the node plans nothing until it is restarted",
+                    {"status": "WORKER_STOPPED", "error_code": int(PlanStatus.UNKNOWN), "error_msg": reason})
 
     def _recording_off(self, reason: str) -> None:
         """Say once on ``~/cost`` that recording turned off, and why (planning goes on)."""
@@ -364,6 +370,7 @@ class PlannerShell:
         """Answer one job whose outcome the scheduler settled: record it (if it ran), publish it."""
         out = job.outcome
         assert out is not None
+        job.path = None  # a second call (the first one raised) answers with its error outcome, no path
         env: Environment | None = job.scene if job.scene is not None else self._env
         geom = env.geom if env is not None else None
         if out.ok and out.points is not None and geom is not None:
