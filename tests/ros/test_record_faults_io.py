@@ -99,3 +99,28 @@ def test_a_folder_it_cannot_write_to_turns_recording_off(tmp_path: Path, unwrita
         assert folder_bytes(bag) == before
     log = node.log.read_text()
     assert log.count("recording off") == 1 and "Traceback" not in log, log
+
+
+def test_the_managed_node_treats_an_empty_record_dir_the_same(tmp_path: Path) -> None:
+    import sys
+
+    from _launch import launch
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    node = launch([sys.executable, "-m", "uav_planner.ros.lifecycle_node"], tmp_path, *QUICK,
+                  "-p", "record:=true", "-p", "record_dir:=", name="managed")
+    try:
+        cli = node.client.node.create_client(ChangeState, f"{node.namespace}/uav_planner/change_state")
+        assert cli.wait_for_service(timeout_sec=60.0), node.log.read_text()
+        for tid in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            fut = cli.call_async(ChangeState.Request(transition=Transition(id=tid)))
+            assert node.client.wait_for(fut.done, 120.0) and fut.result().success, node.log.read_text()
+        v = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")
+        assert v is not None and "record_dir is empty" in v["error_msg"], v
+        g = serves(node)
+        assert g["recording"].startswith("off: record_dir is empty"), g
+    finally:
+        assert close_node(node) == 0
+    log = node.log.read_text()
+    assert log.count("record_dir is empty") == 1 and "Traceback" not in log, log
