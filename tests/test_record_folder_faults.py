@@ -1,6 +1,6 @@
 """The record folder's rules without ROS: only a :class:`~uavcore.records.RecordWriter`'s own
 truncated files are repaired; foreign files (text, zeros, empty, another program's MCAP, complete
-or truncated) are never touched, and the bag index lists only MCAP files."""
+or truncated) are never touched, and the bag index lists only complete ROS 2 MCAP files."""
 
 from __future__ import annotations
 
@@ -76,10 +76,13 @@ def test_only_own_truncated_files_are_repaired_and_foreign_ones_are_untouched(tm
         if name != "bag_2.mcap":
             assert after[name] == data, name
     assert (bag / "bag_8.mcap").is_symlink()
-    # the index lists MCAP files only (never text, zeros or an empty file)
+    # the index lists complete ROS 2 MCAP files only: rosbags opens the folder despite the rest
     listed = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["relative_file_paths"]
-    assert "notes.mcap" not in listed and "zeros.mcap" not in listed and "empty.mcap" not in listed
-    assert "bag_9.mcap" in listed
+    assert listed == ["bag_9.mcap"]
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        assert sum(1 for c, _, _ in reader.messages() if c.topic == "/uavcore/run") == 2
 
 
 def test_without_a_producer_every_run_file_of_the_folder_scheme_is_repaired(tmp_path: Path, run: RunRecord) -> None:

@@ -6,7 +6,8 @@ write (text or zeros named ``.mcap``, an empty file, another program's MCAP, com
 truncated, and a truncated run file of another producer named as the node names its own):
 the next goal is planned and published, ``get_plan`` answers with a path, the node records
 beside them into a new file of its own, names them once in the log, and every one of them is
-byte-identical afterwards.
+byte-identical afterwards; both readers (``mcap``, and ``rosbags`` on the folder) read the
+node's runs.
 """
 
 from __future__ import annotations
@@ -88,6 +89,10 @@ def _records_beside(tmp_path: Path, prepare) -> None:  # noqa: ANN001
     for name, data in before.items():
         assert after.get(name) == data, f"{name} was changed, moved or deleted"
     assert _own_runs(bag) == 4  # two goals and two get_plan calls
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:  # the index lists only the node's complete file: rosbags reads the folder
+        assert sum(1 for c, _, _ in reader.messages() if c.topic == "/uavcore/run") == 4
     log = node.log.read_text()
     assert "Traceback" not in log and "recording off" not in log, log
     assert log.count("left alone") == 1, log

@@ -9,9 +9,9 @@ What is written follows rosbag2's MCAP storage plugin (Jazzy, ``rosbag2_storage_
 * messages with ``log_time``/``publish_time`` in ns and ``sequence`` 0;
 * a metadata record named ``rosbag2`` whose ``serialized_metadata`` is the BagMetadata YAML,
   written when the file is closed;
-* ``metadata.yaml`` beside the ``.mcap`` file(s), listing every ``.mcap`` file of the folder
-  (so the folder opens as one bag with rosbag2 / ``rosbags``). It is (re)written when a file is
-  opened and when it is closed.
+* ``metadata.yaml`` beside the ``.mcap`` file(s), listing every complete ROS 2 ``.mcap`` file
+  of the folder (so the folder opens as one bag with rosbag2 / ``rosbags``). It is (re)written
+  when a file is opened and when it is closed (then it lists that file).
 
 Crash safety: :meth:`BagWriter.flush` ends the current chunk and flushes it to the OS, so a
 process killed afterwards (even with SIGKILL) leaves every flushed chunk readable by
@@ -306,27 +306,42 @@ def _type_hash(typename: str) -> str:
         return ""
 
 
-def _starts_as_mcap(path: Path) -> bool:
-    """True when ``path`` starts with the 8 MCAP magic bytes (False when it cannot be read)."""
+def _complete_ros2_mcap(path: Path) -> bool:
+    """True when ``path`` is a complete MCAP file of the ``ros2`` profile: the magic bytes at both
+    ends and a ``ros2`` header (False for text, zeros, an empty or truncated file, another
+    profile, or a file that cannot be read)."""
+    from mcap.records import Header
+    from mcap.stream_reader import StreamReader
+
+    n = len(_MCAP_MAGIC)
     try:
         with open(path, "rb") as fh:
-            return fh.read(len(_MCAP_MAGIC)) == _MCAP_MAGIC
-    except OSError:
+            if fh.read(n) != _MCAP_MAGIC:
+                return False
+            fh.seek(-n, os.SEEK_END)
+            if fh.read(n) != _MCAP_MAGIC:
+                return False
+            fh.seek(0)
+            header = next(iter(StreamReader(fh).records))
+        return isinstance(header, Header) and header.profile == "ros2"
+    except Exception:  # noqa: BLE001 - unreadable, vanished, or not MCAP after all
         return False
 
 
 def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy") -> Path:
-    """(Re)write ``folder/metadata.yaml`` describing every ``*.mcap`` file in ``folder`` as one bag.
+    """(Re)write ``folder/metadata.yaml`` describing the complete ``*.mcap`` files in ``folder`` as one bag.
 
-    Message counts and times are read from the files themselves (tolerating truncated ones).
-    Files named ``*.mcap`` that are not MCAP (they do not start with its magic bytes: text,
-    zeros, an empty file) and MCAP files whose topic types are not ROS 2 message types
-    (``pkg/msg/Type``) are left out of the index. The file is replaced atomically.
+    Message counts and times are read from the files themselves. Only complete ROS 2 MCAP
+    files are listed (the ``ros2`` profile, the magic bytes at both ends, ROS 2 message types
+    ``pkg/msg/Type``): a file being written or cut short by a killed writer (until
+    :func:`uavcore.records.seal_truncated` repairs it), and whatever else carries the ``.mcap``
+    suffix (text, zeros, an empty file, another program's MCAP), are left out, so ``rosbags``
+    opens the folder and reads every listed file. The file is replaced atomically.
     """
     folder = Path(folder)
     files = []
     scans = []
-    for f in sorted(p for p in folder.glob("*.mcap") if p.is_file() and _starts_as_mcap(p)):
+    for f in sorted(p for p in folder.glob("*.mcap") if p.is_file() and _complete_ros2_mcap(p)):
         try:
             scan = scan_file(f)
         except OSError:  # vanished or unreadable since the listing
