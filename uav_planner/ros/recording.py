@@ -322,10 +322,14 @@ class RecordingSession:
                map_origin: tuple[float, float] | None, path_msg: PathMsg | None) -> None:
         """Record one finished request if ``record`` is on (opening or closing the file as it
         changed); a recording failure turns recording off, it never raises."""
-        try:
-            if self._recorder is not None and not record:
-                rec, self._recorder = self._recorder, None
+        if self._recorder is not None and not record:
+            rec, self._recorder = self._recorder, None
+            try:
                 rec.close()  # recording switched off: finish the current file
+            except Exception as exc:  # noqa: BLE001
+                self._off(f"closing {rec.path} when record was switched off failed: {exc}")
+            return
+        try:
             if record and self._recorder is None and self.error is None:
                 self.open(instance)
             if not record or self._recorder is None:

@@ -52,8 +52,11 @@ def _empty_values_as_strings(args: list[str]) -> list[str]:
     cannot parse the former at all; the latter is the empty string, which the node checks and
     reports like any other value (``record_dir``: recording off with the reason)."""
     out = list(args)
-    for i in range(len(out) - 1):
-        if out[i] in ("-p", "--param") and out[i + 1].endswith(":=") and out[i + 1].count(":=") == 1:
+    ros = False
+    for i, a in enumerate(out[:-1]):
+        if a in ("--ros-args", "--"):
+            ros = a == "--ros-args"
+        elif ros and a in ("-p", "--param") and out[i + 1].endswith(":=") and out[i + 1].count(":=") == 1:
             out[i + 1] += "''"
     return out
 
