@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
-from _rosnode import FAST, RunningNode, close_node, next_domain_id  # noqa: F401 - re-exported
+from _rosnode import FAST, RunningNode, close_node, next_domain_id, unique_namespace  # noqa: F401 - re-exported
 
 from uav_planner.ros.client import PlannerClient, init_context
 
@@ -29,7 +29,7 @@ def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | N
     The caller waits for readiness (a managed node is not ready before it is configured).
     """
     dom = next_domain_id()
-    ns = f"/t{os.getpid()}_{dom}"
+    ns = unique_namespace(dom)
     full_env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(dom),
                     ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     log = tmp / f"{name}_{dom}.log"

@@ -23,6 +23,14 @@ from rclpy.parameter import Parameter
 from uav_planner.ros.client import PlannerClient, init_context
 
 _counter = itertools.count()
+_nodes = itertools.count()
+
+
+def unique_namespace(domain_id: int, prefix: str = "t") -> str:
+    """A namespace no other node of this test process has (``/<prefix><pid>_<n>_<domain>``): a range
+    of domain ids whose size shares a factor with the id step (26 ids and step 13 give 2 ids) reuses
+    ids within a process, and the namespace still keeps each node's traffic apart."""
+    return f"/{prefix}{os.getpid()}_{next(_nodes)}_{domain_id}"
 
 
 def domain_range() -> tuple[int, int]:
@@ -84,7 +92,7 @@ def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 9
     """
     dom = next_domain_id()
     if namespace is None:
-        namespace = f"/t{os.getpid()}_{dom}"
+        namespace = unique_namespace(dom)
         ros_args = ("-r", f"__ns:={namespace}", *ros_args)
     env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     log = tmp / f"node_{dom}.log"

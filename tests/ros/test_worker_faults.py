@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _rosnode import RunningNode, close_node, next_domain_id, wait_status
+from _rosnode import RunningNode, close_node, next_domain_id, unique_namespace, wait_status
 
 from uav_planner.ros.client import PlannerClient, init_context, make_pose
 
@@ -28,7 +28,7 @@ def _start(tmp: Path, faults: str, *ros_args: str) -> RunningNode:
     import subprocess
 
     dom = next_domain_id()
-    ns = f"/f{os.getpid()}_{dom}"
+    ns = unique_namespace(dom, "f")
     env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
                UAV_TEST_FAULTS=faults)
     log = tmp / f"node_{dom}.log"
