@@ -399,7 +399,8 @@ class Scheduler:
             cur, self._current = self._current, None
         self.ready.set()
         try:
-            self._log_error(reason + "; every request is answered with this error from now on")
+            self._log_error(reason + ("" if self._stopped is None else
+                                      "; every request is answered with this error from now on"))
         except Exception:  # noqa: BLE001
             pass
         if cur is not None and not cur.done:
