@@ -117,9 +117,9 @@ class PlannerShell:
             problems.append(f"instance {params.instance!r} could not be loaded: {exc}")
 
         # the record folder is fixed at start-up (record_dir is read-only) and checked once
-        self._recording = RecordingSession(params.record_dir, self._log)
+        self._recording = RecordingSession(params.record_dir, self._log, report=self._recording_off)
         if self._recording.error is not None and params.record:
-            problems.append(self._recording.error)
+            problems.append(f"{self._recording.error} (recording is off, planning goes on)")
         self._unsubscribe = parameters.subscribe(
             lambda names: self._recording.retry() if "record" in names else None)
         self._last_outcome: PlanOutcome | None = None  # owned by the worker (warm_start)
@@ -135,7 +135,7 @@ class PlannerShell:
         # created before the inputs (a callback may run as soon as they exist), started after them
         self.scheduler = Scheduler(self._plan, self._answer, snapshot=lambda: parameters.current,
                                    prologue=self._prologue, counter=counter,
-                                   log_error=lambda line: self._log().error(line))
+                                   log_error=lambda line: self._log().error(line), on_stop=self._worker_stopped)
         group = ReentrantCallbackGroup()
         self._subscriptions = [
             node.create_subscription(PoseStamped, "goal_pose", self._on_goal, IN_QOS, callback_group=group),
@@ -215,6 +215,17 @@ class PlannerShell:
         stamp = self._stamp()
         self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
         self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
+
+    def _worker_stopped(self, reason: str) -> None:
+        """The scheduler's worker ended: an ERROR status on ``~/cost`` (every request from now on
+        is answered ``UNKNOWN`` at once, with this reason)."""
+        self.status(DiagnosticStatus.ERROR, f"{reason}: the node plans nothing until it is restarted",
+                    {"status": "WORKER_STOPPED", "error_code": int(PlanStatus.UNKNOWN), "error_msg": reason})
+
+    def _recording_off(self, reason: str) -> None:
+        """Say once on ``~/cost`` that recording turned off, and why (planning goes on)."""
+        self.status(DiagnosticStatus.WARN, f"recording off: {reason}",
+                    {"status": "RECORDING_OFF", "error_msg": reason, "recording": f"off: {reason}"})
 
     def _reject_input(self, what: str, exc: Exception) -> None:
         status = exc.status if isinstance(exc, PlannerError) else PlanStatus.UNKNOWN
@@ -387,6 +398,7 @@ class PlannerShell:
         """Answer one job whose outcome the scheduler settled: record it (if it ran), publish it."""
         out = job.outcome
         assert out is not None
+        job.path = None  # a second call (the first one raised) answers with its error outcome, no path
         env: Environment | None = job.scene if job.scene is not None else self._env
         geom = env.geom if env is not None else None
         if out.ok and out.points is not None and geom is not None:

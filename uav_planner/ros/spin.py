@@ -11,7 +11,7 @@ objects' finalisers) would otherwise take 0.5-0.8 s more.
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
 the error is logged and published on ``~/cost``, and the node starts on the other
-arguments.
+arguments. ``-p name:=`` with nothing after ``:=`` gives the parameter the empty string.
 """
 
 from __future__ import annotations
@@ -53,6 +53,20 @@ def _drop_bad_params_files(args: list[str]) -> tuple[list[str], list[str]]:
     return kept, errors
 
 
+def _empty_values_as_strings(args: list[str]) -> list[str]:
+    """``-p name:=`` (an empty value, e.g. ``record_dir:=''`` in a shell) as ``-p name:=''``: rcl
+    cannot parse the former at all; the latter is the empty string, which the node checks and
+    reports like any other value (``record_dir``: recording off with the reason)."""
+    out = list(args)
+    ros = False
+    for i, a in enumerate(out[:-1]):
+        if a in ("--ros-args", "--"):
+            ros = a == "--ros-args"
+        elif ros and a in ("-p", "--param") and out[i + 1].endswith(":=") and out[i + 1].count(":=") == 1:
+            out[i + 1] += "''"
+    return out
+
+
 def init_ros(args: list[str] | None = None) -> list[str]:
     """``rclpy.init`` on the command line, leaving out params files that rcl cannot parse.
 
@@ -62,7 +76,7 @@ def init_ros(args: list[str] | None = None) -> list[str]:
     Returns:
         The start-up problems (one per params file left out), for the node to report.
     """
-    argv = list(sys.argv if args is None else args)
+    argv = _empty_values_as_strings(list(sys.argv if args is None else args))
     startup_errors: list[str] = []
     try:
         rclpy.init(args=argv)

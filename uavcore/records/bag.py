@@ -9,9 +9,9 @@ What is written follows rosbag2's MCAP storage plugin (Jazzy, ``rosbag2_storage_
 * messages with ``log_time``/``publish_time`` in ns and ``sequence`` 0;
 * a metadata record named ``rosbag2`` whose ``serialized_metadata`` is the BagMetadata YAML,
   written when the file is closed;
-* ``metadata.yaml`` beside the ``.mcap`` file(s), listing every ``.mcap`` file of the folder
-  (so the folder opens as one bag with rosbag2 / ``rosbags``). It is (re)written when a file is
-  opened and when it is closed.
+* ``metadata.yaml`` beside the ``.mcap`` file(s), listing every complete ROS 2 ``.mcap`` file
+  of the folder (so the folder opens as one bag with rosbag2 / ``rosbags``). It is (re)written
+  when a file is opened and when it is closed (then it lists that file).
 
 Crash safety: :meth:`BagWriter.flush` ends the current chunk and flushes it to the OS, so a
 process killed afterwards (even with SIGKILL) leaves every flushed chunk readable by
@@ -22,6 +22,7 @@ corrupt tail instead of needing the summary section.
 from __future__ import annotations
 
 import os
+import re
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -196,7 +197,7 @@ def _bag_metadata(files: list[str], topics: list[tuple[str, str, list[dict[str, 
             {"topic_metadata": {
                 "name": name, "type": typ, "serialization_format": "cdr",
                 "offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False) if qos_as_string else qos,
-                "type_description_hash": rosmsg.type_hash(typ)},
+                "type_description_hash": _type_hash(typ)},
              "message_count": count}
             for name, typ, qos, count in topics],
         "compression_format": "",
@@ -293,20 +294,66 @@ def scan_file(path: str | os.PathLike[str]) -> tuple[dict[str, tuple[str, str, i
     return out, t0, t1
 
 
-def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy") -> Path:
-    """(Re)write ``folder/metadata.yaml`` describing every ``*.mcap`` file in ``folder`` as one bag.
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_ROS_TYPE = re.compile(r"[A-Za-z]\w*/msg/[A-Za-z]\w*")
 
-    Message counts and times are read from the files themselves (tolerating truncated ones).
-    The file is replaced atomically.
+
+def _type_hash(typename: str) -> str:
+    """:func:`rosmsg.type_hash`, or ``""`` for a type this installation does not know (another program's)."""
+    try:
+        return rosmsg.type_hash(typename)
+    except Exception:  # noqa: BLE001 - unknown package or message
+        return ""
+
+
+def _complete_ros2_mcap(path: Path) -> bool:
+    """True when ``path`` is a complete MCAP file of the ``ros2`` profile: the magic bytes at both
+    ends and a ``ros2`` header (False for text, zeros, an empty or truncated file, another
+    profile, or a file that cannot be read)."""
+    from mcap.records import Header
+    from mcap.stream_reader import StreamReader
+
+    n = len(_MCAP_MAGIC)
+    try:
+        with open(path, "rb") as fh:
+            if fh.read(n) != _MCAP_MAGIC:
+                return False
+            fh.seek(-n, os.SEEK_END)
+            if fh.read(n) != _MCAP_MAGIC:
+                return False
+            fh.seek(0)
+            header = next(iter(StreamReader(fh).records))
+        return isinstance(header, Header) and header.profile == "ros2"
+    except Exception:  # noqa: BLE001 - unreadable, vanished, or not MCAP after all
+        return False
+
+
+def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy") -> Path:
+    """(Re)write ``folder/metadata.yaml`` describing the complete ``*.mcap`` files in ``folder`` as one bag.
+
+    Message counts and times are read from the files themselves. Only complete ROS 2 MCAP
+    files are listed (the ``ros2`` profile, the magic bytes at both ends, ROS 2 message types
+    ``pkg/msg/Type``): a file being written or cut short by a killed writer (until
+    :func:`uavcore.records.seal_truncated` repairs it), and whatever else carries the ``.mcap``
+    suffix (text, zeros, an empty file, another program's MCAP), are left out, so ``rosbags``
+    opens the folder and reads every listed file. The file is replaced atomically.
     """
     folder = Path(folder)
-    files = sorted(p for p in folder.glob("*.mcap") if p.is_file())
+    files = []
+    scans = []
+    for f in sorted(p for p in folder.glob("*.mcap") if p.is_file() and _complete_ros2_mcap(p)):
+        try:
+            scan = scan_file(f)
+        except OSError:  # vanished or unreadable since the listing
+            continue
+        if all(_ROS_TYPE.fullmatch(typ) for typ, _, _ in scan[0].values()):  # else not a ROS 2 bag file
+            files.append(f)
+            scans.append(scan)
     topics: dict[str, list[Any]] = {}
     per_file = []
     t_first: int | None = None
     t_last = 0
-    for f in files:
-        tops, t0, t1 = scan_file(f)
+    for f, (tops, t0, t1) in zip(files, scans):
         n = 0
         for name, (typ, qos, count) in tops.items():
             entry = topics.setdefault(name, [typ, qos, 0])
