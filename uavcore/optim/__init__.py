@@ -4,7 +4,7 @@ from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 from uavcore.optim.optimizer import Optimizer
 from uavcore.optim.problems import BoxProblem, FunctionProblem
 from uavcore.optim.registry import OPTIMIZERS, OptimizerInfo, make_optimizer, minimize, register
-from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
+from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, Report, StopReason
 
 __all__ = [
     "OPTIMIZERS",
@@ -16,6 +16,7 @@ __all__ = [
     "OptimizeResult",
     "Optimizer",
     "OptimizerInfo",
+    "Report",
     "StopReason",
     "make_optimizer",
     "minimize",

@@ -113,6 +113,9 @@ class Evaluator:
         self.evals_at_best = 0
         self.kernel_time = 0.0
         self._history: list[tuple[int, float]] = []
+        self.reported_x: np.ndarray | None = None
+        self.reported_f = math.inf
+        self._reported_history: list[tuple[int, float]] = []
         self._t0 = time.perf_counter()
         self._last_cb = -math.inf
         self._stop: StopReason | None = None
@@ -137,6 +140,24 @@ class Evaluator:
     def history(self) -> np.ndarray:
         """``(k, 2)`` array of (nfev, best f) at every improvement."""
         return np.array(self._history, dtype=np.float64).reshape(-1, 2)
+
+    @property
+    def reported_history(self) -> np.ndarray:
+        """``(k, 2)`` array of (nfev, reported f) at every change of the reported value."""
+        return np.array(self._reported_history, dtype=np.float64).reshape(-1, 2)
+
+    def report(self, x: np.ndarray, f: float) -> None:
+        """State the value the optimizer reports as its result (``x`` and the cost it holds for
+        it), when an option asks it to report something other than the evaluator's best (a
+        reference code's own ``bestold``, its population minimum, ...). The last call is the
+        run's :class:`~uavcore.optim.result.Report`; every change of the value enters
+        :attr:`reported_history` at the current ``nfev``. Counts no evaluation."""
+        f = float(f)
+        if self.reported_x is None or f != self.reported_f or not np.array_equal(x, self.reported_x):
+            if self.reported_x is None or f != self.reported_f:
+                self._reported_history.append((self.nfev, f))
+            self.reported_x = np.array(x, dtype=np.float64, copy=True)
+            self.reported_f = f
 
     def stop_reason(self) -> StopReason | None:
         """The first stop criterion that holds now, or ``None`` to go on."""

@@ -22,7 +22,7 @@ import numpy as np
 from uavcore.errors import InvalidOptionError
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator, ProgressCallback
 from uavcore.optim.problems import BoxProblem
-from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
+from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, Report, StopReason
 from uavcore.rng import SeedLike, as_generator, seed_repr
 
 __all__ = ["Optimizer", "check_option"]
@@ -158,6 +158,12 @@ class Optimizer(ABC):
         extra = dict(describe(x)) if callable(describe) and ev.best_x is not None else {}
         judge = getattr(problem, "verdict", None)
         verdict = bool(judge(x)) if callable(judge) and ev.best_x is not None else None
+        report = None
+        if ev.reported_x is not None:  # the optimizer reports a value of its own (an option asked it to)
+            rx = ev.reported_x
+            report = Report(x=rx, f=ev.reported_f, history=ev.reported_history,
+                            extra=dict(describe(rx)) if callable(describe) else {},
+                            verdict=bool(judge(rx)) if callable(judge) else None)
         if ev.callback is not None and ev.best_x is not None:
             ev.callback(x, f, ev.nfev)
         return OptimizeResult(
@@ -165,7 +171,7 @@ class Optimizer(ABC):
             stop_reason=reason, message=STOP_MESSAGES[reason], wall_time=ev.elapsed,
             kernel_time=ev.kernel_time, optimizer=self.name, options=self.options(),
             seed=seed_repr(seed), nit=int(nit or 0), budget=ev.budget,
-            problem=str(getattr(problem, "name", "")), extra=extra, verdict=verdict,
+            problem=str(getattr(problem, "name", "")), extra=extra, verdict=verdict, report=report,
         )
 
 

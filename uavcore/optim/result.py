@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["STOP_MESSAGES", "OptimizeResult", "StopReason"]
+__all__ = ["STOP_MESSAGES", "OptimizeResult", "Report", "StopReason"]
 
 
 class StopReason(str, enum.Enum):
@@ -30,6 +30,37 @@ STOP_MESSAGES: dict[StopReason, str] = {
     StopReason.CANCELLED: "cancelled by should_stop()",
     StopReason.CONVERGED: "the algorithm's own termination criterion fired",
 }
+
+
+@dataclass(frozen=True)
+class Report:
+    """What an optimizer reports as its result when that is not the evaluator's best.
+
+    Some reference codes return a value of their own (EBOwithCMAR's ``bestold``, which only
+    in-box points may update; APGSK-IMODE's population minimum at the end of its last whole
+    iteration). An optimizer with such an option states it with :meth:`Evaluator.report`; the
+    result keeps it here, beside the evaluator's best (:attr:`OptimizeResult.f`), which stays
+    the true best of the run.
+
+    Attributes:
+        x: the reported point; f: the reported value (the cost the optimizer holds for ``x``).
+        history: ``(k, 2)`` array of ``(nfev, reported f)`` at every change of the reported value.
+        extra, verdict: the problem's ``describe(x)`` and ``verdict(x)`` of the reported point
+            (computed after the run, not counted), as for the evaluator's best.
+    """
+
+    x: np.ndarray
+    f: float
+    history: np.ndarray
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    verdict: bool | None = None
+
+    @property
+    def feasible(self) -> bool:
+        """The problem's verdict on the reported point (``f < inf`` without one)."""
+        if self.verdict is not None:
+            return bool(self.verdict)
+        return bool(self.f < math.inf)
 
 
 @dataclass(frozen=True)
@@ -53,6 +84,10 @@ class OptimizeResult:
         verdict: the problem's verdict on ``x`` (its ``verdict(x)``: no constraint violated),
             computed after the run and not counted; ``None`` for problems without one, or when
             nothing was evaluated. :attr:`feasible` reads it.
+        report: what the optimizer itself reports when an option asks it to report a value
+            other than the evaluator's best (:class:`Report`); ``None`` otherwise.
+            :attr:`reported_f` and :attr:`reported_x` read it (``f`` and ``x`` without one).
+            ``f``/``x`` are always the evaluator's best: what the node and ``uav-bench solve`` use.
     """
 
     x: np.ndarray
@@ -72,6 +107,17 @@ class OptimizeResult:
     problem: str = ""
     extra: Mapping[str, Any] = field(default_factory=dict)
     verdict: bool | None = None
+    report: Report | None = None
+
+    @property
+    def reported_f(self) -> float:
+        """The value the optimizer reports: :attr:`Report.f` when it has a report, else :attr:`f`."""
+        return self.f if self.report is None else self.report.f
+
+    @property
+    def reported_x(self) -> np.ndarray:
+        """The point the optimizer reports: :attr:`Report.x` when it has a report, else :attr:`x`."""
+        return self.x if self.report is None else self.report.x
 
     @property
     def feasible(self) -> bool:
@@ -90,6 +136,8 @@ class OptimizeResult:
             "wall_time": self.wall_time, "kernel_time": self.kernel_time, "optimizer": self.optimizer,
             "options": self.options, "seed": self.seed, "nit": self.nit, "budget": self.budget,
             "problem": self.problem, "feasible": self.feasible,
+            **({} if self.report is None else {"reported_f": self.report.f, "reported_x": self.report.x.tolist(),
+                                               "reported_feasible": self.report.feasible}),
             **{k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in self.extra.items()},
         }
 
@@ -101,6 +149,10 @@ class OptimizeResult:
             f"stop: {self.message}",
             f"  wall {self.wall_time:.3f} s (cost kernel {self.kernel_time:.3f} s), seed = {self.seed}",
         ]
+        if self.report is not None:
+            lines.append(f"  reported by the optimizer: f = {self.report.f:.6g} "
+                         f"({'feasible' if self.report.feasible else 'INFEASIBLE'}); the line above is the "
+                         "evaluator's best")
         summary = self.extra.get("summary")
         if summary:
             lines.append(f"  {summary}")

@@ -23,6 +23,14 @@ Reference bugs (reproduced with ``faithful_bugs``, see :data:`BUGS`): the ±100 
 ``han_boun`` and of the sharing check, ``han_boun``'s upper-bound formula, the always-empty
 IMODE archive (``archive.Pop`` vs ``archive.pop``), ``KF = -0.1`` of APGSK's ``KF_poool``
 rule, and the sharing of APGSK's row 1 instead of its best.
+
+What the run reports: ``report="best"`` (default) reports nothing of its own (the result is
+the evaluator's best); ``report="population"`` reports the reference's ``minima`` /
+``xatmin``: the minimum of both sub-populations at the end of each whole iteration
+(``alg_APGSK_IMODE.m`` l. 219-234). The iteration in which the budget runs out returns
+before that update (the ``return`` after the IMODE step, the ``break`` after the APGSK step),
+so its generation never enters the reported value. With ``cec_box`` the populations hold
+points outside the problem's box, and so may the report.
 """
 
 from __future__ import annotations
@@ -50,7 +58,10 @@ from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
 
-__all__ = ["APGSKIMODE", "BUGS"]
+__all__ = ["APGSKIMODE", "BUGS", "REPORTS"]
+
+REPORTS = ("best", "population")
+"""Values of the ``report`` option: the evaluator's best, or the reference's population minimum."""
 
 @nb.njit(cache=True)
 def imode_trials(h, X, A, M_F, M_CR, probs, blo, bhi, upper_bug):
@@ -208,6 +219,8 @@ class APGSKIMODE(Optimizer):
         archive_rate: initial IMODE archive capacity / PS1 (1.4; PS1 after the first reduction).
         faithful_bugs: ``False`` (true bounds, default), ``True`` (all of :data:`BUGS`) or a
             tuple of bug names.
+        report: ``"best"`` (the evaluator's best, default) or ``"population"`` (the reference's
+            reported population minimum, see the module docstring).
     """
 
     warm_start: ClassVar[str] = "population"
@@ -217,8 +230,11 @@ class APGSKIMODE(Optimizer):
     memory_factor: int = 15
     archive_rate: float = 1.4
     faithful_bugs: bool | tuple[str, ...] = False
+    report: str = "best"
 
     def _validate(self) -> None:
+        check_option(self.report in REPORTS,
+                     f"APGSK-IMODE: report must be one of {', '.join(REPORTS)}, got {self.report!r}")
         check_option(self.pop_factor >= 1, f"APGSK-IMODE: pop_factor must be >= 1, got {self.pop_factor}")
         check_option(self.cycle >= 1, f"APGSK-IMODE: cycle must be >= 1, got {self.cycle}")
         check_option(self.memory_factor >= 1, f"APGSK-IMODE: memory_factor must be >= 1, got {self.memory_factor}")
@@ -244,6 +260,9 @@ class APGSKIMODE(Optimizer):
         im = _Imode(X1[o], f1[o], SuccessMemory(self.memory_factor * D, 0.5, 0.5), np.empty((cap + ps1, D)),
                     np.empty(cap + ps1, dtype=np.uint64), 0, cap, np.full(3, 1.0 / 3.0), ps1, generator_handle(rng))
         kw = KW_INIT.copy()
+        reports = self.report == "population"
+        if reports:
+            self._report(ev, im.X, im.f, X2, f2)
         cy, better = 0, -1
         probs = (1.0, 1.0)
         nit = 1
@@ -272,8 +291,19 @@ class APGSKIMODE(Optimizer):
                 self._imode_step(rng, im, ev, lo, hi, blo, bhi, bugs, max_nfes)
             if not ev.done and rng.random() < probs[1]:
                 X2, f2, kw = self._apgsk_step(rng, X2, f2, kw, ev, lo, hi, bugs, max_nfes, ps2)
+            if reports and ev.nfev < max_nfes:  # the reference leaves before this when the budget is spent
+                self._report(ev, im.X, im.f, X2, f2)
             nit += 1
         return nit
+
+    @staticmethod
+    def _report(ev: Evaluator, X1: np.ndarray, f1: np.ndarray, X2: np.ndarray, f2: np.ndarray) -> None:
+        """Report the minimum of ``[f1; f2]`` and its row (the first on ties, MATLAB's ``min``)."""
+        i1, i2 = int(np.argmin(f1)), int(np.argmin(f2))
+        if f2[i2] < f1[i1]:
+            ev.report(X2[i2], f2[i2])
+        else:
+            ev.report(X1[i1], f1[i1])
 
     def _imode_step(self, rng: np.random.Generator, im: _Imode, ev: Evaluator, lo: np.ndarray, hi: np.ndarray,
                     blo: np.ndarray, bhi: np.ndarray, bugs: frozenset[str], max_nfes: int) -> None:

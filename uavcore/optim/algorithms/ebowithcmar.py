@@ -32,8 +32,17 @@ Follows Kůdela's ``alg_EBOwithCMAR.m`` for behaviour:
 Reference bugs (``faithful_bugs``, see :data:`BUGS`): the ±100 feasibility checks of the
 best point and of the sharing step, ``han_boun``'s upper-bound formula, and the absent
 bound handling of CMAR samples during the first half of the budget (by default they are
-repaired from the start, so no point outside the box is ever evaluated). The returned
-result is always the evaluator's best evaluation.
+repaired from the start, so no point outside the box is ever evaluated); ``best_row``: the
+EBO step tests the row ``x(ind(1),:)`` of the already re-sorted population but stores
+``x(1,:)`` (``alg_EBOwithCMAR.m`` l. 499-502). The sharing step's ±100 check is strict
+(``> -100``, ``< 100``) as the reference's, the other two are not.
+
+What the run reports: ``report="best"`` (default) reports nothing of its own, so the result
+is the evaluator's best. ``report="bestold"`` reports the reference's ``bestold`` / ``bestx``
+(``minima = bsf_fit_var = bestold``, l. 233 and 248; ``history(:,3)``): the initial
+population's best, then only points that pass the feasibility checks (the CEC box with
+``cec_box``) or an improving LS2 result. The result's ``f`` stays the evaluator's best;
+the reported value is :attr:`uavcore.optim.OptimizeResult.report`.
 """
 
 from __future__ import annotations
@@ -66,7 +75,11 @@ BUGS: dict[str, str] = {
     "cec_box": "the best point and the shared CMAR row are accepted only inside [-100, 100]^D",
     "han_boun_upper": "CMAR bound handling reflects upper violations with 2*x_L - x",
     "cmar_unbounded": "CMAR samples get no bound handling during the first 50 % of the budget",
+    "best_row": "the EBO step checks the row x(ind(1),:) of the re-sorted population but stores x(1,:)",
 }
+
+REPORTS = ("best", "bestold")
+"""Values of the ``report`` option: the evaluator's best, or the reference's ``bestold``."""
 
 
 def cycle_params(dim: int) -> tuple[int, int]:
@@ -160,6 +173,8 @@ class EBOwithCMAR(Optimizer):
             search of :mod:`uavcore.optim.local_kernels`) or ``"scipy"`` (scipy ``SLSQP``,
             the reference stand-in).
         faithful_bugs: ``False``, ``True`` or a tuple of :data:`BUGS` names.
+        report: ``"best"`` (the evaluator's best, default) or ``"bestold"`` (the reference's
+            reported ``bestold``, see the module docstring).
     """
 
     warm_start: ClassVar[str] = "population"
@@ -173,8 +188,11 @@ class EBOwithCMAR(Optimizer):
     local_search: bool = True
     ls_backend: str = "compiled"
     faithful_bugs: bool | tuple[str, ...] = False
+    report: str = "best"
 
     def _validate(self) -> None:
+        check_option(self.report in REPORTS,
+                     f"EBOwithCMAR: report must be one of {', '.join(REPORTS)}, got {self.report!r}")
         check_option(self.pop_factor >= 1, f"EBOwithCMAR: pop_factor must be >= 1, got {self.pop_factor}")
         check_option(self.min_pop_size >= 4, f"EBOwithCMAR: min_pop_size must be >= 4, got {self.min_pop_size}")
         check_option(self.memory_size >= 1, f"EBOwithCMAR: memory_size must be >= 1, got {self.memory_size}")
@@ -195,6 +213,13 @@ class EBOwithCMAR(Optimizer):
         def feasible(x: np.ndarray) -> bool:
             return bool(np.all(x >= flo) and np.all(x <= fhi))
 
+        def shareable(x: np.ndarray) -> bool:  # the sharing step's check: strict on the CEC box (l. 142)
+            if "cec_box" in bugs:
+                return bool(np.all(x > flo) and np.all(x < fhi))
+            return feasible(x)
+
+        reports = self.report == "bestold"
+
         max_fes = ev.budget
         CS, G_max = cycle_params(n)
         ps1 = max(self.pop_factor * n, self.min_pop_size)
@@ -204,6 +229,8 @@ class EBOwithCMAR(Optimizer):
         fx = ev(X)
         b = int(np.argmin(fx))
         bestold, bestx = float(fx[b]), X[b].copy()
+        if reports:
+            ev.report(bestx, bestold)
         o = np.argsort(fx[:ps1], kind="stable")
         E1, f1 = X[:ps1][o], fx[:ps1][o]
         E2, f2 = X[ps1:].copy(), fx[ps1:].copy()
@@ -234,7 +261,7 @@ class EBOwithCMAR(Optimizer):
             elif cy == 2 * CS:
                 if indx == 0:
                     cma = _reseed_cmar(rng, E1, f1, E2, f2, ps2, ev.nfev / max_fes)
-                elif feasible(E2[0]):
+                elif shareable(E2[0]):
                     E1[-1], f1[-1] = E2[0], f2[0]
                     o = np.argsort(f1, kind="stable")
                     E1, f1 = E1[o], f1[o]
@@ -258,7 +285,8 @@ class EBOwithCMAR(Optimizer):
                 nA, pos = ebo_select(h, E1, f1, U, fu, F, cr, T, freq, A, hA, nA, cap, m_f, m_cr, m_t, m_freq, pos)
                 o = np.argsort(f1, kind="stable")
                 E1, f1 = E1[o], f1[o]
-                if f1[0] < bestold and feasible(E1[0]):
+                checked = E1[o[0]] if "best_row" in bugs else E1[0]  # the reference tests x(ind(1),:)
+                if f1[0] < bestold and feasible(checked):
                     bestold, bestx = float(f1[0]), E1[0].copy()
             # ------------------------------------------------------------ CMAR
             if not ev.done and rng.random() < probs[1]:
@@ -295,5 +323,7 @@ class EBOwithCMAR(Optimizer):
                     prob_ls = 0.1
                 else:
                     prob_ls = 0.01
+            if reports:
+                ev.report(bestx, bestold)
             it += 1
         return it
