@@ -27,6 +27,14 @@ version     what it adds
 2           every finished run carries ``collisions`` and ``feasible_basis`` (format-1 records
             that have them already read as version 2)
 ==========  ====================================================================================
+
+Optional fields that need no version: ``reported_f``, ``reported_x``, ``reported_history``,
+``reported_collisions``, ``reported_breakdown`` and ``reported_path`` hold the value an optimizer
+reported of its own (:class:`uavcore.optim.Report`, e.g. EBOwithCMAR's ``bestold`` in the study
+preset) beside the evaluator's best in ``f``, ``x``, ... . Records without them (every older
+record, and every run whose optimizer reports nothing of its own) read with ``None``: the
+optimizer reported the evaluator's best. Which of the two values counts in scoring is the
+study's admission (:func:`uavcore.study.admission.counted`).
 """
 
 from __future__ import annotations
@@ -150,6 +158,12 @@ class RunRecord:
         created_ns: wall-clock time the record was made (ns since the epoch).
         format_version: the version of the layout the record was read from (:data:`FORMAT_VERSION`
             for new records); written back as ``"format"``.
+    Reported value (``None`` unless the optimizer reported a value of its own, see the module
+    docstring; ``f``, ``x``, ``history``, ``collisions``, ``breakdown`` and ``path`` above are
+    always the evaluator's best):
+        reported_f, reported_x, reported_history (``(k, 2)`` of ``(nfev, reported f)``),
+        reported_collisions, reported_breakdown, reported_path: the reported point, its
+        value, its history and what the problem says of it.
     """
 
     run_id: str
@@ -187,8 +201,18 @@ class RunRecord:
     origin: tuple[float, float] = (0.0, 0.0)
     created_ns: int = field(default_factory=time.time_ns)
     format_version: int = field(default=FORMAT_VERSION, compare=False)
+    reported_f: float | None = None
+    reported_x: np.ndarray | None = None
+    reported_history: np.ndarray | None = None
+    reported_collisions: int | None = None
+    reported_breakdown: list[float] | None = None
+    reported_path: np.ndarray | None = None
     file: ClassVar[str | None] = None
     """The file a record was read from (set by the readers; not part of the record)."""
+    counted_from: ClassVar[RunRecord | None] = None
+    """On the study admission's counted view of a record (:func:`uavcore.study.admission.counted`):
+    the record as written, whose ``f``, ``x``, ... are the evaluator's best (``None`` on a record
+    as written). A view is written back as that record."""
 
     def __post_init__(self) -> None:
         if self.status not in ("ok", "failed"):
@@ -203,6 +227,15 @@ class RunRecord:
         self.origin = (float(self.origin[0]), float(self.origin[1]))
         if self.revision is not None:
             self.revision = int(self.revision)
+        if self.reported_f is not None:
+            self.reported_f = float(self.reported_f)
+            self.reported_x = _arr(self.reported_x, 0)
+            self.reported_history = _arr(self.reported_history, 2)
+            self.reported_path = _arr(self.reported_path, 3)
+            if self.reported_breakdown is not None:
+                self.reported_breakdown = [float(b) for b in self.reported_breakdown]
+            if self.reported_collisions is not None:
+                self.reported_collisions = int(self.reported_collisions)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -228,6 +261,15 @@ class RunRecord:
         breakdown = result.extra.get("breakdown")
         collisions = result.extra.get("collisions")
         path = problem.decode(x) if x.size == problem.dim and np.all(np.isfinite(x)) else np.empty((0, 3))
+        rep: dict[str, Any] = {}
+        if result.report is not None:
+            rx = np.asarray(result.report.x, dtype=np.float64)
+            rb = result.report.extra.get("breakdown")
+            rep = {"reported_f": result.report.f, "reported_x": rx, "reported_history": result.report.history,
+                   "reported_collisions": result.report.extra.get("collisions"),
+                   "reported_breakdown": None if rb is None else [float(b) for b in rb],
+                   "reported_path": (problem.decode(rx) if rx.size == problem.dim and np.all(np.isfinite(rx))
+                                     else np.empty((0, 3)))}
         return cls(
             run_id=run_id or f"{source}-{created}", source=source, instance_id=inst.id,
             instance_digest=inst.digest(), n_waypoints=problem.n_waypoints, budget=int(result.budget),
@@ -241,7 +283,7 @@ class RunRecord:
             nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
             nit=int(result.nit), stop_reason=result.stop_reason.value, wall_time=float(result.wall_time),
             kernel_time=float(result.kernel_time), x=x, history=result.history, path=path,
-            resolution=float(inst.resolution), origin=origin, created_ns=created,
+            resolution=float(inst.resolution), origin=origin, created_ns=created, **rep,
         )
 
     @classmethod
@@ -261,6 +303,19 @@ class RunRecord:
         return self.status == "ok"
 
     @property
+    def reported(self) -> bool:
+        """True when the optimizer reported a value of its own (the ``reported_*`` fields)."""
+        return self.reported_f is not None
+
+    @property
+    def reported_feasible(self) -> bool | None:
+        """The verdict on the reported point (no collision counted); ``None`` without a report
+        or without its collision count."""
+        if self.reported_f is None or self.reported_collisions is None:
+            return None
+        return self.reported_collisions == 0
+
+    @property
     def dim(self) -> int:
         """Dimension of the decision vector (3 DV)."""
         return 3 * self.n_waypoints
@@ -275,7 +330,10 @@ class RunRecord:
 
     # ------------------------------------------------------------------ JSON
     def to_json_dict(self) -> dict[str, Any]:
-        """The JSON object stored in the ``/uavcore/run`` message."""
+        """The JSON object stored in the ``/uavcore/run`` message (a counted view writes the
+        record it was made from)."""
+        if self.counted_from is not None:
+            return self.counted_from.to_json_dict()
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "format_version"}
         d = {"format": f"uavcore.run/{self.format_version}", **d}
         return _clean(d)
@@ -301,7 +359,7 @@ class RunRecord:
         d.pop("format_version", None)
         names = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in names}
-        for k in ("f", "wall_time", "kernel_time", "resolution"):
+        for k in ("f", "wall_time", "kernel_time", "resolution", "reported_f"):
             if k in kw and kw[k] is not None:
                 kw[k] = float(kw[k])
         if kw.get("time_limit") is not None:
@@ -322,6 +380,9 @@ class RunRecord:
         kv = [("run_id", self.run_id), ("status", self.status), ("total", repr(self.f)),
               ("feasible", str(self.feasible).lower()),
               ("collisions", "" if self.collisions is None else str(self.collisions))]
+        if self.reported_f is not None:  # the optimizer's own reported value (the study preset)
+            kv += [("reported_total", repr(self.reported_f)),
+                   ("reported_collisions", "" if self.reported_collisions is None else str(self.reported_collisions))]
         if self.breakdown is not None:
             kv += [(name, repr(v)) for name, v in zip(TERM_NAMES, self.breakdown)]
         kv += [("nfev", str(self.nfev)), ("budget", str(self.budget)), ("evals_at_best", str(self.evals_at_best)),
@@ -338,6 +399,11 @@ class RunRecord:
         if self.status != other.status or self.nfev != other.nfev or self.path.shape != other.path.shape:
             return False
         if not np.allclose(self.path, other.path, rtol=rtol, atol=atol, equal_nan=True):
+            return False
+        if (self.reported_f is None) != (other.reported_f is None):
+            return False
+        a, b = self.reported_f, other.reported_f
+        if a is not None and b is not None and not (np.isclose(a, b, rtol=rtol, atol=atol) or a == b):
             return False
         return bool(np.isclose(self.f, other.f, rtol=rtol, atol=atol) or self.f == other.f)
 

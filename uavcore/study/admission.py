@@ -20,6 +20,12 @@ is scored, :func:`admit` decides, in this order:
 5. **Node requests** are kept apart (their own table); **input rejections**
    (:func:`is_input_rejection`) are listed, never counted as optimizer failures; runs
    **stopped early** (:func:`stopped_early`) count, and are listed so reports can name them.
+6. **Which value counts** (:func:`counted`): a run whose optimizer reported a value of its own
+   (``reported_f``: e.g. EBOwithCMAR's ``bestold`` in the study preset) counts with that value,
+   as the study counted what the reference code returned; every other run counts with the
+   evaluator's best. The admitted records are then *counted views*: ``f``, ``x``, ``history``,
+   ``collisions``, ``feasible``, ``breakdown`` and ``path`` are the counted value's, and
+   ``counted_from`` is the record as written (the evaluator's best).
 
 :func:`base_budget_of` is the study's B of any record (:func:`uavcore.study.protocol.base_budget_from`
 for records without one).
@@ -27,6 +33,7 @@ for records without one).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import logging
@@ -34,6 +41,8 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from uavcore.records.key import is_superseded, run_key
 from uavcore.records.record import FORMAT_VERSION, RunRecord
@@ -46,6 +55,7 @@ __all__ = [
     "Admission",
     "admit",
     "base_budget_of",
+    "counted",
     "is_input_rejection",
     "other_model",
     "stopped_early",
@@ -157,6 +167,33 @@ def upgrade(rec: RunRecord) -> RunRecord:
             rec.feasible_basis = "recounted"
     rec.format_version = FORMAT_VERSION
     return rec
+
+
+# ------------------------------------------------------------------ which value counts
+def counted(rec: RunRecord) -> RunRecord:
+    """``rec`` as it counts in scoring: the method's own reported value when it has one.
+
+    A record with a reported value (``rec.reported_f`` is not ``None``) gives a copy whose ``f``,
+    ``x``, ``history``, ``collisions``, ``feasible``, ``breakdown``, ``path`` and
+    ``evals_at_best`` are the reported point's (``feasible_basis`` ``"reported"``), with
+    ``counted_from`` set to ``rec``; every other record is returned as it is (the evaluator's best
+    counts). The view writes back as ``rec`` (:meth:`RunRecord.to_json_dict`).
+    """
+    if rec.reported_f is None or not rec.ok or rec.counted_from is not None:
+        return rec
+    hist = rec.reported_history if rec.reported_history is not None else np.empty((0, 2))
+    coll = rec.reported_collisions
+    view = dataclasses.replace(
+        rec, f=float(rec.reported_f), x=rec.reported_x, history=hist, collisions=coll,
+        feasible=bool(coll == 0) if coll is not None else False,
+        feasible_basis="reported" if coll is not None else "threshold: no collision count of the reported point",
+        breakdown=rec.reported_breakdown, path=rec.reported_path if rec.reported_path is not None else np.empty((0, 3)),
+        evals_at_best=int(hist[-1, 0]) if len(hist) else rec.evals_at_best)
+    view.format_version = rec.format_version
+    view.counted_from = rec
+    if getattr(rec, "file", None) is not None:
+        view.file = rec.file
+    return view
 
 
 # ------------------------------------------------------------------ another problem
@@ -286,6 +323,7 @@ def admit(runs: Iterable[RunRecord], warnings: list[str] | None = None, *,
     for key, recs in groups.items():
         kept += _dedup(key, recs, out.warnings)
     kept.sort(key=lambda r: r.created_ns)
+    kept = [counted(r) for r in kept]
     out.all_runs = kept
     out.node_runs = [r for r in kept if r.source == "node"]
     out.rejected = [r for r in kept if r.source != "node" and is_input_rejection(r)]
