@@ -175,6 +175,7 @@ def test_export_records_to_ioh_follows_ioh_conventions_and_never_duplicates(tmp_
     from uavcore.bench.sweep import SweepSpec, run_sweep
     from uavcore.ioh.export import export_ioh
     from uavcore.records import read_runs
+    from uavcore.study import Method
 
     rec = tmp_path / "rec"
     run_sweep(SweepSpec(optimizers=("RS", "DE"), instances=(0, 1, 2), dims=(2, 3), base_budgets=(10,), seeds=2,
@@ -184,14 +185,15 @@ def test_export_records_to_ioh_follows_ioh_conventions_and_never_duplicates(tmp_
               progress=False)
     root = tmp_path / "ioh"
     s = export_ioh([rec, tmp_path / "var"], root)
-    assert (s.added, s.already) == (25, 0) and sorted(s.algorithms) == ["DE", "DE[pop_size=10]", "RS"]
-    got = _read_ioh_folder(root / "RS") + _read_ioh_folder(root / "DE") + _read_ioh_folder(root / "DE_pop_size=10_")
+    assert (s.added, s.already) == (25, 0) and sorted(s.algorithms) == ["DE[pop_size=100]", "DE[pop_size=10]", "RS"]
+    got = (_read_ioh_folder(root / "RS") + _read_ioh_folder(root / "DE_pop_size=100_")
+           + _read_ioh_folder(root / "DE_pop_size=10_"))
     assert len(got) == 25
     # one function per threat class, the terrains as instances, dimension 3 DV
     assert {(g["fid"], g["iid"]) for g in got} == {(5615, 1), (5630, 1), (5615, 2)}
     assert {g["dim"] for g in got} == {6, 9}
     # best values equal the records'
-    recs = {(r.optimizer, r.instance_id, r.n_waypoints, str(r.seed)): r.f for r in read_runs(rec)}
+    recs = {(Method.of_record(r).label, r.instance_id, r.n_waypoints, str(r.seed)): r.f for r in read_runs(rec)}
     for g in got:
         if g["algorithm"] == "DE[pop_size=10]":
             continue
@@ -215,7 +217,7 @@ def test_ioh_export_loads_in_iohinspector(tmp_path):
     for d in sorted(p for p in tmp_path.iterdir() if p.is_dir()):
         dm.add_folder(str(d))
     ov = dm.overview
-    assert ov.height == 32 and set(ov["algorithm_name"]) == {"DE", "LSHADE", "PSO", "RS"}
+    assert ov.height == 32 and set(ov["algorithm_name"]) == {"DE[pop_size=100]", "LSHADE", "PSO[pop_size=100]", "RS"}
     assert set(ov["function_id"]) == {5615, 5630} and set(ov["dimension"]) == {15, 30}
     best = sorted(ov["best_y"].to_list())
     assert best == pytest.approx(sorted(r.f for r in read_runs(bags / "sweep_tiny")), rel=1e-12)

@@ -162,8 +162,8 @@ def test_two_node_sessions_score_as_two_methods(tmp_path: Path) -> None:
     from uavcore.stats.tables import node_table
 
     rows = {r[0]: r for r in node_table(res).rows}
-    assert set(rows) == {"DE", "LSHADE"}
-    assert rows["DE"][1:5] == [3, 2, 1, 0]  # requests, planned, input rejections, optimizer failures
+    assert set(rows) == {"DE[pop_size=100]", "LSHADE"}  # the node runs DE's defaults, not the study's DE
+    assert rows["DE[pop_size=100]"][1:5] == [3, 2, 1, 0]  # requests, planned, input rejections, optimizer failures
     out = tmp_path / "rep"
     assert main(["score", str(tmp_path / "DE"), str(tmp_path / "LSHADE"), "-o", str(out), "--no-figures"]) == 0
     report = (out / "report.md").read_text()
@@ -179,9 +179,9 @@ def test_two_option_variants_are_two_methods_with_all_runs(tmp_path: Path) -> No
     run_sweep(SweepSpec(optimizers=("DE",), optimizer_options={"DE": {"pop_size": 20}}, **grid), tmp_path / "b",
               backend="serial", progress=False)
     res = Results.load([tmp_path / "a", tmp_path / "b"])
-    assert len(res.runs) == 9 and res.optimizers == ["DE", "DE[pop_size=20]", "RS"]
+    assert len(res.runs) == 9 and res.optimizers == ["DE[pop_size=100]", "DE[pop_size=20]", "RS"]
     t = summary_table(res, 3, 10)
-    assert [r[0] for r in t.rows] == ["DE", "DE[pop_size=20]", "RS"]
+    assert [r[0] for r in t.rows] == ["DE[pop_size=100]", "DE[pop_size=20]", "RS"]
     assert [int(r[7].split("/")[1]) for r in t.rows] == [3, 3, 3]  # every run of every method is in the table
 
 
@@ -198,7 +198,7 @@ def test_readme_score_with_node_session_leaves_the_sweep_tables_unchanged(tmp_pa
     for name in alone:
         assert (tmp_path / "alone" / "tables" / name).read_text() == (tmp_path / "both" / "tables" / name).read_text()
     node = (tmp_path / "both" / "tables" / "node_requests.md").read_text()
-    assert "| DE | 3 | 2 | 1 | 0 |" in node  # the goal inside a threat is an input rejection, not a DE failure
+    assert "| DE[pop_size=100] | 3 | 2 | 1 | 0 |" in node  # the goal inside a threat: an input rejection, no failure
     summary = (tmp_path / "both" / "tables" / "summary_DV5_B100.md").read_text()
     assert "inf" not in summary
 

@@ -87,10 +87,10 @@ def test_resume_reruns_and_scoring_leaves_out_records_of_an_older_revision(
     assert sorted(r.revision for r in runs if r.optimizer == "RS") == [rev, rev, rev + 1, rev + 1]
 
     res = Results(runs)
-    assert res.optimizers == ["DE", "RS"] and len(res.runs) == 4
+    assert res.optimizers == ["DE[pop_size=100]", "RS"] and len(res.runs) == 4  # DE's defaults: not the study's
     assert res.superseded_counts() == {f"RS@rev{rev}": 2}
     kept = Results(runs, keep_superseded=True)
-    assert kept.optimizers == ["DE", "RS", f"RS@rev{rev}"] and len(kept.runs) == 6 and not kept.superseded
+    assert kept.optimizers == ["DE[pop_size=100]", "RS", f"RS@rev{rev}"] and len(kept.runs) == 6 and not kept.superseded
 
     s = write_report([folder], tmp_path / "rep", formats=("md",), figures=False)
     text = s.report.read_text()

@@ -35,7 +35,9 @@ def test_method_is_parsed_and_validated_once() -> None:
     m = Method.parse("de", {"pop_size": 20})
     assert m.optimizer == "DE" and m.label == "DE[pop_size=20]"
     assert m.option_dict == {"pop_size": 20, "F": 0.5, "CR": 0.9}  # canonical: every option, defaults filled
-    assert Method.parse("DE").label == "DE" == str(Method.parse("DE", {"F": 0.5}))  # defaults drop out
+    # labels are relative to the study preset (DE: pop_size 500); the run-id label to the defaults
+    assert Method.parse("DE").label == "DE[pop_size=100]" == str(Method.parse("DE", {"F": 0.5}))
+    assert Method.parse("DE").key_label == "DE" and Method.study("DE").label == "DE"
     assert Method.parse("DE") == Method.parse("DE", {"F": 0.5}) != m
     prob = uavcore.Problem(uavcore.load_instance(0), 2)
     res = uavcore.minimize(prob, m.make(), budget=60, seed=1)

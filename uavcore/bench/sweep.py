@@ -85,7 +85,12 @@ class SweepSpec:
         seeds: repetitions per cell (``repeat = 0 .. seeds - 1``).
         master_seed: the one seed every run's seed is derived from.
         time_limit: optional wall-time cap per run (seconds).
-        optimizer_options: per-optimizer option overrides, ``{name: {option: value}}``.
+        optimizer_options: per-optimizer option overrides, ``{name: {option: value}}`` (over
+            the optimizer's defaults; the study preset is ``uavcore.study.preset.study_options``).
+        extra_methods: further methods of the sweep, as labels (``"EBOwithCMAR[fixed]"``,
+            ``"DE[pop_size=100]"``, read by :meth:`uavcore.study.Method.from_label`, relative to
+            the study preset) or :class:`~uavcore.study.Method` values. An optimizer may appear
+            several times this way; every method is its own run (its own run id).
     """
 
     optimizers: tuple[str, ...]
@@ -96,12 +101,13 @@ class SweepSpec:
     master_seed: int = 0
     time_limit: float | None = None
     optimizer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    extra_methods: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         from uavcore.optim import OPTIMIZERS
         from uavcore.suite import parse_instance_ref
 
-        if not self.optimizers:
+        if not self.optimizers and not self.extra_methods:
             msg = "a sweep needs at least one optimizer"
             raise InvalidOptionError(msg)
         names = tuple(OPTIMIZERS[o].name for o in self.optimizers)  # raises with the valid names
@@ -126,13 +132,24 @@ class SweepSpec:
         # unknown option names and invalid values fail here, before any run: the one validation
         try:
             methods = {name: Method.parse(name, self.optimizer_options.get(name)) for name in names}
+            extras = tuple(m if isinstance(m, Method) else Method.from_label(str(m)) for m in self.extra_methods)
         except InvalidOptionError as exc:
             raise SweepOptionError(str(exc)) from None
         object.__setattr__(self, "_methods", methods)
+        runs: dict[str, tuple[str, dict[str, Any] | None]] = {
+            methods[n].key_label: (n, self.optimizer_options.get(n)) for n in names}
+        for m in extras:  # a method already in the grid is run once
+            runs.setdefault(m.key_label, (m.optimizer, {k: v for k, v in m.options if k in m.non_default}))
+        object.__setattr__(self, "_runs", runs)
 
     def method(self, optimizer: str) -> str:
-        """The method label of ``optimizer`` in this sweep (its non-default options in brackets)."""
-        return self._methods[optimizer].label
+        """The run-id label of ``optimizer``'s method in this sweep (its options that differ from
+        the optimizer's defaults, :attr:`uavcore.study.Method.key_label`)."""
+        return self._methods[optimizer].key_label
+
+    def methods(self) -> list[tuple[str, str, dict[str, Any] | None]]:
+        """Every method of the sweep: ``(run-id label, optimizer, options over its defaults)``."""
+        return [(k, o, opts) for k, (o, opts) in self._runs.items()]
 
     def tasks(self) -> list[SweepTask]:
         """All runs, in a fixed order: instance-major, then B, DV, repeat and optimizer. The runs of
@@ -140,12 +157,16 @@ class SweepSpec:
         stopped part-way has recorded whole cells, which the statistics can rank, and long and
         short methods alternate, so the progress bar's estimate means something. The results
         do not depend on the order (every run's seed comes from its key)."""
-        labels = {o: self.method(o) for o in self.optimizers}
-        return [SweepTask(o, i, d, b, r, labels[o]) for i in self.instances for b in self.base_budgets
-                for d in self.dims for r in range(int(self.seeds)) for o in self.optimizers]
+        ms = self.methods()
+        return [SweepTask(o, i, d, b, r, k) for i in self.instances for b in self.base_budgets
+                for d in self.dims for r in range(int(self.seeds)) for k, o, _ in ms]
+
+    def options_of(self, task: SweepTask) -> dict[str, Any] | None:
+        """The option overrides (over the optimizer's defaults) ``task`` runs with."""
+        return self._runs[task.method or task.optimizer][1]
 
     def __len__(self) -> int:
-        return (len(self.optimizers) * len(self.instances) * len(self.dims) * len(self.base_budgets)
+        return (len(self._runs) * len(self.instances) * len(self.dims) * len(self.base_budgets)
                 * int(self.seeds))
 
     def total_evaluations(self) -> int:
@@ -341,9 +362,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         summary.wall_time = time.perf_counter() - t0
         return summary
     meta = {"producer": "uavcore.bench.sweep", "master_seed": str(spec.master_seed),
-            "optimizers": ",".join(spec.optimizers), "dims": ",".join(map(str, spec.dims)),
+            "optimizers": ",".join(spec.optimizers), "methods": ",".join(k for k, _, _ in spec.methods()),
+            "dims": ",".join(map(str, spec.dims)),
             "base_budgets": ",".join(map(str, spec.base_budgets)), "seeds": str(spec.seeds)}
-    args = [(t, spec.master_seed, spec.time_limit, spec.optimizer_options.get(t.optimizer)) for t in todo]
+    args = [(t, spec.master_seed, spec.time_limit, spec.options_of(t)) for t in todo]
     client = None
     if backend == "dask":  # connect (or start the local cluster) before any file is written
         client = dask_client(workers, scheduler, connect_timeout)

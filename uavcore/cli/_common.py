@@ -317,6 +317,47 @@ def optimizer_names(text: str) -> list[str]:
         raise InvalidOptionError(msg) from None
 
 
+def sweep_methods(text: str) -> tuple[list[str], dict[str, dict[str, Any]], list[str]]:
+    """The methods ``--optimizers`` names for a sweep: ``(optimizers, their study options, extra labels)``.
+
+    ``text`` is ``+``-joined sets: ``study`` (the study's twelve as the study ran them, their
+    options from :data:`uavcore.study.preset.STUDY`), a set of extra methods of
+    :data:`uavcore.study.preset.EXTRA` (``fixed``: the corrected variants), ``all`` (every
+    registered optimizer with its defaults), or comma-separated registry names (their defaults)
+    and method labels with brackets (``EBOwithCMAR[fixed]``, ``DE[pop_size=100]``: relative to
+    the study preset). ``study+fixed`` is the twelve and the corrected variants.
+    """
+    from uavcore.errors import InvalidOptionError
+    from uavcore.study.method import Method, split_labels
+    from uavcore.study.preset import EXTRA, study_options
+
+    names: list[str] = []
+    preset: dict[str, dict[str, Any]] = {}
+    extras: list[str] = []
+    for token in (t.strip() for t in text.split("+") if t.strip()):
+        key = token.lower()
+        if key == "study":
+            for n in optimizer_names("study"):
+                names.append(n)
+                if study_options(n):
+                    preset[n] = study_options(n)
+        elif key in EXTRA:
+            extras += list(EXTRA[key])
+        elif "[" in token:
+            for part in split_labels(token):
+                if "[" in part:
+                    try:
+                        extras.append(Method.from_label(part).label)
+                    except Exception as exc:
+                        msg = f"--optimizers: {exc}"
+                        raise InvalidOptionError(msg) from None
+                else:
+                    names += optimizer_names(part)
+        else:
+            names += optimizer_names(token)
+    return list(dict.fromkeys(names)), preset, list(dict.fromkeys(extras))
+
+
 def add_backend(p: Any, scheduler_help: str) -> None:
     """``--dask`` / ``--scheduler ADDRESS`` / ``--serial`` (one of them; default: a local process pool)."""
     g = p.add_mutually_exclusive_group()

@@ -13,10 +13,10 @@ from uavcore.cli._common import (
     backend_of,
     command,
     flag,
-    optimizer_names,
     options_by_optimizer,
     positive_int,
     positive_ints,
+    sweep_methods,
 )
 
 EXAMPLE = "uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3"
@@ -31,11 +31,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                     "already recorded are skipped; a run recorded with another --master-seed or --time-limit "
                     "makes the sweep refuse (naming the difference) before anything runs. Another --option "
                     "value is another method (e.g. DE[pop_size=20]): its runs are new runs of the same folder. "
+                    "'-a study' runs the study's twelve as the study ran them (the study preset: 'uav-bench "
+                    "optimizers' lists its settings); '-a study+fixed' adds the corrected variants "
+                    "(EBOwithCMAR[fixed], DE[pop_size=100], ...) as extra methods. "
                     "Per-run seeds derive from --master-seed and the run's key. Optimizer names, options and "
                     "instances are validated before the first run.",
         example=EXAMPLE)
     flag(p, "--optimizers", required=True,
-         help="comma-separated registry names, 'study' (the study's twelve) or 'all' (see 'uav-bench optimizers')")
+         help="'study' (the twelve as the study ran them), 'study+fixed' (and the corrected variants as extra "
+              "methods), 'fixed', 'all', comma-separated registry names (their defaults) or method labels "
+              "like 'EBOwithCMAR[fixed]' (see 'uav-bench optimizers')")
     add_instances(p, "all")
     flag(p, "--waypoints", "--dims", dest="dims", type=positive_ints, default=(5, 10, 15, 20),
          metavar="DV[,DV...]", help="DVs, e.g. '5,10' (default 5,10,15,20)")
@@ -63,17 +68,22 @@ def _run(args: argparse.Namespace) -> int:
     from uavcore.errors import InvalidOptionError, UnknownOptimizerError
     from uavcore.optim import OPTIMIZERS
 
-    names = optimizer_names(args.optimizers)
+    names, preset, extras = sweep_methods(args.optimizers)
+    if not names and not extras:
+        msg = f"--optimizers {args.optimizers!r} names no method"
+        raise InvalidOptionError(msg)
     try:
         opts = {OPTIMIZERS[k].name: v for k, v in options_by_optimizer(args.option).items()}
         for k in opts:
             if k not in names:
                 msg = f"{k} is not among --optimizers ({', '.join(names)})"
                 raise _NotAmong(msg)
-        # the option values are validated once, by the sweep's methods (uavcore.study.Method)
+        # -O overrides go over the study preset of a '-a study' sweep; validated once, by the
+        # sweep's methods (uavcore.study.Method)
+        merged = {n: {**preset.get(n, {}), **opts.get(n, {})} for n in names if preset.get(n) or opts.get(n)}
         spec = SweepSpec(optimizers=tuple(names), instances=args.instances, dims=args.dims,
                          base_budgets=args.budgets, seeds=args.seeds, master_seed=args.master_seed,
-                         time_limit=args.time_limit, optimizer_options=opts)
+                         time_limit=args.time_limit, optimizer_options=merged, extra_methods=tuple(extras))
     except (SweepOptionError, UnknownOptimizerError, _NotAmong) as exc:
         msg = f"--option: {exc}"
         raise InvalidOptionError(msg) from None
