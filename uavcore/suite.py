@@ -4,6 +4,12 @@ Instances follow the study's protocol (Shehadeh & Kůdela; MetaBox's ``createmod
 with its off-by-one and start-only check fixed) but are **not** byte-identical to the
 study's ``Model56.mat``, which cannot be regenerated without MATLAB's random streams.
 
+**Where the terrain parameters come from.** Every terrain draws ``r0 ~ U[-200, 400]`` and
+``rr ~ U[100, 900]`` (:data:`R0_RANGE`, :data:`RR_RANGE`): MetaBox's *custom* generation mode.
+The study did not draw its terrains that way: its 28 terrains were hand-picked from 5 000
+parameter combinations (the paper shows ``rr = ±60`` among its examples, outside this range).
+The suite keeps MetaBox's ranges; it is a suite of the study's kind, not the study's terrains.
+
 Ordering is terrain-major: instance ``i`` uses terrain ``i // 2``; even ``i`` has 15
 threats, odd ``i`` has 30. Ids are ``"uav56-v1/07"``.
 
