@@ -79,6 +79,31 @@ def test_cec_box_repair_of_imode() -> None:
     assert han_boun(-30.0, 20.0, lo[0], hi[0], 1, 0.0, False) == 10.0
 
 
+def test_ea4eig_zrcad_of_the_study_leaves_a_box_with_a_zero_bound() -> None:
+    from uavcore.optim.ops.bounds import zrcad
+
+    # the wrapper's zrcad: a zero bound becomes -1 (lower) / +1 (upper) before the mirroring
+    assert zrcad(-0.3, 0.0, 10.0, True) == -0.3  # inside [-1, 10]: kept, though r < 0 is outside the box
+    assert zrcad(-0.3, 0.0, 10.0, False) == pytest.approx(0.3, abs=1e-12)  # the original mirroring
+    # above b: mod(12, 1.5 b) + 1.5 b = 27, mirrored at 10 -> -7, at -1 -> 5
+    assert zrcad(12.0, 0.0, 10.0, True) == 5.0
+    assert zrcad(12.0, 0.0, 10.0, False) == pytest.approx(8.0, abs=1e-12)
+    seen: list[np.ndarray] = []
+
+    def f(X: np.ndarray) -> np.ndarray:
+        seen.append(X.copy())
+        return ((X - 0.2) ** 2).sum(1)
+
+    prob = FunctionProblem(f, np.zeros(3), np.full(3, 10.0))
+    uavcore.minimize(prob, Method.study("EA4eig").make(), budget=3000, seed=2)
+    assert np.vstack(seen).min() < 0.0  # the study's EA4eig evaluates r < 0
+
+
+def test_population_500_of_the_study() -> None:
+    for n in ("DE", "PSO", "SPSO"):
+        assert Method.study(n).make().pop_size == 500 and uavcore.make_optimizer(n).pop_size == 100
+
+
 def test_elshade_spacma_unit_cube_start_is_rand_d1_in_the_problems_own_space() -> None:
     # cma_init="unit_cube" draws U[0, 1] per coordinate in the problem's coordinates (the wrapper
     # passes the bounds unscaled), not lo + U (hi - lo): on [1000, 2000]^3 the first CMA samples
