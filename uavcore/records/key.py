@@ -33,8 +33,8 @@ import functools
 import json
 from typing import Any, NamedTuple
 
-__all__ = ["BASELINE_REVISION", "RunKey", "canonical_value", "current_revision", "is_superseded", "method_label",
-           "non_default_options", "record_revision", "run_key", "sweep_run_id"]
+__all__ = ["BASELINE_REVISION", "RunKey", "canonical_defaults", "canonical_value", "current_revision", "is_superseded",
+           "method_label", "non_default_options", "record_revision", "revision_suffix", "run_key", "sweep_run_id"]
 
 BASELINE_REVISION = 1
 """The revision of records that carry none: every optimizer's first revision (the code up to the
@@ -69,6 +69,12 @@ def _defaults(optimizer: str) -> dict[str, str] | None:
         return {k: canonical_value(v) for k, v in info.cls().options().items()}
     except Exception:
         return None
+
+
+def canonical_defaults(optimizer: str) -> dict[str, str] | None:
+    """The registered optimizer's default options as canonical JSON (``None`` when it is not registered)."""
+    d = _defaults(optimizer)
+    return None if d is None else dict(d)
 
 
 def non_default_options(optimizer: str, options: dict[str, Any] | None) -> dict[str, str]:
@@ -108,6 +114,11 @@ def _revision_suffix(optimizer: str, revision: int | None) -> str:
     if revision is None or cur is None or int(revision) == cur:
         return ""
     return f"@rev{int(revision)}"
+
+
+def revision_suffix(optimizer: str, revision: int | None) -> str:
+    """``"@rev<k>"`` when ``revision`` is given and is not the registered one, else ``""``."""
+    return _revision_suffix(optimizer, revision)
 
 
 def is_superseded(run: Any) -> bool:

@@ -35,13 +35,13 @@ from typing import Any
 
 from uavcore.errors import InvalidOptionError
 from uavcore.records.key import (
-    _defaults,
-    _revision_suffix,
+    canonical_defaults,
     canonical_value,
     current_revision,
     method_label,
     non_default_options,
     record_revision,
+    revision_suffix,
 )
 from uavcore.study.preset import EXTRA, VARIANTS, study_options, variant_options
 
@@ -52,7 +52,7 @@ def study_delta(optimizer: str, options: Mapping[str, Any] | None) -> dict[str, 
     """The options of ``optimizer`` that differ from its study preset, as canonical JSON, sorted
     by name. Options the mapping lacks are the optimizer's defaults; options the registered
     optimizer no longer has are dropped; an unregistered optimizer keeps every option."""
-    defaults = _defaults(optimizer)
+    defaults = canonical_defaults(optimizer)
     if defaults is None:
         return {k: canonical_value(v) for k, v in sorted((options or {}).items())}
     preset = {**defaults, **{k: canonical_value(v) for k, v in study_options(optimizer).items()}}
@@ -73,7 +73,7 @@ def study_label(optimizer: str, options: Mapping[str, Any] | None = None, revisi
         parts.append(best[0])
         delta = {k: c for k, c in delta.items() if k not in best[1]}
     parts += [f"{k}={c}" for k, c in delta.items()]
-    return (f"{optimizer}[{','.join(parts)}]" if parts else optimizer) + _revision_suffix(optimizer, revision)
+    return (f"{optimizer}[{','.join(parts)}]" if parts else optimizer) + revision_suffix(optimizer, revision)
 
 
 def split_labels(inner: str) -> list[str]:
