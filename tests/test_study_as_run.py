@@ -256,3 +256,13 @@ def test_a_sweep_runs_the_study_preset_and_the_extra_methods_apart(tmp_path) -> 
     (ebo,) = res.cell("EBOwithCMAR", "uav56-v1/00", 2, 100)
     assert ebo.counted_from is not None and ebo.f == ebo.counted_from.reported_f >= ebo.counted_from.f
     assert run_sweep(spec, tmp_path, backend="serial", progress=False).ran == 0  # resumes
+
+
+def test_reports_rank_the_study_and_list_its_extra_methods_apart() -> None:
+    from uavcore.study.method import comparison_methods
+
+    labels = ["DE", "PSO", "EBOwithCMAR", "EBOwithCMAR[fixed]", "DE[pop_size=100]"]
+    assert comparison_methods(labels) == ["DE", "PSO", "EBOwithCMAR"]
+    assert comparison_methods(["DE", "PSO"]) is None  # no extra: rank all
+    assert comparison_methods(["EBOwithCMAR[fixed]", "DE[pop_size=100]"]) is None  # extras only: compare them
+    assert comparison_methods(["DE", "EBOwithCMAR@rev1", "APGSK-IMODE[box]"]) == ["DE", "EBOwithCMAR@rev1"]

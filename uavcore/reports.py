@@ -415,8 +415,10 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
             command regenerates the committed figures); ``report.md`` links them relatively.
         keep_superseded: score records of older optimizer revisions as methods of their own
             (``EBOwithCMAR@rev1``) instead of leaving them out (the report says which either way).
-        methods: the methods that form the comparison (Friedman ranks, tests, CD); default all. Other
-            methods with runs are listed as extra rows, never ranked with them.
+        methods: the methods that form the comparison (Friedman ranks, tests, CD); default every
+            method but the study's extra ones (``EBOwithCMAR[fixed]``, ...:
+            :func:`uavcore.study.method.comparison_methods`). Other methods with runs are listed as
+            extra rows, never ranked with them.
         n_boot, boot_seed: resamples and seed of the rank intervals (grids with several runs per cell).
 
     Raises:
@@ -435,6 +437,10 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
         record_files(p, require=True)
     errors: list[str] = []
     res = Results.load([Path(p) for p in paths], errors, keep_superseded=keep_superseded)
+    if methods is None:  # the study's extra methods (corrected variants) are listed, never ranked with it
+        from uavcore.study.method import comparison_methods
+
+        methods = comparison_methods(res.methods)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = ReportSummary(out_dir=out, runs=len(res), errors=errors)

@@ -29,7 +29,7 @@ everything else (``"other"``: RS, VD, option sweeps).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,7 +45,7 @@ from uavcore.records.key import (
 )
 from uavcore.study.preset import EXTRA, VARIANTS, study_options, variant_options
 
-__all__ = ["Method", "split_labels", "study_delta", "study_label"]
+__all__ = ["Method", "comparison_methods", "split_labels", "study_delta", "study_label"]
 
 
 def study_delta(optimizer: str, options: Mapping[str, Any] | None) -> dict[str, str]:
@@ -231,3 +231,24 @@ class Method:
 
     def __str__(self) -> str:
         return self.label
+
+
+def comparison_methods(labels: Iterable[str]) -> list[str] | None:
+    """The methods a report ranks together: every label but the study's extra methods
+    (:data:`uavcore.study.preset.EXTRA`, e.g. ``EBOwithCMAR[fixed]``), which are listed beside
+    them but never ranked with the twelve. ``None`` (rank all) when there is no extra method, or
+    when fewer than two methods would be left (a folder of extras only compares them).
+
+    Labels that do not parse as a current method (``EBOwithCMAR@rev1``, another package's
+    optimizer) take part like any other.
+    """
+    labels = list(labels)
+    extra = set()
+    for lab in labels:
+        try:
+            if Method.from_label(lab).role == "extra":
+                extra.add(lab)
+        except Exception:  # noqa: BLE001 - an unparseable label is an ordinary participant
+            continue
+    rest = [lab for lab in labels if lab not in extra]
+    return rest if extra and len(rest) >= 2 else None
