@@ -154,3 +154,54 @@ def test_demo_with_the_managed_node(tmp_path: Path) -> None:
     assert "-m uav_planner.ros.lifecycle_node" in out.stdout
     assert "lifecycle transition configure: done" in out.stdout and "lifecycle transition activate: done" in out.stdout
     assert "status                   OK" in out.stdout and "exit code 0" in out.stdout
+
+
+# every transition id of lifecycle_msgs/Transition that a primary state can be asked for
+_ALL = {
+    "configure": Transition.TRANSITION_CONFIGURE, "cleanup": Transition.TRANSITION_CLEANUP,
+    "activate": Transition.TRANSITION_ACTIVATE, "deactivate": Transition.TRANSITION_DEACTIVATE,
+    "unconfigured_shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+    "inactive_shutdown": Transition.TRANSITION_INACTIVE_SHUTDOWN,
+    "active_shutdown": Transition.TRANSITION_ACTIVE_SHUTDOWN,
+}
+_VALID = {
+    "unconfigured": {"configure", "unconfigured_shutdown"},
+    "inactive": {"cleanup", "activate", "inactive_shutdown"},
+    "active": {"deactivate", "active_shutdown"},
+}
+
+
+def _refuses_every_invalid_transition(lc: Lifecycle, state: str) -> None:
+    node = lc.node
+    for name, tid in _ALL.items():
+        if name in _VALID[state]:
+            continue
+        assert not lc.transition(tid, timeout=20.0), f"{name} was accepted in state {state}"
+        assert node.proc.poll() is None, f"the node died on {name} from {state}:\n{node.log.read_text()}"
+        assert lc.state() == state, f"{name} from {state} changed the state"
+    # an id no state has, and labels that are wrong here or anywhere
+    for req in (Transition(id=99), Transition(label="activate" if state != "inactive" else "configure"),
+                Transition(label="no_such_transition")):
+        r = lc._call(lc.change, ChangeState.Request(transition=req), 20.0)
+        assert not r.success and node.proc.poll() is None and lc.state() == state, (req, node.log.read_text())
+    assert f"not valid in state '{state}'" in node.log.read_text()
+
+
+def test_every_invalid_transition_is_refused_and_the_node_lives_on(tmp_path: Path) -> None:
+    node = launch(CMD, tmp_path, *FAST, name="lifecycle_invalid")
+    try:
+        lc = Lifecycle(node)
+        _refuses_every_invalid_transition(lc, "unconfigured")
+        assert lc.transition(Transition.TRANSITION_CONFIGURE)
+        _refuses_every_invalid_transition(lc, "inactive")
+        assert lc.transition(Transition.TRANSITION_ACTIVATE)
+        _refuses_every_invalid_transition(lc, "active")
+        assert node.client.wait_for(lambda: node.client.goal_pub.get_subscription_count() > 0, 30.0)
+        _served(node)  # the refusals left the node serving
+        assert lc.transition(Transition.TRANSITION_DEACTIVATE) and lc.state() == "inactive"
+        assert lc.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert node.proc.wait(timeout=30) == 0, node.log.read_text()
+        log = node.log.read_text()
+        assert "RCLError" not in log and "Traceback" not in log, log
+    finally:
+        close_node(node)

@@ -24,6 +24,13 @@ default. Drive it through the standard lifecycle services ``~/change_state`` and
 * **cleanup** / **shutdown**: cancel a running plan, stop the planning thread, close the
   recording, drop the environment and destroy every topic and service that configure
   created. After shutdown (state finalized) the process exits with code 0.
+* **a transition that is not valid in the current state** (activate or cleanup while
+  unconfigured, configure while inactive, activate while active, an unknown id or label):
+  answered ``success = false``, a warning names the state and the transitions it has, and
+  the node stays where it was. (rclpy's own ``~/change_state`` lets the state machine's
+  ``RCLError`` escape the service callback, which ends the executor and the process:
+  ros2/rclpy#1209, still in the ``ros-jazzy-rclpy`` 7.1.6 wheel; the node answers such a
+  request itself, see :meth:`LifecyclePlannerNode._on_change_state`.)
 
 The node composes the plain node's parts (:mod:`uav_planner.ros.node`): the parameters
 (:class:`~uav_planner.ros.parameters.NodeParameters`, declared at construction and validated
@@ -41,6 +48,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from lifecycle_msgs.srv import ChangeState
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from uav_planner.core.scheduler import RequestCounter
@@ -77,6 +85,9 @@ class LifecyclePlannerNode(LifecycleNode):
         self._lc_state = "unconfigured"
         self._handles: Publishers | None = None  # created by configure, destroyed by cleanup
         self.shell: PlannerShell | None = None
+        # answer invalid transitions ourselves (rclpy's callback raises and kills the process)
+        self._rclpy_change_state = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
         self.get_logger().info("managed planner node created (unconfigured): configure, then activate, "
                                "through ~/change_state")
 
@@ -109,6 +120,36 @@ class LifecyclePlannerNode(LifecycleNode):
             self.shell.status(DiagnosticStatus.OK, message, values)
 
     # ------------------------------------------------------------------ transitions
+    def _available(self) -> list[tuple[int, str]]:
+        """``(id, label)`` of the transitions valid in the current state (the state machine's list)."""
+        return [(int(t[0]), str(t[1])) for t in self._state_machine.available_transitions]
+
+    def _on_change_state(self, req: ChangeState.Request, resp: ChangeState.Response) -> ChangeState.Response:
+        """``~/change_state``: a transition valid in the current state goes to rclpy's handler;
+        any other is answered ``success = false`` here, and the state stays as it was.
+
+        rclpy's handler calls the state machine's ``trigger_transition_by_id``, which raises
+        ``RCLError`` for a transition that the current state does not have; raised from a service
+        callback, that error ends the executor (ros2/rclpy#1209). It is checked first, and an error
+        that still escapes is answered as a failed transition too.
+        """
+        tid, label = int(req.transition.id), str(req.transition.label)
+        state = self._state_machine.current_state[1]
+        valid = self._available()
+        if not (any(label == lb for _, lb in valid) if label else any(tid == i for i, _ in valid)):
+            names = ", ".join(f"{lb} ({i})" for i, lb in valid) or "none"
+            self.get_logger().warning(f"transition {label or tid!r} refused: it is not valid in state {state!r} "
+                                      f"(valid there: {names}); the node stays {state}")
+            resp.success = False
+            return resp
+        try:
+            return self._rclpy_change_state(req, resp)
+        except Exception as exc:  # noqa: BLE001 - answered as a failed transition, the node lives on
+            self.get_logger().error(f"transition {label or tid!r} from {state!r} failed: {exc!r}; "
+                                    f"the node is {self._state_machine.current_state[1]}")
+            resp.success = False
+            return resp
+
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Create the interface, load the instance and warm up; SUCCESS once the node could plan."""
         t0 = time.monotonic()
