@@ -329,9 +329,11 @@ def test_environment_from_instance_and_new_heightmap() -> None:
     env = Environment.from_instance(inst)
     assert env.geom.rows == inst.rows and len(env.threats) == inst.n_threats
     assert env.start[:2] == pytest.approx((inst.start[0] - 0.5, inst.start[1] - 0.5))
-    small, dropped = env.with_heightmap(np.zeros((100, 100)), geo.MapGeometry(100, 100, 1.0))
-    assert len(small.threats) + len(dropped) == inst.n_threats
-    assert all(0 <= t.x <= 100 and 0 <= t.y <= 100 for t in small.threats.values())
+    small, outside = env.with_heightmap(np.zeros((100, 100)), geo.MapGeometry(100, 100, 1.0))
+    assert small.threats == env.threats  # kept as received; only the requests on this map leave some out
+    _, _, kept, left_out = geo.threats_to_cells(small.threats, small.geom, small.reach_margin_cells)
+    assert left_out == outside and len(kept) + len(outside) == inst.n_threats
+    assert all(max(abs(t.x - 50), abs(t.y - 50)) > 50 for k, t in small.threats.items() if k in outside)
 
 
 def test_load_environment_from_suite_id_and_instance_file(tmp_path: Path) -> None:

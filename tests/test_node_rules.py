@@ -51,8 +51,10 @@ def test_goal_altitude_outside_the_band_is_refused() -> None:
     out = plan(_env(), params, PlanRequest(goal=(150.0, 150.0, 500.0)))  # 500 m above flat ground
     assert out.status == PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND and out.result is None
     assert "outside the altitude band [100, 200]" in out.message
-    low = plan(_env(), PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=100, default_altitude=50.0),
-               PlanRequest(goal=(150.0, 150.0, 0.0)))  # z = 0 means default_altitude, below the band
+    # z = 0 means default_altitude, below the band (the start is given at 150 m: it is checked too)
+    low = plan(_env().with_start((40.0, 10.0, 150.0)),
+               PlannerParams(optimizer="RS", waypoints=3, budget_evaluations=100, default_altitude=50.0),
+               PlanRequest(goal=(150.0, 150.0, 0.0)))
     assert low.status == PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND
 
 

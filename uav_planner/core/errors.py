@@ -38,6 +38,7 @@ __all__ = [
     "PlanStatus",
     "PlannerError",
     "QueueFullError",
+    "StartAltitudeError",
     "StartOccupiedError",
     "StartOutsideMapError",
     "status_of",
@@ -61,6 +62,7 @@ class PlanStatus(enum.IntEnum):
     INVALID_THREATS = 221
     INVALID_CONFIG = 222
     GOAL_ALTITUDE_OUT_OF_BAND = 223
+    START_ALTITUDE_OUT_OF_BAND = 224
     PREEMPTED = 230
     NOT_READY = 231
     CANCELLED = 232
@@ -149,6 +151,12 @@ class GoalAltitudeError(ValueError, PlannerError):
     """The goal's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
 
     status = PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND
+
+
+class StartAltitudeError(ValueError, PlannerError):
+    """The start's altitude above the terrain lies outside the altitude band ``[altitude_min, altitude_max]``."""
+
+    status = PlanStatus.START_ALTITUDE_OUT_OF_BAND
 
 
 class NotReadyError(PlannerError):

@@ -18,6 +18,10 @@ centre of column ``x - 1``. A :class:`MapGeometry` places that grid in ``map`` l
 **Heightmaps** (``sensor_msgs/Image``, encoding ``32FC1``, metres): image row ``i`` is
 ``H[i]``, i.e. row 0 is the *southern* edge (as in OccupancyGrid), not the top of a picture.
 
+**Heights** of a heightmap must lie within ``+-HEIGHT_LIMIT`` (100 km, far beyond any
+terrain on Earth: -11 km to +9 km); larger finite values (``+-1.7e308``) would overflow the cost
+to ``inf`` and are refused like NaN.
+
 **Altitudes.** Poses carry absolute ENU altitudes; :mod:`uavcore` takes altitudes relative
 to the terrain. A goal or start pose with ``z == 0`` (RViz's "2D Goal Pose") means "the
 default altitude above the terrain".
@@ -48,6 +52,7 @@ from uav_planner.core.errors import (
 from uavcore.model.instance import threat_reaches_box
 
 __all__ = [
+    "HEIGHT_LIMIT",
     "MAP_FRAME",
     "MapGeometry",
     "Threat",
@@ -68,6 +73,10 @@ MAP_FRAME = "map"
 """The fixed frame of every message the node reads and writes."""
 
 _FRAMES_OK = ("", MAP_FRAME, "/" + MAP_FRAME)
+
+HEIGHT_LIMIT = 100_000.0
+"""Largest accepted ``|height|`` of a heightmap cell (m): far beyond any real terrain, small
+enough that no sum or difference of heights in the cost model can overflow."""
 
 
 @dataclass(frozen=True)
@@ -234,7 +243,8 @@ def heightmap_from_buffer(buf: bytes, rows: int, cols: int, step: int, encoding:
 
     Raises:
         InvalidMapError: unsupported encoding, inconsistent size/step/data length, fewer
-            than 2x2 or more than ``max_cells`` cells, or a NaN/inf value.
+            than 2x2 or more than ``max_cells`` cells, a NaN/inf value, or a height beyond
+            ``+-HEIGHT_LIMIT``.
     """
     enc = encoding.strip()
     if enc.upper() not in _ENCODINGS:
@@ -261,6 +271,12 @@ def heightmap_from_buffer(buf: bytes, rows: int, cols: int, step: int, encoding:
     if bad.any():
         r, c = np.argwhere(bad)[0]
         msg = f"heightmap has {int(bad.sum())} non-finite value(s) (NaN/inf), first at row {r}, col {c}"
+        raise InvalidMapError(msg)
+    big = np.abs(H) > HEIGHT_LIMIT
+    if big.any():
+        r, c = np.argwhere(big)[0]
+        msg = (f"heightmap has {int(big.sum())} height(s) beyond +-{HEIGHT_LIMIT:g} m (HEIGHT_LIMIT), first "
+               f"{H[r, c]:.6g} at row {r}, col {c}")
         raise InvalidMapError(msg)
     return H
 

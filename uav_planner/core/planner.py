@@ -27,6 +27,7 @@ from uav_planner.core.errors import (
     NotReadyError,
     PlanPreemptedError,
     PlanStatus,
+    StartAltitudeError,
     StartOccupiedError,
     StartOutsideMapError,
     status_of,
@@ -42,7 +43,8 @@ from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 from uavcore.route.seed import no_path_message
 
-__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "load_environment", "plan", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "checked_endpoint", "load_environment",
+           "plan", "warm_up"]
 
 INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
                                          if f.name in ("drone_size", "danger_dist", "j_pen")}
@@ -85,19 +87,19 @@ class Environment:
                    constants={"drone_size": inst.drone_size, "danger_dist": inst.danger_dist, "j_pen": inst.j_pen})
 
     def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
-        """The scene with a new terrain. Threats that cannot influence any path over the new map
-        (their danger zone lies wholly off it, see :func:`~uav_planner.core.geometry.threats_to_cells`)
-        are dropped; a threat centred off the map whose cylinder reaches into it is kept.
+        """The scene with a new terrain. Every threat is kept as received (threats live in map
+        metres, not on a map): one that cannot influence any path over the new map (its danger
+        zone lies wholly off it, see :func:`~uav_planner.core.geometry.threats_to_cells`) is only
+        left out of the requests planned on this map, and counts again on a map it reaches.
 
         Returns:
-            ``(environment, dropped threat keys)``.
+            ``(environment, keys of the threats that cannot reach the new map)``.
         """
         H = np.array(H, dtype=np.float64)
         H.setflags(write=False)
-        _, _, _, dropped = threats_to_cells(self.threats, geom, self.reach_margin_cells)
-        kept = {k: v for k, v in self.threats.items() if k not in set(dropped)}
-        return Environment(H=H, geom=geom, threats=kept, start=self.start, source="heightmap topic",
-                           constants=self.constants), dropped
+        _, _, _, outside = threats_to_cells(self.threats, geom, self.reach_margin_cells)
+        return Environment(H=H, geom=geom, threats=dict(self.threats), start=self.start, source="heightmap topic",
+                           constants=self.constants), outside
 
     def with_threats(self, threats: ThreatSet) -> Environment:
         """The scene with another threat set."""
@@ -197,20 +199,34 @@ def _check_clear(p: np.ndarray, threats: np.ndarray, keys: list[tuple[str, int]]
             raise err(msg)
 
 
+def checked_endpoint(env: Environment, params: PlannerParams, xyz: tuple[float, float, float],
+                     what: str = "goal") -> np.ndarray:
+    """A start or goal checked like every endpoint - on the map, above the terrain, inside the
+    altitude band - as the cell endpoint of :class:`uavcore.Instance` (before anything is sized by it).
+
+    Raises:
+        StartOutsideMapError / GoalOutsideMapError: off the map or below the terrain.
+        StartAltitudeError / GoalAltitudeError: outside ``[altitude_min, altitude_max]`` above the terrain.
+    """
+    p = endpoint_to_cell(xyz, env.geom, env.H, params.default_altitude, what)
+    if not (params.altitude_min <= p[2] <= params.altitude_max):
+        # the waypoints are clipped to the band: the first or last segment to an endpoint outside
+        # it is one no optimizer can shape, and a verdict on such a path would mean nothing
+        err = GoalAltitudeError if what == "goal" else StartAltitudeError
+        msg = (f"{what} altitude {p[2]:.6g} m above the terrain is outside the altitude band "
+               f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
+        raise err(msg)
+    return p
+
+
 def _build(env: Environment, params: PlannerParams, req: PlanRequest
            ) -> tuple[uavcore.Instance, list[tuple[str, int]]]:
     start_xyz = req.start if req.start is not None else env.start
     if start_xyz is None:
         msg = "no start known: publish initialpose or give a start in the get_plan request"
         raise StartOutsideMapError(msg)
-    start = endpoint_to_cell(start_xyz, env.geom, env.H, params.default_altitude, "start")
-    goal = endpoint_to_cell(req.goal, env.geom, env.H, params.default_altitude, "goal")
-    if not (params.altitude_min <= goal[2] <= params.altitude_max):
-        # the waypoints are clipped to the band: the last segment to a goal outside it is one no
-        # optimizer can shape, and a verdict on such a path would mean nothing
-        msg = (f"goal altitude {goal[2]:.2f} m above the terrain is outside the altitude band "
-               f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
-        raise GoalAltitudeError(msg)
+    start = checked_endpoint(env, params, start_xyz, "start")
+    goal = checked_endpoint(env, params, req.goal, "goal")
     threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
     drone = env.constants.get("drone_size", INSTANCE_CONSTANTS["drone_size"])
     _check_clear(start, threats, keys, drone, "start")
@@ -298,6 +314,11 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
             raise PlanPreemptedError(msg)
         points = prob.decode(res.x)
         n_thr = prob.instance.n_threats
+        if not math.isfinite(res.f):  # never OK nor feasible, whatever path produced it
+            return PlanOutcome(PlanStatus.NO_VALID_PATH,
+                               f"the best path's cost is not a finite number (total = {res.f}) after {res.nfev} "
+                               "evaluations: it is neither OK nor feasible", res, points, prob,
+                               time.perf_counter() - t0, seed, config, dropped, n_thr)
         if not res.feasible:
             # the route oracle tells "no threat-free route exists" (proved) from "none found"
             verdict, n_coll = no_path_message(prob, cache=False), res.extra.get("collisions")

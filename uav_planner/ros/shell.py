@@ -43,6 +43,7 @@ from uav_planner.core.planner import (
     Environment,
     PlanOutcome,
     PlanRequest,
+    checked_endpoint,
     load_environment,
     plan,
     warm_up,
@@ -234,9 +235,18 @@ class PlannerShell:
             return
         with self._env_lock:
             self._start_hint = xyz
-            if self._env is not None:
-                self._env = self._env.with_start(xyz)
-        self._log().info(f"start set to ({xyz[0]:.2f}, {xyz[1]:.2f}, {xyz[2]:.2f})")
+            env = self._env
+            if env is not None:
+                self._env = env.with_start(xyz)
+        # checked like a goal (map, terrain, altitude band) on arrival; the start is still the one
+        # asked for, so every request from it is refused with the same reason until a valid one arrives
+        if env is not None:
+            try:
+                checked_endpoint(env, self._parameters.current, xyz, "start")
+            except PlannerError as exc:
+                self._reject_input("initialpose", exc)
+                return
+        self._log().info(f"start set to ({xyz[0]:.6g}, {xyz[1]:.6g}, {xyz[2]:.6g})")
 
     def _on_heightmap(self, msg: Image) -> None:
         p = self._parameters.current
@@ -254,8 +264,9 @@ class PlannerShell:
                                    constants=dict(INSTANCE_CONSTANTS))
             self._env, dropped = base.with_heightmap(H, geom)
         if dropped:
-            self._log().warning(f"{len(dropped)} threat(s) cannot reach the new map (danger zone wholly off it) "
-                                "and were dropped: " + ", ".join(f"{ns}/{i}" for ns, i in dropped))
+            self._log().warning(f"{len(dropped)} threat(s) cannot reach the new map (danger zone wholly off it); "
+                                "they are kept and count again on a map they reach: "
+                                + ", ".join(f"{ns}/{i}" for ns, i in dropped))
         self._log().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
         self.publish_scene()
 
