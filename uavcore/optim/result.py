@@ -71,8 +71,8 @@ class OptimizeResult:
 
     @property
     def feasible(self) -> bool:
-        """True when ``x`` violates no constraint and its cost ``f`` is finite: ``extra["collisions"] == 0`` when the problem
-        counts them (a :class:`uavcore.Problem`: no collision), else ``f < extra["j_pen"]``
+        """True when ``f`` is finite and ``x`` violates no constraint: ``extra["collisions"] == 0``
+        when the problem counts them (a :class:`uavcore.Problem`: no collision), else ``f < extra["j_pen"]``
         (``f < inf`` for problems that give neither)."""
         if not math.isfinite(self.f):  # a cost that is not a number is no verdict of feasibility
             return False
