@@ -59,7 +59,8 @@ def _check(inst: Instance, n: int, opts: ModelOptions, X: np.ndarray) -> None:
         if c < 0:
             assert np.isnan(t).all()
             continue
-        if math.isfinite(jpen) and jpen >= 1.0:
+        if math.isfinite(jpen) and jpen >= 1.0 and not opts.terrain_clearance:
+            # (the cost's clearance term samples each segment; the count checks every cell it passes)
             assert t[1] >= c * jpen * (1 - 1e-12)
         if c == 0 and not opts.terrain_clearance:
             # every pair costs at most S, so F2 <= pairs * S; below J_pen here means no J_pen was charged
@@ -107,3 +108,42 @@ def test_finite_height_and_clearance_counts() -> None:
     assert above.collisions(x).tolist() == [0]  # the segments fly above the 50 m top
     wall = Problem(inst, 1, ModelOptions(finite_height_threats=True, terrain_clearance=True))
     assert wall.collisions(x).tolist() == [R.collisions(x, inst, wall.options)]
+
+
+def test_clearance_verdict_checks_every_cell_a_segment_passes_over() -> None:
+    """A 1000 m wall 3 or 10 cells wide across a flat map, a straight path at 150 m through it:
+    the cost's samples may all miss the wall, the verdict must not."""
+    for width in (3, 10):
+        H = np.zeros((300, 300))
+        H[:, 150:150 + width] = 1000.0
+        inst = Instance(H=H, threats=None, start=[50, 150, 150], goal=[250, 150, 150])
+        opts = ModelOptions(terrain_clearance=True)
+        prob = Problem(inst, 1, opts)
+        x = np.array([100.0, 0.0, math.pi / 2])  # one waypoint at (150, 150): on the wall's first column
+        x_off = np.array([10.0, 0.0, math.pi / 2])  # waypoint at (60, 150): both segments level at 150 m
+        assert prob.breakdown(x_off)[0, 1] == 0.0  # the cost's 12 samples of the long segment all miss the wall
+        assert prob.collisions(x_off).tolist() == [1] == [R.collisions(x_off, inst, opts)]
+        assert prob.feasible(x_off).tolist() == [False]
+        assert R.segment_below_terrain(H, (60.0, 150.0), (250.0, 150.0), 150.0, 150.0, 0.0)
+        assert prob.collisions(x).tolist() == [R.collisions(x, inst, opts)]
+    # a segment that clears everything, and one that touches a single cell at its corner
+    H = np.zeros((20, 20))
+    H[10, 10] = 500.0  # cell (col 11, row 11): x, y in [10.5, 11.5)
+    assert not R.segment_below_terrain(H, (1.0, 1.0), (20.0, 5.0), 100.0, 100.0, 0.0)
+    assert R.segment_below_terrain(H, (1.0, 1.0), (20.0, 20.0), 100.0, 100.0, 0.0)  # the diagonal crosses it
+    assert not R.segment_below_terrain(H, (1.0, 1.0), (20.0, 20.0), 600.0, 600.0, 0.0)
+
+
+@settings(max_examples=300)
+@given(st.integers(0, 2**32 - 1))
+def test_exact_clearance_count_is_at_least_the_sampled_one(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    H = rng.uniform(0, 300, size=(40, 40))
+    inst = Instance(H=H, threats=None, start=[2, 2, 150], goal=[38, 38, 150])
+    opts = ModelOptions(terrain_clearance=True, clearance_samples=int(rng.integers(1, 15)))
+    prob = Problem(inst, 3, opts)
+    X = prob.random(8, rng)
+    got = prob.collisions(X)
+    assert got.tolist() == [R.collisions(x, inst, opts) for x in X]
+    sampled = np.round(prob.breakdown(X)[:, 1] / prob.j_pen)  # no threats: F2 is J_pen per sampled violation
+    assert (got >= sampled).all()

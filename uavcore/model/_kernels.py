@@ -190,6 +190,59 @@ def _clearance_violations(px, py, za, N, H, rows, cols, p):  # noqa: ANN001, ANN
 
 
 @nb.njit(cache=True, inline="always")
+def _segment_below_terrain(ax, ay, az, bx, by, bz, H, rows, cols, margin):  # noqa: ANN001, ANN202
+    """True when some point of the segment ``(ax, ay, az) -> (bx, by, bz)`` (cell coordinates,
+    absolute altitudes, linear in between) is below the terrain + ``margin``, exactly.
+
+    The terrain is the model's: constant on each cell (``H`` at the MATLAB-rounded coordinates), so
+    its boundaries lie at half-integers. The segment is cut there into pieces that each lie over one
+    cell (the cell under the piece's midpoint); on a piece the altitude is linear, so its lowest
+    point is one of the piece's ends. Each piece is compared with its cell - every cell the segment
+    passes over, whatever its length (the cost's clearance term samples a fixed number of points).
+    """
+    dx = bx - ax
+    dy = by - ay
+    dz = bz - az
+    xs = 1.0 if dx > 0.0 else (-1.0 if dx < 0.0 else 0.0)
+    ys = 1.0 if dy > 0.0 else (-1.0 if dy < 0.0 else 0.0)
+    xb = math.floor(ax + 0.5) + 0.5 * xs  # the first cell boundary ahead in x (half-integer)
+    yb = math.floor(ay + 0.5) + 0.5 * ys
+    tx = (xb - ax) / dx if xs != 0.0 else 2.0
+    ty = (yb - ay) / dy if ys != 0.0 else 2.0
+    t0 = 0.0
+    while True:
+        t1 = min(tx, ty)
+        if t1 >= 1.0:
+            t1 = 1.0
+        if t1 > t0:
+            tm = 0.5 * (t0 + t1)
+            h = H[_mround_index(ay + tm * dy, rows), _mround_index(ax + tm * dx, cols)]
+            if min(az + t0 * dz, az + t1 * dz) < h + margin:
+                return True
+        if t1 >= 1.0:
+            return False
+        if tx == t1:
+            xb += xs
+            tx = (xb - ax) / dx
+        if ty == t1:
+            yb += ys
+            ty = (yb - ay) / dy
+        t0 = t1
+
+
+@nb.njit(cache=True, inline="always")
+def _clearance_violations_exact(px, py, za, N, H, rows, cols, p):  # noqa: ANN001, ANN202
+    """Extended mode, the verdict: the segments of the decoded path with any point below the
+    terrain + margin (:func:`_segment_below_terrain`)."""
+    margin = p[P_CLEAR_MARGIN]
+    n_bad = 0
+    for j in range(N - 1):
+        if _segment_below_terrain(px[j], py[j], za[j], px[j + 1], py[j + 1], za[j + 1], H, rows, cols, margin):
+            n_bad += 1
+    return n_bad
+
+
+@nb.njit(cache=True, inline="always")
 def _climb(dz: float, dn: float) -> float:
     return math.atan2(dz, dn) * RAD2DEG
 
@@ -470,8 +523,8 @@ def _row_collisions(x, H, start, goal, T, p, px, py, pz, za):
                 dist = math.sqrt(min(axx * axx + axy * axy, bxx * bxx + bxy * bxy))
             if dist < T[T_IN, k]:
                 count += 1
-    if p[P_CLEARANCE] != 0.0:
-        count += _clearance_violations(px, py, za, N, H, rows, cols, p)
+    if p[P_CLEARANCE] != 0.0:  # the verdict checks every cell a segment passes over
+        count += _clearance_violations_exact(px, py, za, N, H, rows, cols, p)
     return count
 
 
@@ -481,9 +534,11 @@ def collisions_batch(X, H, start, goal, threats, heights, p, out):
 
     A collision is a (segment, threat) pair whose xy distance (``DistP2S``) is below
     ``R + D`` - in finite-height mode only where the segment's lower end point is below the
-    threat's top - plus, with terrain clearance on, each segment that has a sample below the
-    terrain + margin. These are exactly the events the cost charges ``J_pen`` for in F2, so
-    ``count == 0`` is the feasibility fact, independent of the size of the other terms.
+    threat's top - plus, with terrain clearance on, each segment that has any point below the
+    terrain + margin (checked exactly, cell by cell: :func:`_segment_below_terrain`). The threat
+    events are exactly those the cost charges ``J_pen`` for in F2; the cost's clearance term
+    samples each segment (``clearance_samples`` points), so it charges a subset of the segments
+    counted here. ``count == 0`` is the feasibility fact, independent of the size of the other terms.
     A row holding a NaN or an infinity gets ``-1`` (no meaningful path).
     """
     T = prepare_threats(threats, heights, p)

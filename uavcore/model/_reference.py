@@ -81,6 +81,33 @@ def _below_terrain(H, pts, z_abs, j: int, opt: ModelOptions) -> bool:  # noqa: A
     return False
 
 
+def _cell_breaks(a: float, d: float) -> list[float]:
+    """Parameters ``t`` in ``[0, 1)`` where ``a + t d`` crosses a cell boundary (a half-integer)."""
+    if d == 0:
+        return []
+    step = 1.0 if d > 0 else -1.0
+    b = math.floor(a + 0.5) + 0.5 * step
+    out = []
+    while (b - a) / d < 1.0:
+        out.append((b - a) / d)
+        b += step
+    return out
+
+
+def segment_below_terrain(H, a, b, za: float, zb: float, margin: float) -> bool:  # noqa: ANN001
+    """True when any point of the segment from ``a`` to ``b`` (cell x, y; absolute altitudes ``za``,
+    ``zb``, linear in between) is below the terrain plus ``margin``: the segment is cut at every
+    cell boundary it crosses, each piece is compared (its lower end) with the cell under its
+    midpoint. Exact for the model's cell-wise constant terrain."""
+    ax, ay, dx, dy, dz = float(a[0]), float(a[1]), float(b[0]) - float(a[0]), float(b[1]) - float(a[1]), zb - za
+    ts = sorted({0.0, 1.0, *_cell_breaks(ax, dx), *_cell_breaks(ay, dy)})
+    for t0, t1 in zip(ts[:-1], ts[1:]):
+        tm = 0.5 * (t0 + t1)
+        if min(za + t0 * dz, za + t1 * dz) < _ground(H, ax + tm * dx, ay + tm * dy) + margin:
+            return True
+    return False
+
+
 def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> list[float]:
     """The four unweighted terms [F1, F2, F3, F4] of one decision vector."""
     opt = options or ModelOptions()
@@ -151,7 +178,8 @@ def terms(x: Sequence[float], instance, options: ModelOptions | None = None) -> 
 def collisions(x: Sequence[float], instance, options: ModelOptions | None = None) -> int:
     """Number of collisions of one decision vector: (segment, threat) pairs closer than
     ``R + D`` (in finite-height mode only below the threat's top) plus, with terrain
-    clearance on, the segments with a sample below terrain + margin. ``-1`` for a vector
+    clearance on, the segments with any point below terrain + margin (:func:`segment_below_terrain`:
+    exact, cell by cell, where the cost samples). ``-1`` for a vector
     holding a NaN or an infinity. Written independently of :func:`terms`."""
     opt = options or ModelOptions()
     if not all(math.isfinite(float(v)) for v in x):
@@ -170,7 +198,8 @@ def collisions(x: Sequence[float], instance, options: ModelOptions | None = None
                 continue
             if dist_p2s((tx, ty), pts[j][:2], pts[j + 1][:2]) < R + instance.drone_size:
                 n += 1
-        if opt.terrain_clearance and _below_terrain(H, pts, z_abs, j, opt):
+        if opt.terrain_clearance and segment_below_terrain(H, pts[j], pts[j + 1], z_abs[j], z_abs[j + 1],
+                                                           opt.clearance_margin):
             n += 1
     return n
 
