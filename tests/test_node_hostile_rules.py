@@ -75,3 +75,34 @@ def test_threats_outside_a_smaller_map_are_kept_and_count_again_on_a_map_they_re
     assert outside == [] and back.threats == big.threats
     out = plan(back, QUICK, PlanRequest(goal=(300.0, 300.0, 0.0)))
     assert out.status == PlanStatus.GOAL_OCCUPIED and "t/0" in out.message
+
+
+def test_a_goal_above_a_finite_cylinder_is_not_occupied() -> None:
+    env = _flat(threats={("t", 0): geo.Threat(150.0, 150.0, 0.0, 10.0, 20.0)})  # 20 m tall
+    goal = PlanRequest(goal=(150.0, 150.0, 130.0))  # 130 m above the ground, 110 m above the top
+    finite = plan(env, PlannerParams(waypoints=3, budget_evaluations=600, finite_height_threats=True), goal)
+    assert finite.status != PlanStatus.GOAL_OCCUPIED and finite.status == PlanStatus.OK, finite.message
+    unbounded = plan(env, QUICK, goal)  # the faithful model: an unbounded cylinder
+    assert unbounded.status == PlanStatus.GOAL_OCCUPIED and "t/0" in unbounded.message
+    low = plan(env, PlannerParams(waypoints=3, budget_evaluations=300, finite_height_threats=True,
+                                  altitude_min=10.0), PlanRequest(goal=(150.0, 150.0, 15.0)))
+    assert low.status == PlanStatus.GOAL_OCCUPIED and "below its top" in low.message
+
+
+def test_route_oracle_answers_of_node_requests_are_cached_in_memory_and_bounded(monkeypatch) -> None:  # noqa: ANN001
+    import uavcore
+    from uav_planner.core import planner as P
+    from uavcore.route.seed import _cache_file
+
+    cache = P.RouteCache(size=3)
+    monkeypatch.setattr(P, "ROUTE_CACHE", cache)
+    env = Environment.from_instance(uavcore.load_instance(uavcore.DEFAULT_INSTANCE))
+    params = PlannerParams(waypoints=3, budget_evaluations=300)
+    for k in range(5):
+        out = plan(env, params, PlanRequest(goal=(790.0 + 5 * k, 800.0, 0.0)))
+        assert out.status in (PlanStatus.OK, PlanStatus.NO_VALID_PATH), out.message
+        disk = _cache_file(out.problem.instance, out.problem.n_waypoints, out.problem.options)
+        assert disk is not None and not disk.exists()  # a suite instance: the disk cache would have written it
+    assert len(cache) == 3  # the oldest answers went out
+    again = plan(env, params, PlanRequest(goal=(810.0, 800.0, 0.0)))  # the newest: answered from memory
+    assert again.status in (PlanStatus.OK, PlanStatus.NO_VALID_PATH) and len(cache) == 3

@@ -62,6 +62,7 @@ __all__ = [
     "check_heightmap",
     "checked_position",
     "endpoint_to_cell",
+    "ground_at",
     "heightmap_from_buffer",
     "is_map_frame",
     "path_poses",
@@ -187,6 +188,14 @@ def checked_position(frame_id: str, xyz: Sequence[float], what: str = "pose") ->
     return out
 
 
+def ground_at(H: np.ndarray, xc: float, yc: float) -> float:
+    """The terrain under a cell coordinate (the model's MATLAB rounding, clamped to the grid)."""
+    rows, cols = H.shape
+    col = min(max(math.floor(xc + 0.5), 1), cols) - 1
+    row = min(max(math.floor(yc + 0.5), 1), rows) - 1
+    return float(H[row, col])
+
+
 def endpoint_to_cell(xyz: Sequence[float], geom: MapGeometry, H: np.ndarray, default_altitude: float,
                      what: str = "goal") -> np.ndarray:
     """A map position -> ``[x_cell, y_cell, z_rel]`` for :class:`uavcore.Instance`.
@@ -212,9 +221,7 @@ def endpoint_to_cell(xyz: Sequence[float], geom: MapGeometry, H: np.ndarray, def
         x0, x1, y0, y1 = geom.extent
         msg = f"{what} ({x:.2f}, {y:.2f}) m is outside the map [{x0:.2f}, {x1:.2f}] x [{y0:.2f}, {y1:.2f}] m"
         raise err(msg)
-    col = min(max(math.floor(xc + 0.5), 1), geom.cols) - 1
-    row = min(max(math.floor(yc + 0.5), 1), geom.rows) - 1
-    ground = float(H[row, col])
+    ground = ground_at(H, xc, yc)
     z_rel = default_altitude if z == 0.0 else z - ground
     if z_rel < 0:
         msg = f"{what} altitude {z:.2f} m is below the terrain ({ground:.2f} m) at ({x:.2f}, {y:.2f})"

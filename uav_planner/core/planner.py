@@ -10,8 +10,11 @@ becomes a :class:`~uav_planner.core.errors.PlanStatus` with a message.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import json
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,15 +39,16 @@ from uav_planner.core.geometry import (
     MapGeometry,
     ThreatSet,
     endpoint_to_cell,
+    ground_at,
     threats_from_cells,
     threats_to_cells,
 )
 from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
-from uavcore.route.seed import no_path_message
+from uavcore.route.seed import no_path_message, route_seed
 
-__all__ = ["INSTANCE_CONSTANTS", "Environment", "PlanOutcome", "PlanRequest", "checked_endpoint", "load_environment",
-           "plan", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "ROUTE_CACHE", "Environment", "PlanOutcome", "PlanRequest", "RouteCache",
+           "checked_endpoint", "load_environment", "plan", "warm_up"]
 
 INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
                                          if f.name in ("drone_size", "danger_dist", "j_pen")}
@@ -189,13 +193,17 @@ class PlanOutcome:
         return self.status == PlanStatus.OK
 
 
-def _check_clear(p: np.ndarray, threats: np.ndarray, keys: list[tuple[str, int]], drone: float, what: str) -> None:
+def _check_clear(p: np.ndarray, z_abs: float, threats: np.ndarray, heights: np.ndarray, keys: list[tuple[str, int]],
+                 drone: float, what: str, finite_heights: bool) -> None:
+    """Refuse an endpoint inside a threat: within radius + drone size of its axis and - with
+    finite-height threats - below its top (an endpoint above a finite cylinder is not inside it)."""
     err = GoalOccupiedError if what == "goal" else StartOccupiedError
-    for (tx, ty, _zb, r), key in zip(threats, keys):
+    for (tx, ty, zb, r), h, key in zip(threats, heights, keys):
         d = math.hypot(p[0] - tx, p[1] - ty)
-        if d < r + drone:
+        if d < r + drone and not (finite_heights and z_abs >= zb + h):
+            below = f", altitude {z_abs:.2f} m below its top {zb + h:.2f} m" if finite_heights else ""
             msg = (f"{what} lies inside threat {key[0]}/{key[1]} (distance {d:.2f} < radius + drone size "
-                   f"= {r + drone:.2f} cells)")
+                   f"= {r + drone:.2f} cells{below})")
             raise err(msg)
 
 
@@ -229,8 +237,10 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
     goal = checked_endpoint(env, params, req.goal, "goal")
     threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
     drone = env.constants.get("drone_size", INSTANCE_CONSTANTS["drone_size"])
-    _check_clear(start, threats, keys, drone, "start")
-    _check_clear(goal, threats, keys, drone, "goal")
+    finite = params.finite_height_threats
+    for what, p in (("start", start), ("goal", goal)):
+        z_abs = p[2] + ground_at(env.H, p[0], p[1]) if finite else 0.0
+        _check_clear(p, z_abs, threats, heights, keys, drone, what, finite)
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) == 0:
         msg = "goal coincides with the start in x, y"
         raise GoalOccupiedError(msg)
@@ -238,6 +248,66 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
                             zmin=params.altitude_min, zmax=params.altitude_max, resolution=env.geom.resolution,
                             id=env.source, **env.constants)
     return inst, dropped
+
+
+class RouteCache:
+    """The node's bounded in-memory cache of the route oracle's answers (its seeds and its verdict
+    text), least recently used out first.
+
+    :mod:`uavcore.route.seed` caches suite instances on disk, one file per distinct instance,
+    which a long-running node would fill with one file per request (every goal is a new
+    instance); the node asks it with ``cache=False`` and keeps at most ``size`` answers here,
+    keyed by what the answer depends on: the instance's digest (terrain, threats, endpoints,
+    constants), the number of waypoints and the model options.
+    """
+
+    def __init__(self, size: int = 64) -> None:
+        self.size = size
+        self._lock = threading.Lock()
+        self._items: collections.OrderedDict[tuple[str, ...], Any] = collections.OrderedDict()
+
+    @staticmethod
+    def _key(kind: str, prob: uavcore.Problem) -> tuple[str, ...]:
+        opts = json.dumps(prob.options.to_dict(), sort_keys=True, default=str)
+        return (kind, prob.instance.digest(), str(prob.n_waypoints), opts)
+
+    def _get(self, kind: str, prob: uavcore.Problem, compute: Callable[[], Any]) -> Any:
+        key = self._key(kind, prob)
+        with self._lock:
+            if key in self._items:
+                self._items.move_to_end(key)
+                return self._items[key]
+        value = compute()  # outside the lock: a slow oracle run blocks no other reader
+        with self._lock:
+            self._items[key] = value
+            self._items.move_to_end(key)
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def seeds(self, prob: uavcore.Problem) -> np.ndarray | None:
+        """:func:`uavcore.route.seed.route_seed` of ``prob`` (rows, or ``None``), cached."""
+        return self._get("seed", prob, lambda: route_seed(prob, cache=False))
+
+    def no_path_message(self, prob: uavcore.Problem) -> str:
+        """:func:`uavcore.route.seed.no_path_message` of ``prob``, cached."""
+        return self._get("verdict", prob, lambda: no_path_message(prob, cache=False))
+
+    def seeded(self, prob: uavcore.Problem, x0: np.ndarray | None) -> np.ndarray | None:
+        """``x0`` with the oracle's seed rows in front (what ``minimize(..., seed_route=True)`` passes)."""
+        seed = self.seeds(prob)
+        if seed is None:
+            return x0
+        if x0 is None:
+            return seed
+        return np.vstack([seed, np.atleast_2d(np.asarray(x0, dtype=np.float64))])
+
+
+ROUTE_CACHE = RouteCache()
+"""The route-oracle answers of this process's requests (bounded: :class:`RouteCache`)."""
 
 
 def warm_start_point(previous: PlanOutcome | None, prob: uavcore.Problem) -> np.ndarray | None:
@@ -307,8 +377,8 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         config["warm_start"] = x0 is not None
         res = uavcore.minimize(prob, optimizer, budget=params.budget, seed=seed,
                                time_limit=params.time_limit if params.time_limit > 0 else None,
-                               should_stop=should_stop, callback=cb, callback_interval=progress_interval, x0=x0,
-                               seed_route=params.seed_route)
+                               should_stop=should_stop, callback=cb, callback_interval=progress_interval,
+                               x0=ROUTE_CACHE.seeded(prob, x0) if params.seed_route else x0)
         if res.stop_reason == StopReason.CANCELLED:
             msg = f"request {req.request_id} preempted after {res.nfev} evaluations"
             raise PlanPreemptedError(msg)
@@ -321,7 +391,7 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
                                time.perf_counter() - t0, seed, config, dropped, n_thr)
         if not res.feasible:
             # the route oracle tells "no threat-free route exists" (proved) from "none found"
-            verdict, n_coll = no_path_message(prob, cache=False), res.extra.get("collisions")
+            verdict, n_coll = ROUTE_CACHE.no_path_message(prob), res.extra.get("collisions")
             return PlanOutcome(PlanStatus.NO_VALID_PATH,
                                f"{verdict}: best path still has {n_coll} collision(s) (segment within R + D "
                                f"of a threat{', or below the terrain clearance' if params.terrain_clearance else ''}) "

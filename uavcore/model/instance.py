@@ -200,9 +200,15 @@ class Instance:
             if p[2] < 0:
                 msg = f"{name} altitude z={p[2]} is below the terrain (z is relative to the ground)"
                 raise InvalidInstanceError(msg)
-            for i, (tx, ty, _tz, tr) in enumerate(threats):
+            # an endpoint above the top of a cylinder of finite height is not inside it (only the
+            # extended finite-height model reads heights; the faithful cost charges such an endpoint's
+            # segments as it charges any segment near an unbounded threat)
+            c = min(max(math.floor(p[0] + 0.5), 1), cols) - 1
+            r = min(max(math.floor(p[1] + 0.5), 1), rows) - 1
+            z_abs = float(p[2] + H[r, c])
+            for i, (tx, ty, tz, tr) in enumerate(threats):
                 d = math.hypot(p[0] - tx, p[1] - ty)
-                if d < tr + self.drone_size:
+                if d < tr + self.drone_size and not (math.isfinite(heights[i]) and z_abs >= tz + heights[i]):
                     msg = (f"{name} ({p[0]}, {p[1]}) lies inside threats[{i}] "
                            f"(distance {d:.3f} < R + drone_size = {tr + self.drone_size})")
                     raise InvalidInstanceError(msg)
