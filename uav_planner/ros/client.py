@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.ros.interface import COST_QOS, LATCHED
+from uav_planner.ros.interface import COST_QOS, LATCHED, SERVICE_QOS
 
 _CLIENT_IDS = itertools.count()
 
@@ -38,7 +38,15 @@ def cost_values(msg: DiagnosticArray) -> dict[str, str]:
 
 
 def make_pose(x: float, y: float, z: float = 0.0, frame_id: str = "map") -> PoseStamped:
-    """A ``PoseStamped`` at ``(x, y, z)`` in ``frame_id`` with identity orientation."""
+    """A ``PoseStamped`` at ``(x, y, z)`` in ``frame_id`` with identity orientation.
+
+    Raises:
+        ValueError: for a ``frame_id`` with a NUL in it (rclpy would send it cut at the NUL,
+            so ``"map\x00x"`` would reach the node as ``map``).
+    """
+    if "\x00" in frame_id:
+        msg = f"frame_id {frame_id!r} holds a NUL character: it would be sent cut at the NUL"
+        raise ValueError(msg)
     p = PoseStamped()
     p.header.frame_id = frame_id
     p.pose.position.x, p.pose.position.y, p.pose.position.z = float(x), float(y), float(z)
@@ -72,7 +80,7 @@ class PlannerClient:
         self.start_pub = self.node.create_publisher(PoseWithCovarianceStamped, f"{ns}/initialpose", 10)
         self.heightmap_pub = self.node.create_publisher(Image, f"{ns}/heightmap", 2)
         self.threats_pub = self.node.create_publisher(MarkerArray, f"{ns}/threats", 10)
-        self.get_plan = self.node.create_client(GetPlan, f"{ns}/get_plan")
+        self.get_plan = self.node.create_client(GetPlan, f"{ns}/get_plan", qos_profile=SERVICE_QOS)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

@@ -18,7 +18,7 @@ from visualization_msgs.msg import MarkerArray
 
 from uav_planner.core.scheduler import GET_PLAN_QUEUE_MAX
 
-__all__ = ["COST_QOS", "EXECUTOR_THREADS", "GET_PLAN_QUEUE_MAX", "IN_QOS", "LATCHED", "Publishers"]
+__all__ = ["COST_QOS", "EXECUTOR_THREADS", "GET_PLAN_QUEUE_MAX", "IN_QOS", "LATCHED", "SERVICE_QOS", "Publishers"]
 
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -31,6 +31,13 @@ COST_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=Rel
 IN_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 """QoS of the inputs ``goal_pose``, ``initialpose`` and ``threats``."""
+
+SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+"""QoS of ``get_plan`` on both sides (the node's server, :class:`~uav_planner.ros.client.PlannerClient`):
+reliable, and a history deep enough for every request of a burst to wait until the executor
+takes it (rclpy's default keeps 10: the 11th request of a burst of concurrent callers, or the 11th
+answer to one client, was overwritten in the DDS history and never answered)."""
 
 EXECUTOR_THREADS = GET_PLAN_QUEUE_MAX + 4
 """Executor threads the node needs: one per waiting ``get_plan`` call plus four for the rest."""

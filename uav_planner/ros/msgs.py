@@ -9,6 +9,7 @@ there.
 from __future__ import annotations
 
 import importlib
+import struct
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,6 +21,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uav_planner.core.errors import InvalidMapError
 from uav_planner.core.geometry import (
     MAP_FRAME,
     MapGeometry,
@@ -30,6 +32,7 @@ from uav_planner.core.geometry import (
     check_heightmap,
     checked_position,
     heightmap_from_buffer,
+    is_map_frame,
     path_poses,
 )
 
@@ -42,16 +45,41 @@ __all__ = [
     "path_msg_to_array",
     "path_to_msg",
     "pose_position",
+    "wire_frame",
 ]
 
 
+# ---------------------------------------------------------------------------- frames on the wire
+def wire_frame(raw: bytes) -> str | None:
+    """The ``header.frame_id`` bytes of a serialized (CDR) message whose first field is a
+    ``std_msgs/Header`` (``PoseStamped``, ``PoseWithCovarianceStamped``, ``Image``), decoded as
+    sent - with any NUL in it.
+
+    The C layer that turns a message into Python cuts a string at its first NUL, so a frame
+    ``"map\x00x"`` would read as ``"map"``; the node reads the bytes on the wire instead.
+
+    Returns:
+        The frame as sent, or ``None`` when ``raw`` is too short or not CDR.
+    """
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    little = raw[1] == 1
+    (n,) = struct.unpack_from("<I" if little else ">I", raw, 12)  # after the 4-byte encapsulation and the stamp
+    if n == 0 or 16 + n > len(raw):
+        return None
+    return raw[16:16 + n - 1].decode("utf-8", errors="replace")  # the CDR string ends with one NUL
+
+
 # ---------------------------------------------------------------------------- poses
-def pose_position(msg: PoseStamped | PoseWithCovarianceStamped, what: str = "pose") -> tuple[float, float, float]:
+def pose_position(msg: PoseStamped | PoseWithCovarianceStamped, what: str = "pose",
+                  frame: str | None = None) -> tuple[float, float, float]:
     """The position of a stamped pose in ``map``, checked finite and in frame ``map``.
 
     Args:
         msg: a ``PoseStamped`` or ``PoseWithCovarianceStamped``.
         what: "start" or "goal", for messages.
+        frame: the frame as sent (:func:`wire_frame`), when the message was read from the wire;
+            ``None``: ``msg.header.frame_id``.
 
     Returns:
         ``(x, y, z)`` in metres.
@@ -62,23 +90,29 @@ def pose_position(msg: PoseStamped | PoseWithCovarianceStamped, what: str = "pos
     """
     pose = msg.pose.pose if isinstance(msg, PoseWithCovarianceStamped) else msg.pose
     p = pose.position
-    return checked_position(msg.header.frame_id, (p.x, p.y, p.z), what)
+    return checked_position(msg.header.frame_id if frame is None else frame, (p.x, p.y, p.z), what)
 
 
 # ---------------------------------------------------------------------------- heightmaps
-def image_to_heightmap(msg: Image, max_cells: int) -> np.ndarray:
+def image_to_heightmap(msg: Image, max_cells: int, frame: str | None = None) -> np.ndarray:
     """Decode a ``32FC1`` (or ``64FC1``) heightmap image into ``H[row, col]`` (float64, metres).
 
     Args:
         msg: the image; row ``i`` is ``H[i]`` (row 0 = southern edge).
         max_cells: the largest accepted ``height * width``.
+        frame: the frame as sent (:func:`wire_frame`); ``None``: ``msg.header.frame_id``.
 
     Returns:
         A new writable float64 array.
 
     Raises:
-        InvalidMapError: see :func:`uav_planner.core.geometry.heightmap_from_buffer`.
+        InvalidMapError: a frame other than ``map`` (``""`` and ``/map`` mean ``map``), or see
+            :func:`uav_planner.core.geometry.heightmap_from_buffer`.
     """
+    frame = msg.header.frame_id if frame is None else frame
+    if not is_map_frame(frame):
+        msg_ = f"heightmap is in frame {frame!r}; only {MAP_FRAME!r} (its placement is set by heightmap_origin_x/y)"
+        raise InvalidMapError(msg_)
     data = msg.data
     buf = data.tobytes() if hasattr(data, "tobytes") else bytes(data)
     return heightmap_from_buffer(buf, int(msg.height), int(msg.width), int(msg.step), msg.encoding,

@@ -33,6 +33,7 @@ from nav_msgs.srv import GetPlan
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
@@ -50,9 +51,9 @@ from uav_planner.core.planner import (
 )
 from uav_planner.core.scheduler import CALL, GOAL, Job, RequestCounter, Scheduler
 from uav_planner.ros.diagnostics import diagnostics, outcome_values
-from uav_planner.ros.interface import IN_QOS, Publishers
+from uav_planner.ros.interface import IN_QOS, SERVICE_QOS, Publishers
 from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
-from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position
+from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position, wire_frame
 from uav_planner.ros.parameters import NodeParameters
 from uav_planner.ros.recording import RecordingSession
 
@@ -136,14 +137,18 @@ class PlannerShell:
                                    log_error=lambda line: self._log().error(line))
         group = ReentrantCallbackGroup()
         self._subscriptions = [
-            node.create_subscription(PoseStamped, "goal_pose", self._on_goal, IN_QOS, callback_group=group),
-            node.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initialpose, IN_QOS,
-                                     callback_group=group),
-            node.create_subscription(Image, "heightmap", self._on_heightmap, QoSProfile(depth=2),
-                                     callback_group=group),
+            # the stamped inputs are read from the wire, so a frame with a NUL in it is seen as sent
+            node.create_subscription(PoseStamped, "goal_pose", self._from_wire(PoseStamped, self._on_goal, "goal_pose"),
+                                     IN_QOS, callback_group=group, raw=True),
+            node.create_subscription(PoseWithCovarianceStamped, "initialpose",
+                                     self._from_wire(PoseWithCovarianceStamped, self._on_initialpose, "initialpose"),
+                                     IN_QOS, callback_group=group, raw=True),
+            node.create_subscription(Image, "heightmap", self._from_wire(Image, self._on_heightmap, "heightmap"),
+                                     QoSProfile(depth=2), callback_group=group, raw=True),
             node.create_subscription(MarkerArray, "threats", self._on_threats, IN_QOS, callback_group=group),
         ]
-        self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, callback_group=group)
+        self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, qos_profile=SERVICE_QOS,
+                                            callback_group=group)
         self.scheduler.start()
 
     # ------------------------------------------------------------------ state
@@ -227,9 +232,23 @@ class PlannerShell:
         return path
 
     # ------------------------------------------------------------------ scene inputs
-    def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
+    def _from_wire(self, msg_type: type, handler: Callable[[Any, str | None], None], what: str
+                   ) -> Callable[[bytes], None]:
+        """A raw subscription's callback: the message and its frame as sent (:func:`wire_frame`)."""
+
+        def cb(raw: bytes) -> None:
+            try:
+                msg = deserialize_message(raw, msg_type)
+            except Exception as exc:  # noqa: BLE001 - a message that does not decode is rejected, not fatal
+                self._reject_input(what, PlannerError(f"the message could not be decoded: {exc}"))
+                return
+            handler(msg, wire_frame(raw))
+
+        return cb
+
+    def _on_initialpose(self, msg: PoseWithCovarianceStamped, frame: str | None = None) -> None:
         try:
-            xyz = pose_position(msg, "start")
+            xyz = pose_position(msg, "start", frame)
         except PlannerError as exc:
             self._reject_input("initialpose", exc)
             return
@@ -248,10 +267,10 @@ class PlannerShell:
                 return
         self._log().info(f"start set to ({xyz[0]:.6g}, {xyz[1]:.6g}, {xyz[2]:.6g})")
 
-    def _on_heightmap(self, msg: Image) -> None:
+    def _on_heightmap(self, msg: Image, frame: str | None = None) -> None:
         p = self._parameters.current
         try:
-            H = image_to_heightmap(msg, p.max_map_cells)
+            H = image_to_heightmap(msg, p.max_map_cells, frame)
             geom = MapGeometry(H.shape[0], H.shape[1], p.heightmap_resolution, p.heightmap_origin_x,
                                p.heightmap_origin_y)
         except PlannerError as exc:
@@ -298,13 +317,13 @@ class PlannerShell:
                      "error_msg": reason, "request_id": rid, "source": source, **extra})
         return True
 
-    def _on_goal(self, msg: PoseStamped) -> None:
+    def _on_goal(self, msg: PoseStamped, frame: str | None = None) -> None:
         rid = self.scheduler.arrive()
         if self._refused(rid, GOAL):
             return
         job = Job(PlanRequest(goal=(0.0, 0.0, 0.0), source=GOAL, request_id=rid), self._parameters.current)
         try:
-            goal = pose_position(msg, "goal")
+            goal = pose_position(msg, "goal", frame)
         except PlannerError as exc:
             job.outcome = PlanOutcome(exc.status, str(exc))  # a bad newer goal still supersedes the older ones
         else:
@@ -338,8 +357,7 @@ class PlannerShell:
         """The worker's first step: warm up, say READY, open the recording."""
         params = self._parameters.current
         if params.warmup:
-            dt = warm_up(self._env, params)
-            self._log().info(f"warm-up done in {dt:.2f} s")
+            self._log().info(f"warm-up done in {warm_up(self._env, params)}")
         env = self._env
         self.status(DiagnosticStatus.OK, "ready",
                     {"status": "READY", "instance": env.source if env else "", "optimizer": params.optimizer})
