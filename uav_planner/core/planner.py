@@ -37,6 +37,7 @@ from uav_planner.core.errors import (
 )
 from uav_planner.core.geometry import (
     MapGeometry,
+    Threat,
     ThreatSet,
     endpoint_to_cell,
     ground_at,
@@ -47,8 +48,20 @@ from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.base import StopReason
 from uavcore.route.seed import no_path_message, route_seed
 
-__all__ = ["INSTANCE_CONSTANTS", "ROUTE_CACHE", "Environment", "PlanOutcome", "PlanRequest", "RouteCache",
-           "checked_endpoint", "load_environment", "plan", "warm_up"]
+__all__ = [
+    "INSTANCE_CONSTANTS",
+    "ROUTE_CACHE",
+    "WARM_UP_BUDGET",
+    "Environment",
+    "PlanOutcome",
+    "PlanRequest",
+    "RouteCache",
+    "WarmUp",
+    "checked_endpoint",
+    "load_environment",
+    "plan",
+    "warm_up",
+]
 
 INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in dataclasses.fields(uavcore.Instance)
                                          if f.name in ("drone_size", "danger_dist", "j_pen")}
@@ -405,23 +418,62 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
                            prob.instance.n_threats if prob is not None else 0)
 
 
-def warm_up(env: Environment | None, params: PlannerParams) -> float:
-    """Load every Numba kernel a request uses (batch sizes above and below the parallel
-    threshold, breakdown, decode and the optimizer's own) with a tiny run.
+WARM_UP_BUDGET = 30_000
+"""Most evaluations of the warm-up's request (the default budget: 3 x 10 waypoints x 1000)."""
+
+
+@dataclass
+class WarmUp:
+    """What :func:`warm_up` ran and how long it took.
+
+    Attributes:
+        seconds: the whole warm-up.
+        steps: what ran, in words (one line each, for the log).
+    """
+
+    seconds: float = 0.0
+    steps: list[str] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return f"{self.seconds:.2f} s: " + ("; ".join(self.steps) if self.steps else "nothing to warm up")
+
+
+def warm_up(env: Environment | None, params: PlannerParams) -> WarmUp:
+    """Run, before the node says it is ready, everything a request with these parameters runs, so
+    that the first request compiles nothing (Numba compiles a kernel at its first call, or loads it
+    from its cache):
+
+    * the batch kernels at 1 and 128 rows (cost, breakdown, collisions, decode);
+    * one whole request on a scene made for it: the start and the goal at a fifth and four fifths
+      of the map, the altitude band's middle, one threat between them - route seeding runs the
+      oracle's searches only when a threat is in the way - and the optimizer over its budget (at
+      most :data:`WARM_UP_BUDGET` evaluations): an ensemble's later phases have kernels of their
+      own (EA4eig's CMA-ES update and sampling, its IDE trials, the selections), which a few
+      hundred evaluations never reach.
 
     Returns:
-        Seconds taken. Errors are left to the first real request to report.
+        What ran (:class:`WarmUp`). Errors are left to the first real request to report.
     """
     t0 = time.perf_counter()
-    if env is None or env.start is None:
-        return 0.0
+    out = WarmUp()
+    if env is None:
+        return out
     x0, x1, y0, y1 = env.geom.extent
-    goal = (x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0)
-    req = PlanRequest(goal=goal, start=(x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0), source="warmup")
-    quiet = PlannerParams(**{**params.to_dict(), "budget_evaluations": 300, "time_limit": 0.0})
-    clear = env.with_threats({})
+    mid = 0.5 * (params.altitude_min + params.altitude_max)
+    start = (x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0)
+    req = PlanRequest(goal=(x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0), start=start, source="warmup")
+    quiet = PlannerParams(**{**params.to_dict(), "budget_evaluations": min(params.budget, WARM_UP_BUDGET),
+                             "budget_base": params.budget_base, "time_limit": 0.0, "default_altitude": mid,
+                             "warm_start": False})
+    # two threats one behind the other on the way (the oracle hands Numba read-only arrays for one threat or
+    # none, and copies for more: each is a signature of its own, so the one-threat scene is searched too)
+    r, base = 0.04 * min(x1 - x0, y1 - y0), float(np.min(env.H)) - 1.0
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    pair = {("warmup", 0): Threat(cx - r, cy - r, base, r), ("warmup", 1): Threat(cx + r, cy + r, base, r)}
+    scene = env.with_threats(pair).with_start(start)
+    single = env.with_threats({("warmup", 0): Threat(cx, cy, base, r)}).with_start(start)
     try:
-        inst, _ = _build(clear, quiet, req)
+        inst, _ = _build(scene, quiet, req)
         prob = uavcore.Problem(inst, quiet.waypoints, quiet.model_options(), parallel=quiet.parallel_kernel)
         rng = np.random.default_rng(0)
         for n in (1, 128):
@@ -430,8 +482,35 @@ def warm_up(env: Environment | None, params: PlannerParams) -> float:
             prob.breakdown(X)
             prob.collisions(X)
             prob.decode(X[0])
-    except Exception:  # noqa: BLE001 - the first request reports configuration errors
-        return time.perf_counter() - t0
-    plan(clear, quiet, req)
-    return time.perf_counter() - t0
+    except Exception as exc:  # noqa: BLE001 - the first request reports configuration errors
+        out.steps.append(f"stopped: {exc}")
+        out.seconds = time.perf_counter() - t0
+        return out
+    out.steps.append(f"batch kernels (1 and 128 rows) in {time.perf_counter() - t0:.2f} s")
+    t1 = time.perf_counter()
+    res = plan(scene, quiet, req, progress=lambda _pts: None)
+    if quiet.seed_route:
+        try:
+            inst1, _ = _build(single, quiet, req)
+            route_seed(uavcore.Problem(inst1, quiet.waypoints, quiet.model_options()), cache=False)
+        except Exception:  # noqa: BLE001 - the first request reports what is wrong
+            pass
+    seeding = "route seeding around one and two threats, " if quiet.seed_route else ""
+    out.steps.append(f"one request ({seeding}{canonical_optimizer(quiet.optimizer)} over {quiet.budget} "
+                     f"evaluations: {res.status.name}) in {time.perf_counter() - t1:.2f} s")
+    out.steps.append(f"kernel cache: {kernel_cache_dir()}")
+    out.seconds = time.perf_counter() - t0
+    return out
 
+
+def kernel_cache_dir() -> str:
+    """Where Numba keeps the compiled kernels of this install (docs/install.md: the kernel cache):
+    next to the sources (``__pycache__``) when that folder is writable, else the user's cache
+    folder, or ``NUMBA_CACHE_DIR`` when set."""
+    try:
+        from uavcore.model import _kernels
+
+        cache = _kernels.cost_batch_serial._cache
+        return f"{cache._cache_path} ({type(cache._impl.locator).__name__})"
+    except Exception as exc:  # noqa: BLE001 - Numba's internals may move; the answer is for the log
+        return f"unknown ({exc!r})"
