@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,12 +76,13 @@ class RunningNode:
 
 
 def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 90.0,
-               namespace: str | None = None) -> RunningNode:
+               namespace: str | None = None, preexec_fn: Callable[[], None] | None = None) -> RunningNode:
     """Start ``python -m uav_planner --ros-args <ros_args>`` in its own domain and connect a client.
 
     The node runs in a namespace unique to this process and node (``-r __ns:=...``), so
     that even a domain id shared with someone else's node cannot mix their traffic with
     the test's. With ``namespace`` given, ``ros_args`` must set that namespace itself.
+    ``preexec_fn`` runs in the child before the node's program (e.g. a resource limit).
     """
     dom = next_domain_id()
     if namespace is None:
@@ -90,7 +92,7 @@ def start_node(tmp: Path, *ros_args: str, ready: bool = True, timeout: float = 9
     log = tmp / f"node_{dom}.log"
     with open(log, "w") as fh:
         proc = subprocess.Popen([sys.executable, "-m", "uav_planner", "--ros-args", *ros_args], env=env,
-                                stdout=fh, stderr=subprocess.STDOUT)
+                                stdout=fh, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
     ctx = init_context(dom)
     client = PlannerClient(context=ctx, node_name=f"{namespace}/uav_planner", namespace=namespace)
     node = RunningNode(proc, client, dom, log, namespace)

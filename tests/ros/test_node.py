@@ -10,10 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from _checker import check_path, instance_cylinders
 from _rosnode import FAST, RunningNode, close_node, next_domain_id, publish_start, start_node, wait_status
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
+import uavcore
 from uav_planner.ros.client import cost_values, make_pose
 from uav_planner.ros.msgs import heightmap_to_image, path_msg_to_array
 
@@ -44,6 +46,9 @@ def test_goal_gives_path_from_start_to_goal_with_breakdown(planner: RunningNode)
     terms = [float(vals[k]) for k in ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")]
     assert math.isclose(float(vals["total"]), float(np.dot(terms, (5, 1, 10, 1))), rel_tol=1e-9)
     assert vals["feasible"] == "true" and int(vals["nfev"]) == 3000 and vals["optimizer"] == "EA4eig"
+    inst = uavcore.load_instance(uavcore.DEFAULT_INSTANCE)
+    chk = check_path(pts, instance_cylinders(inst), drone_size=inst.drone_size)  # independent of the kernels
+    assert chk.collision_free, chk
     assert vals["instance"] == "uav56-v1/00" and float(vals["planning_time"]) > 0
     # the goal altitude is default_altitude (150 m) above the terrain; progress paths were published
     assert pts[-1, 2] > 150.0

@@ -12,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _checker import check_path
 from _rosnode import RunningNode, close_node, publish_threats, start_node
 
 import uavcore
+from uav_planner.ros.msgs import path_msg_to_array
 
 pytestmark = pytest.mark.ros
 
@@ -50,6 +52,7 @@ def test_enclosed_start_is_no_route_and_an_open_scene_is_planned(ring_node: Runn
     assert int(v["collisions"]) > 0
 
     publish_threats(ring_node)
-    _, v = ring_node.client.send_goal(*GOAL)
+    plan, v = ring_node.client.send_goal(*GOAL)
     assert v is not None and v["status"] == "OK", v
     assert v["feasible"] == "true" and v["collisions"] == "0" and v["optimizer"] == "EA4eig", v
+    assert check_path(path_msg_to_array(plan)).collision_free  # the scene has no threat left

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _checker import check_path
 from _rosnode import RunningNode, close_node, publish_start, publish_threats, start_node, wait_status
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
@@ -61,6 +62,7 @@ def test_long_flat_path_is_planned_and_feasible(flat: RunningNode) -> None:
     assert float(v["total"]) > 1e4  # the old threshold f < J_pen called this NO_VALID_PATH
     pts = path_msg_to_array(plan)
     assert np.allclose(pts[0, :2], (100.0, 100.0)) and np.allclose(pts[-1, :2], (1900.0, 1900.0))
+    assert check_path(pts, terrain=np.zeros((2000, 2000))).collision_free  # independent dense check
 
 
 def test_goal_altitude_outside_the_band_is_refused_up_front(flat: RunningNode) -> None:
@@ -82,6 +84,8 @@ def test_off_map_threat_is_kept_avoided_and_counted(flat: RunningNode) -> None:
         plan, v = flat.client.send_goal(145.0, 800.0)  # the straight line runs 150 m from the axis
         assert v["status"] == "OK" and v["feasible"] == "true" and v["collisions"] == "0", v
         assert v["threats"] == "1" and v["dropped_threat_count"] == "1" and v["dropped_threats"] == "threats/1"
+        chk = check_path(path_msg_to_array(plan), [(*centre, 0.0, R, np.inf), (-500.0, 450.0, 0.0, 100.0, np.inf)])
+        assert chk.collision_free, chk  # independent dense check against both threats
         d = _min_distance(path_msg_to_array(plan), centre)
         assert d >= R + D, f"the path comes within {d:.2f} m of the axis (R + D = {R + D})"
         # where the straight path already clears the danger zone, it keeps R + D + S and more
