@@ -418,8 +418,9 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
                            prob.instance.n_threats if prob is not None else 0)
 
 
-WARM_UP_BUDGET = 30_000
-"""Most evaluations of the warm-up's request (the default budget: 3 x 10 waypoints x 1000)."""
+WARM_UP_BUDGET = 6000
+"""Most evaluations of the warm-up's request: twice what the default EA4eig needs to reach every kernel
+it has (3 000; counted with Numba's dispatchers before and after a request of 30 000)."""
 
 
 @dataclass
