@@ -106,3 +106,15 @@ def test_route_oracle_answers_of_node_requests_are_cached_in_memory_and_bounded(
     assert len(cache) == 3  # the oldest answers went out
     again = plan(env, params, PlanRequest(goal=(810.0, 800.0, 0.0)))  # the newest: answered from memory
     assert again.status in (PlanStatus.OK, PlanStatus.NO_VALID_PATH) and len(cache) == 3
+
+
+def test_warm_up_reports_what_ran_and_never_raises() -> None:
+    from uav_planner.core.planner import warm_up
+
+    env = _flat(100)
+    ok = warm_up(env, PlannerParams(waypoints=3, budget_evaluations=600))
+    assert "route seeding around one and two threats" in str(ok) and "600 evaluations: OK" in str(ok), str(ok)
+    assert "kernel cache:" in str(ok) and ok.seconds > 0
+    bad = warm_up(env, PlannerParams(waypoints=3, optimizer="NOPE"))  # the first request reports it
+    assert "INVALID_PLANNER" in str(bad)
+    assert warm_up(None, PlannerParams()).steps == []

@@ -189,7 +189,9 @@ def test_parameter_sets_are_validated_as_a_whole_and_record_dir_is_read_only(fla
         bad = atomically(altitude_min=50.0, altitude_max=40.0)
         assert not bad.successful and "altitude_min < altitude_max" in bad.reason
         _, v = c.send_goal(1500.0, 1500.0, 275.0)
-        assert v["status"] == "OK"  # the band is 250..300, nothing of the rejected set applied
+        assert v["status"] == "START_ALTITUDE_OUT_OF_BAND", v  # the start (150 m) is checked like the goal
+        plan = c.call_get_plan(make_pose(1500.0, 1500.0, 275.0), start=make_pose(100.0, 100.0, 275.0))
+        assert plan is not None and len(plan.poses) == 7  # the band is 250..300, nothing of the rejected set applied
         r = flat.set_params(record_dir="/tmp/elsewhere")
         assert not r[0].successful and "read-only" in r[0].reason
     finally:

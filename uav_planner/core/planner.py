@@ -497,7 +497,7 @@ def warm_up(env: Environment | None, params: PlannerParams) -> WarmUp:
         except Exception:  # noqa: BLE001 - the first request reports what is wrong
             pass
     seeding = "route seeding around one and two threats, " if quiet.seed_route else ""
-    out.steps.append(f"one request ({seeding}{canonical_optimizer(quiet.optimizer)} over {quiet.budget} "
+    out.steps.append(f"one request ({seeding}{quiet.optimizer} over {quiet.budget} "
                      f"evaluations: {res.status.name}) in {time.perf_counter() - t1:.2f} s")
     out.steps.append(f"kernel cache: {kernel_cache_dir()}")
     out.seconds = time.perf_counter() - t0
