@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _checker import check_path
 from _rosnode import RunningNode, close_node, publish_start, publish_threats, start_node, wait_status
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
@@ -61,6 +62,7 @@ def test_long_flat_path_is_planned_and_feasible(flat: RunningNode) -> None:
     assert float(v["total"]) > 1e4  # the old threshold f < J_pen called this NO_VALID_PATH
     pts = path_msg_to_array(plan)
     assert np.allclose(pts[0, :2], (100.0, 100.0)) and np.allclose(pts[-1, :2], (1900.0, 1900.0))
+    assert check_path(pts, terrain=np.zeros((2000, 2000))).collision_free  # independent dense check
 
 
 def test_goal_altitude_outside_the_band_is_refused_up_front(flat: RunningNode) -> None:
@@ -82,6 +84,8 @@ def test_off_map_threat_is_kept_avoided_and_counted(flat: RunningNode) -> None:
         plan, v = flat.client.send_goal(145.0, 800.0)  # the straight line runs 150 m from the axis
         assert v["status"] == "OK" and v["feasible"] == "true" and v["collisions"] == "0", v
         assert v["threats"] == "1" and v["dropped_threat_count"] == "1" and v["dropped_threats"] == "threats/1"
+        chk = check_path(path_msg_to_array(plan), [(*centre, 0.0, R, np.inf), (-500.0, 450.0, 0.0, 100.0, np.inf)])
+        assert chk.collision_free, chk  # independent dense check against both threats
         d = _min_distance(path_msg_to_array(plan), centre)
         assert d >= R + D, f"the path comes within {d:.2f} m of the axis (R + D = {R + D})"
         # where the straight path already clears the danger zone, it keeps R + D + S and more
@@ -185,7 +189,9 @@ def test_parameter_sets_are_validated_as_a_whole_and_record_dir_is_read_only(fla
         bad = atomically(altitude_min=50.0, altitude_max=40.0)
         assert not bad.successful and "altitude_min < altitude_max" in bad.reason
         _, v = c.send_goal(1500.0, 1500.0, 275.0)
-        assert v["status"] == "OK"  # the band is 250..300, nothing of the rejected set applied
+        assert v["status"] == "START_ALTITUDE_OUT_OF_BAND", v  # the start (150 m) is checked like the goal
+        plan = c.call_get_plan(make_pose(1500.0, 1500.0, 275.0), start=make_pose(100.0, 100.0, 275.0))
+        assert plan is not None and len(plan.poses) == 7  # the band is 250..300, nothing of the rejected set applied
         r = flat.set_params(record_dir="/tmp/elsewhere")
         assert not r[0].successful and "read-only" in r[0].reason
     finally:

@@ -18,6 +18,10 @@ centre of column ``x - 1``. A :class:`MapGeometry` places that grid in ``map`` l
 **Heightmaps** (``sensor_msgs/Image``, encoding ``32FC1``, metres): image row ``i`` is
 ``H[i]``, i.e. row 0 is the *southern* edge (as in OccupancyGrid), not the top of a picture.
 
+**Heights** of a heightmap must lie within ``+-HEIGHT_LIMIT`` (100 km, far beyond any
+terrain on Earth: -11 km to +9 km); larger finite values (``+-1.7e308``) would overflow the cost
+to ``inf`` and are refused like NaN.
+
 **Altitudes.** Poses carry absolute ENU altitudes; :mod:`uavcore` takes altitudes relative
 to the terrain. A goal or start pose with ``z == 0`` (RViz's "2D Goal Pose") means "the
 default altitude above the terrain".
@@ -48,6 +52,7 @@ from uav_planner.core.errors import (
 from uavcore.model.instance import threat_reaches_box
 
 __all__ = [
+    "HEIGHT_LIMIT",
     "MAP_FRAME",
     "MapGeometry",
     "Threat",
@@ -57,6 +62,7 @@ __all__ = [
     "check_heightmap",
     "checked_position",
     "endpoint_to_cell",
+    "ground_at",
     "heightmap_from_buffer",
     "is_map_frame",
     "path_poses",
@@ -68,6 +74,10 @@ MAP_FRAME = "map"
 """The fixed frame of every message the node reads and writes."""
 
 _FRAMES_OK = ("", MAP_FRAME, "/" + MAP_FRAME)
+
+HEIGHT_LIMIT = 100_000.0
+"""Largest accepted ``|height|`` of a heightmap cell (m): far beyond any real terrain, small
+enough that no sum or difference of heights in the cost model can overflow."""
 
 
 @dataclass(frozen=True)
@@ -178,6 +188,14 @@ def checked_position(frame_id: str, xyz: Sequence[float], what: str = "pose") ->
     return out
 
 
+def ground_at(H: np.ndarray, xc: float, yc: float) -> float:
+    """The terrain under a cell coordinate (the model's MATLAB rounding, clamped to the grid)."""
+    rows, cols = H.shape
+    col = min(max(math.floor(xc + 0.5), 1), cols) - 1
+    row = min(max(math.floor(yc + 0.5), 1), rows) - 1
+    return float(H[row, col])
+
+
 def endpoint_to_cell(xyz: Sequence[float], geom: MapGeometry, H: np.ndarray, default_altitude: float,
                      what: str = "goal") -> np.ndarray:
     """A map position -> ``[x_cell, y_cell, z_rel]`` for :class:`uavcore.Instance`.
@@ -203,9 +221,7 @@ def endpoint_to_cell(xyz: Sequence[float], geom: MapGeometry, H: np.ndarray, def
         x0, x1, y0, y1 = geom.extent
         msg = f"{what} ({x:.2f}, {y:.2f}) m is outside the map [{x0:.2f}, {x1:.2f}] x [{y0:.2f}, {y1:.2f}] m"
         raise err(msg)
-    col = min(max(math.floor(xc + 0.5), 1), geom.cols) - 1
-    row = min(max(math.floor(yc + 0.5), 1), geom.rows) - 1
-    ground = float(H[row, col])
+    ground = ground_at(H, xc, yc)
     z_rel = default_altitude if z == 0.0 else z - ground
     if z_rel < 0:
         msg = f"{what} altitude {z:.2f} m is below the terrain ({ground:.2f} m) at ({x:.2f}, {y:.2f})"
@@ -234,7 +250,8 @@ def heightmap_from_buffer(buf: bytes, rows: int, cols: int, step: int, encoding:
 
     Raises:
         InvalidMapError: unsupported encoding, inconsistent size/step/data length, fewer
-            than 2x2 or more than ``max_cells`` cells, or a NaN/inf value.
+            than 2x2 or more than ``max_cells`` cells, a NaN/inf value, or a height beyond
+            ``+-HEIGHT_LIMIT``.
     """
     enc = encoding.strip()
     if enc.upper() not in _ENCODINGS:
@@ -261,6 +278,12 @@ def heightmap_from_buffer(buf: bytes, rows: int, cols: int, step: int, encoding:
     if bad.any():
         r, c = np.argwhere(bad)[0]
         msg = f"heightmap has {int(bad.sum())} non-finite value(s) (NaN/inf), first at row {r}, col {c}"
+        raise InvalidMapError(msg)
+    big = np.abs(H) > HEIGHT_LIMIT
+    if big.any():
+        r, c = np.argwhere(big)[0]
+        msg = (f"heightmap has {int(big.sum())} height(s) beyond +-{HEIGHT_LIMIT:g} m (HEIGHT_LIMIT), first "
+               f"{H[r, c]:.6g} at row {r}, col {c}")
         raise InvalidMapError(msg)
     return H
 

@@ -38,6 +38,7 @@ from uav_planner.core.errors import (
     NotReadyError,
     PlanPreemptedError,
     PlanStatus,
+    StartAltitudeError,
     StartOccupiedError,
     StartOutsideMapError,
     TimeLimitError,
@@ -45,18 +46,20 @@ from uav_planner.core.errors import (
 )
 from uav_planner.core.geometry import (
     MapGeometry,
+    Threat,
     ThreatSet,
     endpoint_to_cell,
+    ground_at,
     threats_from_cells,
     threats_to_cells,
 )
 from uav_planner.core.settings import PlannerParams, canonical_optimizer
 from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, StopReason
 from uavcore.route.decision import warm_up as oracle_warm_up
-from uavcore.route.seed import no_path_message, seed_outcome
+from uavcore.route.seed import no_path_message, route_seed, seed_outcome
 
-__all__ = ["INSTANCE_CONSTANTS", "SEED_SHARE", "STAGES", "Environment", "PlanOutcome", "PlanRequest", "RequestClock",
-           "load_environment", "plan", "warm_up"]
+__all__ = ["INSTANCE_CONSTANTS", "SEED_SHARE", "STAGES", "WARM_UP_BUDGET", "Environment", "PlanOutcome", "PlanRequest",
+           "RequestClock", "WarmUp", "checked_endpoint", "load_environment", "plan", "warm_up"]
 
 SEED_SHARE = 0.5
 """The part of ``time_limit`` the route oracle and the seed search may use (from the start of the
@@ -108,19 +111,19 @@ class Environment:
                    constants={"drone_size": inst.drone_size, "danger_dist": inst.danger_dist, "j_pen": inst.j_pen})
 
     def with_heightmap(self, H: np.ndarray, geom: MapGeometry) -> tuple[Environment, list[tuple[str, int]]]:
-        """The scene with a new terrain. Threats that cannot influence any path over the new map
-        (their danger zone lies wholly off it, see :func:`~uav_planner.core.geometry.threats_to_cells`)
-        are dropped; a threat centred off the map whose cylinder reaches into it is kept.
+        """The scene with a new terrain. Every threat is kept as received (threats live in map
+        metres, not on a map): one that cannot influence any path over the new map (its danger
+        zone lies wholly off it, see :func:`~uav_planner.core.geometry.threats_to_cells`) is only
+        left out of the requests planned on this map, and counts again on a map it reaches.
 
         Returns:
-            ``(environment, dropped threat keys)``.
+            ``(environment, keys of the threats that cannot reach the new map)``.
         """
         H = np.array(H, dtype=np.float64)
         H.setflags(write=False)
-        _, _, _, dropped = threats_to_cells(self.threats, geom, self.reach_margin_cells)
-        kept = {k: v for k, v in self.threats.items() if k not in set(dropped)}
-        return Environment(H=H, geom=geom, threats=kept, start=self.start, source="heightmap topic",
-                           constants=self.constants), dropped
+        _, _, _, outside = threats_to_cells(self.threats, geom, self.reach_margin_cells)
+        return Environment(H=H, geom=geom, threats=dict(self.threats), start=self.start, source="heightmap topic",
+                           constants=self.constants), outside
 
     def with_threats(self, threats: ThreatSet) -> Environment:
         """The scene with another threat set."""
@@ -219,14 +222,38 @@ class PlanOutcome:
         return self.status == PlanStatus.OK
 
 
-def _check_clear(p: np.ndarray, threats: np.ndarray, keys: list[tuple[str, int]], drone: float, what: str) -> None:
+def _check_clear(p: np.ndarray, z_abs: float, threats: np.ndarray, heights: np.ndarray, keys: list[tuple[str, int]],
+                 drone: float, what: str, finite_heights: bool) -> None:
+    """Refuse an endpoint inside a threat: within radius + drone size of its axis and - with
+    finite-height threats - below its top (an endpoint above a finite cylinder is not inside it)."""
     err = GoalOccupiedError if what == "goal" else StartOccupiedError
-    for (tx, ty, _zb, r), key in zip(threats, keys):
+    for (tx, ty, zb, r), h, key in zip(threats, heights, keys):
         d = math.hypot(p[0] - tx, p[1] - ty)
-        if d < r + drone:
+        if d < r + drone and not (finite_heights and z_abs >= zb + h):
+            below = f", altitude {z_abs:.2f} m below its top {zb + h:.2f} m" if finite_heights else ""
             msg = (f"{what} lies inside threat {key[0]}/{key[1]} (distance {d:.2f} < radius + drone size "
-                   f"= {r + drone:.2f} cells)")
+                   f"= {r + drone:.2f} cells{below})")
             raise err(msg)
+
+
+def checked_endpoint(env: Environment, params: PlannerParams, xyz: tuple[float, float, float],
+                     what: str = "goal") -> np.ndarray:
+    """A start or goal checked like every endpoint - on the map, above the terrain, inside the
+    altitude band - as the cell endpoint of :class:`uavcore.Instance` (before anything is sized by it).
+
+    Raises:
+        StartOutsideMapError / GoalOutsideMapError: off the map or below the terrain.
+        StartAltitudeError / GoalAltitudeError: outside ``[altitude_min, altitude_max]`` above the terrain.
+    """
+    p = endpoint_to_cell(xyz, env.geom, env.H, params.default_altitude, what)
+    if not (params.altitude_min <= p[2] <= params.altitude_max):
+        # the waypoints are clipped to the band: the first or last segment to an endpoint outside
+        # it is one no optimizer can shape, and a verdict on such a path would mean nothing
+        err = GoalAltitudeError if what == "goal" else StartAltitudeError
+        msg = (f"{what} altitude {p[2]:.6g} m above the terrain is outside the altitude band "
+               f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
+        raise err(msg)
+    return p
 
 
 def _build(env: Environment, params: PlannerParams, req: PlanRequest
@@ -235,18 +262,14 @@ def _build(env: Environment, params: PlannerParams, req: PlanRequest
     if start_xyz is None:
         msg = "no start known: publish initialpose or give a start in the get_plan request"
         raise StartOutsideMapError(msg)
-    start = endpoint_to_cell(start_xyz, env.geom, env.H, params.default_altitude, "start")
-    goal = endpoint_to_cell(req.goal, env.geom, env.H, params.default_altitude, "goal")
-    if not (params.altitude_min <= goal[2] <= params.altitude_max):
-        # the waypoints are clipped to the band: the last segment to a goal outside it is one no
-        # optimizer can shape, and a verdict on such a path would mean nothing
-        msg = (f"goal altitude {goal[2]:.2f} m above the terrain is outside the altitude band "
-               f"[{params.altitude_min:g}, {params.altitude_max:g}] m (altitude_min, altitude_max)")
-        raise GoalAltitudeError(msg)
+    start = checked_endpoint(env, params, start_xyz, "start")
+    goal = checked_endpoint(env, params, req.goal, "goal")
     threats, heights, keys, dropped = threats_to_cells(env.threats, env.geom, env.reach_margin_cells)
     drone = env.constants.get("drone_size", INSTANCE_CONSTANTS["drone_size"])
-    _check_clear(start, threats, keys, drone, "start")
-    _check_clear(goal, threats, keys, drone, "goal")
+    finite = params.finite_height_threats
+    for what, p in (("start", start), ("goal", goal)):
+        z_abs = p[2] + ground_at(env.H, p[0], p[1]) if finite else 0.0
+        _check_clear(p, z_abs, threats, heights, keys, drone, what, finite)
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) == 0:
         msg = "goal coincides with the start in x, y"
         raise GoalOccupiedError(msg)
@@ -422,7 +445,9 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         seeding = "off"
         if params.seed_route:  # the route oracle and the seed search, bounded by their share of the deadline
             t = time.perf_counter()
-            so = seed_outcome(prob, deadline=clock.seed_deadline, should_stop=should_stop)
+            # cache=False: no disk file per request (every goal is a new instance); the oracle's own
+            # in-memory memo of complete reports is bounded (uavcore.route.seed)
+            so = seed_outcome(prob, cache=False, deadline=clock.seed_deadline, should_stop=should_stop)
             oracle_s = float(so.seconds.get("oracle", 0.0))
             clock.add("oracle", oracle_s)
             clock.add("seed", time.perf_counter() - t - oracle_s)
@@ -456,6 +481,10 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         stop_reason = res.stop_reason.value
         with clock.stage("conversion"):
             points = prob.decode(res.x)
+        if not math.isfinite(res.f):  # never OK nor feasible, whatever path produced it
+            return outcome(PlanStatus.NO_VALID_PATH,
+                           f"the best path's cost is not a finite number (total = {res.f}) after {res.nfev} "
+                           "evaluations: it is neither OK nor feasible", res, points)
         if not res.feasible:
             # the route oracle tells "no threat-free route exists" (proved) from "none found"
             with clock.stage("verdict"):
@@ -477,29 +506,69 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         return outcome(status_of(exc), str(exc) or type(exc).__name__)
 
 
-def warm_up(env: Environment | None, params: PlannerParams) -> float:
-    """Load every Numba kernel a request uses (batch sizes above and below the parallel
-    threshold, breakdown, decode, the route oracle's and the seed search's
-    (:func:`uavcore.route.decision.warm_up`), and the optimizer's own) with a tiny run: a kernel
-    that compiles during a request cannot be stopped by its deadline or ``should_stop``.
+WARM_UP_BUDGET = 6000
+"""Most evaluations of the warm-up's request: twice what the default EA4eig needs to reach every kernel
+it has (3 000; counted with Numba's dispatchers before and after a request of 30 000)."""
+
+
+@dataclass
+class WarmUp:
+    """What :func:`warm_up` ran and how long it took.
+
+    Attributes:
+        seconds: the whole warm-up.
+        steps: what ran, in words (one line each, for the log).
+    """
+
+    seconds: float = 0.0
+    steps: list[str] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return f"{self.seconds:.2f} s: " + ("; ".join(self.steps) if self.steps else "nothing to warm up")
+
+
+def warm_up(env: Environment | None, params: PlannerParams) -> WarmUp:
+    """Run, before the node says it is ready, everything a request with these parameters runs, so
+    that the first request compiles nothing (Numba compiles a kernel at its first call, or loads it
+    from its cache):
+
+    * the batch kernels at 1 and 128 rows (cost, breakdown, collisions, decode);
+    * the route oracle's kernels on tiny scenes (:func:`uavcore.route.decision.warm_up`);
+    * one whole request on a scene made for it: the start and the goal at a fifth and four fifths
+      of the map, the altitude band's middle, one threat between them - route seeding runs the
+      oracle's searches only when a threat is in the way - and the optimizer over its budget (at
+      most :data:`WARM_UP_BUDGET` evaluations): an ensemble's later phases have kernels of their
+      own (EA4eig's CMA-ES update and sampling, its IDE trials, the selections), which a few
+      hundred evaluations never reach.
 
     Returns:
-        Seconds taken. Errors are left to the first real request to report.
+        What ran (:class:`WarmUp`). Errors are left to the first real request to report.
     """
     t0 = time.perf_counter()
-    try:
+    out = WarmUp()
+    try:  # the oracle's kernels: one that compiles during a request cannot be stopped by its deadline
         oracle_warm_up()
-    except Exception:  # noqa: BLE001 - the first request reports what is wrong
-        pass
-    if env is None or env.start is None:
-        return time.perf_counter() - t0
+        out.steps.append(f"route oracle kernels in {time.perf_counter() - t0:.2f} s")
+    except Exception as exc:  # noqa: BLE001 - the first request reports what is wrong
+        out.steps.append(f"route oracle kernels: {exc}")
+    if env is None:
+        return out
     x0, x1, y0, y1 = env.geom.extent
-    goal = (x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0)
-    req = PlanRequest(goal=goal, start=(x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0), source="warmup")
-    quiet = PlannerParams(**{**params.to_dict(), "budget_evaluations": 300, "time_limit": 0.0})
-    clear = env.with_threats({})
+    mid = 0.5 * (params.altitude_min + params.altitude_max)
+    start = (x0 + 0.2 * (x1 - x0), y0 + 0.2 * (y1 - y0), 0.0)
+    req = PlanRequest(goal=(x0 + 0.8 * (x1 - x0), y0 + 0.8 * (y1 - y0), 0.0), start=start, source="warmup")
+    quiet = PlannerParams(**{**params.to_dict(), "budget_evaluations": min(params.budget, WARM_UP_BUDGET),
+                             "budget_base": params.budget_base, "time_limit": 0.0, "default_altitude": mid,
+                             "warm_start": False})
+    # two threats one behind the other on the way (the oracle hands Numba read-only arrays for one threat or
+    # none, and copies for more: each is a signature of its own, so the one-threat scene is searched too)
+    r, base = 0.04 * min(x1 - x0, y1 - y0), float(np.min(env.H)) - 1.0
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    pair = {("warmup", 0): Threat(cx - r, cy - r, base, r), ("warmup", 1): Threat(cx + r, cy + r, base, r)}
+    scene = env.with_threats(pair).with_start(start)
+    single = env.with_threats({("warmup", 0): Threat(cx, cy, base, r)}).with_start(start)
     try:
-        inst, _ = _build(clear, quiet, req)
+        inst, _ = _build(scene, quiet, req)
         prob = uavcore.Problem(inst, quiet.waypoints, quiet.model_options(), parallel=quiet.parallel_kernel)
         rng = np.random.default_rng(0)
         for n in (1, 128):
@@ -508,8 +577,35 @@ def warm_up(env: Environment | None, params: PlannerParams) -> float:
             prob.breakdown(X)
             prob.collisions(X)
             prob.decode(X[0])
-    except Exception:  # noqa: BLE001 - the first request reports configuration errors
-        return time.perf_counter() - t0
-    plan(clear, quiet, req)
-    return time.perf_counter() - t0
+    except Exception as exc:  # noqa: BLE001 - the first request reports configuration errors
+        out.steps.append(f"stopped: {exc}")
+        out.seconds = time.perf_counter() - t0
+        return out
+    out.steps.append(f"batch kernels (1 and 128 rows) in {time.perf_counter() - t0:.2f} s")
+    t1 = time.perf_counter()
+    res = plan(scene, quiet, req, progress=lambda _pts: None)
+    if quiet.seed_route:
+        try:
+            inst1, _ = _build(single, quiet, req)
+            route_seed(uavcore.Problem(inst1, quiet.waypoints, quiet.model_options()), cache=False)
+        except Exception:  # noqa: BLE001 - the first request reports what is wrong
+            pass
+    seeding = "route seeding around one and two threats, " if quiet.seed_route else ""
+    out.steps.append(f"one request ({seeding}{quiet.optimizer} over {quiet.budget} "
+                     f"evaluations: {res.status.name}) in {time.perf_counter() - t1:.2f} s")
+    out.steps.append(f"kernel cache: {kernel_cache_dir()}")
+    out.seconds = time.perf_counter() - t0
+    return out
 
+
+def kernel_cache_dir() -> str:
+    """Where Numba keeps the compiled kernels of this install (docs/install.md: the kernel cache):
+    next to the sources (``__pycache__``) when that folder is writable, else the user's cache
+    folder, or ``NUMBA_CACHE_DIR`` when set."""
+    try:
+        from uavcore.model import _kernels
+
+        cache = _kernels.cost_batch_serial._cache
+        return f"{cache._cache_path} ({type(cache._impl.locator).__name__})"
+    except Exception as exc:  # noqa: BLE001 - Numba's internals may move; the answer is for the log
+        return f"unknown ({exc!r})"

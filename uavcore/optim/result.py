@@ -121,12 +121,14 @@ class OptimizeResult:
 
     @property
     def feasible(self) -> bool:
-        """True when ``x`` violates no constraint: the problem's :attr:`verdict` (a
-        :class:`uavcore.Problem`: no collision counted), else ``f < inf`` (problems without
-        constraints)."""
+        """True when ``f`` is finite and ``x`` violates no constraint: the problem's :attr:`verdict`
+        (a :class:`uavcore.Problem`: no collision counted), else ``f < inf`` (problems without
+        constraints). A cost that is not a finite number is never feasible, whatever the verdict."""
+        if not math.isfinite(self.f):
+            return False
         if self.verdict is not None:
             return bool(self.verdict)
-        return bool(self.f < math.inf)
+        return True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict: the fields, ``feasible`` and the entries of ``extra`` (arrays as lists)."""
