@@ -116,4 +116,5 @@ def test_warm_up_reports_what_ran_and_never_raises() -> None:
     assert "kernel cache:" in str(ok) and ok.seconds > 0
     bad = warm_up(env, PlannerParams(waypoints=3, optimizer="NOPE"))  # the first request reports it
     assert "INVALID_PLANNER" in str(bad)
-    assert warm_up(None, PlannerParams()).steps == []
+    none = warm_up(None, PlannerParams()).steps  # no scene yet: only the route oracle's own kernels
+    assert len(none) == 1 and none[0].startswith("route oracle kernels in "), none
