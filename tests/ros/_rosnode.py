@@ -169,3 +169,18 @@ def publish_start(node: RunningNode, x: float, y: float, settle: float = 0.4) ->
     s.pose.pose.position.x, s.pose.pose.position.y = x, y
     node.client.start_pub.publish(s)
     node.client.wait_for(lambda: False, settle)
+
+
+def read_everything(folder: Path) -> tuple[int, int]:
+    """``/uavcore/run`` messages read by rosbags' AnyReader (the folder) and by the mcap reader (each file)."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([folder]) as reader:
+        conns = [x for x in reader.connections if x.topic == "/uavcore/run"]
+        n_rosbags = sum(1 for _ in reader.messages(connections=conns))
+    n_mcap = 0
+    for f in sorted(folder.glob("*.mcap")):
+        with open(f, "rb") as fh:
+            n_mcap += sum(1 for _ in make_reader(fh).iter_messages(topics=["/uavcore/run"]))
+    return n_rosbags, n_mcap

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _rosnode import RunningNode, close_node, start_node, wait_status
+from _rosnode import RunningNode, close_node, read_everything, start_node, wait_status
 
 from uav_planner.ros.client import cost_values, make_pose
 from uavcore.bench.oracle_scale import scale_scene
@@ -154,21 +154,6 @@ def test_a_get_plan_call_whose_caller_left_during_the_oracle_is_cancelled(big) -
         client.get_plan = client.node.create_client(GetPlan, name)
 
 
-def _read_everything(folder: Path) -> tuple[int, int]:
-    """``/uavcore/run`` messages read by rosbags' AnyReader (the folder) and by the mcap reader (each file)."""
-    from mcap.reader import make_reader
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([folder]) as reader:
-        conns = [x for x in reader.connections if x.topic == "/uavcore/run"]
-        n_rosbags = sum(1 for _ in reader.messages(connections=conns))
-    n_mcap = 0
-    for f in sorted(folder.glob("*.mcap")):
-        with open(f, "rb") as fh:
-            n_mcap += sum(1 for _ in make_reader(fh).iter_messages(topics=["/uavcore/run"]))
-    return n_rosbags, n_mcap
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled(tmp_path: Path, sig: int) -> None:
     from uavcore.records import read_runs
@@ -197,5 +182,5 @@ def test_a_signal_during_the_oracle_exits_within_1_s_and_records_the_run_cancell
     assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"], run.config
     assert "in the route oracle" in run.config["message"], run.config["message"]
     assert "oracle" in run.config["stages"] and "optimizer" not in run.config["stages"], run.config["stages"]
-    assert _read_everything(bag) == (1, 1)  # the bag was closed: both standard readers read it
+    assert read_everything(bag) == (1, 1)  # the bag was closed: both standard readers read it
     assert dt < stretched(EXIT_S), dt

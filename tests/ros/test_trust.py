@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _checker import check_path
-from _rosnode import RunningNode, close_node, publish_start, publish_threats, start_node, wait_status
+from _rosnode import RunningNode, close_node, publish_start, publish_threats, read_everything, start_node, wait_status
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 
@@ -207,21 +207,6 @@ def test_empty_frame_id_means_map(flat: RunningNode) -> None:
 
 
 # ------------------------------------------------------------------ 5/6. recording under faults
-def _read_everything(folder: Path) -> tuple[int, int]:
-    """``/uavcore/run`` messages read by rosbags' AnyReader (the folder) and by the mcap reader (each file)."""
-    from mcap.reader import make_reader
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([folder]) as reader:
-        conns = [x for x in reader.connections if x.topic == "/uavcore/run"]
-        n_rosbags = sum(1 for _ in reader.messages(connections=conns))
-    n_mcap = 0
-    for f in sorted(folder.glob("*.mcap")):
-        with open(f, "rb") as fh:
-            n_mcap += sum(1 for _ in make_reader(fh).iter_messages(topics=["/uavcore/run"]))
-    return n_rosbags, n_mcap
-
-
 def test_sigkill_then_restart_repairs_the_bag_and_sigterm_records_the_cancelled_request(tmp_path: Path) -> None:
     from uavcore.records import read_runs
 
@@ -268,7 +253,7 @@ def test_sigkill_then_restart_repairs_the_bag_and_sigterm_records_the_cancelled_
     assert [r.config.get("status") for r in runs] == ["OK", "OK", "OK", "CANCELLED"]
     assert runs[-1].status == "failed" and "CANCELLED" in runs[-1].error
     # the standard readers read every complete run of the folder
-    assert _read_everything(bag) == (4, 4)
+    assert read_everything(bag) == (4, 4)
 
 
 def test_record_dir_never_replaces_a_users_file(tmp_path: Path) -> None:
@@ -305,4 +290,4 @@ def test_sigint_during_a_plan_records_it_as_cancelled_and_closes_the_bag(tmp_pat
     assert "RCLError" not in log and "context is invalid" not in log, log
     (run,) = read_runs(bag)
     assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"]
-    assert _read_everything(bag) == (1, 1)  # the file was closed: both standard readers read it
+    assert read_everything(bag) == (1, 1)  # the file was closed: both standard readers read it
