@@ -11,6 +11,9 @@ endif
 VENV   ?= $(if $(filter 3.11,$(PYVER)),.venv,.venv-$(PYVER))
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# the interface package nav2_msgs (Nav2's ComputePathToPose action), built once into the venv
+IFACE  := $(VENV)/.nav2_msgs
+IFACE_SRC := $(wildcard uav_planner/interfaces/nav2_msgs/* uav_planner/interfaces/nav2_msgs/action/*)
 
 # DDS never leaves loopback (docs/requirements.md: Node).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -21,10 +24,15 @@ export MPLBACKEND := Agg
 $(STAMP): pyproject.toml setup.py
 	$(PYBIN) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,dask,ioh]'
+	$(PY) -m pip install --quiet -e '.[test,dask,ioh,interfaces]'
 	touch $(STAMP)
 
-setup: $(STAMP)
+# nothing is built when nav2_msgs already imports (a Nav2 install, or an earlier build)
+$(IFACE): $(STAMP) $(IFACE_SRC) uav_planner/tools/interfaces.py
+	$(PY) -m uav_planner.tools.interfaces
+	touch $(IFACE)
+
+setup: $(STAMP) $(IFACE)
 
 ## The main job: plan one example goal on the default instance and record it.
 ## `make run MANAGED=1`: the same with the managed (lifecycle) node, configured and activated first.
