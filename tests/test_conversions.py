@@ -269,7 +269,7 @@ def small_env() -> Environment:
 def test_plan_ok_deterministic_and_in_map_frame(small_env: Environment) -> None:
     params = PlannerParams(optimizer="RS", waypoints=4, budget_evaluations=600)
     seen: list[np.ndarray] = []
-    out = plan(small_env, params, PlanRequest(goal=(290.0, 280.0, 0.0)), progress=seen.append)
+    out = plan(small_env, params, PlanRequest(goal=(290.0, 280.0, 0.0)), progress=lambda pts, f, n: seen.append(pts))
     assert out.status == PlanStatus.OK and out.result.nfev == 600 and out.points.shape == (6, 3)
     assert out.points[0, :2] == pytest.approx(small_env.geom.to_cell(10.0, 10.0))
     assert seen and np.allclose(seen[-1], out.points)

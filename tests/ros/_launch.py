@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
-from _rosnode import FAST, RunningNode, close_node, next_domain_id, unique_namespace  # noqa: F401 - re-exported
+from _rosnode import FAST, RunningNode, close_node, next_domain_id, unique_namespace, whole_path  # noqa: F401 - re-exported
 
 from uav_planner.ros.client import PlannerClient, init_context
 
@@ -54,7 +54,7 @@ def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dic
             pytest.fail(f"node did not become ready (exit code {node.proc.poll()}); log:\n{node.log.read_text()}")
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
         assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
-        assert plan is not None and len(plan.poses) == 5 + 2 and plan.header.frame_id == "map"
+        assert whole_path(plan, 5) and plan.header.frame_id == "map"
         proc = Path(f"/proc/{node.proc.pid}")
         cmdline = proc.joinpath("cmdline").read_bytes().decode().split("\0")
         environ = dict(kv.split("=", 1) for kv in proc.joinpath("environ").read_bytes().decode(errors="replace")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from _rosnode import RunningNode
+from _rosnode import RunningNode, whole_path
 
 from uav_planner.ros.client import make_pose
 
@@ -21,7 +21,7 @@ def serves(node: RunningNode) -> dict[str, str]:
     """A goal is planned and published, and get_plan answers with a path; the goal's values."""
     plan, v = node.client.send_goal(*GOAL)
     assert v is not None and v["status"] == "OK", v
-    assert plan is not None and len(plan.poses) == 6
+    assert whole_path(plan, 4)
     got = node.client.call_get_plan(make_pose(GOAL[0] - 50.0, GOAL[1]))
-    assert got is not None and len(got.poses) == 6
+    assert whole_path(got, 4)
     return v

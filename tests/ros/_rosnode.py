@@ -139,6 +139,30 @@ def now() -> float:
     return time.monotonic()
 
 
+def whole_path(plan: object, waypoints: int) -> bool:
+    """``plan`` (a ``nav_msgs/Path``) is a path of ``waypoints`` free waypoints as the node returns
+    it: 2 to ``waypoints + 2`` poses (consecutive waypoints that coincide are one pose) and no
+    zero-length step."""
+    import numpy as np
+
+    from uav_planner.ros.msgs import path_msg_to_array
+
+    if plan is None:
+        return False
+    pts = path_msg_to_array(plan)  # type: ignore[arg-type]
+    if not 2 <= len(pts) <= waypoints + 2:
+        return False
+    return bool(np.min(np.linalg.norm(np.diff(pts, axis=0), axis=1)) > 0)
+
+
+def stretched(seconds: float) -> float:
+    """A quiet machine's bound, stretched by how busy this one is: the 1-minute load average per
+    usable core, when above 1 (CI runs two test suites on two cores; the bounds are the issue's,
+    measured quiet). The measured value is printed beside the bound."""
+    busy = os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0)))
+    return seconds * max(1.0, busy)
+
+
 def publish_threats(node: RunningNode, *cyls: tuple[int, float, float, float], ns: str = "threats") -> None:
     """Replace the node's threats by vertical cylinders ``(id, x, y, radius)`` (map metres; a
     DELETEALL first), then give the node half a second to take them in."""

@@ -19,13 +19,12 @@ The measured times are printed (``pytest -s``); docs/node.md (Timing) has them.
 
 from __future__ import annotations
 
-import os
 import signal
 import time
 from pathlib import Path
 
 import pytest
-from _rosnode import RunningNode, close_node, read_everything, start_node, wait_status
+from _rosnode import RunningNode, close_node, read_everything, start_node, stretched, wait_status
 
 from uav_planner.ros.client import cost_values, make_pose
 from uavcore.bench.oracle_scale import scale_scene
@@ -40,14 +39,6 @@ STOP_S = 0.2
 
 EXIT_S = 1.0
 """How soon the process ends after SIGINT during the oracle."""
-
-
-def stretched(seconds: float) -> float:
-    """A quiet machine's bound, stretched by how busy this one is: the 1-minute load average per
-    usable core, when above 1 (CI runs two test suites on two cores; the bounds are the issue's,
-    measured quiet). The measured value is printed beside the bound."""
-    busy = os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0)))
-    return seconds * max(1.0, busy)
 
 QUIET = ("-p", "progress_rate:=0.0")
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _checker import check_path
-from _rosnode import RunningNode, close_node, start_node
+from _rosnode import RunningNode, close_node, start_node, whole_path
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.srv import GetPlan
 from rclpy.executors import SingleThreadedExecutor
@@ -350,7 +350,7 @@ def test_hostile_get_plan(node: RunningNode, goal: tuple, start: tuple | None, s
     v = _wait_cost(node, n, lambda v: v.get("source") == "get_plan")
     assert v is not None and v["status"] == status, v
     got = node.client.call_get_plan(make_pose(*GOAL), timeout=60.0)
-    assert got is not None and len(got.poses) == 7
+    assert whole_path(got, 5)
     assert check_path(path_msg_to_array(got)).collision_free
     _ordinary(node)
 

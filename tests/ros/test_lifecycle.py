@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from _launch import FAST, GOAL, close_node, launch
-from _rosnode import RunningNode, next_domain_id
+from _rosnode import RunningNode, next_domain_id, whole_path
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
@@ -64,9 +64,9 @@ def _refused(node: RunningNode, state: str) -> None:
 def _served(node: RunningNode) -> None:
     plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
     assert vals is not None and vals["status"] == "OK", vals
-    assert plan is not None and len(plan.poses) == 7
+    assert whole_path(plan, 5)
     got = node.client.call_get_plan(make_pose(*GOAL), timeout=60.0)
-    assert got is not None and len(got.poses) == 7
+    assert whole_path(got, 5)
 
 
 def test_lifecycle_refuses_until_active_and_after_deactivate(tmp_path: Path) -> None:
@@ -140,7 +140,7 @@ def test_parameters_are_validated_while_unconfigured(tmp_path: Path) -> None:
         assert node.client.wait_for(lambda: node.client.goal_pub.get_subscription_count() > 0, 30.0)
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
         assert vals is not None and vals["status"] == "OK" and vals["waypoints"] == "4", vals
-        assert plan is not None and len(plan.poses) == 4 + 2
+        assert whole_path(plan, 4)
     finally:
         assert close_node(node) == 0, node.log.read_text()
 

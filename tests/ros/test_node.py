@@ -11,7 +11,16 @@ import math
 import numpy as np
 import pytest
 from _checker import check_path, instance_cylinders
-from _rosnode import FAST, RunningNode, close_node, next_domain_id, publish_start, start_node, wait_status
+from _rosnode import (
+    FAST,
+    RunningNode,
+    close_node,
+    next_domain_id,
+    publish_start,
+    start_node,
+    wait_status,
+    whole_path,
+)
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -40,7 +49,7 @@ def test_goal_gives_path_from_start_to_goal_with_breakdown(planner: RunningNode)
     assert vals is not None and vals["status"] == "OK", vals
     assert plan is not None and plan.header.frame_id == "map"
     pts = path_msg_to_array(plan)
-    assert len(pts) == 5 + 2
+    assert whole_path(plan, 5)
     assert np.allclose(pts[0, :2], START) and np.allclose(pts[-1, :2], GOAL)
     assert all(p.header.frame_id == "map" for p in plan.poses)
     terms = [float(vals[k]) for k in ("F1_length", "F2_threat", "F3_altitude", "F4_smoothness")]
@@ -58,7 +67,7 @@ def test_goal_gives_path_from_start_to_goal_with_breakdown(planner: RunningNode)
 def test_service_returns_same_kind_of_path(planner: RunningNode) -> None:
     goal = make_pose(*GOAL)
     plan = planner.client.call_get_plan(goal)
-    assert plan is not None and plan.header.frame_id == "map" and len(plan.poses) == 7
+    assert plan is not None and plan.header.frame_id == "map" and whole_path(plan, 5)
     pts = path_msg_to_array(plan)
     assert np.allclose(pts[0, :2], START) and np.allclose(pts[-1, :2], GOAL)
     # explicit start in the request; same seed and inputs give the same path as goal_pose
@@ -120,7 +129,7 @@ def test_parameter_change_applies_to_next_request(planner: RunningNode) -> None:
     try:
         assert all(r.successful for r in planner.set_params(waypoints=3, budget_evaluations=900))
         plan, vals = planner.client.send_goal(*GOAL)
-        assert vals["status"] == "OK" and len(plan.poses) == 5 and int(vals["nfev"]) == 900
+        assert vals["status"] == "OK" and whole_path(plan, 3) and int(vals["nfev"]) == 900
     finally:
         planner.set_params(waypoints=5, budget_evaluations=3000)
 
@@ -334,7 +343,7 @@ def test_namespace_and_params_file_with_wildcard_key(tmp_path) -> None:  # noqa:
     try:
         plan, v = node.client.send_goal(*GOAL)
         assert v is not None and v["status"] == "OK" and int(v["nfev"]) == 1200, v
-        assert len(plan.poses) == 4 + 2
+        assert whole_path(plan, 4)
     finally:
         assert close_node(node) == 0
 

@@ -21,7 +21,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _checker import check_path
-from _rosnode import RunningNode, close_node, publish_start, publish_threats, read_everything, start_node, wait_status
+from _rosnode import (
+    RunningNode,
+    close_node,
+    publish_start,
+    publish_threats,
+    read_everything,
+    start_node,
+    wait_status,
+    whole_path,
+)
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 
@@ -163,7 +172,7 @@ def test_reported_parameters_are_the_snapshot_the_request_ran_with(flat: Running
         assert all(r.successful for r in flat.set_params(optimizer="RS", waypoints=3, budget_evaluations=900))
         v = c.wait_for(lambda: next((x for x in map(cost_values, c.costs[n:]) if x.get("source") == "goal_pose"),
                                     None), 30.0)
-        assert v["status"] == "OK" and v["optimizer"] == "DE" and v["waypoints"] == "10" and v["poses"] == "12", v
+        assert v["status"] == "OK" and v["optimizer"] == "DE" and v["waypoints"] == "10" and 2 <= int(v["poses"]) <= 12, v
         assert flat.set_params(time_limit=0.0, optimizer="rs")[0].successful
         _, v = c.send_goal(1500.0, 1400.0)
         assert v["optimizer"] == "RS" and v["waypoints"] == "3" and int(v["nfev"]) == 900  # canonical name
@@ -191,7 +200,7 @@ def test_parameter_sets_are_validated_as_a_whole_and_record_dir_is_read_only(fla
         _, v = c.send_goal(1500.0, 1500.0, 275.0)
         assert v["status"] == "START_ALTITUDE_OUT_OF_BAND", v  # the start (150 m) is checked like the goal
         plan = c.call_get_plan(make_pose(1500.0, 1500.0, 275.0), start=make_pose(100.0, 100.0, 275.0))
-        assert plan is not None and len(plan.poses) == 7  # the band is 250..300, nothing of the rejected set applied
+        assert whole_path(plan, 5)  # the band is 250..300, nothing of the rejected set applied
         r = flat.set_params(record_dir="/tmp/elsewhere")
         assert not r[0].successful and "read-only" in r[0].reason
     finally:

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _rosnode import RunningNode, close_node, next_domain_id, unique_namespace, wait_status
+from _rosnode import RunningNode, close_node, next_domain_id, unique_namespace, wait_status, whole_path
 
 from uav_planner.ros.client import PlannerClient, init_context, make_pose
 
@@ -62,12 +62,12 @@ def test_a_fault_in_any_stage_fails_that_request_and_the_next_one_succeeds(tmp_p
         assert v["request_id"] == "2" and v["status"] == "UNKNOWN" and "planning step of request 2" in v["error_msg"]
         _goal_fails(node, "answering it raised RuntimeError('injected fault while answering request 3')")
         plan, v = node.client.send_goal(*GOAL)  # request 4: nothing broken
-        assert v["status"] == "OK" and len(plan.poses) == 6, v
+        assert v["status"] == "OK" and whole_path(plan, 4), v
         plan, v = node.client.send_goal(*GOAL)  # request 5: the disk is full when its run is written
-        assert v["status"] == "OK" and len(plan.poses) == 6 and "No space left" in v["recording"], v
+        assert v["status"] == "OK" and whole_path(plan, 4) and "No space left" in v["recording"], v
         off = wait_status(node, lambda v: v.get("status") == "RECORDING_OFF")
         assert off is not None and "No space left" in off["error_msg"]
-        assert len(node.client.call_get_plan(make_pose(*GOAL)).poses) == 6  # request 6
+        assert whole_path(node.client.call_get_plan(make_pose(*GOAL)), 4)  # request 6
     finally:
         assert close_node(node) == 0
     runs = read_runs(bag)  # the failed requests were recorded; recording went off at request 5

@@ -19,6 +19,7 @@
     heightmap_origin_y: 0.0
     max_map_cells: 4000000      # larger heightmaps are rejected
     progress_rate: 5.0          # Hz of best-so-far paths on ~/progress, 0 = off
+    progress_log_interval: 3.0  # s between log lines of a plan in progress, 0 = off
     terrain_clearance: false    # extended cost model switches
     finite_height_threats: false
     free_heading: true          # any heading per step (false: the study's +-45 deg cone)

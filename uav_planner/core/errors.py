@@ -24,6 +24,7 @@ from uavcore.errors import (
 )
 
 __all__ = [
+    "NAV2_CODES",
     "FrameError",
     "GoalAltitudeError",
     "GoalOccupiedError",
@@ -42,6 +43,7 @@ __all__ = [
     "StartOccupiedError",
     "StartOutsideMapError",
     "TimeLimitError",
+    "nav2_error",
     "status_of",
 ]
 
@@ -200,3 +202,42 @@ def status_of(exc: BaseException) -> PlanStatus:
         if isinstance(exc, cls):
             return status
     return PlanStatus.UNKNOWN
+
+
+NAV2_CODES: dict[PlanStatus, int] = {
+    PlanStatus.OK: 0,  # NONE
+    PlanStatus.UNKNOWN: 200,
+    PlanStatus.INVALID_PLANNER: 201,
+    PlanStatus.TF_ERROR: 202,
+    PlanStatus.START_OUTSIDE_MAP: 203,
+    PlanStatus.GOAL_OUTSIDE_MAP: 204,
+    PlanStatus.START_OCCUPIED: 205,
+    PlanStatus.GOAL_OCCUPIED: 206,
+    PlanStatus.TIMEOUT: 207,
+    PlanStatus.NO_VALID_PATH: 208,
+    # the node's own codes, onto the Nav2 code that says the same to a Nav2 caller
+    PlanStatus.INVALID_MAP: 200,  # the scene, not the request: UNKNOWN
+    PlanStatus.INVALID_THREATS: 200,
+    PlanStatus.INVALID_CONFIG: 200,
+    PlanStatus.GOAL_ALTITUDE_OUT_OF_BAND: 204,  # outside the flyable volume: GOAL_OUTSIDE_MAP
+    PlanStatus.START_ALTITUDE_OUT_OF_BAND: 203,  # START_OUTSIDE_MAP
+    PlanStatus.PREEMPTED: 200,
+    PlanStatus.NOT_READY: 200,
+    PlanStatus.CANCELLED: 200,
+    PlanStatus.QUEUE_FULL: 200,
+}
+"""Every :class:`PlanStatus` as the ``error_code`` of Nav2's ``ComputePathToPose`` result (``NONE = 0``,
+``UNKNOWN = 200`` ... ``NO_VALID_PATH = 208``): Nav2's own codes as they are, each of the node's codes
+(220 on) onto the Nav2 code that fits, else ``UNKNOWN``. The node's own status is always in the
+result's ``error_msg`` as well (:func:`nav2_error`)."""
+
+
+def nav2_error(status: PlanStatus, message: str) -> tuple[int, str]:
+    """``(error_code, error_msg)`` of a ``ComputePathToPose`` result for an outcome.
+
+    ``error_code`` is :data:`NAV2_CODES` of ``status``; ``error_msg`` is empty for ``OK`` and
+    otherwise ``"<STATUS> (<node code>): <message>"``, so the node's own status is never lost.
+    """
+    if status == PlanStatus.OK:
+        return 0, ""
+    return NAV2_CODES.get(status, 200), f"{status.name} ({int(status)}): {message}"

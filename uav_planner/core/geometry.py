@@ -52,6 +52,7 @@ from uav_planner.core.errors import (
 from uavcore.model.instance import threat_reaches_box
 
 __all__ = [
+    "COINCIDENT_M",
     "HEIGHT_LIMIT",
     "MAP_FRAME",
     "MapGeometry",
@@ -65,6 +66,7 @@ __all__ = [
     "ground_at",
     "heightmap_from_buffer",
     "is_map_frame",
+    "merge_coincident",
     "path_poses",
     "threats_from_cells",
     "threats_to_cells",
@@ -424,18 +426,47 @@ def threats_to_cells(threats: Mapping[tuple[str, int], Threat], geom: MapGeometr
 
 
 # ---------------------------------------------------------------------------- paths
+COINCIDENT_M = 1e-6
+"""Consecutive poses closer than this (metres, 3-D) are one pose of the returned path."""
+
+
+def merge_coincident(xyz: np.ndarray, tol: float = COINCIDENT_M) -> np.ndarray:
+    """``xyz[N, 3]`` without its zero-length steps: a point closer than ``tol`` (3-D) to the last
+    point kept is dropped, except that the last point (the goal) is always kept, in place of the
+    kept point it coincides with. The first point (the start) is always kept.
+
+    A decoded path has such steps where waypoints coincide (a step of length zero, or steps
+    clipped to the same place at the map's edge or at the goal); they carry no heading, and a
+    follower would read them as stops.
+    """
+    P = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    if len(P) < 2:
+        return P.copy()
+    keep = [0]
+    for i in range(1, len(P)):
+        if float(np.linalg.norm(P[i] - P[keep[-1]])) >= tol:
+            keep.append(i)
+        elif i == len(P) - 1 and keep[-1] != 0:
+            keep[-1] = i  # the goal stands for the waypoint(s) at its place
+    if keep[-1] != len(P) - 1 and len(keep) == 1:
+        keep.append(len(P) - 1)  # start and goal coincide: both stay (the planner refuses that request anyway)
+    return P[keep]
+
+
 def path_poses(points: np.ndarray, geom: MapGeometry) -> tuple[np.ndarray, np.ndarray]:
     """A decoded path ``[N, 3]`` (cell x, cell y, **absolute** z) -> map positions and orientations.
 
-    Each pose's orientation is the heading (yaw) and climb (pitch) of the segment leaving it
-    (the last pose keeps the last segment's orientation).
+    Consecutive points that coincide (closer than :data:`COINCIDENT_M`) are one pose
+    (:func:`merge_coincident`), so the path has no zero-length step. Each pose's orientation is the
+    heading (yaw) and climb (pitch) of the segment leaving it (the last pose keeps the last
+    segment's orientation).
 
     Returns:
         ``(xyz[N, 3], quaternions[N, 4])``, quaternions as ``(x, y, z, w)``.
     """
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     mx, my = geom.to_map(P[:, 0], P[:, 1])
-    xyz = np.column_stack([mx, my, P[:, 2]])
+    xyz = merge_coincident(np.column_stack([mx, my, P[:, 2]]))
     n = len(xyz)
     quats = np.zeros((n, 4))
     for i in range(n):

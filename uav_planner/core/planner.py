@@ -75,8 +75,8 @@ INSTANCE_CONSTANTS: dict[str, float] = {f.name: float(f.default) for f in datacl
 """The cost model's instance constants by default (:class:`uavcore.Instance`'s field defaults):
 what a scene uses when it has no instance behind it (a heightmap received on the topic)."""
 
-ProgressFn = Callable[[np.ndarray], None]
-"""Receives the best path so far, ``[N, 3]`` (cell x, cell y, absolute z)."""
+ProgressFn = Callable[[np.ndarray, float, int], None]
+"""Receives the best path so far, ``[N, 3]`` (cell x, cell y, absolute z), its cost and the evaluations so far."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,7 @@ class PlanRequest:
     Attributes:
         goal: ``(x, y, z)`` map metres (``z == 0``: default altitude above the terrain).
         start: ``(x, y, z)`` or ``None`` for the environment's current start.
-        source: ``"goal_pose"`` or ``"get_plan"``.
+        source: ``"goal_pose"``, ``"compute_path_to_pose"`` (the action) or ``"get_plan"``.
         request_id: increasing id (for logs and records).
     """
 
@@ -384,7 +384,8 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         req: the request.
         should_stop: cooperative cancellation, seen by every stage: between stages, by the route
             oracle and the seed search every few milliseconds, by the optimizer between batches.
-        progress: receives the best path so far at most every ``progress_interval`` s.
+        progress: receives the best path so far, its cost and the evaluations so far, at most every
+            ``progress_interval`` s (while the optimizer runs).
         progress_interval: seconds between progress calls.
         previous: the previous request's outcome; with ``params.warm_start`` its best path
             warm-starts this one when :func:`warm_start_point` accepts it (the record's
@@ -437,8 +438,8 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         if progress is not None:
             pr = prob
 
-            def cb(x: np.ndarray, f: float, nfev: int) -> None:  # noqa: ARG001 - callback signature
-                progress(pr.decode(x))
+            def cb(x: np.ndarray, f: float, nfev: int) -> None:
+                progress(pr.decode(x), float(f), int(nfev))
 
         x0 = warm_start_point(previous, prob) if params.warm_start else None
         config["warm_start"] = x0 is not None
@@ -583,7 +584,7 @@ def warm_up(env: Environment | None, params: PlannerParams) -> WarmUp:
         return out
     out.steps.append(f"batch kernels (1 and 128 rows) in {time.perf_counter() - t0:.2f} s")
     t1 = time.perf_counter()
-    res = plan(scene, quiet, req, progress=lambda _pts: None)
+    res = plan(scene, quiet, req, progress=lambda _pts, _f, _n: None)
     if quiet.seed_route:
         try:
             inst1, _ = _build(single, quiet, req)

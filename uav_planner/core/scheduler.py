@@ -14,7 +14,8 @@ The ROS shell (:mod:`uav_planner.ros.shell`) turns messages into :class:`Job` s 
 :class:`RequestCounter` that may outlive the scheduler). Every later decision compares these
 numbers, never the order in which concurrent callers happen to reach a lock.
 
-**The newest goal wins.** A goal (``source == "goal_pose"``) with a higher number than every
+**The newest goal wins.** A goal (``source`` in :data:`GOAL_SOURCES`: a ``goal_pose`` message or a
+``compute_path_to_pose`` action goal, one kind for this rule) with a higher number than every
 earlier goal supersedes them: the waiting one is answered at once, the running one is stopped
 through :meth:`Job.should_stop`, and one that arrives after a newer goal (a concurrent caller
 overtook it) is answered on arrival. Whether a goal *was* superseded is decided in one place,
@@ -47,6 +48,7 @@ worker that is gone.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import itertools
 import sys
 import threading
@@ -57,10 +59,17 @@ from typing import Any
 from uav_planner.core.errors import PlanStatus
 from uav_planner.core.planner import PlanOutcome, PlanRequest
 
-__all__ = ["CALL", "GET_PLAN_QUEUE_MAX", "GOAL", "Job", "RequestCounter", "Scheduler", "cancelled", "superseded"]
+__all__ = ["ACTION", "CALL", "GET_PLAN_QUEUE_MAX", "GOAL", "GOAL_SOURCES", "Job", "RequestCounter", "Scheduler",
+           "cancelled", "superseded"]
 
 GOAL = "goal_pose"
-"""``PlanRequest.source`` of a goal: the newest one wins."""
+"""``PlanRequest.source`` of a goal message: the newest goal wins."""
+
+ACTION = "compute_path_to_pose"
+"""``PlanRequest.source`` of an action goal (Nav2's ``ComputePathToPose``): a goal like ``goal_pose``."""
+
+GOAL_SOURCES = (GOAL, ACTION)
+"""The sources whose requests are goals: a newer one of either supersedes every older one of both."""
 
 CALL = "get_plan"
 """``PlanRequest.source`` of a service call: queued, never superseded."""
@@ -127,6 +136,9 @@ class Job:
         scene: free for the shell (what the job was planned on).
         ran: the worker took it (it is recorded even when a stage then fails).
         cancelled_by: why it was cancelled (``None``: it was not).
+        overrides: parameter values for this request only (a ``planner_id``'s optimizer), put over
+            the snapshot the job runs with (``dataclasses.replace``), so that its answer and its
+            record name what ran.
     """
 
     request: PlanRequest
@@ -136,6 +148,7 @@ class Job:
     scene: Any = None
     ran: bool = False
     cancelled_by: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
     _stop: threading.Event = field(default_factory=threading.Event, repr=False)
     _done: threading.Event = field(default_factory=threading.Event, repr=False)
 
@@ -147,7 +160,7 @@ class Job:
     @property
     def is_goal(self) -> bool:
         """A goal (newest wins), not a queued call."""
-        return self.request.source == GOAL
+        return self.request.source in GOAL_SOURCES
 
     @property
     def publishes(self) -> bool:
@@ -442,6 +455,8 @@ class Scheduler:
         try:
             if self._snapshot is not None:
                 job.params = self._snapshot()
+            if job.overrides:
+                job.params = dataclasses.replace(job.params, **job.overrides)
             outcome = self._plan(job)
         except Exception as exc:  # noqa: BLE001 - a failing snapshot or planning step fails its request only
             self._log_error(f"request {job.rid}: the planning step raised {exc!r}")

@@ -124,6 +124,8 @@ class PlannerParams:
                                        -1e9, 1e9)
     max_map_cells: int = _param(4_000_000, "largest accepted heightmap (rows * cols)", 4, 100_000_000)
     progress_rate: float = _param(5.0, "maximum rate (Hz) of best-so-far paths on ~/progress; 0 = off", 0.0, 100.0)
+    progress_log_interval: float = _param(3.0, "seconds between the log lines of a plan in progress (optimizer, "
+                                          "evaluations, best cost); 0 = off", 0.0, 3600.0)
     terrain_clearance: bool = _param(uavcore.FAITHFUL.terrain_clearance,
                                      "extended model: penalise segments below the terrain")
     finite_height_threats: bool = _param(uavcore.FAITHFUL.finite_height_threats,

@@ -1,6 +1,7 @@
 """The one client of the planner node's interface (used by ``uav-bench replay``, the demo, the
 latency benchmark, the example publisher and the tests): publish goals/starts/heightmaps/
-threats, call ``get_plan``, set the node's parameters, and wait for ``plan`` and ``~/cost``.
+threats, call ``get_plan``, send ``compute_path_to_pose`` goals, get and set the node's
+parameters, and wait for ``plan`` and ``~/cost``.
 
 The client spins its own single-threaded executor in a background thread.
 """
@@ -69,6 +70,10 @@ class PlannerClient:
         ns = namespace.rstrip("/")
         self.node_name = node_name.rstrip("/")
         self._params_cli: Any = None
+        self._get_params_cli: Any = None
+        self._atomic_cli: Any = None
+        self._path_action: Any = None
+        self._ns = ns
         self._cond = threading.Condition()
         self.costs: list[DiagnosticArray] = []
         self.plans: list[Path] = []
@@ -119,7 +124,8 @@ class PlannerClient:
         or the answer to a request (requests are answered only after warm-up).
         """
         def warm() -> bool:
-            return any(v.get("status") == "READY" or v.get("source") in ("goal_pose", "get_plan")
+            return any(v.get("status") == "READY"
+                       or v.get("source") in ("goal_pose", "get_plan", "compute_path_to_pose")
                        for v in map(cost_values, self.costs))
 
         ok = self.wait_for(warm, timeout)
@@ -175,27 +181,69 @@ class PlannerClient:
             time.sleep(0.01)
         return fut.result().plan if fut.done() else None
 
-    def set_parameters(self, values: dict[str, Any], timeout: float = 10.0) -> list[str] | None:
-        """Set parameters of the node through ``<node_name>/set_parameters``.
+    def set_parameters(self, values: dict[str, Any], timeout: float = 10.0, *,
+                       atomically: bool = False) -> list[str] | None:
+        """Set parameters of the node through ``<node_name>/set_parameters`` (one at a time, in order),
+        or all or none through ``<node_name>/set_parameters_atomically`` (``atomically``).
 
         Returns:
             ``None`` when the service did not answer within ``timeout``, else the reasons of the
             rejected parameters (``"name: reason"``; empty when all were set).
         """
-        from rcl_interfaces.srv import SetParameters
+        from rcl_interfaces.srv import SetParameters, SetParametersAtomically
         from rclpy.parameter import Parameter
 
-        if self._params_cli is None:
-            self._params_cli = self.node.create_client(SetParameters, f"{self.node_name}/set_parameters")
-        if not self._params_cli.wait_for_service(timeout_sec=timeout):
+        msgs = [Parameter(k, value=v if isinstance(v, (bool, int, float, str)) else str(v)).to_parameter_msg()
+                for k, v in values.items()]
+        if atomically:
+            if self._atomic_cli is None:
+                self._atomic_cli = self.node.create_client(SetParametersAtomically,
+                                                           f"{self.node_name}/set_parameters_atomically")
+            cli, req = self._atomic_cli, SetParametersAtomically.Request(parameters=msgs)
+        else:
+            if self._params_cli is None:
+                self._params_cli = self.node.create_client(SetParameters, f"{self.node_name}/set_parameters")
+            cli, req = self._params_cli, SetParameters.Request(parameters=msgs)
+        if not cli.wait_for_service(timeout_sec=timeout):
             return None
-        req = SetParameters.Request(parameters=[
-            Parameter(k, value=v if isinstance(v, (bool, int, float, str)) else str(v)).to_parameter_msg()
-            for k, v in values.items()])
-        fut = self._params_cli.call_async(req)
+        fut = cli.call_async(req)
         if not self.wait_for(fut.done, timeout):
             return None
+        if atomically:
+            r = fut.result().result
+            return [] if r.successful else [f"{', '.join(values)}: {r.reason}"]
         return [f"{k}: {r.reason}" for k, r in zip(values, fut.result().results) if not r.successful]
+
+    def get_parameters(self, names: list[str], timeout: float = 10.0) -> dict[str, Any] | None:
+        """The node's current values of ``names`` (``<node_name>/get_parameters``); ``None`` when the
+        service did not answer within ``timeout``. A name the node does not have is left out."""
+        from rcl_interfaces.msg import ParameterType
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        if self._get_params_cli is None:
+            self._get_params_cli = self.node.create_client(GetParameters, f"{self.node_name}/get_parameters")
+        if not self._get_params_cli.wait_for_service(timeout_sec=timeout):
+            return None
+        fut = self._get_params_cli.call_async(GetParameters.Request(names=list(names)))
+        if not self.wait_for(fut.done, timeout):
+            return None
+        return {n: parameter_value_to_python(v) for n, v in zip(names, fut.result().values)
+                if v.type != ParameterType.PARAMETER_NOT_SET}
+
+    def path_action(self) -> Any:
+        """An ``rclpy.action.ActionClient`` of the node's ``compute_path_to_pose`` (Nav2's
+        ``ComputePathToPose``), created once on this client's node (spun in the background).
+
+        Raises:
+            ImportError: no ``nav2_msgs`` is installed (``python -m uav_planner.tools.interfaces``).
+        """
+        if self._path_action is None:
+            from nav2_msgs.action import ComputePathToPose
+            from rclpy.action import ActionClient
+
+            self._path_action = ActionClient(self.node, ComputePathToPose, f"{self._ns}/compute_path_to_pose")
+        return self._path_action
 
     def close(self) -> None:
         """Stop spinning, wait for the spin thread, and destroy the client node."""

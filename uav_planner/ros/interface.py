@@ -39,8 +39,10 @@ reliable, and a history deep enough for every request of a burst to wait until t
 takes it (rclpy's default keeps 10: the 11th request of a burst of concurrent callers, or the 11th
 answer to one client, was overwritten in the DDS history and never answered)."""
 
-EXECUTOR_THREADS = GET_PLAN_QUEUE_MAX + 4
-"""Executor threads the node needs: one per waiting ``get_plan`` call plus four for the rest."""
+EXECUTOR_THREADS = GET_PLAN_QUEUE_MAX + 6
+"""Executor threads the node needs: one per waiting ``get_plan`` call, two for ``compute_path_to_pose``
+goals (each waits on its thread until answered; a newer goal answers the older one at once) and four
+for the rest."""
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,7 @@ from uav_planner.core.planner import (
     warm_up,
 )
 from uav_planner.core.scheduler import CALL, GOAL, Job, RequestCounter, Scheduler
+from uav_planner.ros.action import MISSING_ACTION, PathToPoseServer, action_type
 from uav_planner.ros.diagnostics import diagnostics, outcome_values
 from uav_planner.ros.interface import IN_QOS, SERVICE_QOS, Publishers
 from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
@@ -152,6 +153,14 @@ class PlannerShell:
         ]
         self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, qos_profile=SERVICE_QOS,
                                             callback_group=group)
+        # Nav2's ComputePathToPose, where a nav2_msgs provides it (Nav2's, or the node's own package)
+        atype = action_type()
+        self.action: PathToPoseServer | None = None
+        if atype is None:
+            self._log().warning(MISSING_ACTION)
+        else:
+            self.action = PathToPoseServer(node, atype, self.scheduler, parameters, refuse=self._refused,
+                                           empty_path=self._empty_path, group=group, log=self._log)
         self.scheduler.start()
 
     # ------------------------------------------------------------------ state
@@ -178,6 +187,9 @@ class PlannerShell:
         for sub in self._subscriptions:
             self._node.destroy_subscription(sub)
         self._node.destroy_service(self._service)
+        if self.action is not None:
+            self.action.destroy()
+            self.action = None
         self._subscriptions = []
 
     # ------------------------------------------------------------------ publishing guards
@@ -319,17 +331,18 @@ class PlannerShell:
         self.publish_scene()
 
     # ------------------------------------------------------------------ requests
-    def _refused(self, rid: int, source: str) -> bool:
-        """Ask the gate; a refused request is answered ``NOT_READY`` here (it never reaches the scheduler)."""
+    def _refused(self, rid: int, source: str) -> str | None:
+        """Ask the gate; a refused request is answered ``NOT_READY`` here (it never reaches the scheduler).
+        The reason it was refused, or ``None`` (served)."""
         verdict = self._gate(source) if self._gate is not None else None
         if verdict is None:
-            return False
+            return None
         reason, extra = verdict
         self._log().warning(reason)
         self.status(DiagnosticStatus.ERROR, reason,
                     {"status": PlanStatus.NOT_READY.name, "error_code": int(PlanStatus.NOT_READY),
                      "error_msg": reason, "request_id": rid, "source": source, **extra})
-        return True
+        return reason
 
     def _on_goal(self, msg: PoseStamped, frame: str | None = None) -> None:
         rid = self.scheduler.arrive()
@@ -409,15 +422,28 @@ class PlannerShell:
             env = self._env
         job.scene = env
         params = job.params
-        rate = params.progress_rate
+        rate, every = params.progress_rate, params.progress_log_interval
         geom = env.geom if env is not None else None
+        t0 = time.monotonic()
+        logged = [t0]
 
-        def progress(points: Any) -> None:
-            if geom is not None and not job.should_stop():
+        def progress(points: Any, f: float, nfev: int) -> None:
+            if job.should_stop():
+                return
+            if rate > 0 and geom is not None:
                 self._safe(self._pub.progress.publish, path_to_msg(points, geom, self._stamp()))
+                if self.action is not None:
+                    self.action.feedback(job.rid)
+            now = time.monotonic()
+            if every > 0 and now - logged[0] >= every:
+                logged[0] = now
+                self._log().info(f"request {job.rid} ({job.request.source}): planning, optimizer {params.optimizer} "
+                                 f"at {nfev}/{params.budget} evaluations, best cost {f:.6g}, "
+                                 f"{now - t0:.1f} s in")
 
+        intervals = [x for x in (1.0 / rate if rate > 0 else 0.0, every) if x > 0]
         outcome = plan(env, params, job.request, should_stop=job.should_stop,
-                       progress=progress if rate > 0 else None, progress_interval=1.0 / rate if rate > 0 else 1.0,
+                       progress=progress if intervals else None, progress_interval=min(intervals, default=1.0),
                        previous=self._last_outcome)
         if outcome.result is not None:
             self._last_outcome = outcome
