@@ -13,6 +13,7 @@ printed (``pytest -s``); docs/node.md has them.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -185,6 +186,22 @@ def test_a_newer_goal_preempts_an_older_action_goal(node: RunningNode) -> None:
         assert vals is not None and vals["status"] == "OK", vals
     finally:
         assert node.client.set_parameters({"budget_evaluations": 3000, "time_limit": 0.0}) == []
+
+
+def test_a_long_plan_logs_its_progress(node: RunningNode) -> None:
+    assert node.client.set_parameters({**LONG, "progress_log_interval": 0.5}) == []
+    try:
+        _plan, vals = node.client.send_goal(*GOAL, timeout=30.0)
+        assert vals is not None and vals["status"] == "OK" and vals["stop_reason"] == "time_limit", vals
+        rid = vals["request_id"]
+        lines = re.findall(rf"request {rid} \(goal_pose\): planning, optimizer EA4eig at (\d+)/5000000 evaluations, "
+                           r"best cost ([0-9.e+]+), ([0-9.]+) s in", node.log.read_text())
+        assert len(lines) >= 2, node.log.read_text()[-2000:]  # 2.5 s of planning, a line every 0.5 s
+        evals = [int(n) for n, _, _ in lines]
+        assert evals == sorted(evals) and float(lines[0][2]) >= 0.5
+    finally:
+        assert node.client.set_parameters({"budget_evaluations": 3000, "time_limit": 0.0,
+                                           "progress_log_interval": 3.0}) == []
 
 
 def test_get_plan_and_topic_goals_still_work(node: RunningNode) -> None:

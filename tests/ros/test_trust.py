@@ -172,7 +172,8 @@ def test_reported_parameters_are_the_snapshot_the_request_ran_with(flat: Running
         assert all(r.successful for r in flat.set_params(optimizer="RS", waypoints=3, budget_evaluations=900))
         v = c.wait_for(lambda: next((x for x in map(cost_values, c.costs[n:]) if x.get("source") == "goal_pose"),
                                     None), 30.0)
-        assert v["status"] == "OK" and v["optimizer"] == "DE" and v["waypoints"] == "10" and 2 <= int(v["poses"]) <= 12, v
+        assert v["status"] == "OK" and v["optimizer"] == "DE" and v["waypoints"] == "10", v
+        assert 2 <= int(v["poses"]) <= 12, v  # coincident waypoints are one pose
         assert flat.set_params(time_limit=0.0, optimizer="rs")[0].successful
         _, v = c.send_goal(1500.0, 1400.0)
         assert v["optimizer"] == "RS" and v["waypoints"] == "3" and int(v["nfev"]) == 900  # canonical name
