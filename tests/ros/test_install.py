@@ -73,7 +73,7 @@ def test_wheel_holds_the_ros2_run_files(wheel: Path) -> None:
         assert (info.external_attr >> 16) & 0o111, "launcher lost its executable bit"
         entry = z.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt"))).decode()
         assert "uav_planner_node = uav_planner.__main__:main" in entry
-        assert "uav_planner_lifecycle_node = uav_planner.ros.lifecycle_node:main" in entry
+        assert "uav_planner_lifecycle_node = uav_planner.__main__:lifecycle_main" in entry
         # one launcher, installed under both names
         assert z.read(data + "lib/uav_planner/uav_planner_node") == \
             z.read(data + "lib/uav_planner/uav_planner_lifecycle_node")

@@ -73,6 +73,9 @@ def _run(args: argparse.Namespace) -> int:
         return 0 if items or args.dry_run else 1
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from uav_planner.rclpy_check import require_rclpy
+
+    require_rclpy("uav-bench replay")
     import rclpy
 
     from uav_planner.ros.client import PlannerClient, init_context, make_pose
