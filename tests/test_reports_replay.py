@@ -62,11 +62,25 @@ def test_replay_reproduces_recorded_node_requests(tmp_path: Path) -> None:
     runs = read_runs(bag)
     assert len(runs) == 2 and all(r.source == "node" and r.ok for r in runs)
     # a fresh node with other parameters: replay sets the recorded ones and must get the same paths
-    other = _node(["-p", "optimizer:=PSO", "-p", "seed:=11", "-p", "waypoints:=8"], env)
+    other = _node(["-p", "optimizer:=PSO", "-p", "seed:=11", "-p", "waypoints:=8", "-p", "altitude_min:=120.0",
+                   "-p", "altitude_max:=210.0"], env)
+    from uavcore.records.replay import REPLAY_PARAMETERS
+
+    ctx = client_mod.init_context(dom)
+    client = client_mod.PlannerClient(context=ctx)
     try:
+        assert client.wait_ready(timeout=90), "the replaying node did not become ready"
+        before = client.get_parameters(list(REPLAY_PARAMETERS))
+        assert before is not None and before["optimizer"] == "PSO" and before["seed"] == 11, before
         out = subprocess.run([sys.executable, "-m", "uavcore.cli", "replay", str(bag), "--timeout", "60"],
                              env=env, capture_output=True, text=True, timeout=150)
+        # the node is as it was: every parameter the replay set has its value from before again
+        after = client.get_parameters(list(REPLAY_PARAMETERS))
     finally:
+        client.close()
+        rclpy.try_shutdown(context=ctx)
         _stop(other)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "2/2 request(s) reproduced" in out.stdout and out.stdout.count(": match (") == 2
+    assert "the node's parameters are restored" in out.stdout, out.stdout
+    assert after == before, (before, after)
