@@ -97,7 +97,8 @@ class PlannerParams:
 
     optimizer: str = _param("EA4eig", "optimizer: any uavcore registry name (uavcore.OPTIMIZERS), e.g. EA4eig, "
                             "LSHADE, DE, RS (default chosen by measurement: docs/route-oracle.md)")
-    waypoints: int = _param(10, "free waypoints n (the study's DV); the path has n + 2 poses", 1, 100)
+    waypoints: int = _param(10, "free waypoints n (the study's DV); the path has n + 2 poses (fewer where "
+                            "consecutive waypoints coincide)", 1, 100)
     budget_base: int = _param(1000, "base budget B: evaluations = 3 * waypoints * B (used when budget_evaluations "
                               "is 0)", 1, 10_000_000)
     budget_evaluations: int = _param(0, "evaluation budget per request; 0 = 3 * waypoints * budget_base",

@@ -18,6 +18,9 @@ does, with the Python that will run the node:
    ``ros-jazzy-*`` wheels put their own libraries, so nothing else is needed at run time);
 5. imports the action in a new process to prove it works.
 
+``--check`` only says whether the action type imports; ``--repair-cmake`` only does step 3 (for
+a colcon workspace that builds the package itself: docs/install.md).
+
 The definition is Nav2 Jazzy's, byte for byte (``uav_planner/interfaces/nav2_msgs/NOTICE``): same
 package, type and field names, so the type hashes are Nav2's and a Nav2 client talks to the node.
 """
@@ -193,9 +196,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--force", action="store_true", help="build even when nav2_msgs already imports")
     ap.add_argument("--check", action="store_true", help="only say whether the action type imports (exit 0) or not "
                     "(exit 1)")
+    ap.add_argument("--repair-cmake", action="store_true", help="only repair the ROS wheels' CMake files under this "
+                    "Python's prefix (step 3), for a colcon build of the package in a workspace")
     ap.add_argument("--jobs", type=int, default=2, help="parallel build jobs (default: %(default)s)")
     ap.add_argument("--verbose", action="store_true", help="print CMake's output")
     a = ap.parse_args(argv)
+    if a.repair_cmake:
+        fixed = fix_cmake_paths(Path(sys.prefix))
+        print(f"uav_planner interfaces: {len(fixed)} CMake file(s) under {sys.prefix} repaired")
+        return 0
     if a.check:
         ok = available()
         print(f"{ACTION}: {'importable' if ok else 'not importable'} with {sys.executable}")
