@@ -41,9 +41,26 @@ def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | N
     return RunningNode(proc, client, dom, log, ns)
 
 
-def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dict[str, str]]:
-    """Wait for the node to warm up, send the example goal and check the plan; then SIGINT it
-    (exit code 0 expected).
+def action_goal(node: RunningNode, timeout: float = 60.0) -> tuple[int, object]:
+    """Send the example goal on the node's ``compute_path_to_pose`` action; ``(goal status, result)``."""
+    from nav2_msgs.action import ComputePathToPose
+
+    from uav_planner.ros.client import make_pose
+
+    cli = node.client.path_action()
+    assert cli.wait_for_server(timeout_sec=30.0), f"no compute_path_to_pose server; log:\n{node.log.read_text()}"
+    goal = ComputePathToPose.Goal()
+    goal.goal = make_pose(*GOAL)
+    fut = cli.send_goal_async(goal)
+    assert node.client.wait_for(fut.done, 20.0) and fut.result().accepted
+    res = fut.result().get_result_async()
+    assert node.client.wait_for(res.done, timeout), "no result"
+    return res.result().status, res.result().result
+
+
+def plan_once(node: RunningNode, timeout: float = 240.0, *, action: bool = False) -> tuple[list[str], dict[str, str]]:
+    """Wait for the node to warm up, send the example goal and check the plan (``action``: also on
+    the ``compute_path_to_pose`` action); then SIGINT it (exit code 0 expected).
 
     Returns:
         The node process's command line and environment, read while it served (the launcher
@@ -55,6 +72,11 @@ def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dic
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
         assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
         assert whole_path(plan, 5) and plan.header.frame_id == "map"
+        if action:
+            from action_msgs.msg import GoalStatus
+
+            status, result = action_goal(node)
+            assert status == GoalStatus.STATUS_SUCCEEDED and whole_path(result.path, 5), (status, result)
         proc = Path(f"/proc/{node.proc.pid}")
         cmdline = proc.joinpath("cmdline").read_bytes().decode().split("\0")
         environ = dict(kv.split("=", 1) for kv in proc.joinpath("environ").read_bytes().decode(errors="replace")

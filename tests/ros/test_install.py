@@ -5,6 +5,12 @@
 * ``pip install --prefix`` (the same lookup);
 * a colcon workspace (``src/uav_planner`` -> ``colcon build`` -> ``. install/setup.bash``).
 
+Each route also gets the interface package ``nav2_msgs`` (Nav2's ``ComputePathToPose``, which the
+node serves as ``compute_path_to_pose``) the way docs/install.md says: the wheel's environment
+builds it with ``python -m uav_planner.tools.interfaces`` (the ``[interfaces]`` extra), a
+``--prefix`` install uses the one of the Python it runs with, and the colcon workspace builds it as
+a package of its own (``src/nav2_msgs``); the node from each install then answers an action goal.
+
 ``ros2cli`` is not on the package index, so its lookup is emulated: ``get_package_prefix``
 (the ament index marker under a prefix of ``AMENT_PREFIX_PATH``), then the executable
 ``<prefix>/lib/<package>/<name>``. Each test then gets a plan over real DDS (loopback, own
@@ -21,11 +27,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from _launch import FAST, build_wheel, clean_env, copy_sources, launch, plan_once
+from _launch import FAST, REPO, build_wheel, clean_env, copy_sources, launch, plan_once
 
 pytestmark = [pytest.mark.ros, pytest.mark.install]
 
 PKG = "uav_planner"
+IFACE = REPO / "uav_planner/interfaces/nav2_msgs"
 EXECUTABLES = ("uav_planner_node", "uav_planner_lifecycle_node")
 
 
@@ -74,6 +81,9 @@ def test_wheel_holds_the_ros2_run_files(wheel: Path) -> None:
         entry = z.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt"))).decode()
         assert "uav_planner_node = uav_planner.__main__:main" in entry
         assert "uav_planner_lifecycle_node = uav_planner.__main__:lifecycle_main" in entry
+        # the interface package's sources, which `python -m uav_planner.tools.interfaces` builds
+        for f in ("CMakeLists.txt", "package.xml", "NOTICE", "action/ComputePathToPose.action"):
+            assert z.read(f"uav_planner/interfaces/nav2_msgs/{f}") == (IFACE / f).read_bytes(), f
         # one launcher, installed under both names
         assert z.read(data + "lib/uav_planner/uav_planner_node") == \
             z.read(data + "lib/uav_planner/uav_planner_lifecycle_node")
@@ -101,6 +111,33 @@ def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path:
     assert str(fresh_venv / "bin/uav_planner_node") in cmd, cmd
     first = (fresh_venv / "bin/uav_planner_node").read_text().splitlines()[0]
     assert first == f"#!{fresh_venv / 'bin/python'}", first
+    # no nav2_msgs in this environment yet: the node plans all the same and says how to get the action
+    assert "the compute_path_to_pose action is off: nav2_msgs is not installed" in node.log.read_text()
+    assert "python -m uav_planner.tools.interfaces" in node.log.read_text()
+
+
+def test_wheel_venv_builds_nav2_msgs_and_serves_the_action(fresh_venv: Path, wheel: Path, tmp_path: Path) -> None:
+    import time
+
+    py = str(fresh_venv / "bin/python")
+    env = clean_env()
+    r = subprocess.run([py, "-m", "pip", "install", "--quiet", f"{wheel}[interfaces]"], capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    t = time.monotonic()
+    r = subprocess.run([py, "-m", "uav_planner.tools.interfaces"], capture_output=True, text=True, env=env,
+                       cwd=tmp_path)
+    built = time.monotonic() - t
+    assert r.returncode == 0 and "built and installed nav2_msgs" in r.stdout, r.stdout + r.stderr
+    print(f"\nnav2_msgs built into a fresh venv in {built:.1f} s: {r.stdout.strip()}")
+    # built once: a second run finds it and builds nothing
+    again = subprocess.run([py, "-m", "uav_planner.tools.interfaces"], capture_output=True, text=True, env=env)
+    assert again.returncode == 0 and "nothing to build" in again.stdout, again.stdout + again.stderr
+    assert (fresh_venv / "share/nav2_msgs/action/ComputePathToPose.action").read_bytes() == \
+        (IFACE / "action/ComputePathToPose.action").read_bytes()
+    exe = ros2_run_path(PKG, "uav_planner_node", str(fresh_venv))
+    node = launch([str(exe)], tmp_path, *FAST, env=clean_env(AMENT_PREFIX_PATH=str(fresh_venv)))
+    plan_once(node, action=True)
 
 
 def test_launcher_names_what_is_missing(fresh_venv: Path, tmp_path: Path) -> None:
@@ -129,10 +166,23 @@ def test_pip_install_prefix_runs_as_ros2_run_does(wheel: Path, tmp_path: Path) -
     shown = subprocess.run([sys.executable, "-c", "import uav_planner; print(uav_planner.__file__)"],
                            capture_output=True, text=True, env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path)
     assert shown.stdout.strip().startswith(str(site)), shown.stdout + shown.stderr
+    # the interface package comes with the environment of the Python the prefix runs with (make setup
+    # built it into this one); the tool installed in the prefix sees it
+    check = subprocess.run([sys.executable, "-m", "uav_planner.tools.interfaces", "--check"], capture_output=True,
+                           text=True, env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path)
+    assert check.returncode == 0 and "importable" in check.stdout, check.stdout + check.stderr
     node = launch([str(exe)], tmp_path, *FAST, env=env)
-    cmd, environ = plan_once(node)
+    cmd, environ = plan_once(node, action=True)
     assert str(prefix / "bin/uav_planner_node") in cmd, cmd
     assert environ["PYTHONPATH"].split(":")[0] == str(site), environ.get("PYTHONPATH")
+    # the same prefix run with a Python that has no rclpy: what is missing, and how to install it
+    bare = getattr(sys, "_base_executable", "")
+    if bare and bare != sys.executable and subprocess.run([bare, "-c", "import rclpy"], capture_output=True,
+                                                          env=env).returncode != 0:
+        r = subprocess.run([bare, "-m", "uav_planner"], capture_output=True, text=True,
+                           env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path, timeout=60)
+        assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+        assert "rclpy" in r.stderr and "-m pip install 'ros-jazzy-rclpy[fastrtps]" in r.stderr, r.stderr
 
 
 def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
@@ -142,13 +192,25 @@ def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
     ws = tmp_path / "ws"
     (ws / "src").mkdir(parents=True)
     copy_sources(ws / "src" / PKG)
+    import shutil
+
+    shutil.copytree(ws / "src" / PKG / "uav_planner/interfaces/nav2_msgs", ws / "src/nav2_msgs")  # docs/install.md
     env = dict(os.environ)
     env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
-    r = subprocess.run([str(colcon), "build", "--event-handlers", "console_direct-"], cwd=ws, capture_output=True,
-                       text=True, env=env)
+    # the ament_cmake package is built with the ROS wheels' CMake packages (found through CMake and the
+    # ament index) and this Python
+    venv = Path(sys.prefix)
+    env.update(PATH=f"{venv / 'bin'}:{env['PATH']}", CMAKE_PREFIX_PATH=str(venv), AMENT_PREFIX_PATH=str(venv))
+    fix = subprocess.run([sys.executable, "-m", "uav_planner.tools.interfaces", "--repair-cmake"], cwd=ws / "src" / PKG,
+                         capture_output=True, text=True, env=env)
+    assert fix.returncode == 0 and "repaired" in fix.stdout, fix.stdout + fix.stderr
+    r = subprocess.run([str(colcon), "build", "--event-handlers", "console_direct-", "--cmake-args",
+                        f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF", "-G", "Ninja"],
+                       cwd=ws, capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
     install = ws / "install"
     check_share(install / PKG)
+    assert (install / "nav2_msgs/share/nav2_msgs/action/ComputePathToPose.action").is_file()
     # what a user's shell has after `. install/setup.bash`
     dump = subprocess.run(["bash", "-c", f". {install}/setup.bash && env -0"], capture_output=True, env=clean_env())
     assert dump.returncode == 0, dump.stderr
@@ -157,8 +219,12 @@ def test_colcon_workspace_build_and_ros2_run(tmp_path: Path) -> None:
     exe = ros2_run_path(PKG, "uav_planner_node", sourced["AMENT_PREFIX_PATH"])
     assert exe == install / PKG / "lib/uav_planner/uav_planner_node"
     node = launch([str(exe)], tmp_path, *FAST, env=sourced)
-    cmd, _ = plan_once(node)
+    cmd, _ = plan_once(node, action=True)
     assert str(install / PKG / "bin/uav_planner_node") in cmd, cmd
+    # the node's nav2_msgs is the workspace's
+    got = subprocess.run([sys.executable, "-c", "import nav2_msgs; print(nav2_msgs.__file__)"], capture_output=True,
+                         text=True, env=sourced, cwd=tmp_path)
+    assert got.stdout.strip().startswith(str(install / "nav2_msgs")), got.stdout + got.stderr
     # the node ran the workspace's copy of the package, not this checkout
     site = next((install / PKG).glob("lib/python3*/site-packages"))
     shown = subprocess.run([sys.executable, "-c", "import uav_planner; print(uav_planner.__file__)"],

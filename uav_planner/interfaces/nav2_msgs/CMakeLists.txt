@@ -1,6 +1,6 @@
 # The ComputePathToPose action of Nav2's nav2_msgs (Jazzy), for machines without Nav2.
 # Built and installed by `python -m uav_planner.tools.interfaces` (run by `make setup`).
-cmake_minimum_required(VERSION 3.8)
+cmake_minimum_required(VERSION 3.10)
 project(nav2_msgs)
 
 find_package(ament_cmake REQUIRED)
