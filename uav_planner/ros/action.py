@@ -50,6 +50,7 @@ from uav_planner.core.scheduler import ACTION, Job, Scheduler
 from uav_planner.core.settings import canonical_optimizer
 from uav_planner.ros.msgs import pose_position
 from uav_planner.ros.parameters import NodeParameters
+from uavcore.errors import UnknownOptimizerError
 
 __all__ = ["ACTION_NAME", "CANCEL_POLL_S", "MISSING_ACTION", "PathToPoseServer", "action_type", "result_of"]
 
@@ -154,7 +155,7 @@ class PathToPoseServer:
             if goal.planner_id.strip():
                 try:
                     job.overrides = {"optimizer": canonical_optimizer(goal.planner_id.strip())}
-                except Exception as exc:  # noqa: BLE001 - UnknownOptimizerError, said with the valid names
+                except UnknownOptimizerError as exc:  # said with the valid names
                     job.outcome = PlanOutcome(PlanStatus.INVALID_PLANNER,
                                               f"planner_id {goal.planner_id!r} names no optimizer: {exc}")
                     return job

@@ -8,13 +8,15 @@ default. Drive it through the standard lifecycle services ``~/change_state`` and
 
 * **unconfigured** (at start): only the parameters and the lifecycle services exist;
   parameter changes are validated as on the plain node.
-* **configure**: creates the node's topics and the ``get_plan`` service, loads the start-up
+* **configure**: creates the node's topics, the ``get_plan`` service and the
+  ``compute_path_to_pose`` action server, loads the start-up
   instance and runs the Numba warm-up; it returns when the node could plan. It fails (back
   to unconfigured, everything released) when the instance cannot be loaded.
-* **inactive**: goals on ``goal_pose`` and ``get_plan`` calls are refused: each gets a
-  ``NOT_READY`` status on ``~/cost`` whose ``error_msg`` names the lifecycle state (and
-  ``lifecycle_state`` the state itself), a logged warning, and ``get_plan`` answers with an
-  empty plan. Heightmaps, threats and starts are still taken in. ``plan``, ``~/progress``
+* **inactive**: goals on ``goal_pose``, ``get_plan`` calls and ``compute_path_to_pose`` goals are
+  refused: each gets a ``NOT_READY`` status on ``~/cost`` whose ``error_msg`` names the lifecycle
+  state (and ``lifecycle_state`` the state itself), a logged warning; ``get_plan`` answers with an
+  empty plan, an action goal is aborted with that reason in ``error_msg``. Heightmaps, threats
+  and starts are still taken in. ``plan``, ``~/progress``
   and the markers are lifecycle publishers: they publish only while active; ``~/cost`` is
   a plain publisher (the refusals and ``READY`` are seen in every state).
 * **activate**: goals and ``get_plan`` are served exactly as by the plain node; the scene's

@@ -5,6 +5,8 @@ Interface (names relative to the node, frame ``map``, SI, ENU; :mod:`uav_planner
 * subscribes ``goal_pose`` (PoseStamped), ``initialpose`` (PoseWithCovarianceStamped),
   ``heightmap`` (Image 32FC1) and ``threats`` (MarkerArray of CYLINDERs);
 * service ``get_plan`` (nav_msgs/srv/GetPlan);
+* action ``compute_path_to_pose`` (Nav2's nav2_msgs/action/ComputePathToPose, where a ``nav2_msgs``
+  provides the type: :mod:`uav_planner.ros.action`);
 * publishes ``plan`` (Path, transient-local), ``~/cost`` (DiagnosticArray, transient-local,
   depth 10), ``~/progress`` (Path, best so far), ``~/threat_markers`` and ``~/terrain``
   (MarkerArray, transient-local).

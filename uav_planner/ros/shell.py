@@ -6,7 +6,9 @@ node (:mod:`uav_planner.ros.lifecycle_node`) both compose. It is given its handl
 node to create its subscriptions and service on, the publishers (:class:`Publishers`,
 created by the owner: plain or lifecycle ones), the parameters (:class:`NodeParameters`),
 the request counter and an optional gate that refuses requests (the managed node's
-lifecycle state). It holds the scene (the environment the inputs edit), the recording
+lifecycle state). It also creates the ``compute_path_to_pose`` action server
+(:class:`~uav_planner.ros.action.PathToPoseServer`) where a ``nav2_msgs`` provides the type.
+It holds the scene (the environment the inputs edit), the recording
 session and the scheduler; request order, supersession, the ``get_plan`` queue and the
 worker are the scheduler's (:mod:`uav_planner.core.scheduler`).
 
