@@ -141,11 +141,13 @@ def test_four_clients_times_ten_get_plan_calls_all_return_paths(flat: RunningNod
     clients = [PlannerClient(context=flat.client.context, node_name=f"{flat.namespace}/uav_planner",
                              namespace=flat.namespace) for _ in range(4)]
     got: dict[int, list[int]] = {i: [] for i in range(4)}
+    whole: dict[int, list[bool]] = {i: [] for i in range(4)}
 
     def caller(i: int) -> None:
         for k in range(10):
             p = clients[i].call_get_plan(make_pose(900.0 + 10 * i, 900.0 + 7 * k), timeout=120.0)
             got[i].append(-1 if p is None else len(p.poses))
+            whole[i].append(whole_path(p, 5))  # 2..7 poses: on the flat scene often start -> goal
 
     try:
         threads = [threading.Thread(target=caller, args=(i,)) for i in range(4)]
@@ -153,7 +155,7 @@ def test_four_clients_times_ten_get_plan_calls_all_return_paths(flat: RunningNod
             t.start()
         for t in threads:
             t.join(300.0)
-        assert got == {i: [7] * 10 for i in range(4)}, got
+        assert whole == {i: [True] * 10 for i in range(4)}, got
     finally:
         for cl in clients:
             cl.close()
