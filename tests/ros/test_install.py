@@ -116,6 +116,7 @@ def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path:
     assert "python -m uav_planner.tools.interfaces" in node.log.read_text()
 
 
+@pytest.mark.slow  # about 70 s: the [interfaces] wheels and a CMake build (make setup runs the same build)
 def test_wheel_venv_builds_nav2_msgs_and_serves_the_action(fresh_venv: Path, wheel: Path, tmp_path: Path) -> None:
     import time
 
