@@ -301,3 +301,33 @@ def test_a_failing_prologue_is_said_and_the_worker_serves(errors: list[str]) -> 
     assert s.wait(j) and j.outcome.ok
     assert any("warm-up broke" in e for e in errors)
     s.shutdown(WAIT)
+
+
+def test_a_worker_that_does_not_stop_in_time_is_answered_by_the_shutdown_and_only_once(errors: list[str]) -> None:
+    """A stage that never looks at the stop flag (here: a planner that ignores it until released)
+    must not hold the shutdown: after ``timeout`` the shutdown answers the running job
+    ``CANCELLED`` itself, says where the worker was, and the worker's late answer is dropped."""
+    gate, running = threading.Event(), threading.Event()
+
+    def deaf(job: Job) -> PlanOutcome:
+        running.set()
+        gate.wait(WAIT)  # never polls job.should_stop()
+        return PlanOutcome(PlanStatus.OK, f"planned {job.rid} anyway")
+
+    answers = Answers()
+    s = Scheduler(deaf, answers, log_error=errors.append).start()
+    job = s.submit(_job(s, GOAL))
+    assert running.wait(WAIT)
+    t0 = time.monotonic()
+    s.shutdown(0.3)
+    dt = time.monotonic() - t0
+    assert dt < 0.3 + 2.0, dt  # the wait plus answering, on a loaded machine
+    assert job.done and job.outcome.status == PlanStatus.CANCELLED, job.outcome
+    assert "did not stop within 0.3 s of the shutdown" in job.outcome.message
+    assert "deaf (test_scheduler.py:" in job.outcome.message  # where the worker was
+    assert any("did not stop within 0.3 s" in e for e in errors), errors
+    gate.set()  # the worker now finishes its plan: its answer must not go out a second time
+    s._worker.join(WAIT)
+    assert not s.alive
+    assert [j.rid for j in answers.jobs] == [job.rid]
+    assert job.outcome.status == PlanStatus.CANCELLED

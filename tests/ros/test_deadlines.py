@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -61,6 +62,27 @@ def _scene(tmp: Path, n: int) -> tuple[Path, tuple[float, float], float]:
 
 def _answers(node: RunningNode, n: int) -> list[dict[str, str]]:
     return [v for v in map(cost_values, node.client.costs[n:]) if "request_id" in v]
+
+
+def _wait_log(node: RunningNode, text: str, timeout: float) -> bool:
+    """Wait until the node's log (its stdout and stderr) contains ``text``."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if text in node.log.read_text(errors="replace"):
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def _wait_exit(node: RunningNode, timeout: float) -> int:
+    """The node process's exit code; should it not exit within ``timeout`` s, fail with every
+    thread's stack (the node dumps them to its log on SIGUSR1) and the log."""
+    try:
+        return node.proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        node.proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        pytest.fail(f"the node did not exit within {timeout} s of the signal; its log:\n{node.log.read_text()}")
 
 
 def _timed_goal(node: RunningNode, x: float, y: float, z: float = 0.0,
@@ -166,11 +188,15 @@ def test_a_signal_during_the_oracle_exits_within_1_s_and_records_the_run_cancell
         assert wait_status(node, lambda v: v.get("status") == "READY") is not None
         n = len(node.client.costs)
         node.client.goal_pub.publish(make_pose(*goal))
-        node.client.wait_for(lambda: False, stretched(0.6))  # in the oracle (3-4 s of it quiet, no time limit)
+        # the node logs the goal when it takes it; the oracle starts right after the scene (0.1-0.2
+        # s) and takes 1-4 s on this scene: a short unstretched pause lands inside it on a busy
+        # machine too (a pause stretched by the load could outlast the oracle)
+        assert _wait_log(node, "goal 1: (", 30.0), node.log.read_text()
+        node.client.wait_for(lambda: False, 0.3)
         assert _answers(node, n) == []
         t = time.monotonic()
         node.proc.send_signal(sig)
-        code = node.proc.wait(10.0)
+        code = _wait_exit(node, 30.0)
         dt = time.monotonic() - t
     finally:
         close_node(node)

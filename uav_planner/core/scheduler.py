@@ -50,6 +50,7 @@ import collections
 import itertools
 import sys
 import threading
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -57,7 +58,13 @@ from typing import Any
 from uav_planner.core.errors import PlanStatus
 from uav_planner.core.planner import PlanOutcome, PlanRequest
 
-__all__ = ["CALL", "GET_PLAN_QUEUE_MAX", "GOAL", "Job", "RequestCounter", "Scheduler", "cancelled", "superseded"]
+__all__ = ["CALL", "GET_PLAN_QUEUE_MAX", "GOAL", "SHUTDOWN_WAIT_S", "Job", "RequestCounter", "Scheduler", "cancelled",
+           "superseded"]
+
+SHUTDOWN_WAIT_S = 3.0
+"""How long :meth:`Scheduler.shutdown` waits for the running plan to stop (every stage looks at
+the stop flag every few milliseconds) before it answers the plan ``CANCELLED`` itself: within
+``ros2 launch``'s 5 s from SIGTERM to SIGKILL, so the answer and its record are never lost."""
 
 GOAL = "goal_pose"
 """``PlanRequest.source`` of a goal: the newest one wins."""
@@ -138,6 +145,7 @@ class Job:
     cancelled_by: str | None = None
     _stop: threading.Event = field(default_factory=threading.Event, repr=False)
     _done: threading.Event = field(default_factory=threading.Event, repr=False)
+    _answered: bool = field(default=False, repr=False)  # finish was called (under the answer lock)
 
     @property
     def rid(self) -> int:
@@ -233,7 +241,7 @@ class Scheduler:
         """:meth:`shutdown` was called."""
         return self._stopping
 
-    def shutdown(self, timeout: float = 10.0) -> None:
+    def shutdown(self, timeout: float = SHUTDOWN_WAIT_S) -> None:
         """Cancel the running job, end the worker (waiting up to ``timeout`` s) and answer every
         waiting job ``CANCELLED``. Safe to call twice and from ``finish``."""
         with self._cv:
@@ -245,7 +253,28 @@ class Scheduler:
             self._cv.notify_all()
         if self._worker.is_alive() and threading.current_thread() is not self._worker:
             self._worker.join(timeout)
+            if self._worker.is_alive():
+                self._abandon(timeout)
         self._drain()
+
+    def _abandon(self, timeout: float) -> None:
+        """The worker did not stop within ``timeout`` s of :meth:`shutdown` (a stage that does not
+        look at the stop flag, or a machine too busy to run it): say where it is, and answer its job
+        ``CANCELLED`` from here, so that the caller and the record get the answer before the process
+        ends. Should the worker still answer the job later, that answer is dropped (one ``finish``
+        per job)."""
+        frame = sys._current_frames().get(self._worker.ident or -1)
+        where = "unknown"
+        if frame is not None:
+            summary = traceback.extract_stack(frame)[-3:]
+            where = " <- ".join(f"{fr.name} ({fr.filename.rsplit('/', 1)[-1]}:{fr.lineno})"
+                                for fr in reversed(summary))
+        note = f"the planning worker did not stop within {timeout:.1f} s of the shutdown (it was at {where})"
+        self._log_error(note)
+        with self._cv:
+            cur = self._current
+        if cur is not None and not cur.done:
+            self._answer(cur, PlanOutcome(PlanStatus.PREEMPTED, f"request {cur.rid}: {note}"))
 
     # ------------------------------------------------------------------ requests
     def submit(self, job: Job) -> Job:
@@ -343,6 +372,9 @@ class Scheduler:
         """Settle ``job``'s outcome and call ``finish``, one job at a time; then mark it done."""
         try:
             with self._answer_lock:
+                if job._answered:  # answered already (a shutdown gave up waiting for the worker)
+                    return
+                job._answered = True
                 with self._cv:
                     job.outcome = self._settle(job, outcome)
                 try:

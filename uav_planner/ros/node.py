@@ -28,6 +28,7 @@ from typing import Any
 
 from rclpy.node import Node
 
+from uav_planner.core.scheduler import SHUTDOWN_WAIT_S
 from uav_planner.core.settings import PlannerParams
 from uav_planner.ros.interface import COST_QOS, EXECUTOR_THREADS, GET_PLAN_QUEUE_MAX, LATCHED, Publishers
 from uav_planner.ros.parameters import NodeParameters
@@ -65,7 +66,7 @@ class PlannerNode(Node):
         """Block until warm-up is done (for embedding and tests)."""
         return self.shell.wait_ready(timeout)
 
-    def shutdown(self, timeout: float = 10.0) -> None:
+    def shutdown(self, timeout: float = SHUTDOWN_WAIT_S) -> None:
         """Cancel the running plan (recorded as ``CANCELLED``), stop the worker, close the recording.
 
         Safe to call after the ROS context is shut down (nothing is published then) and twice.

@@ -49,7 +49,7 @@ from uav_planner.core.planner import (
     plan,
     warm_up,
 )
-from uav_planner.core.scheduler import CALL, GOAL, Job, RequestCounter, Scheduler
+from uav_planner.core.scheduler import CALL, GOAL, SHUTDOWN_WAIT_S, Job, RequestCounter, Scheduler
 from uav_planner.ros.diagnostics import diagnostics, outcome_values
 from uav_planner.ros.interface import IN_QOS, SERVICE_QOS, Publishers
 from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
@@ -165,7 +165,7 @@ class PlannerShell:
         """Block until warm-up is done."""
         return self.scheduler.ready.wait(timeout)
 
-    def close(self, timeout: float = 10.0) -> None:
+    def close(self, timeout: float = SHUTDOWN_WAIT_S) -> None:
         """Cancel the running plan (answered ``CANCELLED``), stop the worker, close the recording.
         Safe after the ROS context is shut down (nothing is published then) and twice."""
         self._unsubscribe()

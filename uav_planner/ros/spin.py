@@ -8,6 +8,9 @@ The process then ends at once (:func:`end_process`): every stage of a plan stops
 milliseconds, and the interpreter's own teardown of a loaded node (modules, Numba, the DDS
 objects' finalisers) would otherwise take 0.5-0.8 s more.
 
+SIGUSR1 makes the process write every thread's stack to stderr (Python's ``faulthandler``) and
+go on: the way to see where a node that does not answer is.
+
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
 the error is logged and published on ``~/cost``, and the node starts on the other
@@ -17,7 +20,9 @@ arguments. ``-p name:=`` with nothing after ``:=`` gives the parameter the empty
 from __future__ import annotations
 
 import atexit
+import faulthandler
 import os
+import signal
 import sys
 from collections.abc import Callable
 from typing import NoReturn
@@ -76,6 +81,8 @@ def init_ros(args: list[str] | None = None) -> list[str]:
     Returns:
         The start-up problems (one per params file left out), for the node to report.
     """
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     argv = _empty_values_as_strings(list(sys.argv if args is None else args))
     startup_errors: list[str] = []
     try:
