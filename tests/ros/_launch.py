@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,17 +34,21 @@ def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | N
     full_env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(dom),
                     ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     log = tmp / f"{name}_{dom}.log"
+    t0 = time.monotonic()
     with open(log, "w") as fh:
         proc = subprocess.Popen([*cmd, "--ros-args", "-r", f"__ns:={ns}", *ros_args], env=full_env, cwd=tmp,
                                 stdout=fh, stderr=subprocess.STDOUT)
     ctx = init_context(dom)
     client = PlannerClient(context=ctx, node_name=f"{ns}/uav_planner", namespace=ns)
-    return RunningNode(proc, client, dom, log, ns)
+    return RunningNode(proc, client, dom, log, ns, started_at=t0)
 
 
-def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dict[str, str]]:
-    """Wait for the node to warm up, send the example goal and check the plan; then SIGINT it
-    (exit code 0 expected).
+def plan_once(node: RunningNode, timeout: float = 240.0, waypoints: int = 5,
+              times: dict[str, float] | None = None) -> tuple[list[str], dict[str, str]]:
+    """Wait for the node to warm up, send the example goal and check the plan (``waypoints``:
+    the node's DV); then SIGINT it (exit code 0 expected). ``times``, when given, receives
+    ``ready`` (seconds from :func:`launch` to the node's READY seen here) and ``first_plan``
+    (seconds from the goal's publication to its answer).
 
     Returns:
         The node process's command line and environment, read while it served (the launcher
@@ -52,9 +57,14 @@ def plan_once(node: RunningNode, timeout: float = 240.0) -> tuple[list[str], dic
     try:
         if not node.client.wait_ready(timeout):
             pytest.fail(f"node did not become ready (exit code {node.proc.poll()}); log:\n{node.log.read_text()}")
+        ready = time.monotonic() - node.started_at
+        t_goal = time.monotonic()
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
+        if times is not None:
+            times["first_plan"] = time.monotonic() - t_goal
+            times["ready"] = ready
         assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
-        assert plan is not None and len(plan.poses) == 5 + 2 and plan.header.frame_id == "map"
+        assert plan is not None and len(plan.poses) == waypoints + 2 and plan.header.frame_id == "map"
         proc = Path(f"/proc/{node.proc.pid}")
         cmdline = proc.joinpath("cmdline").read_bytes().decode().split("\0")
         environ = dict(kv.split("=", 1) for kv in proc.joinpath("environ").read_bytes().decode(errors="replace")

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -57,6 +57,8 @@ class RunningNode:
     log: Path
     namespace: str = ""
     closed: bool = False
+    started_at: float = field(default_factory=time.monotonic)
+    """:func:`time.monotonic` when the process was started."""
 
     def set_params(self, **values: object) -> list[object]:
         """Set parameters on the node through its set_parameters service; the results."""

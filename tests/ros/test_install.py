@@ -91,16 +91,43 @@ def fresh_venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterato
     yield venv
 
 
+FIRST_PLAN_S = 1.0
+"""The default plan right after READY, however cold the kernels' cache was at start-up."""
+
+READY_S = 3.0
+"""From the process's start to READY once the kernels' cache is filled (a second start)."""
+
+
+def stretched(seconds: float) -> float:
+    """A quiet machine's bound, stretched by the 1-minute load average per usable core when
+    above 1 (the bounds are for a quiet machine; the measured value is printed beside them)."""
+    return seconds * max(1.0, os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0))))
+
+
 def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path: Path) -> None:
+    """Also the cold start: the first node of a fresh install compiles every kernel in its warm-up
+    (nothing is cached yet), then plans the default goal with the node's defaults (EA4eig, DV
+    10, 30 000 evaluations) in ``FIRST_PLAN_S``; a second start loads the cache and is ready in
+    ``READY_S``."""
     check_share(fresh_venv)
     exe = ros2_run_path(PKG, "uav_planner_node", str(fresh_venv))
     assert exe == fresh_venv / "lib/uav_planner/uav_planner_node"
+    env = clean_env(AMENT_PREFIX_PATH=str(fresh_venv))
     # nothing activated: the launcher finds the environment's Python by itself
-    node = launch([str(exe)], tmp_path, *FAST, env=clean_env(AMENT_PREFIX_PATH=str(fresh_venv)))
-    cmd, _ = plan_once(node)
+    cold: dict[str, float] = {}
+    node = launch([str(exe)], tmp_path, env=env, name="cold")
+    cmd, _ = plan_once(node, waypoints=10, times=cold)
     assert str(fresh_venv / "bin/uav_planner_node") in cmd, cmd
     first = (fresh_venv / "bin/uav_planner_node").read_text().splitlines()[0]
     assert first == f"#!{fresh_venv / 'bin/python'}", first
+    warm: dict[str, float] = {}
+    plan_once(launch([str(exe)], tmp_path, env=env, name="warm"), waypoints=10, times=warm)
+    print(f"\nfresh wheel install: cold start ready after {cold['ready']:.1f} s, first plan {cold['first_plan']:.3f} s;"
+          f" second start ready after {warm['ready']:.2f} s, first plan {warm['first_plan']:.3f} s"
+          f" (load {os.getloadavg()[0]:.1f})")
+    assert cold["first_plan"] < stretched(FIRST_PLAN_S), cold
+    assert warm["first_plan"] < stretched(FIRST_PLAN_S), warm
+    assert warm["ready"] < stretched(READY_S), warm
 
 
 def test_launcher_names_what_is_missing(fresh_venv: Path, tmp_path: Path) -> None:

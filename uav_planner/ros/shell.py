@@ -132,7 +132,7 @@ class PlannerShell:
             self.status(DiagnosticStatus.ERROR, "start-up configuration problems: " + " | ".join(problems),
                         {"status": "INVALID_CONFIG", "error_code": int(PlanStatus.INVALID_CONFIG),
                          "error_msg": " | ".join(problems)})
-        self.publish_scene()
+        self._scene_lock = threading.Lock()  # one scene publication at a time, of the scene of then
 
         # created before the inputs (a callback may run as soon as they exist), started after them
         self.scheduler = Scheduler(self._plan, self._answer, snapshot=lambda: parameters.current,
@@ -153,6 +153,9 @@ class PlannerShell:
         self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, qos_profile=SERVICE_QOS,
                                             callback_group=group)
         self.scheduler.start()
+        # the start-up scene's markers (0.3-0.7 s of building and serialising) go out beside the
+        # warm-up, not before it: the node is ready that much sooner
+        threading.Thread(target=self.publish_scene, name="uav_planner.scene", daemon=True).start()
 
     # ------------------------------------------------------------------ state
     @property
@@ -214,13 +217,15 @@ class PlannerShell:
                                                               stamp=self._stamp())))
 
     def publish_scene(self) -> None:
-        """Publish the threat and terrain markers of the current scene."""
-        env = self._env
-        if env is None:
-            return
-        stamp = self._stamp()
-        self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
-        self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
+        """Publish the threat and terrain markers of the current scene. The scene is read under
+        the publication's lock, so the last publication is always of the newest scene."""
+        with self._scene_lock:
+            env = self.environment
+            if env is None:
+                return
+            stamp = self._stamp()
+            self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
+            self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
 
     def _worker_stopped(self, reason: str) -> None:
         """The scheduler's worker ended: an ERROR status on ``~/cost`` (every request from now on
@@ -397,7 +402,7 @@ class PlannerShell:
         params = self._parameters.current
         if params.warmup:
             self._log().info(f"warm-up done in {warm_up(self._env, params)}")
-        env = self._env
+        env = self.environment
         self.status(DiagnosticStatus.OK, "ready",
                     {"status": "READY", "instance": env.source if env else "", "optimizer": params.optimizer})
         if params.record:

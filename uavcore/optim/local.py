@@ -36,7 +36,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import Bounds, minimize
 
 from uavcore.errors import InvalidOptionError
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
@@ -219,6 +218,8 @@ def capped_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, upper:
             xtol = step_tol * (1.0 + math.sqrt(nx))
             if batch_gradient:
                 gtol = tol * max(1.0, float(np.max(np.abs(jac(x_start)))))
+        from scipy.optimize import Bounds, minimize  # here: importing scipy.optimize takes 0.3-1 s
+
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if method == "trust-constr":

@@ -31,11 +31,9 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from scipy.interpolate import LinearNDInterpolator
-from scipy.spatial import Delaunay, cKDTree
 
 from uavcore.fpmath import cos as fp_cos
 from uavcore.fpmath import sin as fp_sin
@@ -85,6 +83,8 @@ def _check_method(method: str) -> None:
 # ---------------------------------------------------------------------- reference path
 def _interp_naive(x0: np.ndarray, y0: np.ndarray, v0: np.ndarray, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
     """MATLAB ``TriScatteredInterp(..., 'linear')`` with the four zero anchors."""
+    from scipy.interpolate import LinearNDInterpolator  # here: scipy.interpolate takes 0.3-0.5 s to import
+
     pts = np.vstack([_ANCHORS, np.column_stack([x0, y0])])
     vals = np.concatenate([np.zeros(4), v0])
     return LinearNDInterpolator(pts, vals)(xn, yn)
@@ -95,7 +95,7 @@ def _interp_naive(x0: np.ndarray, y0: np.ndarray, v0: np.ndarray, xn: np.ndarray
 class _Tri:
     """A Qhull Delaunay triangulation of anchors + points, as flat arrays for the kernels."""
 
-    tri: Delaunay
+    tri: Any  # scipy.spatial.Delaunay
     px: np.ndarray
     py: np.ndarray
     simplices: np.ndarray
@@ -104,6 +104,8 @@ class _Tri:
     @classmethod
     def build(cls, x: np.ndarray, y: np.ndarray) -> _Tri:
         # Same input (anchors first) and options as LinearNDInterpolator: same triangulation.
+        from scipy.spatial import Delaunay  # here: terrains are generated once, then read from the cache
+
         pts = np.vstack([_ANCHORS, np.column_stack([x, y])])
         tri = Delaunay(pts)
         return cls(tri=tri, px=np.ascontiguousarray(pts[:, 0]), py=np.ascontiguousarray(pts[:, 1]),
@@ -227,6 +229,8 @@ def _verified(t: _Tri, idx: np.ndarray, box: float, dropped: np.ndarray) -> bool
     out = (cx - reach <= -box) | (cx + reach >= box) | (cy - reach <= -box) | (cy + reach >= box)
     if not out.any() or dropped.shape[0] == 0:
         return True
+    from scipy.spatial import cKDTree
+
     d, _ = cKDTree(dropped).query(np.column_stack([cx[out], cy[out]]), k=1)
     return bool(np.all(d > reach[out]))
 
