@@ -240,3 +240,20 @@ def test_runtime_table_medians_and_wall_over_kernel() -> None:
     assert row[3] == pytest.approx(9.0 / 2.0) and row[4] == pytest.approx(1.0) and row[5] == 6
     assert "Run time per method, B = 10" in t.to_markdown()
     assert math.isnan(runtime_table(res, 100).rows[0][2])  # B ran no DV 10 at B = 100
+
+
+def test_the_report_says_which_code_revision_made_each_methods_rows(tmp_path: Path) -> None:
+    """The report's "which code" line: every method with its optimizer's code revision (the
+    registry's), its runs and runs per cell, and the library versions its records name."""
+    from uavcore.bench.sweep import SweepSpec, run_sweep
+    from uavcore.optim import OPTIMIZERS
+    from uavcore.reports import write_report
+
+    grid = dict(instances=(0, 1), dims=(3,), base_budgets=(10,), master_seed=2)
+    run_sweep(SweepSpec(optimizers=("DE", "EA4eig"), seeds=2, **grid), tmp_path / "runs", backend="serial",
+              progress=False)
+    text = write_report(tmp_path / "runs", tmp_path / "report", figures=False, formats=("md",)).report.read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("Which code made these rows"))
+    # registry names run their defaults: the corrected EA4eig, labelled as such (the study preset is 'EA4eig')
+    assert f"EA4eig[fixed] rev {OPTIMIZERS['EA4eig'].revision} (4 runs, 2 per cell)" in line, line
+    assert "DE" in line and f"numpy {np.__version__}" in line and f"uavcore {uavcore.__version__}" in line, line

@@ -379,6 +379,37 @@ def _superseded_lines(res: Results, kept: bool) -> list[str]:
             "resumed sweep runs them again): " + "; ".join(parts) + ".", ""]
 
 
+def _revision_lines(res: Results) -> list[str]:
+    """The report's line on which code made the scored rows: per method, its optimizer's code
+    revision (bumped whenever a change alters its results), its runs and runs per cell, and the
+    library versions the records name."""
+    from uavcore.records.key import record_revision
+
+    per: dict[str, dict[str, object]] = {}
+    for r in res.runs:
+        d = per.setdefault(Results.method(r), {"revs": set(), "n": 0, "cells": {}})
+        d["revs"].add(record_revision(r))  # type: ignore[union-attr]
+        d["n"] = int(d["n"]) + 1  # type: ignore[call-overload]
+        cell = (r.instance_id, r.n_waypoints, base_budget_of(r))
+        d["cells"][cell] = d["cells"].get(cell, 0) + 1  # type: ignore[index,union-attr]
+    if not per:
+        return []
+
+    def reps(cells: dict) -> str:  # noqa: ANN001
+        lo, hi = min(cells.values()), max(cells.values())
+        return f"{lo} per cell" if lo == hi else f"{lo}-{hi} per cell"
+
+    parts = [f"{m} rev {'/'.join(str(v) for v in sorted(d['revs']))} ({d['n']} runs, {reps(d['cells'])})"  # type: ignore[arg-type]
+             for m, d in sorted(per.items())]
+    versions: dict[str, set[str]] = {}
+    for r in res.runs:
+        for k, v in (getattr(r, "versions", None) or {}).items():
+            versions.setdefault(k, set()).add(str(v))
+    libs = "; ".join(f"{k} {', '.join(sorted(v))}" for k, v in sorted(versions.items()))
+    return ["Which code made these rows (the optimizer's code revision, `uav-bench optimizers`): " + "; ".join(parts)
+            + "." + (f" Library versions named by the records: {libs}." if libs else ""), ""]
+
+
 def _stopped_early_lines(res: Results) -> list[str]:
     """The report's line on scored runs that a wall-time limit (or a cancellation) ended before
     their budget: their cells compare them with runs that had the whole budget."""
@@ -516,6 +547,7 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
                   "on), and per (DV, B) "
                   "(docs/records-and-stats.md):",
                   ""] + [f"- DV = {v.dv}, B = {v.B}: {resolution_line(v, alpha)}" for v in views] + [""]
+    lines += _revision_lines(res)
     lines += _nonfinite_lines(res.runs)
     lines += _superseded_lines(res, keep_superseded)
     lines += _stopped_early_lines(res)
