@@ -423,7 +423,9 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
 
     Raises:
         FileNotFoundError: a path does not exist.
-        uavcore.records.NotARecordError: a file is not MCAP, or a folder holds no ``.mcap`` file.
+        uavcore.records.NotARecordError: a file is not MCAP, a folder holds no ``.mcap`` file, or
+            not one run record could be read (every file corrupt: the message names them); nothing
+            is written then.
     """
     from uavcore.records import record_files
 
@@ -436,7 +438,16 @@ def write_report(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]
     for p in paths:
         record_files(p, require=True)
     errors: list[str] = []
-    res = Results.load([Path(p) for p in paths], errors, keep_superseded=keep_superseded)
+    from uavcore.records import NotARecordError, read_runs
+
+    read: list[RunRecord] = []
+    for p in paths:
+        read += read_runs(p, errors)
+    if not read:  # nothing to score: say why, and leave no empty report behind
+        why = "; ".join(errors[:5]) or "the files hold no run record"
+        msg = f"no run record could be read from {', '.join(str(p) for p in paths)}: {why}"
+        raise NotARecordError(msg)
+    res = Results(read, errors, keep_superseded=keep_superseded)
     if methods is None:  # the study's extra methods (corrected variants) are listed, never ranked with it
         from uavcore.study.method import comparison_methods
 

@@ -46,7 +46,7 @@ from typing import Any
 from uavcore.bench.backends import DaskNotAvailable, DaskUnreachable, dask_client, dask_module, progress_bar, run_tasks
 from uavcore.bench.task import SweepTask, _instance, run_task, task_seed
 from uavcore.errors import InvalidOptionError, UavcoreError
-from uavcore.records import RecordWriter, RunRecord, read_runs, seal_truncated
+from uavcore.records import RecordWriter, RunRecord, check_bag_folder, read_runs, seal_truncated
 from uavcore.study.method import Method
 from uavcore.study.protocol import STUDY_DIMS
 
@@ -59,6 +59,7 @@ __all__ = [
     "SweepSummary",
     "SweepTask",
     "check_resume",
+    "record_folder",
     "run_sweep",
     "run_task",
     "task_seed",
@@ -306,6 +307,34 @@ def check_resume(spec: SweepSpec, recorded: dict[str, RunRecord], tasks: Sequenc
         raise ResumeConflict(msg)
 
 
+def record_folder(out_dir: str | os.PathLike[str]) -> Path:
+    """``out_dir`` as a sweep's record folder, or a clear error before anything is written.
+
+    A sweep writes only inside its folder. A name ending in ``.mcap`` is refused rather than
+    taken as a file: a lone ``.mcap`` file would get its ``metadata.yaml`` in the folder around
+    it, which may be the user's own (``-o results.mcap`` in a project folder replaced its
+    ``metadata.yaml``). So are a path that exists and is not a folder, and a folder whose
+    ``metadata.yaml`` is not a rosbag2 index (:func:`uavcore.records.check_bag_folder`).
+
+    Raises:
+        InvalidOptionError: ``out_dir`` ends in ``.mcap``, is an existing file, or holds a foreign
+            ``metadata.yaml``.
+    """
+    out = Path(out_dir)
+    if out.suffix.lower() == ".mcap":
+        msg = (f"--out {str(out_dir)!r} names a record file, but a sweep writes a record folder (a rosbag2 bag "
+               f"directory of .mcap files and their metadata.yaml): use a folder, e.g. -o {str(out.with_suffix(''))!r}")
+        raise InvalidOptionError(msg)
+    if out.exists() and not out.is_dir():
+        msg = f"--out {str(out_dir)!r} exists and is not a folder: a sweep writes a record folder"
+        raise InvalidOptionError(msg)
+    try:
+        check_bag_folder(out)  # a metadata.yaml of the user's own in the folder is never replaced
+    except FileExistsError as exc:
+        raise InvalidOptionError(f"--out: {exc}") from None
+    return out
+
+
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int | None = None,
               backend: str = "process", scheduler: str | None = None, progress: bool = True,
               retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None,
@@ -314,7 +343,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
 
     Args:
         spec: the grid.
-        out_dir: the record folder (created; earlier sessions' files are kept and honoured).
+        out_dir: the record folder (created; earlier sessions' files are kept and honoured). The
+            sweep writes only inside it (its ``.mcap`` files and its ``metadata.yaml``); a name
+            ending in ``.mcap`` or an existing file is refused (:func:`record_folder`).
         workers: processes (default: ``os.cpu_count()``); for Dask, the LocalCluster's workers.
         backend: ``"process"`` (local ``ProcessPoolExecutor``), ``"dask"`` (a Dask
             ``LocalCluster``, or ``scheduler``), or ``"serial"`` (this process, for debugging).
@@ -329,6 +360,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
         a :class:`SweepSummary`.
 
     Raises:
+        InvalidOptionError: ``out_dir`` names a file, not a folder.
         ResumeConflict: recorded runs of the grid have another master seed or time limit.
         DaskUnreachable: the scheduler did not answer within ``connect_timeout``.
     """
@@ -340,11 +372,11 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     if workers is not None and workers < 1:
         msg = f"workers must be >= 1, got {workers}"
         raise InvalidOptionError(msg)
+    out = record_folder(out_dir)
     if backend == "dask":
         dask_module()  # fail before touching the output folder when Dask is missing
     from uavcore.study.admission import stopped_early
 
-    out = Path(out_dir)
     t0 = time.perf_counter()
     tasks = spec.tasks()
     sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbag2)

@@ -22,17 +22,50 @@ def resolve_instance(ref: str) -> Instance:
 
 
 def load_vector(path: str) -> np.ndarray:
-    """A decision vector from ``.npy``, ``.json`` (a list) or whitespace/comma separated text."""
+    """A decision vector from ``.npy``, ``.json`` or whitespace/comma separated text.
+
+    A ``.json`` file is either a list of numbers or a result written by ``uav-bench solve
+    --json`` (an object whose ``x`` is the best point).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: the file holds no vector of finite numbers (the message names the file and
+            what is wrong with it).
+    """
     p = Path(path)
-    if not p.exists():
-        msg = f"decision-vector file {p} does not exist"
+    if not p.is_file():
+        msg = f"decision-vector file {p} does not exist" if not p.exists() else f"{p} is not a file"
         raise FileNotFoundError(msg)
-    if p.suffix == ".npy":
-        return np.load(p, allow_pickle=False).astype(np.float64).ravel()
-    text = p.read_text()
-    if p.suffix == ".json":
-        return np.asarray(json.loads(text), dtype=np.float64).ravel()
-    return np.asarray(text.replace(",", " ").split(), dtype=np.float64)
+    try:
+        if p.suffix == ".npy":
+            data: Any = np.load(p, allow_pickle=False)
+        elif p.suffix == ".json":
+            data = json.loads(p.read_text())
+            if isinstance(data, dict):
+                if "x" not in data:
+                    msg = (f"{p}: a JSON object without 'x' (expected a list of numbers or a result written "
+                           f"by 'uav-bench solve --json'; its keys: {', '.join(sorted(data)[:8])})")
+                    raise ValueError(msg)
+                data = data["x"]
+        else:
+            data = p.read_text().replace(",", " ").split()
+        x = np.asarray(data, dtype=np.float64)
+    except (ValueError, TypeError, OSError, UnicodeDecodeError) as exc:
+        if isinstance(exc, ValueError) and str(exc).startswith(f"{p}:"):
+            raise
+        msg = f"{p}: cannot read a decision vector ({type(exc).__name__}: {exc})"
+        raise ValueError(msg) from None
+    if x.ndim > 1 and 1 not in x.shape:
+        msg = f"{p}: expected one vector, got an array of shape {x.shape}"
+        raise ValueError(msg)
+    x = x.ravel()
+    if x.size == 0:
+        msg = f"{p}: holds no values"
+        raise ValueError(msg)
+    if not np.isfinite(x).all():
+        msg = f"{p}: value {int(np.flatnonzero(~np.isfinite(x))[0])} is not finite"
+        raise ValueError(msg)
+    return x
 
 
 def breakdown_lines(terms: np.ndarray, weights: tuple[float, ...]) -> list[str]:

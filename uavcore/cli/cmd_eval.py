@@ -16,7 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                                    "on an instance with the faithful cost; prints the decoded path too.")
     positional(p, "id", help="index 0..55, id like uav56-v1/07, or an instance .npz file")
     flag(p, "--waypoints", type=int, required=True, help="number of waypoints n (dimension 3n)")
-    flag(p, "--x", required=True, help="file with the vector (.npy, .json list, or text)")
+    flag(p, "--x", required=True,
+         help="file with the vector: .npy, a .json list or the result JSON of 'solve --json', or text")
     p.set_defaults(func=_run)
 
 

@@ -51,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     flag(p, "--master-seed", type=int, default=0, help="seed every run's seed derives from (default 0)")
     flag(p, "--time-limit", type=float, default=None, help="wall-time cap per run in seconds")
     add_option(p, qualified=True)
-    add_out(p, None, "record folder (a rosbag2 bag directory)", required=True)
+    add_out(p, None, "record folder (a rosbag2 bag directory; the sweep writes nothing outside it; a name "
+                     "ending in .mcap is refused)", required=True)
     add_workers(p, None, "worker processes (default: all cores)")
     add_backend(p, "run on a running Dask scheduler, e.g. tcp://h:8786 (fails within a few seconds if none answers)")
     flag(p, "--retry-failed", action="store_true", help="re-run runs recorded as failed")
@@ -64,10 +65,11 @@ class _NotAmong(ValueError):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.bench.sweep import SweepOptionError, SweepSpec, run_sweep
+    from uavcore.bench.sweep import SweepOptionError, SweepSpec, record_folder, run_sweep
     from uavcore.errors import InvalidOptionError, UnknownOptimizerError
     from uavcore.optim import OPTIMIZERS
 
+    record_folder(args.out)  # a folder of the sweep's own, checked before anything runs
     names, preset, extras = sweep_methods(args.optimizers)
     if not names and not extras:
         msg = f"--optimizers {args.optimizers!r} names no method"

@@ -16,7 +16,7 @@ Example:
     >>> runs = read_runs("out/bag")                                      # doctest: +SKIP
 """
 
-from uavcore.records.bag import BagWriter, iter_messages, write_metadata_yaml
+from uavcore.records.bag import BagWriter, check_bag_folder, is_bag_index, iter_messages, write_metadata_yaml
 from uavcore.records.io import (
     NotARecordError,
     RecordWriter,
@@ -54,7 +54,9 @@ __all__ = [
     "NotARecordError",
     "RecordWriter",
     "RunRecord",
+    "check_bag_folder",
     "decode_path",
+    "is_bag_index",
     "is_mcap",
     "iter_messages",
     "iter_runs",

@@ -39,6 +39,8 @@ __all__ = [
     "RawMessage",
     "iter_messages",
     "scan_file",
+    "check_bag_folder",
+    "is_bag_index",
     "write_metadata_yaml",
 ]
 
@@ -69,7 +71,8 @@ class BagWriter:
     """Write one rosbag2-style MCAP file.
 
     Args:
-        path: the ``.mcap`` file to create (its folder is created; an existing file is an error).
+        path: the ``.mcap`` file to create (its folder is created; an existing file is an error, and
+            so is a folder whose ``metadata.yaml`` is not a rosbag2 index: :func:`check_bag_folder`).
         chunk_size: bytes after which the mcap writer closes a chunk on its own; keep it larger
             than anything written between two :meth:`flush` calls so that a logical unit (a run)
             never spans two chunks.
@@ -94,6 +97,7 @@ class BagWriter:
         if self.path.exists():
             msg = f"record file {self.path} already exists (files are never appended to)"
             raise FileExistsError(msg)
+        check_bag_folder(self.path.parent)  # before the file exists: a user's metadata.yaml is never replaced
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.ros_distro = ros_distro
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
@@ -328,6 +332,36 @@ def _complete_ros2_mcap(path: Path) -> bool:
         return False
 
 
+def is_bag_index(meta: str | os.PathLike[str]) -> bool:
+    """True when ``meta`` is a rosbag2 ``metadata.yaml`` of ``.mcap`` files (one this module may
+    rewrite); False for anything else: a user's own ``metadata.yaml``, unreadable text, another
+    storage plug-in's index."""
+    try:
+        doc = yaml.safe_load(Path(meta).read_text())
+        info = doc["rosbag2_bagfile_information"]
+        files = info.get("relative_file_paths", [])
+        return (info.get("storage_identifier") == "mcap" and isinstance(files, list)
+                and all(isinstance(f, str) and f.endswith(".mcap") and "/" not in f for f in files))
+    except Exception:  # noqa: BLE001 - unreadable, not YAML, or not a rosbag2 index
+        return False
+
+
+def check_bag_folder(folder: str | os.PathLike[str]) -> None:
+    """Raise unless ``folder``'s ``metadata.yaml`` is absent or a rosbag2 index of ``.mcap`` files.
+
+    Writing a record file into a folder rewrites that folder's ``metadata.yaml``; a file of that
+    name that is not a bag index belongs to someone else and is never replaced.
+
+    Raises:
+        FileExistsError: naming the ``metadata.yaml`` that would be lost.
+    """
+    meta = Path(folder) / "metadata.yaml"
+    if meta.exists() and not is_bag_index(meta):
+        msg = (f"{meta} is not a rosbag2 index of .mcap files and would be replaced by writing records into "
+               f"{Path(folder)}: write them into a folder of their own")
+        raise FileExistsError(msg)
+
+
 def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy") -> Path:
     """(Re)write ``folder/metadata.yaml`` describing the complete ``*.mcap`` files in ``folder`` as one bag.
 
@@ -337,8 +371,13 @@ def write_metadata_yaml(folder: str | os.PathLike[str], ros_distro: str = "jazzy
     :func:`uavcore.records.seal_truncated` repairs it), and whatever else carries the ``.mcap``
     suffix (text, zeros, an empty file, another program's MCAP), are left out, so ``rosbags``
     opens the folder and reads every listed file. The file is replaced atomically.
+
+    Raises:
+        FileExistsError: ``folder`` holds a ``metadata.yaml`` that is not a rosbag2 index
+            (:func:`check_bag_folder`); it is left as it is.
     """
     folder = Path(folder)
+    check_bag_folder(folder)
     files = []
     scans = []
     for f in sorted(p for p in folder.glob("*.mcap") if p.is_file() and _complete_ros2_mcap(p)):
