@@ -20,7 +20,7 @@ if "numba" in sys.modules and sys.modules["numba"].config.USING_SVML:  # importe
                   RuntimeWarning, stacklevel=2)
 
 from uavcore.model import FAITHFUL, TERM_NAMES, Instance, ModelOptions, Problem
-from uavcore.optim import OPTIMIZERS, OptimizeResult, make_optimizer, minimize
+from uavcore.optim import OPTIMIZERS, OptimizeResult, ask_tell, make_optimizer, minimize
 from uavcore.suite import DEFAULT_INSTANCE, SUITE_VERSION, load_instance, load_suite
 
 __version__ = "0.1.0"
@@ -36,6 +36,7 @@ __all__ = [
     "OptimizeResult",
     "Problem",
     "__version__",
+    "ask_tell",
     "load_instance",
     "load_suite",
     "make_optimizer",

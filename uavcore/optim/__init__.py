@@ -1,5 +1,6 @@
 """Optimizers: framework, registry and the algorithms."""
 
+from uavcore.optim.ask_tell import AskTell, ask_tell
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
 from uavcore.optim.optimizer import Optimizer
 from uavcore.optim.problems import BoxProblem, FunctionProblem
@@ -9,6 +10,7 @@ from uavcore.optim.result import STOP_MESSAGES, OptimizeResult, Report, StopReas
 __all__ = [
     "OPTIMIZERS",
     "STOP_MESSAGES",
+    "AskTell",
     "BoxProblem",
     "BudgetExhausted",
     "Evaluator",
@@ -18,6 +20,7 @@ __all__ = [
     "OptimizerInfo",
     "Report",
     "StopReason",
+    "ask_tell",
     "make_optimizer",
     "minimize",
     "register",

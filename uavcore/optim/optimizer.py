@@ -137,7 +137,9 @@ class Optimizer(ABC):
                 evaluations count in the budget.
         """
         if not isinstance(problem, BoxProblem):
-            msg = "problem must provide lower, upper, dim and evaluate(X)"
+            msg = (f"problem must provide lower, upper, dim and evaluate(X), got {type(problem).__name__}; a plain "
+                   "function goes through uavcore.minimize(fun, optimizer, bounds=[(low, high), ...], budget=...) "
+                   "or uavcore.optim.FunctionProblem(fun_of_batch, lower, upper)")
             raise TypeError(msg)
         rng = as_generator(seed)
         ev = Evaluator(problem, budget, time_limit=time_limit, target=target, should_stop=should_stop,

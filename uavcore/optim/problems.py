@@ -40,7 +40,8 @@ from uavcore.fpmath import power
 from uavcore.optim.ops.linalg import matmul_nt, qr
 
 __all__ = ["BoxProblem", "CompiledObjective", "CompiledProblem", "FunctionProblem", "SupportsCompiledObjective",
-           "SupportsDescribe", "SupportsEvaluateMin", "SupportsVerdict", "rotated_ellipsoid", "sphere"]
+           "SupportsDescribe", "SupportsEvaluateMin", "SupportsVerdict", "as_problem", "box_bounds",
+           "rotated_ellipsoid", "sphere"]
 
 
 @runtime_checkable
@@ -150,6 +151,89 @@ class FunctionProblem:
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Objective values of the rows of X."""
         return np.asarray(self.fun(np.atleast_2d(X)), dtype=np.float64)
+
+
+def box_bounds(bounds: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` float arrays from scipy-style bounds.
+
+    Accepts a sequence of ``(low, high)`` pairs, one per coordinate (``[(-5, 5)] * 3``), or an
+    object with ``lb`` and ``ub`` arrays (``scipy.optimize.Bounds``).
+
+    Raises:
+        ValueError: not of either form, non-finite values, or a low bound not below its high one
+            (naming the coordinate).
+    """
+    if hasattr(bounds, "lb") and hasattr(bounds, "ub"):
+        lo = np.array(bounds.lb, dtype=np.float64, ndmin=1)
+        hi = np.array(bounds.ub, dtype=np.float64, ndmin=1)
+        lo, hi = np.broadcast_arrays(lo, hi)
+    else:
+        try:
+            pairs = np.array(bounds, dtype=np.float64)
+        except (TypeError, ValueError):
+            pairs = np.empty(0)
+        if pairs.ndim != 2 or pairs.shape[1] != 2 or pairs.shape[0] < 1:
+            msg = (f"bounds must be a sequence of (low, high) pairs, one per coordinate (e.g. [(-5, 5)] * 3), "
+                   f"or a scipy.optimize.Bounds; got {bounds!r}")
+            raise ValueError(msg)
+        lo, hi = pairs[:, 0], pairs[:, 1]
+    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (lo < hi))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        msg = f"bounds of coordinate {i}: ({lo[i]!r}, {hi[i]!r}) must be finite with low < high"
+        raise ValueError(msg)
+    return np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+
+
+def _pointwise(fun: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], np.ndarray]:
+    """A batch function calling ``fun(x) -> float`` on each row."""
+
+    def batch(X: np.ndarray) -> np.ndarray:
+        out = np.empty(len(X))
+        for k, x in enumerate(X):
+            v = np.asarray(fun(x.copy()), dtype=np.float64)
+            if v.size != 1:
+                msg = (f"the objective returned {v.size} values for one point; a function of a whole batch "
+                       "X[pop, dim] -> f[pop] needs vectorized=True")
+                raise ValueError(msg)
+            out[k] = float(v.reshape(()))
+        return out
+
+    return batch
+
+
+def as_problem(problem: Any, bounds: Any = None, *, vectorized: bool = False) -> BoxProblem:
+    """The :class:`BoxProblem` for ``problem``: a problem object as it is, or a plain callable with
+    ``bounds`` (scipy-style, see :func:`box_bounds`) as a :class:`FunctionProblem`.
+
+    Args:
+        problem: a :class:`BoxProblem`, or a callable ``fun(x[dim]) -> float`` (with
+            ``vectorized=True``: ``fun(X[pop, dim]) -> f[pop]``, one row per point; note that
+            scipy's ``vectorized`` passes the transpose).
+        bounds: the box of a callable (required for it; not allowed with a problem object,
+            whose box is its own).
+        vectorized: the callable takes a whole batch.
+
+    Raises:
+        TypeError: neither a problem nor a callable, a callable without ``bounds``, or ``bounds``
+            with a problem object.
+    """
+    if isinstance(problem, BoxProblem):
+        if bounds is not None:
+            msg = "bounds= is for a plain function; a problem object has its own box (lower, upper)"
+            raise TypeError(msg)
+        return problem
+    if not callable(problem):
+        msg = (f"expected a problem (lower, upper, dim and evaluate(X)) or a function of x, got "
+               f"{type(problem).__name__}")
+        raise TypeError(msg)
+    if bounds is None:
+        msg = ("a plain function needs its box: minimize(fun, optimizer, bounds=[(low, high), ...], budget=...), "
+               "or wrap it as uavcore.optim.FunctionProblem(fun_of_batch, lower, upper)")
+        raise TypeError(msg)
+    lo, hi = box_bounds(bounds)
+    name = getattr(problem, "__name__", None) or type(problem).__name__
+    return FunctionProblem(problem if vectorized else _pointwise(problem), lo, hi, name)
 
 
 class CompiledProblem(FunctionProblem):

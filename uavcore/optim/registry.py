@@ -160,15 +160,29 @@ def make_optimizer(name: str | Optimizer, **options: Any) -> Optimizer:
     return info.cls(**options)
 
 
-def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, seed: SeedLike = None,
+def minimize(problem: BoxProblem | Callable[..., Any], optimizer: str | Optimizer, *, budget: int,
+             seed: SeedLike = None, bounds: Any = None, vectorized: bool = False,
              time_limit: float | None = None, target: float | None = None,
              should_stop: Callable[[], bool] | None = None, callback: ProgressCallback | None = None,
              callback_interval: float = 0.2, x0: Any = None, **options: Any) -> OptimizeResult:
-    """Run a registered optimizer on ``problem``.
+    """Run a registered optimizer on ``problem``, a problem object or a plain function.
 
-    ``x0`` warm-starts the run from one point or ``(k, dim)`` points inside the box (see
-    :meth:`uavcore.optim.optimizer.Optimizer.minimize`); the other keywords are the optimizer's
-    options.
+    Args:
+        problem: a :class:`~uavcore.optim.problems.BoxProblem` (``uavcore.Problem``, a
+            ``FunctionProblem``, ...) or, scipy-style, a callable ``fun(x[dim]) -> float`` with
+            ``bounds`` (``vectorized=True``: ``fun(X[pop, dim]) -> f[pop]``). Either way every
+            evaluation goes through the one counting evaluator, so ``nfev <= budget`` exactly.
+        optimizer: a registry name (``"DE"``, ``"LSHADE"``, ...) or an optimizer instance.
+        budget: evaluations (an exact upper bound on ``nfev``).
+        seed: the seed (same seed, same result).
+        bounds: the box of a callable: ``[(low, high), ...]`` per coordinate or a
+            ``scipy.optimize.Bounds`` (:func:`~uavcore.optim.problems.box_bounds`).
+        vectorized: the callable takes a whole batch (one row per point).
+        time_limit, target, should_stop, callback, callback_interval: see
+            :meth:`uavcore.optim.optimizer.Optimizer.minimize`.
+        x0: a warm start, one point or ``(k, dim)`` points inside the box (see
+            :meth:`uavcore.optim.optimizer.Optimizer.minimize`).
+        **options: the optimizer's options (``pop_size=50``).
 
     Example:
         >>> import uavcore
@@ -176,7 +190,14 @@ def minimize(problem: BoxProblem, optimizer: str | Optimizer, *, budget: int, se
         >>> res = uavcore.minimize(prob, "DE", budget=3000, seed=1)
         >>> res.nfev <= 3000
         True
+        >>> res = uavcore.minimize(lambda x: float(sum((x - 1.0) ** 2)), "DE", bounds=[(-5, 5)] * 3,
+        ...                        budget=2000, seed=1)
+        >>> res.nfev, bool(res.f < 1e-3)
+        (2000, True)
     """
+    from uavcore.optim.problems import as_problem
+
+    box = as_problem(problem, bounds, vectorized=vectorized)
     opt = make_optimizer(optimizer, **options)
-    return opt.minimize(problem, budget, seed, time_limit=time_limit, target=target,
+    return opt.minimize(box, budget, seed, time_limit=time_limit, target=target,
                         should_stop=should_stop, callback=callback, callback_interval=callback_interval, x0=x0)
