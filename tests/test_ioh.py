@@ -42,9 +42,11 @@ def _read_dat(path):
 def test_problem_bounds_ids_and_values():
     p9 = UAVIOHProblem(9, 4)  # created before 2: ids must not depend on registration order
     p2 = UAVIOHProblem("uav56-v1/02", 4)
-    assert (p9.meta_data.problem_id, p2.meta_data.problem_id) == (5609, 5602) == (ioh_function_id(9),
+    assert (p9.meta_data.problem_id, p2.meta_data.problem_id) == (5630, 5615) == (ioh_function_id(9),
                                                                                  ioh_function_id(2))
-    assert p2.meta_data.name == "UAV56v1_02_DV4" and p2.meta_data.n_variables == 12
+    assert (p9.meta_data.instance, p2.meta_data.instance) == (5, 2)
+    assert p2.meta_data.name == "UAV56v1_T15" and p9.meta_data.name == "UAV56v1_T30"
+    assert p2.meta_data.n_variables == 12
     ref = uavcore.Problem(uavcore.load_instance(2), 4)
     assert np.array_equal(np.array(p2.bounds.lb), ref.lower)  # per-dimension, despite ioh 0.4.2's bug
     assert np.array_equal(np.array(p2.bounds.ub), ref.upper)
@@ -77,10 +79,9 @@ def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):
                       options={"batch_size": 256})
     assert [r.problem for r in results] == ["uav56-v1/03@DV5"] * 2 + ["uav56-v1/08@DV5"] * 2
     assert all(r.nfev == 1500 for r in results)
-    for k, idx in enumerate((3, 8)):
-        fid = 5600 + idx
-        meta = json.loads((tmp_path / "rs" / f"IOHprofiler_f{fid}_UAV56v1_{idx:02d}_DV5.json").read_text())
-        assert meta["function_id"] == fid and meta["function_name"] == f"UAV56v1_{idx:02d}_DV5"
+    for k, (idx, fid, name, iid) in enumerate(((3, 5630, "UAV56v1_T30", 2), (8, 5615, "UAV56v1_T15", 5))):
+        meta = json.loads((tmp_path / "rs" / f"IOHprofiler_f{fid}_{name}.json").read_text())
+        assert meta["function_id"] == fid and meta["function_name"] == name
         assert meta["maximization"] is False and meta["algorithm"]["name"] == "RS"
         assert meta["algorithm"]["info"] == "batch_size=256"
         assert {"budget": "1500"} in meta["experiment_attributes"] and meta["run_attributes"] == ["seed"]
@@ -88,6 +89,7 @@ def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):
         assert scen["dimension"] == 15
         mine = results[2 * k:2 * k + 2]
         assert [r["evals"] for r in scen["runs"]] == [r.nfev for r in mine]
+        assert [r["instance"] for r in scen["runs"]] == [iid, iid]
         assert [r["seed"] for r in scen["runs"]] == [10, 11]
         assert [r["best"]["y"] for r in scen["runs"]] == pytest.approx([r.f for r in mine])
         assert [r["best"]["evals"] for r in scen["runs"]] == [r.evals_at_best for r in mine]
@@ -106,7 +108,7 @@ def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):
 def test_log_runs_single_task_and_errors(tmp_path):
     (res,) = log_runs("RS", 1, 3, 400, [5], root=tmp_path, folder_name="task")
     assert res.nfev == 400
-    assert (tmp_path / "task" / "IOHprofiler_f5601_UAV56v1_01_DV3.json").exists()
+    assert (tmp_path / "task" / "IOHprofiler_f5630_UAV56v1_T30.json").exists()
     with pytest.raises(UnknownOptimizerError, match="valid names"):
         log_runs("NOPE", 1, 3, 400, [5], root=tmp_path)
     with pytest.raises(InvalidOptionError, match="seeds"):
@@ -134,13 +136,12 @@ def test_study_optimizers_run_through_ioh(name, tmp_path):
 
 
 def test_parallel_workers_keep_fixed_ids(tmp_path):
-    # each worker process registers its own problems: ids must still be 5600 + index
+    # each worker process registers its own problems: ids must still be those of uavcore.ioh.ids
     results = run_ioh("RS", [5, 4], 3, 200, runs=1, root=tmp_path, folder_name="par", workers=2)
     assert [r.nfev for r in results] == [200, 200]
-    for idx in (4, 5):
-        meta = json.loads((tmp_path / f"par_i{idx:02d}" / f"IOHprofiler_f{5600 + idx}_UAV56v1_{idx:02d}_DV3.json")
-                          .read_text())
-        assert meta["function_id"] == 5600 + idx
+    for idx, fid, name in ((4, 5615, "UAV56v1_T15"), (5, 5630, "UAV56v1_T30")):
+        meta = json.loads((tmp_path / f"par_i{idx:02d}" / f"IOHprofiler_f{fid}_{name}.json").read_text())
+        assert meta["function_id"] == fid and meta["scenarios"][0]["runs"][0]["instance"] == 3
 
 
 def _read_ioh_folder(folder):
@@ -221,3 +222,29 @@ def test_ioh_export_loads_in_iohinspector(tmp_path):
     assert set(ov["function_id"]) == {5615, 5630} and set(ov["dimension"]) == {15, 30}
     best = sorted(ov["best_y"].to_list())
     assert best == pytest.approx(sorted(r.f for r in read_runs(bags / "sweep_tiny")), rel=1e-12)
+
+
+def test_ioh_and_ioh_export_number_the_suite_alike(tmp_path):
+    """One scheme (uavcore.ioh.ids): a run through ioh and the same run exported from its record
+    land in the same IOH function, instance and dimension, under the same file names."""
+    from uavcore.bench.sweep import SweepSpec, run_sweep
+    from uavcore.ioh.export import export_ioh
+    from uavcore.ioh.ids import ioh_ids
+
+    assert [tuple(ioh_ids(i)) for i in (0, 1, 2, 55)] == [
+        (5615, "UAV56v1_T15", 1), (5630, "UAV56v1_T30", 1), (5615, "UAV56v1_T15", 2), (5630, "UAV56v1_T30", 28)]
+    for i in range(56):  # the classes are the threat counts
+        assert ioh_ids(i).function_name.endswith(f"T{uavcore.load_instance(i).n_threats}")
+    instances = (0, 1, 4)
+    run_ioh("RS", list(instances), 2, 30, runs=1, root=tmp_path / "run", folder_name="RS")
+    run_sweep(SweepSpec(optimizers=("RS",), instances=instances, dims=(2,), base_budgets=(5,), seeds=1),
+              tmp_path / "rec", backend="serial", progress=False)
+    export_ioh([tmp_path / "rec"], tmp_path / "exp")
+
+    def ids(folder):
+        return sorted((g["fid"], g["iid"], g["dim"]) for g in _read_ioh_folder(folder))
+
+    ran, exported = ids(tmp_path / "run" / "RS"), ids(tmp_path / "exp" / "RS")
+    assert ran == exported == sorted((ioh_ids(i).function_id, ioh_ids(i).instance, 6) for i in instances)
+    assert (sorted(p.name for p in (tmp_path / "run" / "RS").glob("IOHprofiler_*.json"))
+            == sorted(p.name for p in (tmp_path / "exp" / "RS").glob("IOHprofiler_*.json")))

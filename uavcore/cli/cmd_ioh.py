@@ -14,8 +14,10 @@ EXAMPLE = "uav-bench ioh -a DE -i 0-3 -n 5 -B 1000 -r 5 -o out/ioh   # runs DE a
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = command(
         sub, "ioh", help="run an optimizer on UAV instances via ioh and write IOHanalyzer logs",
-        description="Expose the suite instances as ioh problems (function id 5600 + index, name "
-                    "UAV56v1_<II>_DV<n>, per-dimension bounds, unknown optimum) and run a registered optimizer "
+        description="Expose the suite instances as ioh problems (numbered as ioh-export numbers them: function "
+                    "f5615 UAV56v1_T15 for the 15-threat instances, f5630 UAV56v1_T30 for the 30-threat ones, "
+                    "IOH instance index // 2 + 1, dimension 3*DV; per-dimension bounds, unknown optimum) and run "
+                    "a registered optimizer "
                     "on them; every evaluation goes through ioh and is logged by ioh.logger.Analyzer "
                     "(improvements; load the folder or a zip of it in IOHanalyzer). The evaluation count "
                     "logged by ioh equals the result's nfev. To export runs already recorded by a sweep "

@@ -2,9 +2,11 @@
 
 * :class:`UAVIOHProblem` - one suite instance at ``n_waypoints`` as an
   ``ioh.problem.RealSingleObjective`` with the true per-dimension bounds (working around
-  ioh 0.4.2 copying ``lb[0]``/``ub[0]`` to every coordinate), a **fixed** function id
-  ``5600 + index`` (ioh otherwise numbers problems by registration order per process) and
-  the name ``UAV56v1_07_DV10``; the optimum is unknown (raw ``y`` is logged);
+  ioh 0.4.2 copying ``lb[0]``/``ub[0]`` to every coordinate), with the **fixed** function id,
+  name and instance of :mod:`uavcore.ioh.ids` (the numbering ``ioh-export`` writes too:
+  ``f5615 UAV56v1_T15`` / ``f5630 UAV56v1_T30``, instance ``index // 2 + 1``; ioh otherwise
+  numbers problems by registration order per process); the optimum is unknown (raw ``y`` is
+  logged);
 * :class:`IOHBoxProblem` - what a uavcore optimizer sees: box bounds and a batch
   ``evaluate`` that calls the ioh problem, so every evaluation is counted and logged by ioh;
   the uavcore :class:`~uavcore.optim.Evaluator` still truncates batches to the budget, so
@@ -40,10 +42,10 @@ from uavcore.model.options import ModelOptions
 from uavcore.model.problem import Problem
 from uavcore.optim.registry import OPTIMIZERS, minimize
 from uavcore.optim.result import OptimizeResult
+from uavcore.ioh.ids import ioh_ids
 from uavcore.suite import SUITE_VERSION, load_instance, parse_instance_ref
 
 __all__ = [
-    "IOH_ID_BASE",
     "IOHBoxProblem",
     "UAVIOHProblem",
     "ioh_function_id",
@@ -56,19 +58,16 @@ __all__ = [
     "summarise",
 ]
 
-IOH_ID_BASE = 5600
-"""``function_id`` of suite instance ``i`` is ``IOH_ID_BASE + i``."""
+def ioh_function_id(index: int | str) -> int:
+    """Fixed ioh ``function_id`` of suite instance ``index`` (:func:`uavcore.ioh.ids.ioh_ids`):
+    5615 for the 15-threat instances, 5630 for the 30-threat ones."""
+    return ioh_ids(index).function_id
 
 
-def ioh_function_id(index: int) -> int:
-    """Fixed ioh ``function_id`` of suite instance ``index`` (0..55): ``5600 + index``."""
-    return IOH_ID_BASE + parse_instance_ref(index)
-
-
-def ioh_problem_name(index: int, n_waypoints: int) -> str:
-    """ioh problem name, e.g. ``UAV56v1_07_DV10`` (the waypoint count is part of the name)."""
-    tag = SUITE_VERSION.replace("uav", "UAV").replace("-", "")
-    return f"{tag}_{parse_instance_ref(index):02d}_DV{int(n_waypoints)}"
+def ioh_problem_name(index: int | str) -> str:
+    """ioh problem (function) name of suite instance ``index``: ``UAV56v1_T15`` or ``UAV56v1_T30``
+    (the instance is ioh's instance number, the waypoint count its dimension ``3 * DV``)."""
+    return ioh_ids(index).function_name
 
 
 class UAVIOHProblem(ioh.problem.RealSingleObjective):
@@ -78,15 +77,18 @@ class UAVIOHProblem(ioh.problem.RealSingleObjective):
         instance: suite index / id (``7``, ``"uav56-v1/07"``) or an :class:`Instance`.
         n_waypoints: free waypoints n (dimension 3n).
         options: model options (default: the faithful cost).
-        function_id: ioh function id (default ``5600 + index``; required for custom instances).
+        function_id: ioh function id (default :func:`ioh_function_id`; required for custom instances).
         name: ioh problem name (default :func:`ioh_problem_name`).
+        ioh_instance: ioh instance number (default ``index // 2 + 1``, :mod:`uavcore.ioh.ids`; 1 for
+            custom instances).
 
     Attributes:
         uav: the underlying :class:`uavcore.Problem` (evaluating it directly bypasses ioh).
     """
 
     def __init__(self, instance: int | str | Instance, n_waypoints: int, options: ModelOptions | None = None,
-                 *, function_id: int | None = None, name: str | None = None) -> None:
+                 *, function_id: int | None = None, name: str | None = None,
+                 ioh_instance: int | None = None) -> None:
         index: int | None
         if isinstance(instance, Instance):
             inst = instance
@@ -101,13 +103,15 @@ class UAVIOHProblem(ioh.problem.RealSingleObjective):
             if index is None:
                 msg = f"instance {inst.id!r} is not a suite instance: pass function_id (and name) explicitly"
                 raise InvalidOptionError(msg)
-            function_id = IOH_ID_BASE + index
+            function_id = ioh_function_id(index)
         if name is None:
-            name = ioh_problem_name(index, n_waypoints) if index is not None else f"UAV_{inst.id}_DV{n_waypoints}"
+            name = ioh_problem_name(index) if index is not None else f"UAV_{inst.id}"
+        if ioh_instance is None:
+            ioh_instance = ioh_ids(index).instance if index is not None else 1
         uav = Problem(inst, n_waypoints, options, parallel=False)
         lb = np.array(uav.lower, dtype=np.float64)
         ub = np.array(uav.upper, dtype=np.float64)
-        super().__init__(name, uav.dim, 1, True, ioh.iohcpp.RealBounds(lb, ub))
+        super().__init__(name, uav.dim, int(ioh_instance), True, ioh.iohcpp.RealBounds(lb, ub))
         # ioh 0.4.2 copies lb[0]/ub[0] to every coordinate when a subclass passes RealBounds:
         # assigning the vectors afterwards restores them (and survives reset()).
         self.bounds.lb = lb
@@ -196,8 +200,9 @@ def log_runs(optimizer: str, instance: int | str, n_waypoints: int, budget: int,
              store_positions: bool = False) -> list[OptimizeResult]:
     """Run ``optimizer`` once per seed on one instance through ioh, logging to IOHanalyzer files.
 
-    Writes ``<root>/<folder_name>/IOHprofiler_f<5600+i>_<name>.json`` and
-    ``data_f<5600+i>_<name>/IOHprofiler_f<5600+i>_DIM<3n>.dat``. Picklable arguments only,
+    Writes ``<root>/<folder_name>/IOHprofiler_f<id>_<name>.json`` and
+    ``data_f<id>_<name>/IOHprofiler_f<id>_DIM<3n>.dat`` (``f5615_UAV56v1_T15`` or
+    ``f5630_UAV56v1_T30``, :mod:`uavcore.ioh.ids`). Picklable arguments only,
     so a sweep can submit this as one task (use a distinct ``folder_name`` per task).
 
     Args:

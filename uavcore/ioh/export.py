@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uavcore.ioh.ids import IOH_FUNCTIONS, ioh_ids
 from uavcore.records import RunRecord, read_runs
 from uavcore.records.key import run_key
 from uavcore.study.admission import admit, base_budget_of
@@ -47,23 +48,18 @@ from uavcore.study.method import Method
 
 __all__ = ["IOH_FUNCTIONS", "ExportSummary", "export_ioh", "ioh_function_of"]
 
-IOH_FUNCTIONS = {15: (5615, "UAV56v1_T15"), 30: (5630, "UAV56v1_T30")}
-"""Threat count -> (IOH function id, function name)."""
-
 MANIFEST = ".uavcore-export"
 
 
 def ioh_function_of(instance_id: str) -> tuple[int, str, int] | None:
-    """``(function_id, function_name, ioh_instance)`` of a suite instance id, ``None`` for others."""
+    """``(function_id, function_name, ioh_instance)`` of a suite instance id (:func:`uavcore.ioh.ids.ioh_ids`,
+    the numbering ``uav-bench ioh`` uses too), ``None`` for others."""
     from uavcore.errors import InvalidInstanceError
-    from uavcore.suite import parse_instance_ref
 
     try:
-        i = parse_instance_ref(instance_id)
+        return tuple(ioh_ids(instance_id))  # type: ignore[return-value]
     except InvalidInstanceError:
         return None
-    fid, name = IOH_FUNCTIONS[30 if i % 2 else 15]
-    return fid, name, i // 2 + 1
 
 
 @dataclass
