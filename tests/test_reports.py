@@ -135,15 +135,16 @@ def test_replay_offline_plan_and_compare(tmp_path: Path, capsys: pytest.CaptureF
     assert read_runs(tmp_path / "nb")[0].same_result(node)
 
 
-def _node_rec(opt: str, req: int, goal: tuple[float, float], f: float, *, rejected: bool = False,
+def _node_rec(opt: str, req: int, goal: tuple[float, float], f: float, *, rejected: bool | str = False,
               options: dict | None = None) -> RunRecord:
     cfg = {"request": {"goal": [*goal, 0.0], "start": None, "source": "get_plan", "request_id": req},
            "params": {"optimizer": opt, "waypoints": 5, "seed": 3}}
     if rejected:
-        cfg.update(status="GOAL_OCCUPIED", error_code=206)
+        status = rejected if isinstance(rejected, str) else "GOAL_OCCUPIED"
+        cfg.update(status=status, error_code=206)
         return RunRecord.failed(run_id=f"node-{req}-get_plan", source="node", instance_id="uav56-v1/00",
                                 n_waypoints=5, budget=15000, optimizer=opt, config=cfg,
-                                error="GOAL_OCCUPIED: goal lies inside threat threats/13")
+                                error=f"{status}: the node refused it")
     cfg.update(status="OK", error_code=0)
     return RunRecord(run_id=f"node-{req}-get_plan", source="node", instance_id="uav56-v1/00", instance_digest="",
                      n_waypoints=5, budget=15000, base_budget=1000, optimizer=opt, options=options or {}, seed=3,
@@ -163,11 +164,26 @@ def test_two_node_sessions_score_as_two_methods(tmp_path: Path) -> None:
 
     rows = {r[0]: r for r in node_table(res).rows}
     assert set(rows) == {"DE[pop_size=100]", "LSHADE"}  # the node runs DE's defaults, not the study's DE
-    assert rows["DE[pop_size=100]"][1:5] == [3, 2, 1, 0]  # requests, planned, input rejections, optimizer failures
+    # requests, planned, input rejections, not planned, optimizer failures
+    assert rows["DE[pop_size=100]"][1:6] == [3, 2, 1, 0, 0]
     out = tmp_path / "rep"
     assert main(["score", str(tmp_path / "DE"), str(tmp_path / "LSHADE"), "-o", str(out), "--no-figures"]) == 0
     report = (out / "report.md").read_text()
-    assert "6 planner-node request(s)" in report and "| LSHADE | 3 | 2 | 1 | 0 |" in report
+    assert "6 planner-node request(s)" in report and "| LSHADE | 3 | 2 | 1 | 0 | 0 |" in report
+
+
+def test_node_refusals_and_interruptions_are_not_optimizer_failures(tmp_path: Path) -> None:
+    from uavcore.stats.tables import node_table
+
+    with RecordWriter(tmp_path / "n") as w:
+        w.write_run(_node_rec("LSHADE", 1, (870.0, 810.0), 5885.0))
+        for k, status in enumerate(["GOAL_ALTITUDE_OUT_OF_BAND", "START_ALTITUDE_OUT_OF_BAND", "TF_ERROR"]):
+            w.write_run(_node_rec("LSHADE", 2 + k, (700.0, 860.0), math.inf, rejected=status))
+        for k, status in enumerate(["PREEMPTED", "CANCELLED"]):
+            w.write_run(_node_rec("LSHADE", 5 + k, (700.0, 860.0), math.inf, rejected=status))
+        w.write_run(_node_rec("LSHADE", 7, (700.0, 860.0), math.inf, rejected="NO_VALID_PATH"))
+    (row,) = node_table(Results.load(tmp_path / "n")).rows
+    assert row[1:6] == [7, 1, 3, 2, 1]  # requests, planned, input rejections, not planned, optimizer failures
 
 
 def test_two_option_variants_are_two_methods_with_all_runs(tmp_path: Path) -> None:
@@ -233,10 +249,16 @@ def test_runtime_table_medians_and_wall_over_kernel() -> None:
     runs.append(_rec("A", 3, 5, 10, 0, math.inf, ok=False))
     res = Results(runs)
     t = runtime_table(res, 10)
-    assert t.columns == ["method", "DV 5: s / run", "DV 10: s / run", "DV 5: wall / kernel", "DV 10: wall / kernel",
-                         "runs"]
+    assert t.columns == ["method", "DV 5: s / run", "DV 10: s / run", "DV 5: run / kernel", "DV 10: run / kernel",
+                         "compile s (all runs)", "runs"]
     (row,) = t.rows  # B has no runs at B = 10
     assert row[0] == "A" and row[1] == 2.0 and row[2] == 4.0
-    assert row[3] == pytest.approx(9.0 / 2.0) and row[4] == pytest.approx(1.0) and row[5] == 6
+    assert row[3] == pytest.approx(9.0 / 2.0) and row[4] == pytest.approx(1.0) and row[5] == 0.0 and row[6] == 6
     assert "Run time per method, B = 10" in t.to_markdown()
+    assert "6 run(s) were recorded before records carried their compilation time" in t.to_markdown()
     assert math.isnan(runtime_table(res, 100).rows[0][2])  # B ran no DV 10 at B = 100
+    # a first run that compiled for 25 s: left out of the run time, reported apart
+    runs[0] = replace(runs[0], wall_time=26.0, compile_time=25.0)
+    runs[1] = replace(runs[1], compile_time=0.0)
+    (row,) = runtime_table(Results(runs), 10).rows
+    assert row[1] == 2.0 and row[3] == pytest.approx(9.0 / 2.0) and row[5] == 25.0

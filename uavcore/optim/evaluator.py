@@ -2,7 +2,8 @@
 
 It evaluates only the rows of a batch that fit in the remaining budget (the others get
 ``+inf``), so ``nfev`` never exceeds the budget; it tracks the best point, the convergence
-history, the time spent inside the cost function, and the stop criteria (budget, wall time,
+history, the time spent inside the cost function (without Numba compilation:
+:mod:`uavcore.optim.jit`), and the stop criteria (budget, wall time,
 target, cooperative cancellation).
 """
 
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from uavcore.errors import BudgetError, InvalidOptionError
+from uavcore.optim.jit import JIT
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.result import StopReason
 
@@ -117,6 +119,7 @@ class Evaluator:
         self.reported_f = math.inf
         self._reported_history: list[tuple[int, float]] = []
         self._t0 = time.perf_counter()
+        self._jit0 = JIT.seconds
         self._last_cb = -math.inf
         self._stop: StopReason | None = None
         # the problem's optional fast path (SupportsEvaluateMin): a fresh array with NaN mapped
@@ -135,6 +138,18 @@ class Evaluator:
     def elapsed(self) -> float:
         """Seconds since the evaluator was created."""
         return time.perf_counter() - self._t0
+
+    @property
+    def compile_time(self) -> float:
+        """Seconds of :attr:`elapsed` that Numba spent compiling (or loading cached code) since the
+        evaluator was created (:data:`uavcore.optim.jit.JIT`)."""
+        return JIT.since(self._jit0)
+
+    def add_kernel_time(self, t0: float, jit0: float) -> None:
+        """Count the time since ``t0`` (``time.perf_counter()``) as time inside the cost, less the
+        compilation since ``jit0`` (``JIT.seconds`` then): for loops that call the cost themselves
+        (compiled drivers)."""
+        self.kernel_time += time.perf_counter() - t0 - JIT.since(jit0)
 
     @property
     def history(self) -> np.ndarray:
@@ -203,12 +218,13 @@ class Evaluator:
         m = min(pop, self.budget - self.nfev)  # > 0: the budget is not spent
         Xm = X[:m] if m < pop else X
         t = time.perf_counter()
+        j = JIT.seconds  # a first call compiles: that is not time inside the cost
         if self._evaluate_min is not None:
             fm, fmin = self._evaluate_min(Xm)  # a fresh array, NaN already +inf, and its minimum
-            self.kernel_time += time.perf_counter() - t
+            self.kernel_time += time.perf_counter() - t - (JIT.seconds - j)
         else:
             fm = np.array(self.problem.evaluate(Xm), dtype=np.float64)  # own copy: callers update it in place
-            self.kernel_time += time.perf_counter() - t
+            self.kernel_time += time.perf_counter() - t - (JIT.seconds - j)
             fmin = float(fm.min()) if fm.size else math.inf
             if math.isnan(fmin):  # NaN (only) is mapped to +inf; one reduction checks both
                 fm = np.where(np.isnan(fm), np.inf, fm)

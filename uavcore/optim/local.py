@@ -40,6 +40,7 @@ from scipy.optimize import Bounds, minimize
 
 from uavcore.errors import InvalidOptionError
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.jit import JIT
 
 __all__ = ["FD_TYPES", "LOCAL_METHODS", "LS_BACKENDS", "LocalResult", "capped_local_search", "compiled_local_search",
            "local_search", "projected_gradient"]
@@ -312,10 +313,10 @@ def compiled_local_search(ev: Evaluator, x0: np.ndarray, lower: np.ndarray, uppe
     if obj.compiled is not None:
         run = lk.bounded_qn_compiled(obj.compiled)
         Xrec, frec = np.empty((cap, d)), np.empty(cap)
-        t = time.perf_counter()
+        t, j = time.perf_counter(), JIT.seconds
         cnt, _, status, bx, bf = run(obj.args, x_start, lo, hi, central, int(max_iter), float(tol), float(tol),
                                      float(step_tol), bool(relative_tol), cap, target, Xrec, frec, True)
-        ev.kernel_time += time.perf_counter() - t
+        ev.add_kernel_time(t, j)
         ev.tell_external(Xrec[:cnt], frec[:cnt])
     else:
         n0 = ev.nfev

@@ -174,6 +174,7 @@ class Optimizer(ABC):
             kernel_time=ev.kernel_time, optimizer=self.name, options=self.options(),
             seed=seed_repr(seed), nit=int(nit or 0), budget=ev.budget,
             problem=str(getattr(problem, "name", "")), extra=extra, verdict=verdict, report=report,
+            compile_time=ev.compile_time,
         )
 
 

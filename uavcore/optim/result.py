@@ -74,7 +74,10 @@ class OptimizeResult:
         evals_at_best: evaluation count at which ``x`` was found.
         history: ``(k, 2)`` array of ``(nfev, best f)`` at every improvement.
         stop_reason: why the run ended; ``message`` says it in words.
-        wall_time: seconds for the whole run; ``kernel_time``: seconds inside the cost.
+        wall_time: seconds for the whole run; ``kernel_time``: seconds inside the cost;
+            ``compile_time``: seconds of ``wall_time`` that Numba spent compiling (or loading
+            compiled code from its cache: a process's first run of an optimizer), left out of
+            ``kernel_time`` (:mod:`uavcore.optim.jit`); the run proper took ``wall_time - compile_time``.
         optimizer, options, seed: what ran; ``nit``: iterations (generations).
         budget: the evaluation budget; ``problem``: the problem's name.
         extra: what the problem says about ``x`` (its ``describe(x)`` as a dict, not to be
@@ -108,6 +111,7 @@ class OptimizeResult:
     extra: Mapping[str, Any] = field(default_factory=dict)
     verdict: bool | None = None
     report: Report | None = None
+    compile_time: float = 0.0
 
     @property
     def reported_f(self) -> float:
@@ -135,7 +139,8 @@ class OptimizeResult:
         return {
             "x": self.x.tolist(), "f": self.f, "nfev": self.nfev, "evals_at_best": self.evals_at_best,
             "history": self.history.tolist(), "stop_reason": self.stop_reason.value, "message": self.message,
-            "wall_time": self.wall_time, "kernel_time": self.kernel_time, "optimizer": self.optimizer,
+            "wall_time": self.wall_time, "kernel_time": self.kernel_time, "compile_time": self.compile_time,
+            "optimizer": self.optimizer,
             "options": self.options, "seed": self.seed, "nit": self.nit, "budget": self.budget,
             "problem": self.problem, "feasible": self.feasible,
             **({} if self.report is None else {"reported_f": self.report.f, "reported_x": self.report.x.tolist(),
@@ -149,7 +154,9 @@ class OptimizeResult:
             f"({'feasible' if self.feasible else 'INFEASIBLE'})",
             f"  nfev = {self.nfev}/{self.budget}, best at {self.evals_at_best}, nit = {self.nit}, "
             f"stop: {self.message}",
-            f"  wall {self.wall_time:.3f} s (cost kernel {self.kernel_time:.3f} s), seed = {self.seed}",
+            f"  wall {self.wall_time:.3f} s (cost kernel {self.kernel_time:.3f} s"
+            + (f", Numba compilation {self.compile_time:.3f} s" if self.compile_time >= 0.0005 else "")
+            + f"), seed = {self.seed}",
         ]
         if self.report is not None:
             lines.append(f"  reported by the optimizer: f = {self.report.f:.6g} "

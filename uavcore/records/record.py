@@ -145,8 +145,9 @@ class RunRecord:
     Result:
         status: ``"ok"`` or ``"failed"`` (then ``error`` says why and the result fields are empty).
         f, breakdown (``[F1, F2, F3, F4]`` unweighted), feasible, collisions, nfev, evals_at_best,
-        nit, stop_reason, wall_time, kernel_time: as in :class:`uavcore.OptimizeResult`;
-        ``feasible`` is ``collisions == 0``.
+        nit, stop_reason, wall_time, kernel_time, compile_time: as in :class:`uavcore.OptimizeResult`;
+        ``feasible`` is ``collisions == 0``; ``compile_time`` (Numba compilation inside ``wall_time``)
+        is ``None`` in records written before records carried it (their wall time includes it).
         feasible_basis: where ``feasible`` comes from: ``"count"`` (recorded), ``"recounted"`` (an
             older record without the count, recounted by the admission's upgrade from ``x`` and the
             resolved suite instance) or ``"threshold: <why>"`` (the old ``f < J_pen`` kept: not
@@ -194,6 +195,7 @@ class RunRecord:
     stop_reason: str = ""
     wall_time: float = 0.0
     kernel_time: float = 0.0
+    compile_time: float | None = None
     x: np.ndarray = field(default_factory=lambda: np.empty(0))
     history: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
     path: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
@@ -282,7 +284,8 @@ class RunRecord:
             feasible_basis="count" if collisions is not None else "threshold: no collision count",
             nfev=int(result.nfev), evals_at_best=int(result.evals_at_best),
             nit=int(result.nit), stop_reason=result.stop_reason.value, wall_time=float(result.wall_time),
-            kernel_time=float(result.kernel_time), x=x, history=result.history, path=path,
+            kernel_time=float(result.kernel_time), compile_time=float(result.compile_time), x=x,
+            history=result.history, path=path,
             resolution=float(inst.resolution), origin=origin, created_ns=created, **rep,
         )
 
@@ -359,7 +362,7 @@ class RunRecord:
         d.pop("format_version", None)
         names = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in names}
-        for k in ("f", "wall_time", "kernel_time", "resolution", "reported_f"):
+        for k in ("f", "wall_time", "kernel_time", "compile_time", "resolution", "reported_f"):
             if k in kw and kw[k] is not None:
                 kw[k] = float(kw[k])
         if kw.get("time_limit") is not None:

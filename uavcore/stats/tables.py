@@ -44,7 +44,7 @@ from uavcore.stats.repeats import (
     friedman_test_repeats,
     rank_intervals,
 )
-from uavcore.study.admission import admit, base_budget_of, is_input_rejection
+from uavcore.study.admission import admit, base_budget_of, is_input_rejection, is_not_planned
 from uavcore.study.method import Method
 from uavcore.study.protocol import study_budget
 
@@ -448,33 +448,47 @@ def improvement_table(res: Results, agg: str = "mean") -> Table:
 
 
 def runtime_table(res: Results, B: int) -> Table:
-    """Where a sweep's time went at base budget ``B``: per method and DV, the median wall time
-    of a run (seconds) and the ratio of its runs' total wall time to their total time inside
-    the cost (``kernel_time``; 1.0 = the method costs nothing beside its evaluations), from
-    the records.
+    """Where a sweep's time went at base budget ``B``: per method and DV, the median run time
+    of a run (seconds, **without Numba compilation**) and the ratio of its runs' total run time
+    to their total time inside the cost (``kernel_time``; 1.0 = the method costs nothing beside
+    its evaluations), from the records; and the compilation, reported apart.
 
-    Wall times are those recorded: they depend on the machine and on what else ran on it, so
-    compare the ratios, which a shared machine moves much less than the seconds.
+    The run time is ``wall_time - compile_time``: a process's first run of an optimizer compiles
+    its kernels (or loads them from Numba's cache), which is not the method's cost per run
+    (:mod:`uavcore.optim.jit`). Records written before records carried ``compile_time`` count
+    their compilation as run time (the notes say how many). Wall times depend on the machine and
+    on what else ran on it, so compare the ratios, which a shared machine moves much less than
+    the seconds.
     """
     dims = res.dims
-    cols = ["method", *[f"DV {d}: s / run" for d in dims], *[f"DV {d}: wall / kernel" for d in dims], "runs"]
+    cols = ["method", *[f"DV {d}: s / run" for d in dims], *[f"DV {d}: run / kernel" for d in dims],
+            "compile s (all runs)", "runs"]
     rows: list[list[Any]] = []
+    unmeasured = 0
     for m in res.optimizers:
-        med, ratio, n = [], [], 0
+        med, ratio, n, comp = [], [], 0, 0.0
         for d in dims:
             runs = [r for i in res.instances for r in res.cell(m, i, d, B) if r.ok]
             n += len(runs)
-            wall = sum(r.wall_time for r in runs)
+            unmeasured += sum(r.compile_time is None for r in runs)
+            own = [max(0.0, r.wall_time - (r.compile_time or 0.0)) for r in runs]
+            comp += sum(r.compile_time or 0.0 for r in runs)
             kern = sum(r.kernel_time for r in runs)
-            med.append(float(np.median([r.wall_time for r in runs])) if runs else math.nan)
-            ratio.append(wall / kern if kern > 0 else math.nan)
+            med.append(float(np.median(own)) if runs else math.nan)
+            ratio.append(sum(own) / kern if kern > 0 else math.nan)
         if n:
-            rows.append([m, *med, *ratio, n])
-    notes = ["Median wall time of one run and (sum of wall times) / (sum of times inside the cost) over the "
-             "method's runs at that DV, as recorded (machine load included: compare the ratios).",
+            rows.append([m, *med, *ratio, comp, n])
+    notes = ["Run time is wall time without Numba compilation (compiling, or loading compiled code from the cache, "
+             "on a process's first run of an optimizer), measured per run and reported apart in 'compile s (all "
+             "runs)'. Median run time of one run and (sum of run times) / (sum of times inside the cost, also "
+             "without compilation) over the method's runs at that DV, as recorded (machine load included: compare "
+             "the ratios).",
              "For NM and exact SPSO, whose loops run compiled around the cost, the time inside the cost is the "
              "whole compiled loop, so their ratio is close to 1 by construction; likewise the compiled local "
              "searches of BIRMIN and EBOwithCMAR count as cost time."]
+    if unmeasured:
+        notes.append(f"{unmeasured} run(s) were recorded before records carried their compilation time: their "
+                     "run time includes it.")
     return Table(f"Run time per method, B = {B}", cols, rows, notes, name=f"runtime_B{B}")
 
 
@@ -554,11 +568,12 @@ def node_table(res: Results) -> Table:
     """The planner-node requests, one row per method (own table: requests are not sweep cells).
 
     Node requests have their own start/goal each, so they are not compared across methods by
-    rank tests; the table counts what happened. Input rejections (a goal inside a threat, a
-    start outside the map, ...) are counted apart from optimizer failures.
+    rank tests; the table counts what happened. Input rejections (a goal inside a threat or
+    outside the altitude band, a start outside the map, ...) and requests not planned (superseded,
+    cancelled, queue full, node not active) are counted apart from optimizer failures.
     """
-    cols = ["method", "requests", "planned", "input rejections", "optimizer failures", "feasible paths",
-            "median cost", "median planning time (s)", "instances"]
+    cols = ["method", "requests", "planned", "input rejections", "not planned", "optimizer failures",
+            "feasible paths", "median cost", "median planning time (s)", "instances"]
     by: dict[str, list[RunRecord]] = defaultdict(list)
     for r in res.node_runs:
         by[Results.method(r)].append(r)
@@ -567,12 +582,15 @@ def node_table(res: Results) -> Table:
         runs = by[m]
         ok = [r for r in runs if r.ok]
         rej = [r for r in runs if is_input_rejection(r)]
-        fail = len(runs) - len(ok) - len(rej)
+        skipped = [r for r in runs if is_not_planned(r)]
+        fail = len(runs) - len(ok) - len(rej) - len(skipped)
         feas = sum(1 for r in ok if r.feasible)
-        rows.append([m, len(runs), len(ok), len(rej), fail, f"{feas}/{len(ok)}",
+        rows.append([m, len(runs), len(ok), len(rej), len(skipped), fail, f"{feas}/{len(ok)}",
                      float(np.median([r.f for r in ok])) if ok else math.nan,
                      float(np.median([r.wall_time for r in ok])) if ok else math.nan,
                      ", ".join(sorted({r.instance_id for r in runs}))])
     notes = ["Planner-node requests (each with its own start and goal), scored apart from the sweep cells; "
-             "input rejections are requests the node refused before planning, not optimizer failures."]
+             "input rejections are requests the node refused before planning (a pose off the map, in a threat or "
+             "outside the altitude band, ...), 'not planned' those superseded by a newer goal, cancelled, or refused "
+             "while the node was busy or inactive: neither is an optimizer failure."]
     return Table("Planner-node requests", cols, rows, notes, name="node_requests")

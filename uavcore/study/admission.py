@@ -76,9 +76,16 @@ def base_budget_of(run: RunRecord) -> int:
 
 
 INPUT_REJECTIONS = frozenset({
-    "INVALID_PLANNER", "START_OUTSIDE_MAP", "GOAL_OUTSIDE_MAP", "START_OCCUPIED", "GOAL_OCCUPIED", "INVALID_MAP",
-    "INVALID_THREATS", "INVALID_CONFIG"})
-"""Node statuses (``config["status"]``) that reject the request's input before any optimizer runs."""
+    "INVALID_PLANNER", "TF_ERROR", "START_OUTSIDE_MAP", "GOAL_OUTSIDE_MAP", "START_OCCUPIED", "GOAL_OCCUPIED",
+    "INVALID_MAP", "INVALID_THREATS", "INVALID_CONFIG", "GOAL_ALTITUDE_OUT_OF_BAND", "START_ALTITUDE_OUT_OF_BAND"})
+"""Node statuses (``config["status"]``) that reject the request's input before any optimizer runs
+(the problem is refused: a pose off the map, in a threat, outside the altitude band, in another
+frame; a bad map, threat set, option or planner id)."""
+
+NOT_PLANNED = frozenset({"PREEMPTED", "CANCELLED", "QUEUE_FULL", "NOT_READY"})
+"""Node statuses of requests answered without a plan of their own for a reason outside the
+optimizer: a newer goal superseded it, it was cancelled, the queue was full, the node was not
+active. Neither an input rejection nor an optimizer failure."""
 
 _INPUT_ERRORS = ("InvalidOptionError", "InvalidInstanceError", "UnknownOptimizerError", "BudgetError")
 
@@ -94,6 +101,12 @@ def is_input_rejection(run: RunRecord) -> bool:
     if status in INPUT_REJECTIONS:
         return True
     return str(run.error or "").split(":", 1)[0].strip() in _INPUT_ERRORS
+
+
+def is_not_planned(run: RunRecord) -> bool:
+    """True for a failed node request that was superseded, cancelled or refused for the node's state
+    (:data:`NOT_PLANNED`): it says nothing about the optimizer either."""
+    return not run.ok and str((run.config or {}).get("status", "")) in NOT_PLANNED
 
 
 EARLY_STOPS = ("time_limit", "cancelled")

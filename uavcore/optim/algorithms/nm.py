@@ -12,6 +12,7 @@ import numpy as np
 from uavcore.optim._scalar import scalar_objective
 from uavcore.optim.algorithms._nm_core import fminsearch, fminsearch_compiled
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.jit import JIT
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
 from uavcore.optim.registry import register
@@ -78,10 +79,10 @@ class NelderMead(Optimizer):
             cap = ev.remaining
             restarts += 1
             if obj.compiled is not None:
-                t = time.perf_counter()
+                t, j = time.perf_counter(), JIT.seconds
                 cnt, _, _, _ = run(obj.args, x0, lo, hi, self.tol, self.tol, maxfev, maxfev,
                                    min(cap, Xrec.shape[0]), target, Xrec, frec, True)
-                ev.kernel_time += time.perf_counter() - t
+                ev.add_kernel_time(t, j)
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
             else:
                 try:

@@ -12,6 +12,7 @@ import numpy as np
 from uavcore.optim._scalar import scalar_objective
 from uavcore.optim.algorithms._spso_core import spso_async_iteration, spso_async_iteration_compiled
 from uavcore.optim.evaluator import BudgetExhausted, Evaluator
+from uavcore.optim.jit import JIT
 from uavcore.optim.ops.population import initial_population, uniform_population
 from uavcore.optim.optimizer import Optimizer, check_option
 from uavcore.optim.problems import BoxProblem
@@ -116,10 +117,10 @@ class SPSO(Optimizer):
                 if pbestval[ib] < gbestval[0]:
                     gbest, gbestval[0] = pbest[ib].copy(), pbestval[ib]
             elif step is not None:
-                t = time.perf_counter()
+                t, j = time.perf_counter(), JIT.seconds
                 cnt = step(obj.args, (pos, vel, pbest, pbestval, gbest, gbestval), w,
                            self.c1, self.c2, vmax, lo, hi, R1, R2, ev.remaining, Xrec, frec, True)
-                ev.kernel_time += time.perf_counter() - t
+                ev.add_kernel_time(t, j)
                 ev.tell_external(Xrec[:cnt], frec[:cnt])
             else:
                 try:
