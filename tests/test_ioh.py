@@ -79,7 +79,7 @@ def test_one_optimizer_on_two_instances_writes_analyzer_files(tmp_path):
                       options={"batch_size": 256})
     assert [r.problem for r in results] == ["uav56-v1/03@DV5"] * 2 + ["uav56-v1/08@DV5"] * 2
     assert all(r.nfev == 1500 for r in results)
-    for k, (idx, fid, name, iid) in enumerate(((3, 5630, "UAV56v1_T30", 2), (8, 5615, "UAV56v1_T15", 5))):
+    for k, (fid, name, iid) in enumerate(((5630, "UAV56v1_T30", 2), (5615, "UAV56v1_T15", 5))):  # instances 3, 8
         meta = json.loads((tmp_path / "rs" / f"IOHprofiler_f{fid}_{name}.json").read_text())
         assert meta["function_id"] == fid and meta["function_name"] == name
         assert meta["maximization"] is False and meta["algorithm"]["name"] == "RS"

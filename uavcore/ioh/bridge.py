@@ -37,12 +37,12 @@ except ImportError as exc:  # pragma: no cover - ioh is a core extra installed b
     raise ImportError(msg) from exc
 
 from uavcore.errors import InvalidInstanceError, InvalidOptionError
+from uavcore.ioh.ids import ioh_ids
 from uavcore.model.instance import Instance
 from uavcore.model.options import ModelOptions
 from uavcore.model.problem import Problem
 from uavcore.optim.registry import OPTIMIZERS, minimize
 from uavcore.optim.result import OptimizeResult
-from uavcore.ioh.ids import ioh_ids
 from uavcore.suite import SUITE_VERSION, load_instance, parse_instance_ref
 
 __all__ = [

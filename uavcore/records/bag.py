@@ -37,10 +37,10 @@ __all__ = [
     "QOS_RELIABLE_VOLATILE",
     "BagWriter",
     "RawMessage",
-    "iter_messages",
-    "scan_file",
     "check_bag_folder",
     "is_bag_index",
+    "iter_messages",
+    "scan_file",
     "write_metadata_yaml",
 ]
 
