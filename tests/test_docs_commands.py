@@ -12,7 +12,8 @@ The convention (README.md, *Running the commands of the docs*):
   commands, anything over about 20 s.
 
 Each block runs from the root of a temporary copy of the repository (the project environment
-linked in as ``.venv``), with that environment's ``bin`` first on ``PATH``,
+linked in as ``.venv``; two blocks at a time, ``UAV_DOCS_JOBS``), with that environment's ``bin``
+first on ``PATH``,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` from ``UAV_TEST_DOMAINS``,
 so nothing it writes lands in the repository. A block that is not marked long and takes more
 than :data:`SHORT_S` fails too: mark it, or make it smaller.
@@ -26,6 +27,7 @@ import shutil
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,7 +89,7 @@ def test_the_long_marker_is_only_used_before_a_block() -> None:
     stray = []
     for page in PAGES:
         lines = page.read_text().splitlines()
-        marked = {b.line - 1 for b in blocks(page) if b.long}  # 1-based line of the marker
+        marked = {b.line - 2 for b in blocks(page) if b.long}  # 0-based index of the marker line
         stray += [f"{page.relative_to(ROOT)}:{k + 1}" for k, ln in enumerate(lines)
                   if LONG.match(ln) and k not in marked]
     assert not stray, f"long markers not right before a bash/python fence: {stray}"
@@ -112,21 +114,48 @@ def copy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return dest
 
 
-@pytest.mark.parametrize("block", RUN, ids=[b.id for b in RUN])
-def test_doc_block_runs_as_written(block: Block, copy: Path, tmp_path: Path) -> None:
+@dataclass(frozen=True)
+class Ran:
+    """How a block ran: exit status, output, seconds."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    seconds: float
+
+
+def _run(block: Block, copy: Path, scratch: Path) -> Ran:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": _domain(), "MPLBACKEND": "Agg",
            "PYTHONDONTWRITEBYTECODE": "1"}
     if block.kind == "bash":
         argv = ["bash", "-e", "-o", "pipefail", "-c", block.text]
     else:
-        script = tmp_path / "snippet.py"
+        script = scratch / f"{block.id.replace('/', '_').replace(':', '_')}.py"
         script.write_text(block.text)
         argv = [sys.executable, str(script)]
     t = time.perf_counter()
-    proc = subprocess.run(argv, cwd=copy, env=env, capture_output=True, text=True, timeout=4 * SHORT_S,
-                          check=False)
-    took = time.perf_counter() - t
-    assert proc.returncode == 0, (f"{block.id} failed (exit {proc.returncode}):\n{block.text}\n"
-                                  f"--- stdout\n{proc.stdout[-3000:]}\n--- stderr\n{proc.stderr[-3000:]}")
-    assert took < SHORT_S, f"{block.id} took {took:.0f} s: mark it <!-- long --> or make it smaller"
+    try:
+        proc = subprocess.run(argv, cwd=copy, env=env, capture_output=True, text=True, timeout=4 * SHORT_S,
+                              check=False)
+    except subprocess.TimeoutExpired as exc:
+        return Ran(-9, str(exc.stdout or ""), f"timed out after {4 * SHORT_S:.0f} s", time.perf_counter() - t)
+    return Ran(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - t)
+
+
+@pytest.fixture(scope="module")
+def ran(copy: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Ran]:
+    """Every block not marked long, run two at a time (``UAV_DOCS_JOBS``); the blocks write
+    different files, as a user running them one after the other would."""
+    scratch = tmp_path_factory.mktemp("snippets")
+    with ThreadPoolExecutor(max_workers=max(1, int(os.environ.get("UAV_DOCS_JOBS", "2")))) as pool:
+        futures = {b.id: pool.submit(_run, b, copy, scratch) for b in RUN}
+        return {k: f.result() for k, f in futures.items()}
+
+
+@pytest.mark.parametrize("block", RUN, ids=[b.id for b in RUN])
+def test_doc_block_runs_as_written(block: Block, ran: dict[str, Ran]) -> None:
+    r = ran[block.id]
+    assert r.returncode == 0, (f"{block.id} failed (exit {r.returncode}):\n{block.text}\n"
+                               f"--- stdout\n{r.stdout[-3000:]}\n--- stderr\n{r.stderr[-3000:]}")
+    assert r.seconds < SHORT_S, f"{block.id} took {r.seconds:.0f} s: mark it <!-- long --> or make it smaller"
