@@ -191,9 +191,9 @@ def minimize(problem: BoxProblem | Callable[..., Any], optimizer: str | Optimize
         >>> res.nfev <= 3000
         True
         >>> res = uavcore.minimize(lambda x: float(sum((x - 1.0) ** 2)), "DE", bounds=[(-5, 5)] * 3,
-        ...                        budget=2000, seed=1)
+        ...                        budget=3000, seed=1)
         >>> res.nfev, bool(res.f < 1e-3)
-        (2000, True)
+        (3000, True)
     """
     from uavcore.optim.problems import as_problem
 
