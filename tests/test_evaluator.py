@@ -122,3 +122,31 @@ def test_all_infinite_costs_keep_the_first_point_as_best() -> None:
     assert ev.history.tolist() == [[4.0, 0.3]]
     res = uavcore.minimize(FunctionProblem(lambda X: np.full(len(X), np.inf), [-1.0], [1.0]), "DE", budget=50, seed=1)
     assert math.isinf(res.f) and np.isfinite(res.x).all() and res.evals_at_best == 1
+
+
+def test_numba_compilation_is_measured_apart_from_the_run() -> None:
+    """A first call that compiles: its time is the result's ``compile_time`` (inside ``wall_time``),
+    never ``kernel_time``; a record keeps it, and an older record without it reads as ``None``."""
+    import json
+
+    import numba
+
+    from uavcore.records import RunRecord
+
+    @numba.njit  # a new function object: compiled on its first call, in this run
+    def shifted_sphere(X):  # noqa: ANN001, ANN202 - a Numba kernel
+        return ((X - 0.25) ** 2).sum(axis=1)
+
+    prob = FunctionProblem(lambda X: shifted_sphere(np.ascontiguousarray(X)), np.full(3, -1.0), np.full(3, 1.0))
+    res = uavcore.minimize(prob, "RS", budget=200, seed=1)
+    assert res.compile_time > 0.01 and res.wall_time >= res.compile_time
+    assert res.kernel_time < res.compile_time  # the cost itself is microseconds
+    again = uavcore.minimize(prob, "RS", budget=200, seed=1)  # compiled now: nothing to compile
+    assert again.compile_time < res.compile_time / 10 and again.f == res.f
+    rec = RunRecord.from_result(uavcore.Problem(uavcore.load_instance(0), 2),
+                                uavcore.minimize(uavcore.Problem(uavcore.load_instance(0), 2), "RS", budget=50,
+                                                 seed=1))
+    assert RunRecord.from_json(rec.to_json()).compile_time == rec.compile_time is not None
+    old = json.loads(rec.to_json())
+    del old["compile_time"]
+    assert RunRecord.from_json(old).compile_time is None
