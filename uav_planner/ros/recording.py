@@ -52,26 +52,13 @@ from nav_msgs.msg import Path as PathMsg
 
 from uav_planner.core.errors import PlannerError, PlanStatus
 from uav_planner.core.planner import PlanOutcome, PlanRequest
+from uavcore.records import is_bag_index
 
 __all__ = ["PRODUCER", "Recorder", "RecordingSession", "RecordingUnavailableError", "check_record_dir",
            "foreign_files", "is_own_file"]
 
 PRODUCER = "uav_planner"
 """The ``producer`` the node writes in the ``uavcore`` metadata record of each of its files."""
-
-
-def _is_bag_index(meta: Path) -> bool:
-    """True when ``meta`` is a rosbag2 ``metadata.yaml`` that lists only ``.mcap`` files."""
-    try:
-        import yaml
-
-        doc = yaml.safe_load(meta.read_text())
-        info = doc["rosbag2_bagfile_information"]
-        files = info.get("relative_file_paths", [])
-        return (info.get("storage_identifier") == "mcap" and isinstance(files, list)
-                and all(isinstance(f, str) and f.endswith(".mcap") and "/" not in f for f in files))
-    except Exception:  # noqa: BLE001 - unreadable or not a rosbag2 index
-        return False
 
 
 def check_record_dir(value: str | os.PathLike[str]) -> Path:
@@ -93,7 +80,7 @@ def check_record_dir(value: str | os.PathLike[str]) -> Path:
         msg = f"record_dir {folder} exists and is not a folder"
         raise RecordingUnavailableError(msg)
     meta = folder / "metadata.yaml"
-    if meta.exists() and not _is_bag_index(meta):
+    if meta.exists() and not is_bag_index(meta):
         msg = (f"record_dir {folder} holds a metadata.yaml that is not a rosbag2 index of .mcap files; the node "
                "would have to replace it and never overwrites a file it did not create: choose another folder")
         raise RecordingUnavailableError(msg)
