@@ -392,3 +392,27 @@ def test_plan_warm_start_from_the_previous_request(small_env: Environment) -> No
     assert plan(small_env, dataclasses.replace(warm, waypoints=5), req, previous=on).config["warm_start"] is False
     failed = plan(small_env, warm, PlanRequest(goal=(900.0, 250.0, 0.0)))
     assert plan(small_env, warm, req, previous=failed).config["warm_start"] is False
+
+
+def test_markers_read_from_the_wire_keep_their_frames_as_sent_and_edit_as_rclpys() -> None:
+    """The threats topic is read from the wire: an ordinary MarkerArray gives the same edits as
+    rclpy's conversion; a frame with a NUL stays as sent (rclpy's would read ``map``)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    ms = []
+    for i, (action, mtype) in enumerate([(Marker.ADD, Marker.CYLINDER), (Marker.DELETE, Marker.CYLINDER),
+                                         (Marker.ADD, Marker.CUBE), (Marker.DELETEALL, Marker.CYLINDER)]):
+        m = Marker()
+        m.header.frame_id = "map"
+        m.ns, m.id, m.type, m.action = f"ns{i}", 7 + i, mtype, action
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = 1.5 * i, -2.0, 3.25
+        m.scale.x, m.scale.y, m.scale.z = 4.0, 4.0, 100.0 + i
+        ms.append(m)
+    raw = serialize_message(MarkerArray(markers=ms))
+    assert msgs.marker_edits(msgs.markers_from_wire(raw)) == msgs.marker_edits(deserialize_message(raw, MarkerArray))
+    ms[0].header.frame_id = "mapQx"
+    raw = serialize_message(MarkerArray(markers=ms)).replace(b"mapQx", b"map\x00x")
+    assert deserialize_message(raw, MarkerArray).markers[0].header.frame_id == "map"  # what rclpy makes of it
+    assert msgs.marker_edits(msgs.markers_from_wire(raw))[0].frame_id == "map\x00x"
+    with pytest.raises(Exception, match="sequence length"):
+        msgs.markers_from_wire(b"\x00\x01\x00\x00\xff\xff\xff\x7f")

@@ -234,6 +234,15 @@ def test_a_frame_with_a_nul_is_not_map(node: RunningNode) -> None:
     n = len(node.client.costs)
     node.client.heightmap_pub.publish(_with_nul_frame(_image(np.zeros((SIZE, SIZE)))))
     _rejected(node, n, "heightmap", "INVALID_MAP", r"'map\x00x'")
+    # a threat marker's frame with a NUL: the whole MarkerArray is refused, no threat added
+    n = len(node.client.costs)
+    raw = serialize_message(MarkerArray(markers=[_cyl(1, 300.0, 100.0, 20.0), _cyl(2, *GOAL, 30.0, frame="mapQx")]))
+    assert raw.count(b"mapQx") == 1
+    node.client.threats_pub.publish(raw.replace(b"mapQx", b"map\x00x"))
+    _rejected(node, n, "threats", "INVALID_THREATS", r"'map\x00x'")
+    n = len(node.client.costs)
+    node.client.threats_pub.publish(b"\x00\x01\x00\x00\xff\xff\xff\x7f")  # CDR that is no MarkerArray
+    _rejected(node, n, "threats", "INVALID_THREATS", "could not be decoded")
     _ordinary(node)
 
 

@@ -37,7 +37,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.core.errors import PlannerError, PlanStatus
+from uav_planner.core.errors import InvalidThreatsError, PlannerError, PlanStatus
 from uav_planner.core.geometry import MAP_FRAME, MapGeometry
 from uav_planner.core.planner import (
     INSTANCE_CONSTANTS,
@@ -53,7 +53,14 @@ from uav_planner.core.scheduler import CALL, GOAL, SHUTDOWN_WAIT_S, Job, Request
 from uav_planner.ros.diagnostics import diagnostics, outcome_values
 from uav_planner.ros.interface import IN_QOS, SERVICE_QOS, Publishers
 from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
-from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position, wire_frame
+from uav_planner.ros.msgs import (
+    apply_threat_markers,
+    image_to_heightmap,
+    markers_from_wire,
+    path_to_msg,
+    pose_position,
+    wire_frame,
+)
 from uav_planner.ros.parameters import NodeParameters
 from uav_planner.ros.recording import RecordingSession
 
@@ -148,7 +155,9 @@ class PlannerShell:
                                      IN_QOS, callback_group=group, raw=True),
             node.create_subscription(Image, "heightmap", self._from_wire(Image, self._on_heightmap, "heightmap"),
                                      QoSProfile(depth=2), callback_group=group, raw=True),
-            node.create_subscription(MarkerArray, "threats", self._on_threats, IN_QOS, callback_group=group),
+            # read from the wire by rosbags' CDR reader: every marker's frame and namespace as sent
+            node.create_subscription(MarkerArray, "threats", self._threats_from_wire, IN_QOS, callback_group=group,
+                                     raw=True),
         ]
         self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, qos_profile=SERVICE_QOS,
                                             callback_group=group)
@@ -308,7 +317,16 @@ class PlannerShell:
         self._log().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
         self.publish_scene()
 
-    def _on_threats(self, msg: MarkerArray) -> None:
+    def _threats_from_wire(self, raw: bytes) -> None:
+        """The raw ``threats`` subscription: the MarkerArray with its strings as sent."""
+        try:
+            msg = markers_from_wire(raw)
+        except Exception as exc:  # noqa: BLE001 - a message that does not decode is rejected, not fatal
+            self._reject_input("threats", InvalidThreatsError(f"the message could not be decoded: {exc}"))
+            return
+        self._on_threats(msg)
+
+    def _on_threats(self, msg: Any) -> None:
         with self._env_lock:
             env = self._env
             if env is None:
