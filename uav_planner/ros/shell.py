@@ -39,7 +39,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
-from uav_planner.core.errors import PlannerError, PlanStatus
+from uav_planner.core.errors import InvalidThreatsError, PlannerError, PlanStatus
 from uav_planner.core.geometry import MAP_FRAME, MapGeometry
 from uav_planner.core.planner import (
     INSTANCE_CONSTANTS,
@@ -51,12 +51,19 @@ from uav_planner.core.planner import (
     plan,
     warm_up,
 )
-from uav_planner.core.scheduler import CALL, GOAL, Job, RequestCounter, Scheduler
+from uav_planner.core.scheduler import CALL, GOAL, SHUTDOWN_WAIT_S, Job, RequestCounter, Scheduler
 from uav_planner.ros.action import MISSING_ACTION, PathToPoseServer, action_type
 from uav_planner.ros.diagnostics import diagnostics, outcome_values
 from uav_planner.ros.interface import IN_QOS, SERVICE_QOS, Publishers
 from uav_planner.ros.markers import terrain_to_markers, threats_to_markers
-from uav_planner.ros.msgs import apply_threat_markers, image_to_heightmap, path_to_msg, pose_position, wire_frame
+from uav_planner.ros.msgs import (
+    apply_threat_markers,
+    image_to_heightmap,
+    markers_from_wire,
+    path_to_msg,
+    pose_position,
+    wire_frame,
+)
 from uav_planner.ros.parameters import NodeParameters
 from uav_planner.ros.recording import RecordingSession
 
@@ -135,7 +142,7 @@ class PlannerShell:
             self.status(DiagnosticStatus.ERROR, "start-up configuration problems: " + " | ".join(problems),
                         {"status": "INVALID_CONFIG", "error_code": int(PlanStatus.INVALID_CONFIG),
                          "error_msg": " | ".join(problems)})
-        self.publish_scene()
+        self._scene_lock = threading.Lock()  # one scene publication at a time, of the scene of then
 
         # created before the inputs (a callback may run as soon as they exist), started after them
         self.scheduler = Scheduler(self._plan, self._answer, snapshot=lambda: parameters.current,
@@ -151,7 +158,9 @@ class PlannerShell:
                                      IN_QOS, callback_group=group, raw=True),
             node.create_subscription(Image, "heightmap", self._from_wire(Image, self._on_heightmap, "heightmap"),
                                      QoSProfile(depth=2), callback_group=group, raw=True),
-            node.create_subscription(MarkerArray, "threats", self._on_threats, IN_QOS, callback_group=group),
+            # read from the wire by rosbags' CDR reader: every marker's frame and namespace as sent
+            node.create_subscription(MarkerArray, "threats", self._threats_from_wire, IN_QOS, callback_group=group,
+                                     raw=True),
         ]
         self._service = node.create_service(GetPlan, "get_plan", self._on_get_plan, qos_profile=SERVICE_QOS,
                                             callback_group=group)
@@ -164,6 +173,9 @@ class PlannerShell:
             self.action = PathToPoseServer(node, atype, self.scheduler, parameters, refuse=self._refused,
                                            empty_path=self._empty_path, group=group, log=self._log)
         self.scheduler.start()
+        # the start-up scene's markers (0.3-0.7 s of building and serialising) go out beside the
+        # warm-up, not before it: the node is ready that much sooner
+        threading.Thread(target=self.publish_scene, name="uav_planner.scene", daemon=True).start()
 
     # ------------------------------------------------------------------ state
     @property
@@ -176,7 +188,7 @@ class PlannerShell:
         """Block until warm-up is done."""
         return self.scheduler.ready.wait(timeout)
 
-    def close(self, timeout: float = 10.0) -> None:
+    def close(self, timeout: float = SHUTDOWN_WAIT_S) -> None:
         """Cancel the running plan (answered ``CANCELLED``), stop the worker, close the recording.
         Safe after the ROS context is shut down (nothing is published then) and twice."""
         self._unsubscribe()
@@ -228,13 +240,15 @@ class PlannerShell:
                                                               stamp=self._stamp())))
 
     def publish_scene(self) -> None:
-        """Publish the threat and terrain markers of the current scene."""
-        env = self._env
-        if env is None:
-            return
-        stamp = self._stamp()
-        self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
-        self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
+        """Publish the threat and terrain markers of the current scene. The scene is read under
+        the publication's lock, so the last publication is always of the newest scene."""
+        with self._scene_lock:
+            env = self.environment
+            if env is None:
+                return
+            stamp = self._stamp()
+            self._safe(self._pub.threats.publish, threats_to_markers(env.threats, env.display_top, stamp))
+            self._safe(self._pub.terrain.publish, terrain_to_markers(env.H, env.geom, stamp))
 
     def _worker_stopped(self, reason: str) -> None:
         """The scheduler's worker ended: an ERROR status on ``~/cost`` (every request from now on
@@ -317,7 +331,16 @@ class PlannerShell:
         self._log().info(f"heightmap {H.shape[0]}x{H.shape[1]} at {geom.resolution} m/cell received")
         self.publish_scene()
 
-    def _on_threats(self, msg: MarkerArray) -> None:
+    def _threats_from_wire(self, raw: bytes) -> None:
+        """The raw ``threats`` subscription: the MarkerArray with its strings as sent."""
+        try:
+            msg = markers_from_wire(raw)
+        except Exception as exc:  # noqa: BLE001 - a message that does not decode is rejected, not fatal
+            self._reject_input("threats", InvalidThreatsError(f"the message could not be decoded: {exc}"))
+            return
+        self._on_threats(msg)
+
+    def _on_threats(self, msg: Any) -> None:
         with self._env_lock:
             env = self._env
             if env is None:
@@ -412,7 +435,7 @@ class PlannerShell:
         params = self._parameters.current
         if params.warmup:
             self._log().info(f"warm-up done in {warm_up(self._env, params)}")
-        env = self._env
+        env = self.environment
         self.status(DiagnosticStatus.OK, "ready",
                     {"status": "READY", "instance": env.source if env else "", "optimizer": params.optimizer})
         if params.record:
