@@ -384,9 +384,8 @@ def plan(env: Environment | None, params: PlannerParams, req: PlanRequest, *,
         req: the request.
         should_stop: cooperative cancellation, seen by every stage: between stages, by the route
             oracle and the seed search every few milliseconds, by the optimizer between batches.
-        progress: receives the best path so far, its cost and the evaluations so far, at most every
-            ``progress_interval`` s (while the optimizer runs).
-        progress_interval: seconds between progress calls.
+        progress: receives the best path so far, its cost and evaluations (:data:`ProgressFn`).
+        progress_interval: seconds between progress calls (while the optimizer runs).
         previous: the previous request's outcome; with ``params.warm_start`` its best path
             warm-starts this one when :func:`warm_start_point` accepts it (the record's
             ``config["warm_start"]`` says whether it did).
