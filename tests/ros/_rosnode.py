@@ -34,11 +34,25 @@ def unique_namespace(domain_id: int, prefix: str = "t") -> str:
     return f"/{prefix}{os.getpid()}_{next(_nodes)}_{domain_id}"
 
 
+MAX_DOMAIN_ID = 232
+"""The highest ROS 2 domain id (on Linux)."""
+
+
 def domain_range() -> tuple[int, int]:
     """The ROS domain ids this test run may use: ``UAV_TEST_DOMAINS="lo-hi"`` (inclusive; CI gives
     test runs that go on at the same time disjoint ranges) or 1-100."""
-    lo, _, hi = os.environ.get("UAV_TEST_DOMAINS", "1-100").partition("-")
-    return int(lo), int(hi)
+    text = os.environ.get("UAV_TEST_DOMAINS", "1-100")
+    lo, _, hi = text.partition("-")
+    try:
+        a, b = int(lo), int(hi)
+    except ValueError:
+        a, b = -1, -1
+    # a domain id maps onto UDP ports 7400 + 250 * id + ...: above 232 they leave the port range,
+    # and the DDS layer of a process that joins such a domain ends it (exit 1, no message)
+    if not 0 <= a <= b <= MAX_DOMAIN_ID:
+        msg = f"UAV_TEST_DOMAINS={text!r}: give 'lo-hi' with 0 <= lo <= hi <= {MAX_DOMAIN_ID} (ROS 2 domain ids)"
+        raise pytest.UsageError(msg)
+    return a, b
 
 
 def next_domain_id() -> int:

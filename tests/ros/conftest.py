@@ -9,7 +9,12 @@ import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-from _rosnode import FAST, RunningNode, close_node, start_node
+from _rosnode import FAST, RunningNode, close_node, domain_range, start_node
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Refuse a UAV_TEST_DOMAINS that names ids ROS 2 cannot use, before any test runs."""
+    domain_range()
 
 
 @pytest.fixture(scope="module")
