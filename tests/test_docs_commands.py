@@ -39,7 +39,7 @@ SHELL = ("bash", "sh", "shell")
 LONG = re.compile(r"^\s*<!--\s*long\b.*-->\s*$")
 FENCE = re.compile(r"^(\s*)(`{3,}|~{3,})\s*([\w+-]*)")
 SHORT_S = 60.0
-"""Seconds a block not marked long may take (on a loaded 2-core machine)."""
+"""Seconds a block not marked long may take on a quiet 2-core machine (stretched by the load)."""
 
 
 @dataclass(frozen=True)
@@ -158,4 +158,8 @@ def test_doc_block_runs_as_written(block: Block, ran: dict[str, Ran]) -> None:
     r = ran[block.id]
     assert r.returncode == 0, (f"{block.id} failed (exit {r.returncode}):\n{block.text}\n"
                                f"--- stdout\n{r.stdout[-3000:]}\n--- stderr\n{r.stderr[-3000:]}")
-    assert r.seconds < SHORT_S, f"{block.id} took {r.seconds:.0f} s: mark it <!-- long --> or make it smaller"
+    # the bound is a quiet machine's, stretched by the load average per core above 1 (as the node's
+    # latency tests do): a busy machine must not fail a block that is short on a user's
+    bound = SHORT_S * max(1.0, os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0))))
+    assert r.seconds < bound, (f"{block.id} took {r.seconds:.0f} s (bound {bound:.0f} s): "
+                               "mark it <!-- long --> or make it smaller")
