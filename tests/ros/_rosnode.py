@@ -91,6 +91,11 @@ class RunningNode:
             try:
                 return self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
+                # where it hangs: every thread's stack into its log (SIGUSR1), shown with the failure
+                self.proc.send_signal(signal.SIGUSR1)
+                time.sleep(1.0)
+                print(f"node did not exit within {timeout} s of SIGINT; its log:\n"
+                      f"{self.log.read_text(errors='replace')[-6000:]}", file=sys.stderr)
                 self.proc.kill()
                 self.proc.wait()
                 subprocess.run([str(Path(sys.executable).parent / "fastdds"), "shm", "clean"], check=False,

@@ -76,6 +76,7 @@ class PlannerNode(Node):
         self.shell.close(timeout)
 
     def destroy_node(self) -> None:
-        """Stop the worker, then destroy the ROS entities."""
-        self.shutdown()
+        """Stop the worker and close the recording, destroy the shell's subscriptions, service and
+        action server (as the managed node does), then the node."""
+        self.shell.destroy()
         super().destroy_node()

@@ -32,7 +32,12 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["end_process", "init_ros", "spin"]
+__all__ = ["SHUTDOWN_REPORT_S", "end_process", "init_ros", "spin"]
+
+SHUTDOWN_REPORT_S = 8.0
+"""Seconds after the spin ends (a signal, an external shutdown) after which a shutdown still going
+on writes every thread's stack to stderr: it waits at most 3 s for the plan and 1-5 s for the
+executor, so it should be over long before."""
 
 
 def _params_files(args: list[str]) -> list[int]:
@@ -140,6 +145,9 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # every step below is bounded; should the whole take longer anyway, every thread's stack
+        # goes to stderr (once), so that a node that does not end says where it is
+        faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S, exit=False)
         if executor is not None and finished is not None:
             # let the callback that finished the node (the shutdown transition) send its answer
             executor.shutdown(timeout_sec=5.0)
@@ -148,6 +156,7 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         if executor is not None and finished is None:
             executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+    faulthandler.cancel_dump_traceback_later()
     if end:
         rclpy.get_default_context().destroy()  # the DDS participant goes (its shared-memory files too)
         end_process(0)
