@@ -9,7 +9,7 @@ milliseconds, and the interpreter's own teardown of a loaded node (modules, Numb
 objects' finalisers) would otherwise take 0.5-0.8 s more.
 
 SIGUSR1 makes the process write every thread's stack to stderr (Python's ``faulthandler``) and
-go on: the way to see where a node that does not answer is.
+go on: the way to see where a node that does not answer is; a crash writes them too.
 
 Standard ROS arguments apply (``-p name:=value``, ``--params-file FILE``, ``-r __ns:=/uav1``,
 remappings). A params file that rcl cannot parse does not stop the node: it is left out,
@@ -32,13 +32,11 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["SHUTDOWN_REPORT_S", "end_process", "init_ros", "spin"]
+__all__ = ["SPIN_WAKE_S", "end_process", "init_ros", "spin"]
 
-SHUTDOWN_REPORT_S = 8.0
-"""Seconds after the spin ends (a signal, an external shutdown) after which a shutdown still going
-on writes every thread's stack to stderr: it waits at most 3 s for the plan and 1-5 s for the
-executor, so it should be over long before."""
-
+SPIN_WAKE_S = 0.2
+"""The longest the node's main thread waits in the executor before it looks at the ROS context
+and at pending signals again."""
 
 def _params_files(args: list[str]) -> list[int]:
     """Indices of the file names following ``--params-file`` in ``args``."""
@@ -88,6 +86,7 @@ def init_ros(args: list[str] | None = None) -> list[str]:
     """
     if hasattr(signal, "SIGUSR1"):
         faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
+    faulthandler.enable(all_threads=True)  # a crash (SIGSEGV, SIGABRT, ...) writes every thread's stack first
     argv = _empty_values_as_strings(list(sys.argv if args is None else args))
     startup_errors: list[str] = []
     try:
@@ -137,17 +136,15 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         # get_plan callbacks wait on their thread (bounded queue): EXECUTOR_THREADS leaves room for the rest
         executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
-        if finished is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not finished(node):
-                executor.spin_once(timeout_sec=0.2)
+        # spin_once with a timeout, never an unbounded spin(): the main thread comes back to Python
+        # at least every SPIN_WAKE_S, so a SIGINT/SIGTERM is acted on even when the wake-up that
+        # rclpy's signal handler sends the executor is missed (seen on an idle node under Python
+        # 3.12: it went on waiting in rcl_wait, the signal pending, until it was killed)
+        while rclpy.ok() and (finished is None or not finished(node)):
+            executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        # every step below is bounded; should the whole take longer anyway, every thread's stack
-        # goes to stderr (once), so that a node that does not end says where it is
-        faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S, exit=False)
         if executor is not None and finished is not None:
             # let the callback that finished the node (the shutdown transition) send its answer
             executor.shutdown(timeout_sec=5.0)
@@ -156,7 +153,6 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         if executor is not None and finished is None:
             executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
-    faulthandler.cancel_dump_traceback_later()
     if end:
         rclpy.get_default_context().destroy()  # the DDS participant goes (its shared-memory files too)
         end_process(0)
