@@ -34,13 +34,13 @@ def launch(cmd: list[str], tmp: Path, *ros_args: str, env: Mapping[str, str] | N
     full_env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(dom),
                     ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     log = tmp / f"{name}_{dom}.log"
-    t0 = time.monotonic()
+    t0, wall = time.monotonic(), time.time()
     with open(log, "w") as fh:
         proc = subprocess.Popen([*cmd, "--ros-args", "-r", f"__ns:={ns}", *ros_args], env=full_env, cwd=tmp,
                                 stdout=fh, stderr=subprocess.STDOUT)
     ctx = init_context(dom)
     client = PlannerClient(context=ctx, node_name=f"{ns}/uav_planner", namespace=ns)
-    return RunningNode(proc, client, dom, log, ns, started_at=t0)
+    return RunningNode(proc, client, dom, log, ns, started_at=t0, started_wall=wall)
 
 
 def action_goal(node: RunningNode, timeout: float = 60.0) -> tuple[int, object]:
@@ -65,7 +65,8 @@ def plan_once(node: RunningNode, timeout: float = 240.0, waypoints: int = 5,
     """Wait for the node to warm up, send the example goal and check the plan (``waypoints``:
     the node's DV; ``action``: also on the ``compute_path_to_pose`` action); then SIGINT it (exit
     code 0 expected). ``times``, when given, receives ``ready`` (seconds from :func:`launch` to the
-    node's READY seen here) and ``first_plan`` (seconds from the goal's publication to its answer).
+    node's READY seen here: DDS discovery included), ``node_ready`` (to the node's own READY, from
+    its log) and ``first_plan`` (seconds from the goal's publication to its answer).
 
     Returns:
         The node process's command line and environment, read while it served (the launcher
@@ -80,6 +81,8 @@ def plan_once(node: RunningNode, timeout: float = 240.0, waypoints: int = 5,
         if times is not None:
             times["first_plan"] = time.monotonic() - t_goal
             times["ready"] = ready
+            # the node's own READY: it is published right after the warm-up's log line
+            times["node_ready"] = node.logged_at("warm-up done") or float("nan")
         assert vals is not None and vals["status"] == "OK", (vals, node.log.read_text())
         assert whole_path(plan, waypoints) and plan.header.frame_id == "map"
         if action:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -73,6 +74,17 @@ class RunningNode:
     closed: bool = False
     started_at: float = field(default_factory=time.monotonic)
     """:func:`time.monotonic` when the process was started."""
+    started_wall: float = field(default_factory=time.time)
+    """:func:`time.time` then (the node's log lines carry wall-clock stamps)."""
+
+    def logged_at(self, text: str) -> float | None:
+        """Seconds from the process's start to the node's first log line containing ``text``
+        (from the line's own wall-clock stamp), or ``None``."""
+        for line in self.log.read_text(errors="replace").splitlines():
+            m = re.match(r"\[\w+\] \[(\d+\.\d+)\]", line)
+            if m and text in line:
+                return float(m.group(1)) - self.started_wall
+        return None
 
     def set_params(self, **values: object) -> list[object]:
         """Set parameters on the node through its set_parameters service; the results."""
