@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     rel = os.path.relpath(a.figures, a.out.parent)
     figs = sorted(p.name for p in a.figures.glob("*.png"))
     # the docs-commands test skips a block marked long (a grid's sweep takes hours)
-    lines = [f"# {a.title}", "", "Regenerate with:", "", "<!-- long: the grid's sweep (hours) -->", "```bash", "export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST",
+    lines = [f"# {a.title}", "", "Regenerate with:", "", "<!-- long: the grid's sweep (hours) -->", "```bash",
+             "export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST",
              *a.command, "python scripts/results_page.py " + " ".join(shlex.quote(x) for x in args), "```", ""]
     if a.sweep_log:
         lines += ["What the sweeps printed when they finished (machine: " + a.machine + "):", ""]
