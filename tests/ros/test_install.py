@@ -28,6 +28,7 @@ from pathlib import Path
 
 import pytest
 from _launch import FAST, REPO, build_wheel, clean_env, copy_sources, launch, plan_once
+from _rosnode import stretched
 
 pytestmark = [pytest.mark.ros, pytest.mark.install]
 
@@ -106,12 +107,6 @@ FIRST_PLAN_S = 1.0
 
 READY_S = 3.0
 """From the process's start to the node's READY once the kernels' cache is filled (a second start)."""
-
-
-def stretched(seconds: float) -> float:
-    """A quiet machine's bound, stretched by the 1-minute load average per usable core when
-    above 1 (the bounds are for a quiet machine; the measured value is printed beside them)."""
-    return seconds * max(1.0, os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0))))
 
 
 def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path: Path) -> None:

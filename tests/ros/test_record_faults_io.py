@@ -17,18 +17,24 @@ from pathlib import Path
 
 import pytest
 from _record_folders import GOAL, QUICK, folder_bytes, serves
-from _rosnode import close_node, start_node, wait_status
+from _rosnode import RunningNode, close_node, start_node, wait_status
 
 pytestmark = pytest.mark.ros
+
+
+
+def _empty_record_dir_said_once(node: RunningNode) -> None:
+    """An empty record_dir: INVALID_CONFIG naming it, and the node plans with recording off."""
+    v = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")
+    assert v is not None and "record_dir is empty" in v["error_msg"], v
+    g = serves(node)
+    assert g["recording"].startswith("off: record_dir is empty"), g
 
 
 def test_an_empty_record_dir_is_one_line_and_recording_off(tmp_path: Path) -> None:
     node = start_node(tmp_path, *QUICK, "-p", "record:=true", "-p", "record_dir:=")
     try:
-        v = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")
-        assert v is not None and "record_dir is empty" in v["error_msg"], v
-        g = serves(node)
-        assert g["recording"].startswith("off: record_dir is empty"), g
+        _empty_record_dir_said_once(node)
     finally:
         assert close_node(node) == 0
     log = node.log.read_text()
@@ -116,10 +122,7 @@ def test_the_managed_node_treats_an_empty_record_dir_the_same(tmp_path: Path) ->
         for tid in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
             fut = cli.call_async(ChangeState.Request(transition=Transition(id=tid)))
             assert node.client.wait_for(fut.done, 120.0) and fut.result().success, node.log.read_text()
-        v = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")
-        assert v is not None and "record_dir is empty" in v["error_msg"], v
-        g = serves(node)
-        assert g["recording"].startswith("off: record_dir is empty"), g
+        _empty_record_dir_said_once(node)
     finally:
         assert close_node(node) == 0
     log = node.log.read_text()
