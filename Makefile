@@ -19,7 +19,7 @@ IFACE_SRC := $(wildcard uav_planner/interfaces/nav2_msgs/* uav_planner/interface
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export MPLBACKEND := Agg
 
-.PHONY: setup run test test-slow bench clean ela-setup
+.PHONY: setup run test test-install test-slow bench clean ela-setup
 
 $(STAMP): pyproject.toml setup.py
 	$(PYBIN) -m venv $(VENV)
@@ -39,10 +39,15 @@ setup: $(STAMP) $(IFACE)
 run: setup
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(PY) -m uav_planner.tools.demo --record-dir out/node_bag $(if $(MANAGED),--managed)
 
-## The tests (default: everything but the long benchmarks and sweeps).
-## TEST_ARGS: extra pytest arguments, e.g. TEST_ARGS="-m 'not slow and not install'"
+## The tests (default: everything but the long benchmarks and sweeps and the install tests).
+## TEST_ARGS: extra pytest arguments, e.g. TEST_ARGS="-k lifecycle"
 test: setup
 	bash scripts/run_tests.sh $(PY) $(TEST_ARGS)
+
+## The install tests: a wheel in a fresh venv, pip --prefix and a colcon workspace, each run as
+## `ros2 run` runs it (about 4 minutes; .ci/run runs them after the default suite)
+test-install: setup
+	bash scripts/run_tests.sh $(PY) -m 'install and not slow' $(TEST_ARGS)
 
 test-slow: setup
 	$(PY) -m pytest -m slow
