@@ -44,6 +44,12 @@ def test_python_m_uav_planner_says_what_is_missing() -> None:
     _clear(_bare("-m", "uav_planner", "--ros-args", "-p", "waypoints:=5"), "python -m uav_planner")
 
 
+@pytest.mark.parametrize("module", ["uav_planner.ros.lifecycle_node", "uav_planner.tools.demo"])
+def test_the_documented_python_m_programs_say_what_is_missing(module: str) -> None:
+    # docs/node.md and docs/install.md start the managed node and make run's demo this way
+    _clear(_bare("-m", module), f"python -m {module}")
+
+
 @pytest.mark.parametrize(("script", "entry"), [("uav_planner_node", "main"), ("uav-planner", "main"),
                                                ("uav_planner_lifecycle_node", "lifecycle_main")])
 def test_the_console_scripts_say_what_is_missing(script: str, entry: str) -> None:

@@ -49,6 +49,11 @@ import threading
 import time
 from typing import Any
 
+if __name__ == "__main__":  # run as `python -m`: a Python without rclpy gets what to install, not a traceback
+    from uav_planner.rclpy_check import require_rclpy
+
+    require_rclpy("python -m uav_planner.ros.lifecycle_node")
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from lifecycle_msgs.srv import ChangeState
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn

@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from uav_planner.rclpy_check import require_rclpy
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -36,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", "42")
+    require_rclpy("python -m uav_planner.tools.demo")
 
     import rclpy
     import yaml
