@@ -26,6 +26,11 @@ def test_table_runs_grid_and_renders_markdown() -> None:
     md = t.to_markdown()
     assert "| DE |" in md and "| RS |" in md and "budget 300" in md and "uav56-v1/02" in md
     assert "beats RS on" not in md
+    # the rows' configuration and code revisions, from the registry
+    from uavcore.optim.registry import OPTIMIZERS
+
+    assert "not the study preset" in md
+    assert f"DE {OPTIMIZERS['DE'].revision}, I-DTC-GL {OPTIMIZERS['I-DTC-GL'].revision}, RS " in md
     assert t.wins_over_baseline("DE") in (0, 1)
     assert f"{t.median('DE', 2):.1f}" in md
 

@@ -92,6 +92,16 @@ class ResultsTable:
         """Mean wall time of one run of ``name`` (0 when it made none)."""
         return self.wall.get(name, 0.0) / max(self.runs.get(name, 0), 1)
 
+    @staticmethod
+    def _which_code(names: Sequence[str]) -> str:
+        """Which configuration and code revision made the rows (``uav-bench optimizers``)."""
+        from uavcore.optim.registry import OPTIMIZERS
+
+        revs = ", ".join(f"{n} {OPTIMIZERS[n].revision}" for n in names if n in OPTIMIZERS)
+        return ("Each optimizer runs with its defaults: the corrected algorithms the node uses, not the "
+                "study preset that the grid pages run (`uav-bench sweep -a study`). Code revision of each "
+                f"row (`uav-bench optimizers`): {revs}.")
+
     def to_markdown(self) -> str:
         """The table as Markdown (one row per optimizer, best median per column in bold)."""
         from uavcore.suite import instance_id
@@ -114,6 +124,7 @@ class ResultsTable:
             f"`{self.command()}` (see docs/optimizers-ii.md).",
             "",
         ]
+        lines += [self._which_code(names), ""]
         if wide:
             lines += [
                 f"\"beats RS on {wide}\" makes the same comparison (medians over the same seeds) on {wide} "
