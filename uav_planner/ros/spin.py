@@ -141,7 +141,17 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         # rclpy's signal handler sends the executor is missed (seen on an idle node under Python
         # 3.12: it went on waiting in rcl_wait, the signal pending, until it was killed)
         while rclpy.ok() and (finished is None or not finished(node)):
-            executor.spin_once(timeout_sec=SPIN_WAKE_S)
+            try:
+                executor.spin_once(timeout_sec=SPIN_WAKE_S)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception:
+                # a signal that shuts the context down between the ok() check and spin_once's
+                # wait set makes rcl refuse the wait set ("the given context is not valid"): that
+                # is the shutdown, not a failure; any other error is raised
+                if rclpy.ok():
+                    raise
+                break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
