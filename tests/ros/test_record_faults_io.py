@@ -22,7 +22,6 @@ from _rosnode import RunningNode, close_node, start_node, wait_status
 pytestmark = pytest.mark.ros
 
 
-
 def _empty_record_dir_said_once(node: RunningNode) -> None:
     """An empty record_dir: INVALID_CONFIG naming it, and the node plans with recording off."""
     v = wait_status(node, lambda v: v.get("status") == "INVALID_CONFIG")

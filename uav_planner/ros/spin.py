@@ -38,6 +38,7 @@ SPIN_WAKE_S = 0.2
 """The longest the node's main thread waits in the executor before it looks at the ROS context
 and at pending signals again."""
 
+
 def _params_files(args: list[str]) -> list[int]:
     """Indices of the file names following ``--params-file`` in ``args``."""
     return [i + 1 for i, a in enumerate(args[:-1]) if a == "--params-file"]
@@ -143,8 +144,6 @@ def spin(make_node: Callable[[], Node], finished: Callable[[Node], bool] | None 
         while rclpy.ok() and (finished is None or not finished(node)):
             try:
                 executor.spin_once(timeout_sec=SPIN_WAKE_S)
-            except (KeyboardInterrupt, ExternalShutdownException):
-                raise
             except Exception:
                 # a signal that shuts the context down between the ok() check and spin_once's
                 # wait set makes rcl refuse the wait set ("the given context is not valid"): that
