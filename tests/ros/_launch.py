@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import pytest
@@ -61,12 +61,14 @@ def action_goal(node: RunningNode, timeout: float = 60.0) -> tuple[int, object]:
 
 
 def plan_once(node: RunningNode, timeout: float = 240.0, waypoints: int = 5,
-              times: dict[str, float] | None = None, *, action: bool = False) -> tuple[list[str], dict[str, str]]:
+              times: dict[str, float] | None = None, *, action: bool = False,
+              at_ready: Callable[[], object] | None = None) -> tuple[list[str], dict[str, str]]:
     """Wait for the node to warm up, send the example goal and check the plan (``waypoints``:
     the node's DV; ``action``: also on the ``compute_path_to_pose`` action); then SIGINT it (exit
     code 0 expected). ``times``, when given, receives ``ready`` (seconds from :func:`launch` to the
     node's READY seen here: DDS discovery included), ``node_ready`` (to the node's own READY, from
-    its log) and ``first_plan`` (seconds from the goal's publication to its answer).
+    its log) and ``first_plan`` (seconds from the goal's publication to its answer); ``at_ready``,
+when given, is called once the node is READY, before the goal is sent.
 
     Returns:
         The node process's command line and environment, read while it served (the launcher
@@ -76,6 +78,8 @@ def plan_once(node: RunningNode, timeout: float = 240.0, waypoints: int = 5,
         if not node.client.wait_ready(timeout):
             pytest.fail(f"node did not become ready (exit code {node.proc.poll()}); log:\n{node.log.read_text()}")
         ready = time.monotonic() - node.started_at
+        if at_ready is not None:
+            at_ready()
         t_goal = time.monotonic()
         plan, vals = node.client.send_goal(*GOAL, timeout=60.0)
         if times is not None:

@@ -28,7 +28,6 @@ from pathlib import Path
 
 import pytest
 from _launch import FAST, REPO, build_wheel, clean_env, copy_sources, launch, plan_once
-from _rosnode import stretched
 
 pytestmark = [pytest.mark.ros, pytest.mark.install]
 
@@ -102,39 +101,48 @@ def fresh_venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterato
     yield venv
 
 
-FIRST_PLAN_S = 1.0
-"""The default plan right after READY, however cold the kernels' cache was at start-up."""
-
-READY_S = 3.0
-"""From the process's start to the node's READY once the kernels' cache is filled (a second start)."""
+def kernel_cache(prefix: Path) -> dict[str, tuple[int, int]]:
+    """The compiled kernels Numba keeps for the ``uavcore`` installed under ``prefix``: each
+    ``*.nbi`` / ``*.nbc`` file (path relative to the package) with its modification time and size."""
+    (pkg,) = prefix.glob("lib/python3*/site-packages/uavcore")
+    return {str(f.relative_to(pkg)): (f.stat().st_mtime_ns, f.stat().st_size)
+            for ext in ("nbi", "nbc") for f in pkg.rglob(f"__pycache__/*.{ext}")}
 
 
 def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path: Path) -> None:
-    """Also the cold start: the first node of a fresh install compiles every kernel in its warm-up
-    (nothing is cached yet), then plans the default goal with the node's defaults (EA4eig, DV
-    10, 30 000 evaluations) in ``FIRST_PLAN_S``; a second start loads the cache and is ready in
-    ``READY_S``."""
+    """Also the cold start: the first node of a fresh install compiles every kernel in its warm-up,
+    before READY (nothing is cached yet), and compiles nothing on its first goal (the node's
+    defaults: EA4eig, DV 10, 30 000 evaluations); a second start compiles nothing at all, it loads
+    the kernels its first start wrote.
+
+    These are facts of the kernel cache, counted in files: how long a start or the first plan takes
+    depends on the machine and its load, and is measured by the latency benchmark
+    (``python -m uav_planner.tools.bench_latency``) and printed here for the log."""
     check_share(fresh_venv)
     exe = ros2_run_path(PKG, "uav_planner_node", str(fresh_venv))
     assert exe == fresh_venv / "lib/uav_planner/uav_planner_node"
     env = clean_env(AMENT_PREFIX_PATH=str(fresh_venv))
+    assert kernel_cache(fresh_venv) == {}, "the fresh install already holds compiled kernels"
     # nothing activated: the launcher finds the environment's Python by itself
     cold: dict[str, float] = {}
+    at_ready: dict[str, tuple[int, int]] = {}
     node = launch([str(exe)], tmp_path, env=env, name="cold")
-    cmd, _ = plan_once(node, waypoints=10, times=cold)
+    cmd, _ = plan_once(node, waypoints=10, times=cold, at_ready=lambda: at_ready.update(kernel_cache(fresh_venv)))
     assert str(fresh_venv / "bin/uav_planner_node") in cmd, cmd
     first = (fresh_venv / "bin/uav_planner_node").read_text().splitlines()[0]
     assert first == f"#!{fresh_venv / 'bin/python'}", first
+    compiled = kernel_cache(fresh_venv)
+    assert at_ready, "the cold start's warm-up compiled no kernel into the install's cache"
+    assert compiled == at_ready, ("the first goal compiled kernels the warm-up had not: "
+                                  f"{sorted(set(compiled.items()) ^ set(at_ready.items()))}")
     warm: dict[str, float] = {}
     plan_once(launch([str(exe)], tmp_path, env=env, name="warm"), waypoints=10, times=warm)
-    print(f"\nfresh wheel install: cold start ready after {cold['ready']:.1f} s, first plan {cold['first_plan']:.3f} s;"
-          f" second start: the node READY after {warm['node_ready']:.2f} s, seen by the client after "
-          f"{warm['ready']:.2f} s, first plan {warm['first_plan']:.3f} s (load {os.getloadavg()[0]:.1f})")
-    assert cold["first_plan"] < stretched(FIRST_PLAN_S), cold
-    assert warm["first_plan"] < stretched(FIRST_PLAN_S), warm
-    # the node's own READY; a client started beside it may see it up to a DDS announcement round
-    # later (discovery, not the node: docs/install.md)
-    assert warm["node_ready"] < stretched(READY_S), warm
+    assert kernel_cache(fresh_venv) == compiled, ("the second start compiled kernels again: "
+                                                  f"{sorted(set(kernel_cache(fresh_venv).items()) ^ set(compiled.items()))}")
+    print(f"\nfresh wheel install: cold start ready after {cold['ready']:.1f} s ({len(compiled)} kernel cache files "
+          f"written before READY), first plan {cold['first_plan']:.3f} s; second start (nothing compiled): the node "
+          f"READY after {warm['node_ready']:.2f} s, seen by the client after {warm['ready']:.2f} s, first plan "
+          f"{warm['first_plan']:.3f} s (load {os.getloadavg()[0]:.1f})")
     # no nav2_msgs in this environment yet: the node plans all the same and says how to get the action
     assert "the compute_path_to_pose action is off: nav2_msgs is not installed" in node.log.read_text()
     assert "python -m uav_planner.tools.interfaces" in node.log.read_text()
