@@ -23,7 +23,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from threadpoolctl import threadpool_limits
@@ -94,6 +94,33 @@ def test_sym_eig_ill_conditioned(n: int) -> None:
     _check_decomposition(A, w, V)
     assert np.all(w > 0)
     _check_vectors(A, w, V, min_gap=1e-2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 60), k=st.integers(-1020, -900))
+def test_sym_eig_entries_near_underflow(seed: int, n: int, k: int) -> None:
+    """A covariance collapsed to ~1e-290 (an ELSHADE-SPACMA run at DV 20, B = 1e5, reached
+    one; unscaled, its QL iteration stalled, and others like it end with eigenvectors 1e-4 from
+    orthogonal): as accurate, relative to the matrix's norm, as an unscaled matrix's (checked on
+    both scaled back up, which is exact)."""
+    rng = np.random.default_rng(seed)
+    M = _spectrum(rng, np.logspace(-12, 0, n)) * 2.0**k
+    w, V = L.sym_eig(M)
+    up = 2.0**-k
+    _check_decomposition(M * up, w * up, V)
+
+
+@pytest.mark.parametrize("k", [-1000, -486, 486, 600])
+def test_sym_eig_scales_tiny_and_huge_matrices_exactly(k: int) -> None:
+    """Outside ``[2^-485, 2^485]`` the largest entry is scaled to ``[0.5, 1)`` by a power of two:
+    the eigenvectors are bit for bit those of the matrix scaled so, the eigenvalues theirs times
+    ``2^k``."""
+    rng = np.random.default_rng(3)
+    A = _spectrum(rng, np.logspace(-6, 0, 40))
+    A *= 0.75 / np.max(np.abs(np.tril(A)))  # the largest entry 0.75
+    w1, V1 = L.sym_eig(A)
+    w, V = L.sym_eig(A * 2.0**k)
+    assert np.array_equal(V, V1) and np.array_equal(w, w1 * 2.0**k)
 
 
 def test_sym_eig_diagonal_zero_identity() -> None:

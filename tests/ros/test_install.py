@@ -137,8 +137,8 @@ def test_wheel_in_a_fresh_venv_runs_as_ros2_run_does(fresh_venv: Path, tmp_path:
                                   f"{sorted(set(compiled.items()) ^ set(at_ready.items()))}")
     warm: dict[str, float] = {}
     plan_once(launch([str(exe)], tmp_path, env=env, name="warm"), waypoints=10, times=warm)
-    assert kernel_cache(fresh_venv) == compiled, ("the second start compiled kernels again: "
-                                                  f"{sorted(set(kernel_cache(fresh_venv).items()) ^ set(compiled.items()))}")
+    again = kernel_cache(fresh_venv)
+    assert again == compiled, f"the second start compiled again: {sorted(set(again.items()) ^ set(compiled.items()))}"
     print(f"\nfresh wheel install: cold start ready after {cold['ready']:.1f} s ({len(compiled)} kernel cache files "
           f"written before READY), first plan {cold['first_plan']:.3f} s; second start (nothing compiled): the node "
           f"READY after {warm['node_ready']:.2f} s, seen by the client after {warm['ready']:.2f} s, first plan "

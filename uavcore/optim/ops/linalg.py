@@ -35,6 +35,13 @@ __all__ = ["dot", "hypot", "matmul", "matmul_nt", "matmul_tn", "matvec", "norm2"
 
 _EPS = 2.220446049250313e-16
 """``2^-52``, the spacing of doubles at 1."""
+_RMIN = 2.0**-485
+"""LAPACK's ``rmin = sqrt(safmin / eps)`` (``dsyev``), rounded to a power of two: below it, squares
+and products of entries come near the underflow threshold."""
+_RMAX = 2.0**485
+"""``1 / _RMIN``, the overflow side."""
+_MAX_POW2 = 2.0**1023
+"""The largest power of two a double holds (a scale factor for subnormal entries)."""
 _MAX_QL_ITERATIONS = 64
 """Implicit QL iterations allowed per eigenvalue (a few suffice; more means a non-finite input)."""
 
@@ -291,6 +298,7 @@ def _implicit_ql(d, off, Zt):
 
     ``off[m]`` counts as zero once ``|off[m]| <= 2^-52 (|d[m]| + |d[m+1]|)``; the block
     ``lo..m`` is then iterated until ``off[lo]`` is negligible and ``d[lo]`` is an eigenvalue.
+    Returns False when an eigenvalue takes more than ``_MAX_QL_ITERATIONS``, True otherwise.
     """
     n = d.shape[0]
     for lo in range(n):
@@ -305,7 +313,7 @@ def _implicit_ql(d, off, Zt):
                 break
             it += 1
             if it > _MAX_QL_ITERATIONS:
-                raise ValueError("sym_eig: the QL iteration did not converge")
+                return False
             # shift: the eigenvalue of the leading 2x2 block nearer to d[lo]
             g = (d[lo + 1] - d[lo]) / (2.0 * off[lo])
             r = hypot(g, 1.0)
@@ -340,6 +348,20 @@ def _implicit_ql(d, off, Zt):
             d[lo] -= p
             off[lo] = g
             off[m] = 0.0
+    return True
+
+
+@nb.njit(cache=True)
+def _lower_scaled(A, scale):
+    """The symmetric matrix of ``A``'s lower triangle times ``scale`` (a new array)."""
+    n = A.shape[0]
+    W = np.empty((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            v = A[i, j] * scale
+            W[i, j] = v
+            W[j, i] = v
+    return W
 
 
 @nb.njit(cache=True)
@@ -365,25 +387,41 @@ def sym_eig(A):
 
     Raises:
         ValueError: ``A`` is not square, the lower triangle holds a NaN or an infinity, or
-            the iteration does not converge (which finite input does not make it do).
+            the iteration does not converge (which finite input does not make it do: a matrix
+            with entries near the underflow or overflow threshold is decomposed scaled).
     """
     n = A.shape[0]
     if A.shape[1] != n:
         raise ValueError("sym_eig: the matrix is not square")
-    W = np.empty((n, n))
+    amax = 0.0
     for i in range(n):
         for j in range(i + 1):
             v = A[i, j]
             if not math.isfinite(v):
                 raise ValueError("sym_eig: the matrix holds a NaN or an infinity")
-            W[i, j] = v
-            W[j, i] = v
+            amax = max(amax, abs(v))
     d = np.empty(n)
     off = np.empty(n)
     if n == 0:
         return d, np.empty((0, 0))
-    Zt = _tridiagonalise(W, d, off)
-    _implicit_ql(d, off, Zt)
+    # as LAPACK's dsyev: a matrix whose largest entry is outside [2^-485, 2^485] is decomposed
+    # scaled, here by the power of two that brings that entry to [0.5, 1) (exact), and its
+    # eigenvalues are scaled back. Unscaled, entries near the underflow threshold (a collapsed
+    # CMA covariance, ~1e-290) make the rotations work in subnormal numbers: the iteration
+    # stalls, or ends with eigenvectors far from orthogonal (1e-4 measured)
+    scale = 1.0
+    if 0.0 < amax < _RMIN:
+        while amax * scale < 0.5 and scale < _MAX_POW2:
+            scale *= 2.0
+    elif amax > _RMAX:
+        while amax * scale >= 1.0:
+            scale *= 0.5
+    Zt = _tridiagonalise(_lower_scaled(A, scale), d, off)
+    if not _implicit_ql(d, off, Zt):
+        raise ValueError("sym_eig: the QL iteration did not converge")
+    if scale != 1.0:
+        for i in range(n):
+            d[i] /= scale
     order = np.arange(n)
     for j in range(1, n):  # insertion sort, stable: ties keep the iteration's order
         q = order[j]
