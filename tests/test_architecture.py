@@ -31,7 +31,7 @@ def test_uavcore_imports_no_rclpy() -> None:
 
 # ------------------------------------------------------------------ the import graph
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("uavcore.errors", "uavcore.rng", "uavcore.pools", "uavcore.fpmath"),  # the ground: no uavcore import
+    ("uavcore.errors", "uavcore.rng", "uavcore.pools", "uavcore.fpmath", "uavcore._kernel_cache"),  # the ground
     ("uavcore.optim",),  # generic optimizers: know no UAV (no model, route or suite)
     ("uavcore.terrain",),
     ("uavcore.model",),

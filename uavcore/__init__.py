@@ -19,9 +19,16 @@ if "numba" in sys.modules and sys.modules["numba"].config.USING_SVML:  # importe
                   "from machine to machine (set NUMBA_DISABLE_INTEL_SVML=1, or import uavcore first)",
                   RuntimeWarning, stacklevel=2)
 
-from uavcore.model import FAITHFUL, TERM_NAMES, Instance, ModelOptions, Problem
-from uavcore.optim import OPTIMIZERS, OptimizeResult, ask_tell, make_optimizer, minimize
-from uavcore.suite import DEFAULT_INSTANCE, SUITE_VERSION, load_instance, load_suite
+# Numba stamps a cached kernel with its own file only: a change to a function it calls from
+# another module would leave the old machine code in use. Stamp uavcore's kernels with all of its
+# sources (uavcore/_kernel_cache.py), before the first kernel is defined.
+from uavcore import _kernel_cache
+
+_kernel_cache.install()
+
+from uavcore.model import FAITHFUL, TERM_NAMES, Instance, ModelOptions, Problem  # noqa: E402
+from uavcore.optim import OPTIMIZERS, OptimizeResult, ask_tell, make_optimizer, minimize  # noqa: E402
+from uavcore.suite import DEFAULT_INSTANCE, SUITE_VERSION, load_instance, load_suite  # noqa: E402
 
 __version__ = "0.1.0"
 
