@@ -167,36 +167,51 @@ def test_a_get_plan_call_whose_caller_left_during_the_oracle_is_cancelled(big) -
         client.get_plan = client.node.create_client(GetPlan, name)
 
 
+SIGNAL_PAUSES_S = (0.3, 0.8, 1.5)
+"""Pauses from the goal's log line to the signal, tried in turn while the signal lands before the
+oracle: the scene build of 10 000 threats takes 0.1-0.3 s (the longer on a loaded machine), the
+oracle 1-4 s after it."""
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_during_the_oracle_exits_within_1_s_and_records_the_run_cancelled(tmp_path: Path, sig: int) -> None:
+    """The signal must land inside the oracle; the node does not say when the oracle starts, so a
+    signal that landed before it (in the scene build, whose record says "after the scene build": a
+    stop there is also recorded CANCELLED; or before the request started, when nothing is
+    recorded) is tried again, in a new node, with the next longer pause."""
     from uavcore.records import read_runs
 
     scene, goal, _ = _scene(tmp_path, 10000)
-    bag = tmp_path / "bag"
-    node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "record:=true",
-                      "-p", f"record_dir:={bag}")
-    try:
-        assert wait_status(node, lambda v: v.get("status") == "READY") is not None
-        n = len(node.client.costs)
-        node.client.goal_pub.publish(make_pose(*goal))
-        # the node logs the goal when it takes it; the oracle starts right after the scene (0.1-0.2
-        # s) and takes 1-4 s on this scene: a short unstretched pause lands inside it on a busy
-        # machine too (a pause stretched by the load could outlast the oracle)
-        assert _wait_log(node, "goal 1: (", 30.0), node.log.read_text()
-        node.client.wait_for(lambda: False, 0.3)
-        assert _answers(node, n) == []
-        t = time.monotonic()
-        node.proc.send_signal(sig)
-        code = _wait_exit(node, 30.0)
-        dt = time.monotonic() - t
-    finally:
-        close_node(node)
-    print(f"\n{signal.Signals(sig).name} during the oracle: exit {code} after {dt:.3f} s")
-    assert code == 0
-    log = node.log.read_text()
-    assert "RCLError" not in log and "context is invalid" not in log, log
-    (run,) = read_runs(bag)
-    assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"], run.config
+    for attempt, pause in enumerate(SIGNAL_PAUSES_S):
+        bag = tmp_path / f"bag{attempt}"
+        node = start_node(tmp_path, *QUIET, "-p", f"instance:={scene}", "-p", "record:=true",
+                          "-p", f"record_dir:={bag}")
+        try:
+            assert wait_status(node, lambda v: v.get("status") == "READY") is not None
+            n = len(node.client.costs)
+            node.client.goal_pub.publish(make_pose(*goal))
+            # the node logs the goal when it takes it; the pause is not stretched by the load (a
+            # stretched one could outlast the oracle)
+            assert _wait_log(node, "goal 1: (", 30.0), node.log.read_text()
+            node.client.wait_for(lambda: False, pause)
+            assert _answers(node, n) == []
+            t = time.monotonic()
+            node.proc.send_signal(sig)
+            code = _wait_exit(node, 30.0)
+            dt = time.monotonic() - t
+        finally:
+            close_node(node)
+        print(f"\n{signal.Signals(sig).name} {pause} s after the goal: exit {code} after {dt:.3f} s")
+        assert code == 0
+        log = node.log.read_text()
+        assert "RCLError" not in log and "context is invalid" not in log, log
+        runs = read_runs(bag) if bag.exists() else []
+        if not runs:  # the signal came before the request started: nothing ran, nothing to record
+            continue
+        (run,) = runs
+        assert run.config["status"] == "CANCELLED" and "shutdown" in run.config["message"], run.config
+        if "after the scene build" not in run.config["message"]:
+            break
     assert "in the route oracle" in run.config["message"], run.config["message"]
     assert "oracle" in run.config["stages"] and "optimizer" not in run.config["stages"], run.config["stages"]
     assert read_everything(bag) == (1, 1)  # the bag was closed: both standard readers read it
