@@ -111,3 +111,13 @@ def test_install_is_idempotent() -> None:
     _kernel_cache.install()
     assert caching.CacheImpl._locator_classes == before
     assert before[:3] == _kernel_cache.LOCATORS and caching.InTreeCacheLocator in before
+
+
+def test_a_user_set_locator_list_is_named() -> None:
+    env = dict(os.environ, NUMBA_CACHE_LOCATOR_CLASSES="InTreeCacheLocator")
+    r = subprocess.run([sys.executable, "-W", "always", "-c",
+                        "import uavcore; from uavcore import _kernel_cache; print(_kernel_cache.is_installed())"],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[-1] == "False"
+    assert "NUMBA_CACHE_LOCATOR_CLASSES is set" in r.stderr and "stamps are off" in r.stderr, r.stderr

@@ -16,7 +16,7 @@ libraries' caches behave as before. A process that still runs older code writes 
 stamped with the older digest, which newer processes do not load.
 
 A ``NUMBA_CACHE_LOCATOR_CLASSES`` set by the user takes precedence (Numba reads it first), and
-then this protection is off.
+then this protection is off (:func:`install` warns).
 """
 
 from __future__ import annotations
@@ -96,6 +96,14 @@ LOCATORS = [UserProvidedKernelCache, InTreeKernelCache, UserWideKernelCache]
 def install() -> None:
     """Put :data:`LOCATORS` in front of Numba's locators for every kernel defined from now on
     (idempotent)."""
+    from numba.core import config
+
+    if config.CACHE_LOCATOR_CLASSES:
+        import warnings
+
+        warnings.warn("NUMBA_CACHE_LOCATOR_CLASSES is set, so Numba uses those locators and uavcore's kernel "
+                      "cache stamps are off: a cached kernel is not compiled again when a function it calls "
+                      "changes in another module (uavcore/_kernel_cache.py)", RuntimeWarning, stacklevel=2)
     impl = caching.CacheImpl
     current = list(impl._locator_classes)
     if current[:len(LOCATORS)] == LOCATORS:
