@@ -13,12 +13,12 @@ with the node's default encoding (free heading, DV 10) the oracle's layered sear
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 
 import numpy as np
 import pytest
+from _load import stretched
 
 from uav_planner.core import planner as planner_mod
 from uav_planner.core.errors import PlanStatus
@@ -33,14 +33,6 @@ STOP_S = 0.2
 SLACK_S = 0.3
 """What a request may run past ``time_limit`` here: one optimizer batch, the decoding, and the
 loaded shared machine (measured: 0.003-0.01 s past the limit)."""
-
-
-def stretched(seconds: float) -> float:
-    """A quiet machine's bound, stretched by how busy this one is: the 1-minute load average per
-    usable core, when above 1 (CI runs two test suites on two cores; the bounds are the issue's,
-    measured quiet). The measured value is printed beside the bound."""
-    busy = os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0)))
-    return seconds * max(1.0, busy)
 
 
 def _env(n: int) -> tuple[Environment, tuple[float, float, float]]:

@@ -188,14 +188,6 @@ def whole_path(plan: object, waypoints: int) -> bool:
     return bool(np.min(np.linalg.norm(np.diff(pts, axis=0), axis=1)) > 0)
 
 
-def stretched(seconds: float) -> float:
-    """A quiet machine's bound, stretched by how busy this one is: the 1-minute load average per
-    usable core, when above 1 (CI runs two test suites on two cores; the bounds are the issue's,
-    measured quiet). The measured value is printed beside the bound."""
-    busy = os.getloadavg()[0] / max(1, len(os.sched_getaffinity(0)))
-    return seconds * max(1.0, busy)
-
-
 def publish_threats(node: RunningNode, *cyls: tuple[int, float, float, float], ns: str = "threats") -> None:
     """Replace the node's threats by vertical cylinders ``(id, x, y, radius)`` (map metres; a
     DELETEALL first), then give the node half a second to take them in."""

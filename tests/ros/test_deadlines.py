@@ -25,7 +25,8 @@ import time
 from pathlib import Path
 
 import pytest
-from _rosnode import RunningNode, close_node, read_everything, start_node, stretched, wait_status
+from _load import stretched
+from _rosnode import RunningNode, close_node, read_everything, start_node, wait_status
 
 from uav_planner.ros.client import cost_values, make_pose
 from uavcore.bench.oracle_scale import scale_scene

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import pytest
 from _launch import launch
-from _rosnode import FAST, RunningNode, close_node, start_node, stretched, wait_status, whole_path
+from _load import stretched
+from _rosnode import FAST, RunningNode, close_node, start_node, wait_status, whole_path
 from action_msgs.msg import GoalStatus
 from nav2_msgs.action import ComputePathToPose
 
