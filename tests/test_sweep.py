@@ -318,3 +318,51 @@ def test_count_nonfinite_passes_other_warnings_on() -> None:
             warnings.warn(NonFiniteCostWarning("x", 4), stacklevel=1)  # the same message twice: both count
             warnings.warn("something else", RuntimeWarning, stacklevel=1)
     assert n == [8]
+
+
+def test_plan_says_what_a_resumed_sweep_runs_and_how_long_without_writing(tmp_path: Path) -> None:
+    """``plan_sweep`` (``uav-bench sweep --plan``) runs and writes nothing: it counts the grid, the
+    recorded runs and the runs to do exactly as the sweep would, estimates each run to do from the
+    folder's mean run time of its method, DV and B (or of the same optimizer's other methods), and
+    refuses a configuration the sweep would refuse."""
+    from uavcore.bench.sweep import ResumeConflict, plan_sweep
+
+    out = tmp_path / "s"
+    base = dict(dims=(3,), base_budgets=(10,), seeds=1, master_seed=1)
+    empty = plan_sweep(SweepSpec(optimizers=("RS", "NM"), instances=(0, 1), **base), out)
+    assert (empty.total, empty.recorded, len(empty.todo)) == (4, 0, 4) and not out.exists()
+    assert all(n == 4 // 2 and s == 0.0 and unk == n for _, n, _, s, _, unk in empty.rows())
+    assert "4 run(s) have no recorded run" in empty.table(2)
+
+    run_sweep(SweepSpec(optimizers=("RS", "NM"), instances=(0,), **base), out, backend="serial", progress=False)
+    recs = {r.run_id: r for r in read_runs(out)}
+    files = sorted((p.name, p.stat().st_mtime_ns) for p in out.iterdir())
+    spec = SweepSpec(optimizers=("RS", "NM"), instances=(0, 1, 2), extra_methods=("RS[batch_size=7]",), **base)
+    plan = plan_sweep(spec, out)
+    assert sorted((p.name, p.stat().st_mtime_ns) for p in out.iterdir()) == files  # nothing written
+    assert (plan.total, plan.recorded) == (9, 2)
+    assert [t.run_id for t in plan.todo] == [t.run_id for t in spec.tasks() if t.run_id not in recs]
+    wall = {o: recs[f"{o}|uav56-v1/00|DV3|B10|r0"].wall_time for o in ("RS", "NM")}
+    rows = {r[0]: r[1:] for r in plan.rows()}
+    assert rows["RS"] == (2, 1, pytest.approx(2 * wall["RS"]), 0, 0)
+    assert rows["NM"] == (2, 1, pytest.approx(2 * wall["NM"]), 0, 0)
+    assert rows["RS[batch_size=7]"] == (3, 0, pytest.approx(3 * wall["RS"]), 3, 0)  # from RS's runs
+    text = plan.table(2)
+    assert "9 run(s) in the grid, 2 recorded (0 failed), 7 to run" in text
+    assert "| RS[batch_size=7] | 3 | 0 |" in text and "3 run(s) estimated from the same optimizer's other" in text
+    assert run_sweep(spec, out, backend="serial", progress=False).ran == len(plan.todo)  # as planned
+    assert "nothing to run" in plan_sweep(spec, out).table(1)
+    with pytest.raises(ResumeConflict, match=r"--master-seed recorded 1, now 2"):
+        plan_sweep(SweepSpec(optimizers=("RS",), instances=(0,), dims=(3,), base_budgets=(10,), master_seed=2), out)
+
+
+def test_sweep_cli_plan_runs_nothing(tmp_path: Path) -> None:
+    """``uav-bench sweep --plan`` prints the plan and exits 0; the folder stays as it was (absent)."""
+    out = tmp_path / "s"
+    res = subprocess.run([sys.executable, "-m", "uavcore.cli", "sweep", "-a", "RS,NM", "-i", "0,1", "-n", "3",
+                          "-B", "10", "-j", "2", "-o", str(out), "--plan"], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    assert res.returncode == 0, res.stderr
+    assert "sweep plan: 4 run(s) in the grid, 0 recorded (0 failed), 4 to run" in res.stdout
+    assert "| RS | 2 | 0 | 0.0 + 2 run(s) without an estimate |" in res.stdout
+    assert not out.exists()

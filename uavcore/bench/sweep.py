@@ -26,7 +26,9 @@ budget=3 * DV * B, seed=...)``, run on a local process pool (default), on a Dask
   instances, DVs, budgets or repeats to a folder is fine. One sweep at a time per output folder.
 * **Failures**: a run that raises is recorded with ``status="failed"`` and its error; the
   sweep goes on (failed runs are retried on resume only with ``retry_failed=True``).
-* **Progress**: a tqdm bar of runs done / total with ETA.
+* **Progress**: a tqdm bar of runs done / total with ETA. :func:`plan_sweep` says beforehand, without
+  running or writing anything, what a (resumed) sweep would run and about how long it would take,
+  from the mean run time of the folder's own records per method, DV and B.
 * **Dask**: an unreachable ``scheduler`` fails within ``connect_timeout`` seconds with one
   line naming the address and what to start (:class:`DaskUnreachable`), before any file is
   written; when no worker has joined after ``worker_wait`` seconds a warning says so.
@@ -55,10 +57,12 @@ __all__ = [
     "DaskUnreachable",
     "ResumeConflict",
     "SweepOptionError",
+    "SweepPlan",
     "SweepSpec",
     "SweepSummary",
     "SweepTask",
     "check_resume",
+    "plan_sweep",
     "record_folder",
     "run_sweep",
     "run_task",
@@ -335,6 +339,140 @@ def record_folder(out_dir: str | os.PathLike[str]) -> Path:
     return out
 
 
+def _pending(tasks: Sequence[SweepTask], recorded: dict[str, RunRecord], retry_failed: bool) -> list[SweepTask]:
+    """The tasks a sweep runs: those not recorded (a failed record counts as recorded unless
+    ``retry_failed``)."""
+    done = {k for k, r in recorded.items() if r.ok or not retry_failed}
+    return [t for t in tasks if t.run_id not in done]
+
+
+@dataclass
+class SweepPlan:
+    """What a sweep would run in its folder, and an estimate of the time (:func:`plan_sweep`).
+
+    Attributes:
+        total: runs in the grid; recorded: of those, already recorded (a resumed sweep skips them);
+        failed: recorded as failed (run again only with ``retry_failed``); todo: the runs to do.
+        superseded, other_problem: runs to do that are recorded by an older revision of their
+            optimizer's code, or on another problem (see :class:`SweepSummary`).
+        mean_wall: ``(method label, DV, B) -> (mean wall seconds, runs)`` over the folder's complete
+            runs of the current code (any instance), by the runs' identity labels.
+        out_dir: the folder.
+        names: the sweep's methods in its order, ``(identity label, name in tables)``
+            (``EBOwithCMAR[faithful_bugs=true,...]`` is ``EBOwithCMAR`` as the study ran it).
+    """
+
+    total: int
+    recorded: int
+    failed: int
+    todo: list[SweepTask]
+    superseded: int
+    other_problem: int
+    mean_wall: dict[tuple[str, int, int], tuple[float, int]]
+    out_dir: Path
+    names: list[tuple[str, str]] = field(default_factory=list)
+
+    def estimate(self, task: SweepTask) -> tuple[float | None, bool]:
+        """Estimated wall seconds of ``task`` and whether it comes from its own method's runs (of its
+        DV and B); else from the same optimizer's other methods' runs of that DV and B (``False``);
+        ``(None, False)``: neither is recorded."""
+        key = (task.method or task.optimizer, task.n_waypoints, task.base_budget)
+        m = self.mean_wall.get(key)
+        if m is not None:
+            return m[0], True
+        total = count = 0.0
+        for (label, dv, b), (mean, k) in self.mean_wall.items():
+            if (dv, b) == key[1:] and label.partition("[")[0] == task.optimizer:
+                total += mean * k
+                count += k
+        return (total / count if count else None), False
+
+    def rows(self) -> list[tuple[str, int, int, float, int, int]]:
+        """Per method with runs to do, in the sweep's order: ``(name in tables, runs to do, runs of it
+        recorded in the folder, estimated worker seconds of the runs to do, runs estimated from the
+        same optimizer's other methods, runs without an estimate)``."""
+        acc: dict[str, list[float]] = {}
+        for t in self.todo:
+            r = acc.setdefault(t.method or t.optimizer, [0, 0.0, 0, 0])
+            est, own = self.estimate(t)
+            r[0] += 1
+            if est is None:
+                r[3] += 1
+            else:
+                r[1] += est
+                r[2] += 0 if own else 1
+        counts: dict[str, int] = {}
+        for (label, _, _), (_, k) in self.mean_wall.items():
+            counts[label] = counts.get(label, 0) + k
+        order = self.names or [(k, k) for k in acc]
+        return [(name, int(acc[k][0]), counts.get(k, 0), float(acc[k][1]), int(acc[k][2]), int(acc[k][3]))
+                for k, name in order if k in acc]
+
+    def table(self, workers: int) -> str:
+        """The plan as Markdown: a row per method with runs to do, and the time left with ``workers``."""
+        def hours(s: float) -> str:
+            return f"{s / 3600:.1f}"
+
+        lines = [f"sweep plan: {self.total} run(s) in the grid, {self.recorded} recorded ({self.failed} failed), "
+                 f"{len(self.todo)} to run -> {self.out_dir}"]
+        if self.superseded or self.other_problem:
+            lines.append(f"  of those to run, {self.superseded} are recorded by older optimizer revisions and "
+                         f"{self.other_problem} on another problem (run again)")
+        if not self.todo:
+            lines.append("nothing to run: the grid is complete")
+            return "\n".join(lines)
+        lines += ["", "| method | to run | recorded in the folder | worker-hours left |", "|---|---:|---:|---:|"]
+        secs = 0.0
+        borrowed = unknown = 0
+        for label, n, rec, s, other, unk in self.rows():
+            secs += s
+            borrowed += other
+            unknown += unk
+            left = hours(s) + ("*" if other else "") + (f" + {unk} run(s) without an estimate" if unk else "")
+            lines.append(f"| {label} | {n} | {rec} | {left} |")
+        lines += ["", f"about {hours(secs)} worker-hours left: {hours(secs / max(workers, 1))} h with {workers} "
+                      "worker(s), from the mean run time of this folder's records per method, DV and B (they carry "
+                      "the load of the machine that made them)"
+                      + (f"; * {borrowed} run(s) estimated from the same optimizer's other methods" if borrowed else "")
+                      + (f"; {unknown} run(s) have no recorded run of their optimizer, DV and B to estimate from"
+                         if unknown else "")]
+        return "\n".join(lines)
+
+
+def plan_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, retry_failed: bool = False) -> SweepPlan:
+    """What :func:`run_sweep` would run in ``out_dir``, without running or writing anything (a
+    truncated file of a killed session is read as it is, not sealed).
+
+    Raises:
+        InvalidOptionError: ``out_dir`` is not a record folder (:func:`record_folder`).
+        ResumeConflict: recorded runs of the grid have another master seed or time limit (the sweep
+            would refuse to run).
+    """
+    from uavcore.study.method import study_label
+
+    out = record_folder(out_dir)
+    tasks = spec.tasks()
+    other: list[str] = []
+    recorded = _recorded(out, include_failed=True, instances=spec.instances, other_problem=other)
+    check_resume(spec, recorded, tasks)
+    todo = _pending(tasks, recorded, retry_failed)
+    ids = {t.run_id for t in tasks}
+    walls: dict[tuple[str, int, int], list[float]] = {}
+    for rid, r in recorded.items():
+        head = rid.partition("|")[0]
+        if not r.ok or "@rev" in head or r.time_limit is not None or r.base_budget is None:
+            continue
+        walls.setdefault((head, int(r.n_waypoints), int(r.base_budget)), []).append(float(r.wall_time))
+    todo_ids = {t.run_id for t in todo}
+    return SweepPlan(total=len(tasks), recorded=len(tasks) - len(todo) + sum(
+                         1 for k in todo_ids if k in recorded and not recorded[k].ok),
+                     failed=sum(1 for k in ids if k in recorded and not recorded[k].ok),
+                     todo=todo, superseded=_superseded_in(recorded, todo_ids),
+                     other_problem=len(todo_ids & set(other)),
+                     mean_wall={k: (sum(v) / len(v), len(v)) for k, v in walls.items()}, out_dir=out,
+                     names=[(k, study_label(o, opts)) for k, o, opts in spec.methods()])
+
+
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int | None = None,
               backend: str = "process", scheduler: str | None = None, progress: bool = True,
               retry_failed: bool = False, on_record: Callable[[RunRecord], None] | None = None,
@@ -383,8 +521,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     other: list[str] = []
     recorded = _recorded(out, include_failed=True, instances=spec.instances, other_problem=other)
     check_resume(spec, recorded, tasks)
-    done = {k for k, r in recorded.items() if r.ok or not retry_failed}
-    todo = [t for t in tasks if t.run_id not in done]
+    todo = _pending(tasks, recorded, retry_failed)
     skipped = len(tasks) - len(todo)
     summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
                            file=None, evaluations=0, sealed=len(sealed),

@@ -113,6 +113,7 @@ FLAGS: dict[str, tuple[str | None, str]] = {
     "--dask": (None, "sweep, verify: run on a Dask LocalCluster"),
     "--scheduler": (None, "sweep, verify: address of a running Dask scheduler"),
     "--retry-failed": (None, "sweep: re-run runs recorded as failed"),
+    "--plan": (None, "sweep: run nothing, print what is left to run and about how long it takes"),
     "--keep-old-revisions": (None, "score: records of older optimizer revisions as methods of their own"),
     "--sample": (None, "verify: re-run a random sample of this many records"),
     "--resume": (None, "verify: continue the CSV of --out"),

@@ -19,7 +19,9 @@ from uavcore.cli._common import (
     sweep_methods,
 )
 
-EXAMPLE = "uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3"
+EXAMPLE = ("uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3\n"
+           "  uav-bench sweep -a study -i all -n 5,10,15,20 -B 1000 -j 2 -o out/sweep_B1e3 --plan   # what is left, "
+           "and about how long")
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -57,6 +59,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_backend(p, "run on a running Dask scheduler, e.g. tcp://h:8786 (fails within a few seconds if none answers)")
     flag(p, "--retry-failed", action="store_true", help="re-run runs recorded as failed")
     flag(p, "--no-progress", action="store_true", help="no progress bar")
+    flag(p, "--plan", action="store_true",
+         help="run nothing: print what the sweep would run in --out (runs in the grid, recorded, to run, per "
+              "method) and about how long it would take with --workers, from the mean run time of the folder's "
+              "own records per method, DV and B")
     p.set_defaults(func=_run)
 
 
@@ -65,7 +71,7 @@ class _NotAmong(ValueError):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uavcore.bench.sweep import SweepOptionError, SweepSpec, record_folder, run_sweep
+    from uavcore.bench.sweep import SweepOptionError, SweepSpec, plan_sweep, record_folder, run_sweep
     from uavcore.errors import InvalidOptionError, UnknownOptimizerError
     from uavcore.optim import OPTIMIZERS
 
@@ -89,6 +95,11 @@ def _run(args: argparse.Namespace) -> int:
     except (SweepOptionError, UnknownOptimizerError, _NotAmong) as exc:
         msg = f"--option: {exc}"
         raise InvalidOptionError(msg) from None
+    if args.plan:
+        import os
+
+        print(plan_sweep(spec, args.out, retry_failed=args.retry_failed).table(args.workers or os.cpu_count() or 1))
+        return 0
     backend = backend_of(args)
     print(f"sweep: {len(spec)} run(s), {spec.total_evaluations():.3g} evaluations, backend {backend} -> {args.out}")
     summary = run_sweep(spec, args.out, workers=args.workers, backend=backend, scheduler=args.scheduler,
