@@ -339,13 +339,6 @@ def record_folder(out_dir: str | os.PathLike[str]) -> Path:
     return out
 
 
-def _pending(tasks: Sequence[SweepTask], recorded: dict[str, RunRecord], retry_failed: bool) -> list[SweepTask]:
-    """The tasks a sweep runs: those not recorded (a failed record counts as recorded unless
-    ``retry_failed``)."""
-    done = {k for k, r in recorded.items() if r.ok or not retry_failed}
-    return [t for t in tasks if t.run_id not in done]
-
-
 @dataclass
 class SweepPlan:
     """What a sweep would run in its folder, and an estimate of the time (:func:`plan_sweep`).
@@ -455,7 +448,8 @@ def plan_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, retry_failed
     other: list[str] = []
     recorded = _recorded(out, include_failed=True, instances=spec.instances, other_problem=other)
     check_resume(spec, recorded, tasks)
-    todo = _pending(tasks, recorded, retry_failed)
+    done = {k for k, r in recorded.items() if r.ok or not retry_failed}  # a failed record counts unless retried
+    todo = [t for t in tasks if t.run_id not in done]
     ids = {t.run_id for t in tasks}
     walls: dict[tuple[str, int, int], list[float]] = {}
     for rid, r in recorded.items():
@@ -464,8 +458,7 @@ def plan_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, retry_failed
             continue
         walls.setdefault((head, int(r.n_waypoints), int(r.base_budget)), []).append(float(r.wall_time))
     todo_ids = {t.run_id for t in todo}
-    return SweepPlan(total=len(tasks), recorded=len(tasks) - len(todo) + sum(
-                         1 for k in todo_ids if k in recorded and not recorded[k].ok),
+    return SweepPlan(total=len(tasks), recorded=sum(1 for k in ids if k in recorded),
                      failed=sum(1 for k in ids if k in recorded and not recorded[k].ok),
                      todo=todo, superseded=_superseded_in(recorded, todo_ids),
                      other_problem=len(todo_ids & set(other)),
@@ -516,17 +509,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     from uavcore.study.admission import stopped_early
 
     t0 = time.perf_counter()
-    tasks = spec.tasks()
     sealed = seal_truncated(out, min_age=0.0)  # files of a killed session become complete (readable by rosbag2)
-    other: list[str] = []
-    recorded = _recorded(out, include_failed=True, instances=spec.instances, other_problem=other)
-    check_resume(spec, recorded, tasks)
-    todo = _pending(tasks, recorded, retry_failed)
-    skipped = len(tasks) - len(todo)
-    summary = SweepSummary(total=len(tasks), skipped=skipped, ran=0, failed=0, wall_time=0.0, out_dir=out,
-                           file=None, evaluations=0, sealed=len(sealed),
-                           superseded=_superseded_in(recorded, {t.run_id for t in todo}),
-                           other_problem=len({t.run_id for t in todo} & set(other)))
+    plan = plan_sweep(spec, out, retry_failed=retry_failed)  # what to run; refuses another configuration
+    todo = plan.todo
+    summary = SweepSummary(total=plan.total, skipped=plan.total - len(todo), ran=0, failed=0, wall_time=0.0,
+                           out_dir=out, file=None, evaluations=0, sealed=len(sealed), superseded=plan.superseded,
+                           other_problem=plan.other_problem)
     if not todo:
         summary.wall_time = time.perf_counter() - t0
         return summary
@@ -538,7 +526,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *, workers: int 
     client = None
     if backend == "dask":  # connect (or start the local cluster) before any file is written
         client = dask_client(workers, scheduler, connect_timeout)
-    bar = progress_bar(len(tasks), skipped, progress)
+    bar = progress_bar(summary.total, summary.skipped, progress)
     writer: RecordWriter | None = None
 
     def record(rec: RunRecord) -> None:
